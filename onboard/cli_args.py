@@ -1,0 +1,120 @@
+"""Parsing and printing helpers shared by the subcommands (cable names, lengths files, JSON)."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from onboard.errors import TensegrityError
+from onboard.structure import Structure
+
+
+def parse_pair(text: str, what: str = "cable") -> tuple[int, int]:
+    """'I-J' (0-based node indices) as a pair of ints."""
+    parts = str(text).split("-")
+    if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+        raise TensegrityError(f"{what} {text!r} is not of the form I-J (0-based node indices)")
+    return int(parts[0]), int(parts[1])
+
+
+def cable_of(structure: Structure, text: str) -> int:
+    """Index of the cable named 'I-J'."""
+    i, j = parse_pair(text)
+    return structure.cable_index(i, j)
+
+
+def parse_assignment(structure: Structure, text: str) -> tuple[int, float]:
+    """'I-J=METRES' as (cable index, length m)."""
+    if "=" not in text:
+        raise TensegrityError(f"{text!r} is not of the form I-J=METRES")
+    name, value = text.split("=", 1)
+    return cable_of(structure, name), parse_metres(value, f"length of cable {name}")
+
+
+def parse_metres(text: Any, what: str) -> float:
+    """A finite, non-negative number of metres."""
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise TensegrityError(f"{what}: {text!r} is not a number") from None
+    if not math.isfinite(value) or value < 0:
+        raise TensegrityError(f"{what}: {text!r} must be a finite, non-negative length in metres")
+    return value
+
+
+def read_data_file(path: str | Path) -> Any:
+    """Parse a YAML or JSON file (JSON is YAML); TensegrityError when missing or malformed."""
+    import yaml
+
+    file = Path(path)
+    if not file.is_file():
+        raise TensegrityError(f"file {str(file)!r} does not exist")
+    try:
+        return yaml.safe_load(file.read_text(encoding="utf-8"))
+    except yaml.YAMLError as error:
+        first = str(error).splitlines()[0] if str(error) else "parse error"
+        raise TensegrityError(f"file {str(file)!r} is not valid YAML or JSON: {first}") from None
+
+
+def lengths_from_data(structure: Structure, data: Any, where: str) -> np.ndarray:
+    """(C,) m from a list in cable order or a mapping {'I-J': metres} over the neutral."""
+    lengths = structure.d_neutral.astype(float).copy()
+    if isinstance(data, Mapping):
+        for name, value in data.items():
+            lengths[cable_of(structure, str(name))] = parse_metres(value, f"{where}: cable {name}")
+    elif isinstance(data, list):
+        if len(data) != structure.n_cables:
+            raise TensegrityError(
+                f"{where}: expected {structure.n_cables} lengths (one per cable), got {len(data)}"
+            )
+        lengths = np.array([parse_metres(v, f"{where}[{i}]") for i, v in enumerate(data)])
+    else:
+        raise TensegrityError(f"{where}: expected a list of lengths or a mapping 'I-J': metres")
+    return lengths
+
+
+def check_within_limits(structure: Structure, lengths: np.ndarray) -> None:
+    """TensegrityError naming the first cable whose length is outside [d_min, d_max]."""
+    outside = np.nonzero((lengths < structure.d_min - 1e-12) | (lengths > structure.d_max + 1e-12))[0]
+    if outside.size:
+        c = int(outside[0])
+        i, j = structure.cables[c]
+        raise TensegrityError(
+            f"cable {i}-{j}: {lengths[c]} m is outside its limits "
+            f"[{structure.d_min[c]}, {structure.d_max[c]}] m"
+        )
+
+
+def pairs(array: Iterable) -> list[list[int]]:
+    """[[i, j], ...] as plain ints."""
+    return [[int(a), int(b)] for a, b in array]
+
+
+def jsonable(value: Any) -> Any:
+    """Numpy scalars and arrays to plain Python, rounded where it keeps output readable."""
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        number = float(value)
+        return number if math.isfinite(number) else None
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.bool_,)):
+        return bool(value)
+    if isinstance(value, Mapping):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    return value
+
+
+def print_json(value: Any) -> None:
+    """Print `value` as JSON on standard output."""
+    json.dump(jsonable(value), sys.stdout, indent=1)
+    sys.stdout.write("\n")
