@@ -15,6 +15,7 @@ from onboard.errors import TensegrityError
 COMMANDS = {
     "robot": "onboard.commands.robot",
     "relax": "onboard.commands.relax",
+    "greedy": "onboard.commands.greedy",
 }
 
 

@@ -1,0 +1,151 @@
+"""Policy libraries: YAML files of policies for one robot, looked up through the robot's symmetry.
+
+A library stores one policy per step type (and per failure set, for recomputed ones); `find`
+answers for every base polygon and rotation edge: each stored policy is indexed under every image
+of its (base, edge, failures) by the symmetry group, so a lookup is one dictionary access.
+
+File format (schema 1)::
+
+    schema_version: 1
+    robot: six-rod
+    robot_hash: 2164cfe7f7373a48      # onboard.structure.Structure.definition_hash
+    policies:
+      - {step_type: CO, base: [0, 8, 9], axis: [0, 9], landing: [...], lengths: [...], ...}
+
+Files are written atomically; a malformed file or one made for another robot definition is
+rejected with a message naming the problem.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import replace
+from pathlib import Path
+
+import yaml
+
+from onboard.atomic import write_text_atomic
+from onboard.structure import Structure
+from policies.policy import Policy, PolicyError, policy_from_dict
+from policies.symmetry import face_image, symmetry_group
+
+SCHEMA_VERSION = 1
+LIBRARY_DIR = Path(__file__).resolve().parent / "library"
+
+FailureKey = tuple[frozenset[int], frozenset[tuple[int, float]]]
+NO_FAILURES: FailureKey = (frozenset(), frozenset())
+
+
+def failure_key(broken: Iterable[int] = (), jammed: dict[int, float] | None = None) -> FailureKey:
+    """Hashable key of a failure set (cable indices; jammed lengths rounded to 1 nm)."""
+    return frozenset(int(c) for c in broken), frozenset((int(c), round(v, 9)) for c, v in (jammed or {}).items())
+
+
+class PolicyLibrary:
+    """Policies of one robot, indexed by (step type, base, edge, failures) through symmetry."""
+
+    def __init__(self, structure: Structure, policies: Iterable[Policy] = ()) -> None:
+        self.structure = structure
+        self.robot_hash = structure.definition_hash()
+        self.policies: list[Policy] = []
+        self._index: dict[tuple, tuple[int, int]] = {}
+        for policy in policies:
+            self.add(policy)
+
+    def add(self, policy: Policy) -> None:
+        """Store a policy (replacing one for the same step and failures with a worse h)."""
+        if policy.robot_hash != self.robot_hash:
+            raise PolicyError(f"policy for {policy.robot} ({policy.robot_hash}) does not fit this robot definition")
+        number = len(self.policies)
+        self.policies.append(policy)
+        group = symmetry_group(self.structure)
+        for e, element in enumerate(group):
+            broken = element.map_cable_set(policy.broken)
+            jammed = frozenset((element.cables[c], round(v, 9)) for c, v in policy.jammed.items())
+            key = (policy.step_type, face_image(self.structure, element, policy.base),
+                   frozenset(element.map_nodes(policy.axis)), (broken, jammed))  # fmt: skip
+            held = self._index.get(key)
+            if held is None or self.policies[held[0]].heuristic > policy.heuristic:
+                self._index[key] = (number, e)
+
+    def find(
+        self, step_type: str, base: int, axis: tuple[int, int], failures: FailureKey = NO_FAILURES
+    ) -> Policy | None:
+        """The best stored policy for this step, mapped to this base and edge, or None."""
+        held = self._index.get((step_type.upper(), base, frozenset(axis), failures))
+        if held is None:
+            return None
+        policy = self.policies[held[0]]
+        element = symmetry_group(self.structure)[held[1]]
+        if held[1] == 0:
+            return policy
+        origin = {"base": list(self.structure.faces[policy.base].nodes), "axis": list(policy.axis)}
+        return replace(policy.mapped(self.structure, element), settings={**policy.settings, "mapped_from": origin})
+
+    def for_failures(self, failures: FailureKey) -> list[Policy]:
+        """Stored policies that assume exactly these failures."""
+        return [p for p in self.policies if p.failures == failures]
+
+    def to_dict(self) -> dict:
+        return {
+            "schema_version": SCHEMA_VERSION,
+            "robot": self.structure.name,
+            "robot_hash": self.robot_hash,
+            "policies": [p.to_dict(self.structure) for p in self.policies],
+        }
+
+    def save(self, path: str | Path) -> None:
+        """Write the library atomically (a crash leaves the old file or the new one, whole)."""
+        text = yaml.dump(self.to_dict(), Dumper=_LibraryDumper, sort_keys=False, width=100)
+        write_text_atomic(path, f"# Policy library for {self.structure.name}; indices 0-based, SI units.\n{text}")
+
+
+class _LibraryDumper(yaml.SafeDumper):
+    pass
+
+
+def _represent_list(dumper: yaml.SafeDumper, value: list) -> yaml.Node:
+    flow = all(not isinstance(v, (list, dict)) for v in value)
+    return dumper.represent_sequence("tag:yaml.org,2002:seq", value, flow_style=flow)
+
+
+_LibraryDumper.add_representer(list, _represent_list)
+
+
+def load_library(path: str | Path, structure: Structure) -> PolicyLibrary:
+    """Read and validate a library file for `structure`; PolicyError names the problem."""
+    file = Path(path)
+    if not file.is_file():
+        raise PolicyError(f"policy library {str(file)!r} does not exist")
+    try:
+        data = yaml.safe_load(file.read_text(encoding="utf-8"))
+    except yaml.YAMLError as error:
+        raise PolicyError(f"policy library {str(file)!r} is not valid YAML: {str(error).splitlines()[0]}") from None
+    if not isinstance(data, dict):
+        raise PolicyError(f"policy library {str(file)!r}: top level must be a mapping")
+    if data.get("schema_version") != SCHEMA_VERSION:
+        raise PolicyError(f"policy library {str(file)!r}: schema_version must be {SCHEMA_VERSION}, "
+                          f"got {data.get('schema_version')!r}")  # fmt: skip
+    if data.get("robot") != structure.name:
+        raise PolicyError(f"policy library {str(file)!r} is for robot {data.get('robot')!r}, not {structure.name!r}")
+    robot_hash = structure.definition_hash()
+    if data.get("robot_hash") != robot_hash:
+        raise PolicyError(f"policy library {str(file)!r} was made for another definition of {structure.name} "
+                          f"(hash {data.get('robot_hash')}, robot file has {robot_hash})")  # fmt: skip
+    entries = data.get("policies")
+    if not isinstance(entries, list):
+        raise PolicyError(f"policy library {str(file)!r}: 'policies' must be a list")
+    policies = [policy_from_dict(structure, robot_hash, entry, f"{file.name}: policies[{k}]")
+                for k, entry in enumerate(entries)]  # fmt: skip
+    return PolicyLibrary(structure, policies)
+
+
+def shipped_library_path(robot: str) -> Path:
+    """Where the shipped library of a robot lives."""
+    return LIBRARY_DIR / f"{robot}.yaml"
+
+
+def load_shipped_library(structure: Structure) -> PolicyLibrary:
+    """The library shipped for a robot, or an empty one if none ships."""
+    path = shipped_library_path(structure.name)
+    return load_library(path, structure) if path.is_file() else PolicyLibrary(structure)

@@ -1,0 +1,191 @@
+"""Multigeneration Monte Carlo search for actuation policies (paper, "MGMC-based learning method").
+
+Generation 1 samples every free actuator uniformly in [d_min, d_max]; generation j samples
+uniformly in [d*_{j-1} − δd, d*_{j-1} + δd] clipped to the limits, around the previous
+generation's best. Each sample is relaxed (batched; generation 1 from the neutral shape, later
+ones warm-started from the previous best shape) and scored with the heuristic (the minimum over
+every polygon of the step's base kind and its qualifying edges, or one given base and edge).
+Samples that do not reach a verified equilibrium score +inf.
+
+Reproducible: every sample is drawn in the calling process from `numpy.random.default_rng(seed)`,
+so the result does not depend on the number of workers. Parallel over any
+`concurrent.futures.Executor` (chunks of each generation). Workstation tool.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from concurrent.futures import Executor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from onboard import stability
+from onboard.relax import RelaxSettings, relax
+from onboard.structure import Structure
+
+
+@dataclass(frozen=True)
+class MgmcSettings:
+    """Generations × samples, neighbourhood half-width δd (m), seed, relaxation tolerance (N)."""
+
+    generations: int = 30
+    samples: int = 500
+    delta: float = 0.01
+    seed: int = 0
+    tol: float = 1e-6
+    energy_weight: float = 0.0  # m/J: score = h + weight × energy; 0 is the paper's plain h
+    h_target: float | None = None  # m: once samples reach h ≤ target, the least energy wins
+
+    def as_dict(self) -> dict:
+        return {"generations": self.generations, "samples": self.samples, "delta": self.delta,
+                "seed": self.seed, "tol": self.tol, "energy_weight": self.energy_weight,
+                "h_target": self.h_target}  # fmt: skip
+
+    def score(self, h: np.ndarray, energy: np.ndarray) -> np.ndarray:
+        """Lower is better: h (+ weight × energy), or, under an h target, energy among those that
+        meet it (offset below every sample that does not)."""
+        score = h + self.energy_weight * energy
+        if self.h_target is not None:
+            score = np.where(h <= self.h_target, energy - 1e6, score)
+        return score
+
+
+@dataclass
+class MgmcResult:
+    lengths: np.ndarray  # (C,) m
+    heuristic: float  # m
+    row: int  # step-table row
+    base: int
+    edge: tuple[int, int]
+    landing: int
+    energy: float  # J above the neutral
+    evaluations: int
+    seconds: float
+    history: list[dict] = field(default_factory=list)  # per generation: min, mean, std, feasible
+    positions: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (N, 3) best shape
+
+
+def score_chunk(
+    structure: Structure, lengths: np.ndarray, start: np.ndarray, rows: np.ndarray,
+    broken: list[int], tol: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Relax a chunk of samples; (h, best step row, energy, positions) per sample. Runs in workers."""
+    choice = stability.StepChoice(rows, None, None)
+    result = relax(structure, lengths, start=start, broken=broken, settings=RelaxSettings(tol=tol))
+    h, best = stability.best_step(structure, result.positions, choice)
+    return np.where(result.converged, h, np.inf), best, result.energy, result.positions
+
+
+def _progress(generation: int, total: int, best: float, started: float) -> None:
+    if sys.stderr.isatty():
+        sys.stderr.write(f"\rMGMC generation {generation}/{total}  best h {best:+.5f} m  "
+                         f"{time.perf_counter() - started:6.1f} s")  # fmt: skip
+        if generation == total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def mgmc(
+    structure: Structure,
+    choice: stability.StepChoice,
+    settings: MgmcSettings,
+    *,
+    executor: Executor | None = None,
+    workers: int = 1,
+    broken: list[int] | None = None,
+    jammed: dict[int, float] | None = None,
+    progress: Callable[[int, int, float, float], None] | None = _progress,
+    initial: np.ndarray | None = None,
+) -> MgmcResult:
+    """Run MGMC; `executor` (with `workers` chunks per generation) parallelises the relaxations.
+
+    `initial` (C,) m, e.g. a greedy policy: generation 1 samples around it (±δd, itself included)
+    instead of uniformly over the limits.
+    """
+    started = time.perf_counter()
+    broken = sorted(set(broken or []))
+    jammed = dict(jammed or {})
+    rng = np.random.default_rng(settings.seed)
+    free = np.array([c for c in range(structure.n_cables) if c not in broken and c not in jammed], dtype=np.intp)
+    low, high = structure.d_min[free], structure.d_max[free]
+    template = structure.d_neutral.astype(float).copy()
+    for cable, value in jammed.items():
+        template[cable] = value
+    neutral = relax(structure, template, broken=broken, settings=RelaxSettings(tol=settings.tol))
+    start = neutral.positions[0]
+    best_h, best_lengths, best_row, best_positions = np.inf, template.copy(), int(choice.rows[0]), start
+    best_score = np.inf
+    centre = None if initial is None else np.asarray(initial, dtype=float)[free]
+    history = []
+    for generation in range(1, settings.generations + 1):
+        if centre is None:
+            draws = rng.uniform(low, high, size=(settings.samples, free.size))
+        else:
+            draws = np.clip(rng.uniform(centre - settings.delta, centre + settings.delta,
+                                        size=(settings.samples, free.size)), low, high)  # fmt: skip
+        if generation == 1 and centre is not None:
+            draws[0] = centre
+        lengths = np.tile(template, (settings.samples, 1))
+        lengths[:, free] = draws
+        h, rows, energy, positions = _score(
+            structure, lengths, start, choice.rows, broken, settings.tol, executor, workers
+        )
+        finite = h[np.isfinite(h)]
+        score = settings.score(h, energy - neutral.energy[0])
+        k = int(np.argmin(score))
+        history.append({
+            "generation": generation,
+            "min": float(finite.min()) if finite.size else None,
+            "best_score": float(score[k]) if np.isfinite(score[k]) else None,
+            "mean": float(finite.mean()) if finite.size else None,
+            "std": float(finite.std()) if finite.size else None,
+            "feasible": int((finite <= 0).sum()),
+            "valid": int(finite.size),
+        })  # fmt: skip
+        if np.isfinite(h[k]):
+            centre = draws[k]
+            start = positions[k]
+            if score[k] < best_score:
+                best_score = float(score[k])
+                best_h, best_lengths, best_row, best_positions = float(h[k]), lengths[k], int(rows[k]), positions[k]
+        if progress:
+            progress(generation, settings.generations, best_h, started)
+    return _finish(structure, best_h, best_lengths, best_row, best_positions, neutral.energy[0], broken,
+                   settings, history, started)  # fmt: skip
+
+
+def _score(
+    structure: Structure, lengths: np.ndarray, start: np.ndarray, rows: np.ndarray, broken: list[int],
+    tol: float, executor: Executor | None, workers: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    if executor is None or workers <= 1:
+        return score_chunk(structure, lengths, start, rows, broken, tol)
+    chunks = np.array_split(np.arange(lengths.shape[0]), workers)
+    futures = [executor.submit(score_chunk, structure, lengths[c], start, rows, broken, tol) for c in chunks]
+    parts = [f.result() for f in futures]
+    return tuple(np.concatenate([p[i] for p in parts]) for i in range(4))  # type: ignore[return-value]
+
+
+def _finish(
+    structure: Structure, h: float, lengths: np.ndarray, row: int, positions: np.ndarray,
+    neutral_energy: float, broken: list[int], settings: MgmcSettings, history: list[dict], started: float,
+) -> MgmcResult:
+    check = relax(structure, lengths, start=positions, broken=broken, settings=RelaxSettings(tol=settings.tol))
+    table = stability.step_table(structure)
+    landed = stability.landing(structure, check.positions, np.array([row]))
+    return MgmcResult(
+        lengths=np.asarray(lengths, dtype=float),
+        heuristic=h,
+        row=row,
+        base=int(table.base[row]),
+        edge=(int(table.a[row]), int(table.b[row])),
+        landing=int(landed.face[0, 0]),
+        energy=float(check.energy[0] - neutral_energy),
+        evaluations=settings.generations * settings.samples,
+        seconds=time.perf_counter() - started,
+        history=history,
+        positions=check.positions[0],
+    )
