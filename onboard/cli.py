@@ -16,6 +16,8 @@ COMMANDS = {
     "robot": "onboard.commands.robot",
     "relax": "onboard.commands.relax",
     "greedy": "onboard.commands.greedy",
+    "mgmc": "tools.cli_mgmc",
+    "policy": "onboard.commands.policy",
 }
 
 

@@ -44,6 +44,7 @@ class StepTable:
     neighbour: np.ndarray  # (S,) face across the edge, or -1
     base_kind: tuple[str, ...]
     neighbour_kind: tuple[str, ...]
+    landing_face: np.ndarray  # (S, N): face holding the edge and node n (not the base), or -1
 
     def select(self, base_kind: str, landing_kind: str) -> np.ndarray:
         """Row indices of the steps from a face of `base_kind` over an edge to `landing_kind`."""
@@ -75,11 +76,19 @@ def step_table(structure: Structure) -> StepTable:
             )
             rows.append((f, a, b, others[0], others[1] if len(others) > 1 else -1, neighbour))
     columns = np.array(rows, dtype=np.intp).T
+    landing_face = np.full((len(rows), structure.n_nodes), -1, dtype=np.intp)
+    for s, (f, a, b, *_) in enumerate(rows):
+        for g, other in enumerate(faces):
+            if g != f and a in other.nodes and b in other.nodes:
+                for n in other.nodes:
+                    if n not in (a, b):
+                        landing_face[s, n] = g
     return StepTable(
         base=columns[0], a=columns[1], b=columns[2], third=columns[3], fourth=columns[4],
         neighbour=columns[5],
         base_kind=tuple(faces[f].kind for f in columns[0]),
         neighbour_kind=tuple(faces[g].kind if g >= 0 else "" for g in columns[5]),
+        landing_face=landing_face,
     )  # fmt: skip
 
 
@@ -180,15 +189,7 @@ def landing(structure: Structure, positions: np.ndarray, rows: np.ndarray) -> La
     angle = np.where(on_axis | (angle <= 1e-9), np.inf, angle)
     node = angle.argmin(axis=2)
     first = np.take_along_axis(angle, node[..., None], axis=2)[..., 0]
-    faces = np.full(node.shape, -1, dtype=np.intp)
-    members = [set(face.nodes) for face in structure.faces]
-    for s_local, s in enumerate(rows):
-        edge = {int(table.a[s]), int(table.b[s])}
-        for b in range(node.shape[0]):
-            wanted = edge | {int(node[b, s_local])}
-            faces[b, s_local] = next(
-                (g for g, m in enumerate(members) if wanted <= m and g != table.base[s]), -1
-            )
+    faces = table.landing_face[rows[None, :], node]
     return Landing(node=node, angle=first, face=faces)
 
 
@@ -227,8 +228,16 @@ def step_choice(
     return StepChoice(rows, kind.name, kind.landing)
 
 
+def landing_ok(structure: Structure, positions: np.ndarray, choice: StepChoice) -> np.ndarray:
+    """(B, S) bool: tipping over each chosen step lands on a face of the step's landing kind."""
+    faces = landing(structure, positions, choice.rows).face
+    kinds = np.array([f.kind == choice.landing_kind for f in structure.faces] + [False])
+    return kinds[faces]
+
+
 def best_step(structure: Structure, positions: np.ndarray, choice: StepChoice) -> tuple[np.ndarray, np.ndarray]:
-    """(B,) the smallest h over the chosen steps, and (B,) which step-table row gives it."""
-    h = heuristic(structure, positions, choice.rows)
+    """(B,) the smallest h over the chosen steps that land on the right kind of face (+inf where
+    none does), and (B,) which step-table row gives it."""
+    h = np.where(landing_ok(structure, positions, choice), heuristic(structure, positions, choice.rows), np.inf)
     best = h.argmin(axis=1)
     return h[np.arange(h.shape[0]), best], choice.rows[best]

@@ -6,7 +6,7 @@ cables are 0-based; lengths in m, h in m, energy in J (potential energy above th
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -96,7 +96,7 @@ class Policy:
         }
 
 
-def _cable_namer(structure: Structure):  # noqa: ANN202 - a small closure
+def _cable_namer(structure: Structure) -> Callable[[int], str]:
     return lambda c: f"{structure.cables[c][0]}-{structure.cables[c][1]}"
 
 
@@ -150,7 +150,8 @@ def policy_from_dict(structure: Structure, robot_hash: str, data: Any, where: st
     outside = np.nonzero((values < structure.d_min - 1e-9) | (values > structure.d_max + 1e-9))[0]
     if outside.size:
         c = int(outside[0])
-        raise PolicyError(f"{where}.lengths[{c}]: {values[c]} m is outside [{structure.d_min[c]}, {structure.d_max[c]}] m")
+        limits = f"[{structure.d_min[c]}, {structure.d_max[c]}] m"
+        raise PolicyError(f"{where}.lengths[{c}]: {values[c]} m is outside {limits}")
     broken = frozenset(_cable_by_name(structure, n, f"{where}.broken") for n in data.get("broken", []) or [])
     jammed_spec = data.get("jammed", {}) or {}
     if not isinstance(jammed_spec, Mapping):

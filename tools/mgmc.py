@@ -69,11 +69,10 @@ class MgmcResult:
 
 
 def score_chunk(
-    structure: Structure, lengths: np.ndarray, start: np.ndarray, rows: np.ndarray,
+    structure: Structure, lengths: np.ndarray, start: np.ndarray, choice: stability.StepChoice,
     broken: list[int], tol: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Relax a chunk of samples; (h, best step row, energy, positions) per sample. Runs in workers."""
-    choice = stability.StepChoice(rows, None, None)
     result = relax(structure, lengths, start=start, broken=broken, settings=RelaxSettings(tol=tol))
     h, best = stability.best_step(structure, result.positions, choice)
     return np.where(result.converged, h, np.inf), best, result.energy, result.positions
@@ -131,7 +130,7 @@ def mgmc(
         lengths = np.tile(template, (settings.samples, 1))
         lengths[:, free] = draws
         h, rows, energy, positions = _score(
-            structure, lengths, start, choice.rows, broken, settings.tol, executor, workers
+            structure, lengths, start, choice, broken, settings.tol, executor, workers
         )
         finite = h[np.isfinite(h)]
         score = settings.score(h, energy - neutral.energy[0])
@@ -158,13 +157,13 @@ def mgmc(
 
 
 def _score(
-    structure: Structure, lengths: np.ndarray, start: np.ndarray, rows: np.ndarray, broken: list[int],
+    structure: Structure, lengths: np.ndarray, start: np.ndarray, choice: stability.StepChoice, broken: list[int],
     tol: float, executor: Executor | None, workers: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     if executor is None or workers <= 1:
-        return score_chunk(structure, lengths, start, rows, broken, tol)
+        return score_chunk(structure, lengths, start, choice, broken, tol)
     chunks = np.array_split(np.arange(lengths.shape[0]), workers)
-    futures = [executor.submit(score_chunk, structure, lengths[c], start, rows, broken, tol) for c in chunks]
+    futures = [executor.submit(score_chunk, structure, lengths[c], start, choice, broken, tol) for c in chunks]
     parts = [f.result() for f in futures]
     return tuple(np.concatenate([p[i] for p in parts]) for i in range(4))  # type: ignore[return-value]
 

@@ -3,6 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from onboard.greedy import GreedyResult
+    from onboard.stability import StepChoice
+    from onboard.structure import Structure
 
 HELP = "find an actuation policy with the greedy best-first search"
 
@@ -27,7 +33,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--symmetric", action="store_true", help="mirror pairs move together")
 
 
-def parse_step(structure, args: argparse.Namespace):  # noqa: ANN001, ANN201 - lazily typed
+def parse_step(
+    structure: Structure, args: argparse.Namespace
+) -> tuple[StepChoice, int | None, tuple[int, int] | None]:
     """(StepChoice, base face or None, edge or None) from --step/--base/--axis."""
     from onboard import stability
     from onboard.cli_args import parse_pair
@@ -50,7 +58,7 @@ def parse_step(structure, args: argparse.Namespace):  # noqa: ANN001, ANN201 - l
     return stability.step_choice(structure, args.step, base, edge), base, edge
 
 
-def parse_failures(structure, args: argparse.Namespace) -> tuple[list[int], dict[int, float]]:  # noqa: ANN001
+def parse_failures(structure: Structure, args: argparse.Namespace) -> tuple[list[int], dict[int, float]]:
     from onboard.cli_args import cable_of, parse_assignment
 
     broken = [cable_of(structure, text) for text in args.broken]
@@ -58,7 +66,7 @@ def parse_failures(structure, args: argparse.Namespace) -> tuple[list[int], dict
     return broken, jammed
 
 
-def search_mirror(structure, base: int | None, edge: tuple[int, int] | None):  # noqa: ANN001, ANN201
+def search_mirror(structure: Structure, base: int | None, edge: tuple[int, int] | None) -> tuple[int, ...]:
     """The mirror for a symmetric search: the one fixing (base, edge), else the robot file's."""
     from onboard.errors import TensegrityError
     from policies.symmetry import stabilising_mirror
@@ -73,7 +81,7 @@ def search_mirror(structure, base: int | None, edge: tuple[int, int] | None):  #
     return structure.mirror
 
 
-def result_report(structure, result, step_type: str | None) -> dict:  # noqa: ANN001
+def result_report(structure: Structure, result: GreedyResult, step_type: str | None) -> dict:
     from onboard.cli_args import pairs
 
     return {

@@ -1,0 +1,41 @@
+"""Check a policy by relaxing it: it must reach equilibrium, tip over its edge and land as intended."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from onboard import stability
+from onboard.relax import RelaxSettings, relax
+from onboard.structure import Structure
+from policies.policy import Policy
+
+
+@dataclass(frozen=True)
+class PolicyCheck:
+    ok: bool
+    heuristic: float  # m, for the policy's own base and edge
+    landing: int  # face index reached by tipping, -1 if none
+    status: str  # the relaxation status
+    reason: str  # empty when ok
+
+
+def verify_policy(structure: Structure, policy: Policy, tol: float = 1e-6) -> PolicyCheck:
+    """Relax `policy` with its failures and test h ≤ 0 and the landing polygon's kind."""
+    result = relax(structure, np.array(policy.lengths), broken=sorted(policy.broken),
+                   jammed=dict(policy.jammed), settings=RelaxSettings(tol=tol))  # fmt: skip
+    row = stability.step_table(structure).find(policy.base, *policy.axis)
+    h = float(stability.heuristic(structure, result.positions, np.array([row]))[0, 0])
+    landed = int(stability.landing(structure, result.positions, np.array([row])).face[0, 0])
+    wanted = structure.step_type(policy.step_type).landing
+    if result.status[0] != "converged":
+        reason = f"relaxation {result.status[0]}"
+    elif h > 0:
+        reason = f"h = {h:+.5f} m > 0: the robot does not tip"
+    elif landed < 0 or structure.faces[landed].kind != wanted:
+        kind = structure.faces[landed].kind if landed >= 0 else "no face"
+        reason = f"lands on {kind}, not {wanted}"
+    else:
+        reason = ""
+    return PolicyCheck(ok=not reason, heuristic=h, landing=landed, status=result.status[0], reason=reason)

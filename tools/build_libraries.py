@@ -1,0 +1,88 @@
+"""Build the shipped policy libraries: greedy and MGMC policies for every step type of a robot.
+
+    python -m tools.build_libraries [six-rod twelve-rod] [--workers 2] [--out DIR]
+
+Greedy: binary levels; the twelve-rod moves mirror pairs together (the paper's setting). MGMC:
+the paper's settings (six-rod 30 generations × 500 samples, twelve-rod 25 × 100, δd = 0.01 m,
+uniform first generation), seed 0. Each policy is verified (relaxed, h ≤ 0, landing kind) before
+it is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from onboard import stability
+from onboard.errors import TensegrityError
+from onboard.greedy import GreedySettings, greedy_search
+from onboard.robot_files import load_robot
+from onboard.structure import Structure
+from policies.library import LIBRARY_DIR, PolicyLibrary
+from policies.policy import Policy
+from policies.verify import verify_policy
+from tools.mgmc import MgmcSettings, mgmc
+
+PAPER_MGMC = {"six-rod": MgmcSettings(generations=30, samples=500, delta=0.01),
+              "twelve-rod": MgmcSettings(generations=25, samples=100, delta=0.01)}  # fmt: skip
+
+
+def greedy_policy(structure: Structure, step: str, symmetric: bool) -> Policy:
+    choice = stability.step_choice(structure, step)
+    settings = GreedySettings(symmetric=symmetric)
+    result = greedy_search(structure, choice, settings, mirror=structure.mirror or None)
+    return Policy.create(
+        structure, step_type=step, base=result.base, axis=result.edge, landing=result.landing,
+        lengths=result.lengths, heuristic=result.heuristic, energy=result.energy, method="greedy",
+        settings=settings.as_dict(), evaluations=result.evaluations, seconds=result.seconds,
+        status="feasible" if result.feasible else result.status,
+    )  # fmt: skip
+
+
+def mgmc_policy(structure: Structure, step: str, settings: MgmcSettings, executor: ProcessPoolExecutor,
+                workers: int) -> Policy:  # fmt: skip
+    choice = stability.step_choice(structure, step)
+    result = mgmc(structure, choice, settings, executor=executor, workers=workers, progress=None)
+    return Policy.create(
+        structure, step_type=step, base=result.base, axis=result.edge, landing=result.landing,
+        lengths=result.lengths, heuristic=result.heuristic, energy=result.energy, method="mgmc",
+        settings={**settings.as_dict(), "workers": workers}, evaluations=result.evaluations,
+        seconds=result.seconds, status="feasible" if result.heuristic <= 0 else "infeasible",
+    )  # fmt: skip
+
+
+def build(robot: str, workers: int, out: Path) -> Path:
+    structure = load_robot(robot)
+    library = PolicyLibrary(structure)
+    symmetric = bool(structure.mirror)
+    settings = PAPER_MGMC.get(robot, MgmcSettings(generations=25, samples=100))
+    with ProcessPoolExecutor(workers) as executor:
+        for step in structure.step_types:
+            for policy in (greedy_policy(structure, step.name, symmetric),
+                           mgmc_policy(structure, step.name, settings, executor, workers)):  # fmt: skip
+                check = verify_policy(structure, policy)
+                if not check.ok:
+                    raise TensegrityError(f"{robot} {step.name} {policy.method}: {check.reason}")
+                library.add(policy)
+                print(f"{robot} {step.name} {policy.method:6s} h {policy.heuristic:+.4f} m  "
+                      f"energy {policy.energy:7.3f} J  {policy.evaluations:6d} evaluations  {policy.seconds:6.2f} s")
+    path = out / f"{robot}.yaml"
+    library.save(path)
+    return path
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m tools.build_libraries", description=__doc__.split("\n")[0])
+    parser.add_argument("robots", nargs="*", default=["six-rod", "twelve-rod"])
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=LIBRARY_DIR)
+    args = parser.parse_args(argv)
+    for robot in args.robots:
+        print(f"wrote {build(robot, args.workers, args.out)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,84 @@
+"""`tensegrity mgmc NAME --step TYPE --generations G --samples S --delta METRES --seed N ...`."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "multigeneration Monte Carlo search for a policy (workstation)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from onboard.commands.greedy import add_step_arguments
+
+    add_step_arguments(parser)
+    parser.add_argument("--generations", type=int, default=30)
+    parser.add_argument("--samples", type=int, default=500)
+    parser.add_argument("--delta", type=float, default=0.01, metavar="METRES", help="neighbourhood half-width δd")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    parser.add_argument("--plot", metavar="DIR", help="write history and best-shape PNGs here (needs matplotlib)")
+    parser.add_argument("--init", choices=["uniform", "greedy"], default="uniform",
+                        help="first generation: uniform over the limits (paper) or around the greedy policy")
+    parser.add_argument("--energy-weight", type=float, default=0.0, metavar="M_PER_J",
+                        help="score h + weight × energy (default 0: the paper's h)")
+    parser.add_argument("--h-target", type=float, metavar="METRES",
+                        help="once h ≤ target is reached, prefer the least energy")
+
+
+def run(args: argparse.Namespace) -> int:
+    from concurrent.futures import ProcessPoolExecutor
+
+    from onboard.cli_args import pairs, print_json
+    from onboard.commands.greedy import parse_failures, parse_step
+    from onboard.errors import TensegrityError
+    from onboard.greedy import GreedySettings, greedy_search
+    from onboard.robot_files import load_robot
+    from tools.mgmc import MgmcSettings, mgmc
+
+    if args.generations < 1 or args.samples < 1 or args.workers < 1:
+        raise TensegrityError("--generations, --samples and --workers must be at least 1")
+    if not args.delta > 0:
+        raise TensegrityError(f"--delta must be a positive length in metres, got {args.delta}")
+    structure = load_robot(args.robot)
+    choice, _, _ = parse_step(structure, args)
+    broken, jammed = parse_failures(structure, args)
+    settings = MgmcSettings(generations=args.generations, samples=args.samples, delta=args.delta,
+                            seed=args.seed, energy_weight=args.energy_weight, h_target=args.h_target)  # fmt: skip
+    initial = None
+    if args.init == "greedy":
+        initial = greedy_search(structure, choice, GreedySettings(), broken=broken, jammed=jammed).lengths
+    if args.workers > 1:
+        with ProcessPoolExecutor(args.workers) as executor:
+            result = mgmc(structure, choice, settings, executor=executor, workers=args.workers,
+                          broken=broken, jammed=jammed, initial=initial)  # fmt: skip
+    else:
+        result = mgmc(structure, choice, settings, broken=broken, jammed=jammed, initial=initial)
+    moved = [c for c in range(structure.n_cables) if abs(result.lengths[c] - structure.d_neutral[c]) > 1e-9]
+    report = {
+        "robot": structure.name,
+        "step_type": choice.step_type,
+        "lengths": result.lengths,
+        "actuated": pairs(structure.cables[moved]) if moved else [],
+        "heuristic": result.heuristic,
+        "evaluations": result.evaluations,
+        "energy": result.energy,
+        "base": list(structure.faces[result.base].nodes),
+        "axis": list(result.edge),
+        "landing": list(structure.faces[result.landing].nodes) if result.landing >= 0 else None,
+        "seconds": result.seconds,
+        "settings": {**settings.as_dict(), "workers": args.workers, "init": args.init},
+        "history": result.history,
+    }
+    if args.plot:
+        from tools.plots import plot_mgmc_history, plot_shape
+
+        report["plots"] = [
+            str(plot_mgmc_history(result.history, args.plot, f"{structure.name} {choice.step_type} MGMC")),
+            str(plot_shape(structure, result.positions, result.base, args.plot, f"{structure.name}-best-shape")),
+        ]
+    if args.json:
+        print_json(report)
+    else:
+        print(f"{structure.name} {choice.step_type}: h = {result.heuristic:+.4f} m, energy {result.energy:.3f} J, "
+              f"{result.evaluations} evaluations in {result.seconds:.2f} s")
+    return 0 if result.heuristic <= 0 else 1

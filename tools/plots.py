@@ -1,0 +1,77 @@
+"""PNG plots for the workstation tools (matplotlib is the optional `tools` extra)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from onboard import stability
+from onboard.errors import TensegrityError
+from onboard.structure import Structure
+
+
+def _pyplot():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise TensegrityError("plots need matplotlib: pip install 'tensegrity-roll[tools]'") from None
+    return plt
+
+
+def plot_mgmc_history(history: list[dict], folder: str | Path, title: str) -> Path:
+    """Mean ± std and minimum h per generation (as the paper's Fig. 8a)."""
+    plt = _pyplot()
+    rows = [h for h in history if h["mean"] is not None]
+    generations = [h["generation"] for h in rows]
+    figure, axes = plt.subplots(figsize=(6, 4))
+    axes.errorbar(generations, [h["mean"] for h in rows], yerr=[h["std"] for h in rows], fmt="o-", ms=3,
+                  capsize=2, label="mean ± std")  # fmt: skip
+    axes.plot(generations, [h["min"] for h in rows], "s-", ms=3, label="minimum")
+    axes.axhline(0.0, color="k", lw=0.8)
+    axes.set_xlabel("generation")
+    axes.set_ylabel("heuristic h (m)")
+    axes.set_title(title)
+    axes.legend()
+    path = Path(folder) / f"{title.replace(' ', '-')}-history.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+    return path
+
+
+def plot_shape(structure: Structure, positions: np.ndarray, base: int, folder: str | Path, name: str) -> Path:
+    """A shape in its base's ground frame: rods, cables, base polygon, centre of mass and GCoM (Fig. 9)."""
+    plt = _pyplot()
+    face = structure.faces[base].nodes
+    row = stability.step_table(structure).find(base, face[0], face[1])
+    frame = stability.support(structure, positions[None], np.array([row]))
+    down, axis = frame.down[0, 0], frame.axis[0, 0]
+    side = np.cross(down, axis)
+    x = (positions - frame.origin[0, 0]) @ np.stack([axis, side, -down], axis=1)
+    com = stability.centre_of_mass(structure, positions[None])[0]
+    com = (com - frame.origin[0, 0]) @ np.stack([axis, side, -down], axis=1)
+    figure = plt.figure(figsize=(10, 5))
+    for k, (elevation, azimuth, label) in enumerate([(20, -60, "perspective"), (90, -90, "top")]):
+        axes = figure.add_subplot(1, 2, k + 1, projection="3d")
+        for i, j in structure.rods:
+            axes.plot(*x[[i, j]].T, color="k", lw=2.5)
+        for i, j in structure.cables:
+            axes.plot(*x[[i, j]].T, color="tab:gray", lw=0.8, ls="--")
+        polygon = x[list(face) + [face[0]]]
+        axes.plot(*polygon.T, color="tab:green", lw=2)
+        axes.scatter(*com, color="tab:blue", marker="*", s=80)
+        axes.scatter(com[0], com[1], 0.0, color="tab:blue", marker="x", s=60)
+        axes.view_init(elevation, azimuth)
+        axes.set_title(label)
+        axes.set_box_aspect((1, 1, 1))
+    path = Path(folder) / f"{name}.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path
