@@ -137,7 +137,10 @@ def policy_from_dict(structure: Structure, robot_hash: str, data: Any, where: st
     for key in ("step_type", "base", "axis", "lengths", "heuristic", "method"):
         if key not in data:
             raise PolicyError(f"{where}: missing field {key!r}")
-    structure.step_type(str(data["step_type"]))
+    try:
+        structure.step_type(str(data["step_type"]))
+    except TensegrityError as error:
+        raise PolicyError(f"{where}.step_type: {error}") from None
     base = _face_by_nodes(structure, data["base"], f"{where}.base")
     axis = data["axis"]
     if not isinstance(axis, list) or len(axis) != 2 or not set(axis) <= set(structure.faces[base].nodes):

@@ -62,7 +62,7 @@ def plot_shape(structure: Structure, positions: np.ndarray, base: int, folder: s
             axes.plot(*x[[i, j]].T, color="k", lw=2.5)
         for i, j in structure.cables:
             axes.plot(*x[[i, j]].T, color="tab:gray", lw=0.8, ls="--")
-        polygon = x[list(face) + [face[0]]]
+        polygon = x[[*face, face[0]]]
         axes.plot(*polygon.T, color="tab:green", lw=2)
         axes.scatter(*com, color="tab:blue", marker="*", s=80)
         axes.scatter(com[0], com[1], 0.0, color="tab:blue", marker="x", s=60)

@@ -1,0 +1,78 @@
+"""Greedy search and MGMC: feasibility, determinism, budgets, reproducibility."""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+
+from onboard import stability
+from onboard.greedy import GreedySettings, greedy_search
+from onboard.relax import relax
+from tools.mgmc import MgmcSettings, mgmc
+
+
+@pytest.mark.parametrize("step", ["CO", "OC", "OO"])
+def test_six_rod_greedy_finds_every_step(six_rod, step):
+    result = greedy_search(six_rod, stability.step_choice(six_rod, step))
+    assert result.status == "found" and result.heuristic <= 0
+    assert six_rod.faces[result.landing].kind == six_rod.step_type(step).landing
+    assert set(np.unique(result.lengths)) <= {0.2, 0.3}
+    assert len(result.moved) == int(np.sum(result.lengths < 0.3))
+
+
+@pytest.mark.parametrize("step", ["PD", "DP"])
+def test_twelve_rod_symmetric_greedy_finds_every_step(twelve_rod, step):
+    result = greedy_search(twelve_rod, stability.step_choice(twelve_rod, step), GreedySettings(symmetric=True),
+                           mirror=twelve_rod.mirror)  # fmt: skip
+    assert result.status == "found" and result.heuristic <= 0
+    mirror = twelve_rod.mirror
+    for c, (i, j) in enumerate(twelve_rod.cables):  # mirror pairs moved together
+        assert result.lengths[c] == result.lengths[twelve_rod.cable_index(mirror[i], mirror[j])]
+
+
+def test_greedy_is_deterministic_and_stops_at_the_first_leaf(six_rod):
+    choice = stability.step_choice(six_rod, "CO")
+    first, second = greedy_search(six_rod, choice), greedy_search(six_rod, choice)
+    assert np.array_equal(first.lengths, second.lengths) and first.evaluations == second.evaluations
+    # one cable fewer than the policy (every subset the search met before) does not tip
+    for cable in first.moved:
+        fewer = first.lengths.copy()
+        fewer[cable] = six_rod.d_neutral[cable]
+        shape = relax(six_rod, fewer)
+        h, _ = stability.best_step(six_rod, shape.positions, choice)
+        assert h[0] > 0 or not np.isfinite(h[0])
+
+
+def test_greedy_respects_its_evaluation_budget(six_rod):
+    result = greedy_search(six_rod, stability.step_choice(six_rod, "OO"), GreedySettings(max_evaluations=30))
+    assert result.evaluations <= 30
+    assert result.status == "evaluations" and result.heuristic > 0
+
+
+def test_greedy_with_a_given_base_and_edge(six_rod):
+    face = stability.face_index(six_rod, [0, 4, 8])
+    choice = stability.step_choice(six_rod, "CO", face, (0, 4))
+    result = greedy_search(six_rod, choice)
+    assert result.base == face and set(result.edge) == {0, 4} and result.heuristic <= 0
+
+
+def test_greedy_finer_levels_use_intermediate_lengths(six_rod):
+    result = greedy_search(six_rod, stability.step_choice(six_rod, "OC"), GreedySettings(levels=3))
+    assert result.heuristic <= 0
+    assert set(np.round(np.unique(result.lengths), 9)) <= {0.2, 0.25, 0.3}
+
+
+def test_mgmc_is_reproducible_and_never_worse_than_generation_one(six_rod):
+    choice = stability.step_choice(six_rod, "OC")
+    settings = MgmcSettings(generations=4, samples=40, delta=0.01, seed=7)
+    first = mgmc(six_rod, choice, settings, progress=None)
+    with ThreadPoolExecutor(2) as pool:
+        second = mgmc(six_rod, choice, settings, executor=pool, workers=2, progress=None)
+    assert np.allclose(first.lengths, second.lengths) and np.isclose(first.heuristic, second.heuristic)
+    assert first.heuristic <= first.history[0]["min"]
+    assert [h["generation"] for h in first.history] == [1, 2, 3, 4]
+    assert np.all(first.lengths >= six_rod.d_min) and np.all(first.lengths <= six_rod.d_max)
+    different = mgmc(six_rod, choice, MgmcSettings(generations=4, samples=40, seed=8), progress=None)
+    assert not np.allclose(first.lengths, different.lengths)

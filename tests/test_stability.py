@@ -1,0 +1,97 @@
+"""The heuristic h, GCoM and landing on hand-computable shapes and on the neutral shapes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from onboard import stability
+from onboard.structure import structure_from_dict
+
+
+def prism(com_offset: float, top_shift: float = 0.0):
+    """A triangular prism of 3 vertical rods (a hand-checkable structure) with a heavy node."""
+    base = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]
+    nodes = [{"position": [x, y, 0.0], "mass": 1.0} for x, y in base]
+    nodes += [{"position": [x + top_shift, y, 1.0], "mass": 1.0} for x, y in base]
+    nodes[3]["mass"] = 1.0 + com_offset
+    rods = [[0, 3], [1, 4], [2, 5]]
+    cables = [[0, 1], [1, 2], [2, 0], [3, 4], [4, 5], [5, 3], [0, 4], [1, 5], [2, 3]]
+    return structure_from_dict({
+        "name": "prism", "nodes": nodes, "rods": rods, "cables": cables,
+        "cable_defaults": {"springs": 1, "stiffness": 100, "rest_length": 0.1, "d_min": 0.1, "d_max": 1,
+                           "d_neutral": 0.5},
+        "faces": [{"nodes": [0, 1, 2], "kind": "closed"}, {"nodes": [3, 4, 5], "kind": "closed"},
+                  {"nodes": [0, 1, 4, 3], "kind": "side"}],
+    })  # fmt: skip
+
+
+def test_heuristic_on_a_hand_computable_shape():
+    structure = prism(0.0)
+    positions = structure.positions[None]
+    row = stability.step_table(structure).find(0, 0, 1)
+    # centre of mass (1/3, 1/3, 1/2) -> GCoM (1/3, 1/3, 0); edge 0-1 is the x axis: h = 1/3
+    assert np.isclose(stability.heuristic(structure, positions, np.array([row]))[0, 0], 1 / 3)
+    assert np.allclose(stability.gcom(structure, positions, np.array([row]))[0, 0], [1 / 3, 1 / 3, 0])
+    hyp = stability.step_table(structure).find(0, 1, 2)
+    assert np.isclose(stability.heuristic(structure, positions, np.array([hyp]))[0, 0],
+                      (1 - 2 / 3) / np.sqrt(2))  # fmt: skip
+
+
+def test_heuristic_sign_turns_negative_outside():
+    structure = prism(0.0, top_shift=0.0)
+    positions = structure.positions.copy()
+    positions[3:, 1] -= 2.0  # lean the top far past the edge 0-1 (y = 0)
+    row = stability.step_table(structure).find(0, 0, 1)
+    assert stability.heuristic(structure, positions[None], np.array([row]))[0, 0] < 0
+
+
+def test_landing_over_an_edge_finds_the_side_face():
+    structure = prism(0.0)
+    row = stability.step_table(structure).find(0, 0, 1)
+    landed = stability.landing(structure, structure.positions[None], np.array([row]))
+    assert landed.face[0, 0] == 2
+    assert np.isclose(landed.angle[0, 0], np.pi / 2)  # the side face is square to the base
+
+
+@pytest.mark.parametrize("neutral", ["six_neutral", "twelve_neutral"])
+def test_every_polygon_of_the_neutral_shape_holds(neutral, request):
+    result = request.getfixturevalue(neutral)
+    structure = request.getfixturevalue(neutral.replace("neutral", "rod"))
+    rows = np.arange(stability.step_table(structure).base.size)
+    assert stability.heuristic(structure, result.positions, rows).min() > 0.04
+
+
+def test_neutral_landing_matches_the_face_topology(six_rod, six_neutral):
+    table = stability.step_table(six_rod)
+    rows = np.arange(table.base.size)
+    landed = stability.landing(six_rod, six_neutral.positions, rows)
+    assert np.array_equal(landed.face[0], table.neighbour)
+
+
+def test_step_types_select_the_right_edges(six_rod, twelve_rod):
+    assert stability.step_choice(six_rod, "CO").rows.size == 24
+    assert stability.step_choice(six_rod, "OC").rows.size == 24
+    assert stability.step_choice(six_rod, "OO").rows.size == 12
+    assert stability.step_choice(twelve_rod, "PD").rows.size == 24
+    assert stability.step_choice(twelve_rod, "DP").rows.size == 24
+
+
+def test_a_step_that_contradicts_its_type_is_rejected(six_rod):
+    closed = next(f for f, face in enumerate(six_rod.faces) if face.kind == "closed")
+    a, b = six_rod.faces[closed].nodes[:2]
+    with pytest.raises(ValueError, match="OC goes from a open face"):
+        stability.step_choice(six_rod, "OC", closed, (a, b))
+
+
+def test_non_planar_quad_rests_on_its_supporting_triangle(twelve_rod, twelve_neutral):
+    positions = twelve_neutral.positions.copy()
+    face = stability.face_index(twelve_rod, [1, 3, 5, 7])
+    positions[0, 5] += 0.02 * np.array([1.0, 0, 0])  # lift node 5 off the plane (outward x is -)
+    table = stability.step_table(twelve_rod)
+    row = table.find(face, 1, 3)
+    frame = stability.support(twelve_rod, positions, np.array([row]))
+    centroid = positions[0].mean(0)
+    for node in (1, 3, 5, 7):  # every node of the quad on the body side of (or on) the plane
+        assert (positions[0, node] - frame.origin[0, 0]) @ frame.down[0, 0] <= 1e-12
+    assert (centroid - frame.origin[0, 0]) @ frame.down[0, 0] < 0
