@@ -18,6 +18,7 @@ COMMANDS = {
     "greedy": "onboard.commands.greedy",
     "mgmc": "tools.cli_mgmc",
     "policy": "onboard.commands.policy",
+    "recompute": "onboard.commands.recompute",
 }
 
 

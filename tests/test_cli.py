@@ -98,3 +98,22 @@ def test_policy_check_and_expand():
     assert "24/24 steps verified" in process.stdout
     data = json.loads(tensegrity("policy", "expand", "twelve-rod", "--json").stdout)
     assert len(data["steps"]) == 48 and all(s["found"] for s in data["steps"])
+
+
+def test_recompute_json_and_cache(tmp_path):
+    library = tmp_path / "cache.yaml"
+    args = ["recompute", "six-rod", "--broken", "0-4", "--base", "0,4,8", "--axis", "4-8", "--library",
+            str(library), "--json"]  # fmt: skip
+    first = json.loads(tensegrity(*args).stdout)
+    for key in ("status", "lengths", "actuated", "heuristic", "evaluations", "seconds", "alternatives"):
+        assert key in first
+    assert first["status"] == "found" and [0, 4] not in first["actuated"] and library.exists()
+    second = json.loads(tensegrity(*args).stdout)
+    assert second["status"] == "cached" and second["lengths"] == first["lengths"]
+
+
+def test_recompute_reports_no_prestress():
+    process = tensegrity("recompute", "six-rod", "--broken", "0-4", "--broken", "0-5", "--step", "CO", "--json",
+                         check=False)  # fmt: skip
+    data = json.loads(process.stdout)
+    assert process.returncode == 1 and data["status"] == "no prestress" and "mechanism" in data["reason"]

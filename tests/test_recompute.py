@@ -1,0 +1,84 @@
+"""Onboard recompute after a cable breaks: never actuates it, verifies, caches, reports no-prestress."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from onboard import stability
+from onboard.recompute import CACHED, FOUND, NO_PRESTRESS, NOT_FEASIBLE, recompute, recompute_directions
+from policies.library import PolicyLibrary, failure_key, load_library
+from policies.verify import verify_policy
+
+
+def test_recomputed_policy_never_actuates_the_broken_cable_and_verifies(six_rod):
+    face = stability.face_index(six_rod, [0, 4, 8])
+    broken = six_rod.cable_index(0, 8)
+    outcome = recompute(six_rod, None, step_type="CO", base=face, edge=(4, 8), broken=[broken])
+    assert outcome.status == FOUND
+    policy = outcome.policy
+    assert broken not in policy.actuated(six_rod)
+    assert policy.lengths[broken] == six_rod.d_neutral[broken]
+    assert policy.broken == frozenset({broken})
+    assert verify_policy(six_rod, policy).ok
+
+
+def test_jammed_actuator_keeps_its_length(twelve_rod):
+    jammed = {twelve_rod.cable_index(0, 2): 0.1}
+    outcome = recompute(twelve_rod, None, step_type="PD", jammed=jammed, budget=5.0)
+    assert outcome.status == FOUND
+    assert outcome.policy.lengths[twelve_rod.cable_index(0, 2)] == 0.1
+    assert twelve_rod.cable_index(0, 2) not in outcome.policy.actuated(twelve_rod)
+
+
+def test_the_cache_is_used_on_the_second_request(tmp_path, six_rod):
+    library = PolicyLibrary(six_rod)
+    face = stability.face_index(six_rod, [0, 4, 8])
+    broken = [six_rod.cable_index(0, 4)]
+    first = recompute(six_rod, library, base=face, edge=(0, 4), broken=broken)
+    second = recompute(six_rod, library, base=face, edge=(0, 4), broken=broken)
+    assert first.status == FOUND and second.status == CACHED
+    assert second.evaluations == 1 and second.policy.lengths == first.policy.lengths
+    path = tmp_path / "cache.yaml"
+    library.save(path)
+    reloaded = load_library(path, six_rod)
+    assert reloaded.find("CO", face, (0, 4), failure_key(broken)) is not None
+
+
+def test_cache_serves_a_symmetric_failure(six_rod):
+    from policies.symmetry import face_image, symmetry_group
+
+    library = PolicyLibrary(six_rod)
+    face = stability.face_index(six_rod, [0, 4, 8])
+    broken = six_rod.cable_index(0, 4)
+    recompute(six_rod, library, base=face, edge=(0, 4), broken=[broken])
+    g = symmetry_group(six_rod)[7]
+    other = recompute(six_rod, library, base=face_image(six_rod, g, face), edge=g.map_nodes((0, 4)),
+                      broken=[g.cables[broken]])  # fmt: skip
+    assert other.status == CACHED and verify_policy(six_rod, other.policy).ok
+
+
+def test_a_failure_that_removes_all_prestress_is_reported(six_rod):
+    outcome = recompute(six_rod, None, step_type="CO", broken=[0, 1])
+    assert outcome.status == NO_PRESTRESS and outcome.policy is None
+    assert "mechanism" in outcome.reason
+
+
+def test_the_budget_is_respected_in_evaluations(six_rod):
+    face = stability.face_index(six_rod, [0, 4, 8])
+    outcome = recompute(six_rod, None, step_type="CO", base=face, edge=(0, 8), broken=[six_rod.cable_index(0, 4)],
+                        max_evaluations=5, alternatives=True)  # fmt: skip
+    assert outcome.status == NOT_FEASIBLE and outcome.policy is not None
+    assert outcome.policy.heuristic > 0
+    # the step itself used at most 5; each alternative at most its share (5 // alternatives)
+    assert outcome.evaluations <= 5 + 5 * 4
+    assert all(a["heuristic"] <= 0 for a in outcome.alternatives)
+
+
+def test_idle_time_directions_are_all_cached(six_rod):
+    library = PolicyLibrary(six_rod)
+    face = stability.face_index(six_rod, [0, 4, 8])
+    results = recompute_directions(six_rod, library, face, broken=[5])
+    assert len(results) == 3
+    found = [r for r in results if r.status == FOUND]
+    assert len(library.policies) == len(found) and found
+    assert all(np.isfinite(r.policy.heuristic) for r in results)
