@@ -150,19 +150,31 @@ def centre_of_mass(structure: Structure, positions: np.ndarray) -> np.ndarray:
     return np.einsum("n,bnk->bk", weights, positions)
 
 
-def heuristic(structure: Structure, positions: np.ndarray, rows: np.ndarray) -> np.ndarray:
+def gcom(
+    structure: Structure, positions: np.ndarray, rows: np.ndarray, gravity: np.ndarray | None = None
+) -> np.ndarray:
+    """(B, S, 3) m: the centre of mass projected onto each step's ground plane.
+
+    Along the plane's normal on flat ground; along `gravity` ((B, 3) unit vectors in the shape's
+    frame) on an incline.
+    """
+    return _projected(support(structure, positions, rows), centre_of_mass(structure, positions), gravity)
+
+
+def _projected(frame: Support, com: np.ndarray, gravity: np.ndarray | None) -> np.ndarray:
+    com = com[:, None, :]
+    along = frame.down if gravity is None else np.broadcast_to(gravity[:, None, :], frame.down.shape)
+    height = np.einsum("bsk,bsk->bs", com - frame.origin, frame.down) / np.einsum("bsk,bsk->bs", along, frame.down)
+    return com - height[..., None] * along
+
+
+def heuristic(
+    structure: Structure, positions: np.ndarray, rows: np.ndarray, gravity: np.ndarray | None = None
+) -> np.ndarray:
     """(B, S) m: h for steps `rows`: signed GCoM distance to each rotation edge, positive inside."""
     frame = support(structure, positions, rows)
-    com = centre_of_mass(structure, positions)[:, None, :]
-    return np.einsum("bsk,bsk->bs", com - frame.origin, frame.inward)
-
-
-def gcom(structure: Structure, positions: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """(B, S, 3) m: the centre of mass projected onto each step's ground plane."""
-    frame = support(structure, positions, rows)
-    com = centre_of_mass(structure, positions)[:, None, :]
-    height = np.einsum("bsk,bsk->bs", com - frame.origin, frame.down)
-    return com - height[..., None] * frame.down
+    point = _projected(frame, centre_of_mass(structure, positions), gravity)
+    return np.einsum("bsk,bsk->bs", point - frame.origin, frame.inward)
 
 
 @dataclass
