@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from onboard import stability
+from onboard import pose, stability
 from onboard.relax import RelaxSettings, relax
 from onboard.structure import Structure
 
@@ -66,24 +66,6 @@ class Tip:
     rate: float = 0.0
     start_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
     start_translation: np.ndarray = field(default_factory=lambda: np.zeros(3))
-
-
-def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    axis = axis / np.linalg.norm(axis)
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
-
-
-def _align(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The smallest rotation taking unit vector a onto unit vector b."""
-    axis = np.cross(a, b)
-    sine, cosine = np.linalg.norm(axis), float(a @ b)
-    if sine < 1e-12:
-        if cosine > 0:
-            return np.eye(3)
-        other = np.array([1.0, 0, 0]) if abs(a[0]) < 0.9 else np.array([0, 1.0, 0])
-        return _rotation(np.cross(a, other), np.pi)
-    return _rotation(axis, float(np.arctan2(sine, cosine)))
 
 
 class SimulatedRobot:
@@ -145,22 +127,11 @@ class SimulatedRobot:
     def translation_ground_point(self) -> np.ndarray:
         return self.world_positions()[list(self.structure.faces[self.base].nodes)].mean(axis=0)
 
-    def _seat(self, keep_xy: np.ndarray | None = None) -> None:
+    def _seat(self, keep: np.ndarray | None = None) -> None:
         """Pose the shape so that the base polygon rests on the ground (no sliding of its centroid)."""
-        face = self.structure.faces[self.base]
-        rows = self._base_rows[self.base]
-        frame = stability.support(self.structure, self.shape[None], rows[:1])
-        down_world = self.rotation @ frame.down[0, 0]
-        self.rotation = _align(down_world, -self.ground_normal) @ self.rotation
-        before = keep_xy if keep_xy is not None else self.translation_ground_point()
-        world = self.shape @ self.rotation.T
-        contact = world[list(face.nodes)]
-        normal = self.ground_normal
-        lift = -(contact @ normal).max()  # the supporting plane through the lowest base nodes
-        self.translation = lift * normal
-        centre = (self.shape[list(face.nodes)] @ self.rotation.T + self.translation).mean(axis=0)
-        shift = before - centre
-        self.translation = self.translation + shift - (shift @ normal) * normal
+        keep = self.translation_ground_point() if keep is None else keep
+        self.rotation, self.translation = pose.seat(self.structure, self.shape, self.base, self.rotation, keep,
+                                                    self.ground_normal)  # fmt: skip
 
     # actuators -------------------------------------------------------------------------------
     def set_targets(self, targets: dict[int, float]) -> None:
@@ -236,14 +207,9 @@ class SimulatedRobot:
             return
         row = int(rows[k])
         landed = stability.landing(self.structure, self.shape[None], np.array([row]))
-        table = stability.step_table(self.structure)
-        a, b = self.world_positions()[[table.a[row], table.b[row]]]
-        axis = (b - a) / np.linalg.norm(b - a)
-        node_world = self.world_positions()[landed.node[0, 0]]
         angle = float(landed.angle[0, 0])
-        test = (_rotation(axis, angle) @ (node_world - a)) @ self.ground_normal
-        if abs(test) > 1e-6 * float(self.structure.rod_lengths.max()):
-            axis = -axis
+        a, axis = pose.tip_axis(self.structure, self.world_positions(), row, int(landed.node[0, 0]), angle,
+                                self.ground_normal)  # fmt: skip
         com = stability.centre_of_mass(self.structure, self.world_positions()[None])[0]
         offset = com - a
         radial = offset - (offset @ axis) * axis
@@ -260,7 +226,7 @@ class SimulatedRobot:
         accel = GRAVITY * tip.lever * np.sin(tip.alpha0 + tip.angle) / (tip.lever**2 + tip.gyration_sq)
         tip.rate += accel * dt
         tip.angle = min(tip.angle + tip.rate * dt, tip.landing_angle)
-        turn = _rotation(tip.axis_world, tip.angle)
+        turn = pose.rotation(tip.axis_world, tip.angle)
         self.rotation = turn @ tip.start_rotation
         self.translation = turn @ (tip.start_translation - tip.pivot_world) + tip.pivot_world
         self.angular_velocity = tip.rate * tip.axis_world
