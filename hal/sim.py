@@ -200,7 +200,9 @@ class SimulatedRobot:
         if self.time - self.last_landing_time < self.config.settle_time:
             return
         rows = self._base_rows[self.base]
-        gravity = self._gravity_body()[None]
+        # flat ground: each edge is judged on its own supporting triangle, as the searches do;
+        # on an incline, along the true gravity of the seated pose
+        gravity = self._gravity_body()[None] if self.config.incline else None
         h = stability.heuristic(self.structure, self.shape[None], rows, gravity)[0]
         k = int(np.argmin(h))
         if h[k] >= 0:

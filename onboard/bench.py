@@ -11,10 +11,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from hal.rig import make_rig
 from hal.sim import SimConfig, SimulatedRobot
 from onboard.controller import Controller, ControllerConfig
 from onboard.runlog import RunLog
+from onboard.stepper import State
 from onboard.scene import Scene
 from policies.library import load_shipped_library
 
@@ -53,7 +56,8 @@ def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
     reported = 0
     try:
         while controller.done is None and robot.time < TIME_PER_STEP * steps:
-            for fault in [f for f in pending if controller.steps_attempted + 1 >= f.at_step]:
+            ready = controller.machine.state is State.REST
+            for fault in [f for f in pending if ready and controller.steps_attempted + 1 >= f.at_step]:
                 pending.remove(fault)
                 _inject(robot, fault)
                 log.write(robot.time, "injected", kind=fault.kind, at_step=fault.at_step,
@@ -71,7 +75,11 @@ def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
             controller.done = "time limit"
     finally:
         summary = controller.summary()
-        summary.update(simulated_seconds=robot.time, hal=hal, robot=structure.name, goal=list(scene.goal))
+        truth = robot.gcom_world()[:2]
+        summary.update(simulated_seconds=robot.time, hal=hal, robot=structure.name, goal=list(scene.goal),
+                       true_position=truth.tolist(),
+                       odometry_error=float(np.linalg.norm(truth - np.array(summary["final_position"]))),
+                       base_agrees=controller.base == robot.base)  # fmt: skip
         log.write(robot.time, "summary", **summary)
         log.close()
         refused = len(rig.refused_commands)

@@ -51,6 +51,8 @@ class ControllerConfig:
     mask_after_landing: float = 0.6  # s the break detector stays masked after a strike
     jam_time: float = 0.6  # s an actuator may lag its command before it counts as jammed
     jam_gap: float = 4e-3  # m
+    deform_speed: float = 0.04  # m/s of the fastest cable: every cable moves on a straight line in
+    # length space and all arrive together, so the shape passes only through blends of the two
     detector: DetectorConfig = field(default_factory=DetectorConfig)
 
 
@@ -83,6 +85,7 @@ class Controller:
         self.breaks = CableBreakDetector(structure.n_cables)
         self.plan: StepPlan | None = None
         self.targets = self._neutral()
+        self._ramp: tuple[float, np.ndarray, np.ndarray] | None = None
         self.predicted = np.zeros(structure.n_cables)
         self._predicted_at = -np.inf
         self._at_targets_since: float | None = None
@@ -290,9 +293,11 @@ class Controller:
             self.steps_attempted += 1
             self._landed_this_step = False
             self._at_targets_since = None
-            self.targets = np.array(self.plan.policy.lengths)
+            final = np.array(self.plan.policy.lengths)
             for cable, value in self.jammed.items():
-                self.targets[cable] = value
+                final[cable] = value
+            self._ramp = (now, self.targets.copy(), final)
+            self.targets = final
             self.log.write(now, "command", step=self.steps_attempted, step_type=self.plan.step_type,
                            base=list(self.structure.faces[self.plan.base].nodes), axis=list(self.plan.axis),
                            method=self.plan.policy.method, heuristic=self.plan.policy.heuristic,
@@ -303,6 +308,8 @@ class Controller:
             self.plan = None
             self.targets = self._neutral()
             self.log.write(now, "command", state="RECOVER", lengths="neutral")
+        elif target is State.STRIKE:
+            self.targets = self._neutral()  # recovery starts at the strike
         elif target is State.ESTOP:
             self.actuators.estop()
         elif target is State.REST:
@@ -335,7 +342,13 @@ class Controller:
     def _command(self, now: float) -> None:
         if self.machine.state in (State.FAULT, State.ESTOP):
             return
-        self.actuators.command({c: float(v) for c, v in enumerate(self.targets) if c not in self.broken})
+        lengths = self.targets
+        if self.machine.state is State.DEFORM and self._ramp is not None:
+            start_time, start, final = self._ramp
+            duration = float(np.abs(final - start).max()) / self.config.deform_speed
+            fraction = 1.0 if duration <= 0 else min(1.0, (now - start_time) / duration)
+            lengths = start + fraction * (final - start)
+        self.actuators.command({c: float(v) for c, v in enumerate(lengths) if c not in self.broken})
 
     def summary(self) -> dict:
         return {

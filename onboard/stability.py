@@ -45,6 +45,7 @@ class StepTable:
     base_kind: tuple[str, ...]
     neighbour_kind: tuple[str, ...]
     landing_face: np.ndarray  # (S, N): face holding the edge and node n (not the base), or -1
+    siblings: np.ndarray  # (S, K): the other rows of the same base, padded with S (a +inf column)
 
     def select(self, base_kind: str, landing_kind: str) -> np.ndarray:
         """Row indices of the steps from a face of `base_kind` over an edge to `landing_kind`."""
@@ -83,12 +84,19 @@ def step_table(structure: Structure) -> StepTable:
                 for n in other.nodes:
                     if n not in (a, b):
                         landing_face[s, n] = g
+    groups = [np.flatnonzero(columns[0] == columns[0][s]) for s in range(len(rows))]
+    width = max(len(g) for g in groups) - 1
+    siblings = np.full((len(rows), max(width, 1)), len(rows), dtype=np.intp)
+    for s, group in enumerate(groups):
+        others = group[group != s]
+        siblings[s, : others.size] = others
     return StepTable(
         base=columns[0], a=columns[1], b=columns[2], third=columns[3], fourth=columns[4],
         neighbour=columns[5],
         base_kind=tuple(faces[f].kind for f in columns[0]),
         neighbour_kind=tuple(faces[g].kind if g >= 0 else "" for g in columns[5]),
         landing_face=landing_face,
+        siblings=siblings,
     )  # fmt: skip
 
 
@@ -248,8 +256,20 @@ def landing_ok(structure: Structure, positions: np.ndarray, choice: StepChoice) 
 
 
 def best_step(structure: Structure, positions: np.ndarray, choice: StepChoice) -> tuple[np.ndarray, np.ndarray]:
-    """(B,) the smallest h over the chosen steps that land on the right kind of face (+inf where
-    none does), and (B,) which step-table row gives it."""
-    h = np.where(landing_ok(structure, positions, choice), heuristic(structure, positions, choice.rows), np.inf)
-    best = h.argmin(axis=1)
-    return h[np.arange(h.shape[0]), best], choice.rows[best]
+    """(B,) the effective heuristic of the best chosen step, and (B,) its step-table row.
+
+    The robot tips over the base's edge with the smallest h, so a step is only taken when its
+    own edge is that one. The effective heuristic is max(h, h − h_other) with h_other the
+    smallest h of the base's other edges: it equals h when the step's edge comes first, it is
+    ≤ 0 exactly when the step is taken, and it still ranks shapes that tip the wrong way. A step
+    that would land on the wrong kind of face scores +inf.
+    """
+    table = step_table(structure)
+    h_all = heuristic(structure, positions, np.arange(table.base.size))
+    h = h_all[:, choice.rows]
+    padded = np.concatenate([h_all, np.full((h_all.shape[0], 1), np.inf)], axis=1)
+    others = padded[:, table.siblings[choice.rows]].min(axis=2)
+    effective = np.maximum(h, h - others)
+    effective = np.where(landing_ok(structure, positions, choice), effective, np.inf)
+    best = effective.argmin(axis=1)
+    return effective[np.arange(h.shape[0]), best], choice.rows[best]

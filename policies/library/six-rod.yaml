@@ -4,8 +4,8 @@ robot: six-rod
 robot_hash: 2164cfe7f7373a48
 policies:
 - step_type: CO
-  base: [1, 7, 10]
-  axis: [7, 10]
+  base: [0, 10, 5]
+  axis: [10, 5]
   landing: [5, 10, 7]
   heuristic: -0.009152802
   energy: 10.653840211
@@ -17,16 +17,16 @@ policies:
     symmetric: false
     tol: 1.0e-06
   evaluations: 91
-  seconds: 0.06519
+  seconds: 0.071797
   status: feasible
   broken: []
   jammed: {}
   actuated:
-    0-4: 0.2
-    0-5: 0.2
     0-10: 0.2
+    1-6: 0.2
+    1-7: 0.2
     1-10: 0.2
-  lengths: [0.2, 0.2, 0.3, 0.2, 0.3, 0.3, 0.3, 0.2, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3,
+  lengths: [0.3, 0.3, 0.3, 0.2, 0.2, 0.2, 0.3, 0.2, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3,
     0.3, 0.3, 0.3, 0.3, 0.3, 0.3]
 - step_type: CO
   base: [2, 9, 4]
@@ -45,7 +45,7 @@ policies:
     h_target: null
     workers: 2
   evaluations: 15000
-  seconds: 2.471415
+  seconds: 2.990582
   status: feasible
   broken: []
   jammed: {}
@@ -84,7 +84,7 @@ policies:
     symmetric: false
     tol: 1.0e-06
   evaluations: 48
-  seconds: 0.018903
+  seconds: 0.020535
   status: feasible
   broken: []
   jammed: {}
@@ -110,7 +110,7 @@ policies:
     h_target: null
     workers: 2
   evaluations: 15000
-  seconds: 2.059287
+  seconds: 2.92497
   status: feasible
   broken: []
   jammed: {}
@@ -139,8 +139,8 @@ policies:
   base: [4, 9, 6]
   axis: [6, 4]
   landing: [4, 6, 8]
-  heuristic: -0.007156253
-  energy: 23.322984704
+  heuristic: -0.009543824
+  energy: 16.082062508
   method: greedy
   settings:
     levels: 2
@@ -148,8 +148,8 @@ policies:
     time_budget: null
     symmetric: false
     tol: 1.0e-06
-  evaluations: 181
-  seconds: 0.076599
+  evaluations: 148
+  seconds: 0.066695
   status: feasible
   broken: []
   jammed: {}
@@ -158,12 +158,10 @@ policies:
     0-8: 0.2
     1-8: 0.2
     2-4: 0.2
-    2-11: 0.2
     3-6: 0.2
-    4-8: 0.2
     4-9: 0.2
     6-9: 0.2
-  lengths: [0.3, 0.2, 0.2, 0.3, 0.3, 0.3, 0.2, 0.3, 0.2, 0.3, 0.3, 0.2, 0.2, 0.3, 0.3, 0.3, 0.2, 0.2,
+  lengths: [0.3, 0.2, 0.2, 0.3, 0.3, 0.3, 0.2, 0.3, 0.2, 0.3, 0.3, 0.3, 0.2, 0.3, 0.3, 0.3, 0.3, 0.2,
     0.3, 0.3, 0.3, 0.2, 0.3, 0.3]
 - step_type: OO
   base: [3, 9, 11]
@@ -182,7 +180,7 @@ policies:
     h_target: null
     workers: 2
   evaluations: 15000
-  seconds: 2.088287
+  seconds: 2.82446
   status: feasible
   broken: []
   jammed: {}
