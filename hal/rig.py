@@ -84,7 +84,8 @@ def make_rig(kind: str, robot: SimulatedRobot) -> Rig:
         imu_master, imu_slave, imu_path = _pty()
         devices = [SerialBoardEmulator(robot, board_master), SerialImuEmulator(robot, imu_master)]
         actuators = SerialActuators(structure.d_min, structure.d_max, url=board_path, clock=clock)
-        rig = Rig(kind, robot, actuators, SerialImu(imu_path), devices, [board_master, board_slave, imu_master, imu_slave])
+        fds = [board_master, board_slave, imu_master, imu_slave]
+        rig = Rig(kind, robot, actuators, SerialImu(imu_path), devices, fds)
     else:
         raise HalError(f"unknown HAL {kind!r}: choose one of {', '.join(KINDS)}")
     rig.actuators.configure()

@@ -17,8 +17,8 @@ from hal.rig import make_rig
 from hal.sim import SimConfig, SimulatedRobot
 from onboard.controller import Controller, ControllerConfig
 from onboard.runlog import RunLog
-from onboard.stepper import State
 from onboard.scene import Scene
+from onboard.stepper import State
 from policies.library import load_shipped_library
 
 CONTROL_PERIOD = 0.02  # s (50 Hz)
@@ -30,6 +30,7 @@ class BenchResult:
     summary: dict
     log: Path
     landed_faces: list[list[int]]
+    polygons: list[list[list[float]]]  # landed polygons on the ground, (k, 2) m each
     path: list[list[float]]
     seconds: float  # wall
     simulated: float  # s
@@ -84,11 +85,12 @@ def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
         log.close()
         refused = len(rig.refused_commands)
         rig.close()
-    return BenchResult(summary, log.path, [landing["face"] for landing in controller.landings], controller.path,
+    return BenchResult(summary, log.path, [landing["face"] for landing in controller.landings],
+                       [landing["polygon_world"] for landing in controller.landings], controller.path,
                        time.perf_counter() - began, robot.time, refused)  # fmt: skip
 
 
-def _inject(robot: SimulatedRobot, fault) -> None:  # noqa: ANN001 - onboard.scene.Fault
+def _inject(robot: SimulatedRobot, fault) -> None:
     if fault.kind == "cable_break":
         robot.break_cable(fault.cable)
     elif fault.kind == "jam":

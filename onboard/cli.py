@@ -19,6 +19,8 @@ COMMANDS = {
     "mgmc": "tools.cli_mgmc",
     "policy": "onboard.commands.policy",
     "recompute": "onboard.commands.recompute",
+    "bench": "onboard.commands.bench",
+    "run": "onboard.commands.run",
 }
 
 

@@ -182,7 +182,8 @@ class Controller:
             if result.converged[0]:
                 self.predicted = result.tensions[0]
             self._predicted_at = now
-        masked = self.machine.state in (State.ROTATE, State.STRIKE) or now - self._last_strike < self.config.mask_after_landing
+        recently_struck = now - self._last_strike < self.config.mask_after_landing
+        masked = self.machine.state in (State.ROTATE, State.STRIKE) or recently_struck
         predicted = np.where(list(self._mask_broken()), 0.0, self.predicted)
         for cable in self.breaks.update(now, tensions, predicted, masked):
             if cable not in self.broken:
@@ -198,16 +199,23 @@ class Controller:
             new_failure = True
             self._record_failure(now, "jam", int(cable), length=float(lengths[cable]))
         if new_failure:
-            self.shape = relax(self.structure, self._neutral(), start=self.shape, broken=sorted(self.broken)).positions[0]
-            self.detector.set_shape(self.shape)
+            self._relax_neutral()
         return new_failure
+
+    def _relax_neutral(self) -> None:
+        """The model shape at the neutral under the known failures; the detector's face normals."""
+        result = relax(self.structure, self._neutral(), start=self.shape, broken=sorted(self.broken))
+        self.shape = result.positions[0]
+        self.detector.set_shape(self.shape)
+
+    def _name(self, cable: int) -> str:
+        return f"{self.structure.cables[cable][0]}-{self.structure.cables[cable][1]}"
 
     def _mask_broken(self) -> list[bool]:
         return [c in self.broken for c in range(self.structure.n_cables)]
 
     def _record_failure(self, now: float, kind: str, cable: int, **detail: float) -> None:
-        i, j = self.structure.cables[cable]
-        entry = {"kind": kind, "cable": f"{i}-{j}", "time": now, **detail}
+        entry = {"kind": kind, "cable": self._name(cable), "time": now, **detail}
         self.failures.append(entry)
         self.log.write(now, "fault", name=kind.upper(), **entry)
 
@@ -237,6 +245,7 @@ class Controller:
         entry = {"face": list(self.structure.faces[face].nodes), "kind": self.structure.faces[face].kind,
                  "expected": list(self.structure.faces[expected].nodes) if expected >= 0 else None,
                  "as_expected": face == expected, "chained": chained, "gcom": self.gcom()[:2].tolist()}  # fmt: skip
+        entry["polygon_world"] = self.world()[list(self.structure.faces[face].nodes)][:, :2].tolist()
         self.landings.append(entry)
         self.path.append(entry["gcom"])
         self.log.write(now, "landing", step=self.steps_attempted, **entry)
@@ -313,8 +322,7 @@ class Controller:
         elif target is State.ESTOP:
             self.actuators.estop()
         elif target is State.REST:
-            self.shape = relax(self.structure, self._neutral(), start=self.shape, broken=sorted(self.broken)).positions[0]
-            self.detector.set_shape(self.shape)
+            self._relax_neutral()
 
     def _deform_watch(self, now: float, at_targets: bool) -> None:
         if self.machine.state is not State.DEFORM:
@@ -362,6 +370,6 @@ class Controller:
             "distance_travelled": float(np.sum(np.linalg.norm(np.diff(np.array(self.path), axis=0), axis=1)))
             if len(self.path) > 1 else 0.0,
             "outcome": self.done or self.machine.state.value,
-            "broken": [f"{self.structure.cables[c][0]}-{self.structure.cables[c][1]}" for c in sorted(self.broken)],
-            "jammed": {f"{self.structure.cables[c][0]}-{self.structure.cables[c][1]}": v for c, v in self.jammed.items()},
+            "broken": [self._name(c) for c in sorted(self.broken)],
+            "jammed": {self._name(c): v for c, v in self.jammed.items()},
         }

@@ -141,7 +141,9 @@ class TipStrikeDetector:
                     landed = face
                     self.armed_landing = False
                     self.tipping = False
-        at_rest = self.rest_since is not None and self.last_time is not None and self.last_time - self.rest_since >= c.rest_time
+        at_rest = self.rest_since is not None and self.last_time is not None and (
+            self.last_time - self.rest_since >= c.rest_time
+        )
         stale = self.last_time is None or now - self.last_time > c.stale_after
         return DetectorOutput(self._tilt(), rate, self.tipping, strike, at_rest, landed, stale)
 

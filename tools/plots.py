@@ -75,3 +75,28 @@ def plot_shape(structure: Structure, positions: np.ndarray, base: int, folder: s
     figure.savefig(path, dpi=110)
     plt.close(figure)
     return path
+
+
+def plot_path(structure: Structure, path: list[list[float]], faces_world: list[np.ndarray], goal: tuple[float, float],
+              file: str | Path, title: str) -> Path:  # fmt: skip
+    """GCoM positions and the landed polygons on the ground (as the paper's Fig. 7)."""
+    plt = _pyplot()
+    figure, axes = plt.subplots(figsize=(7, 5))
+    for polygon in faces_world:
+        closed = np.vstack([polygon, polygon[:1]])
+        axes.fill(closed[:, 0], closed[:, 1], alpha=0.15, color="tab:green")
+        axes.plot(closed[:, 0], closed[:, 1], color="tab:green", lw=0.8)
+    points = np.array(path)
+    axes.plot(points[:, 0], points[:, 1], "o-", color="tab:blue", ms=4, label="GCoM")
+    axes.plot(*goal, "r*", ms=14, label="goal")
+    axes.set_aspect("equal")
+    axes.set_xlabel("x (m)")
+    axes.set_ylabel("y (m)")
+    axes.set_title(title)
+    axes.legend()
+    path_out = Path(file)
+    path_out.parent.mkdir(parents=True, exist_ok=True)
+    figure.tight_layout()
+    figure.savefig(path_out, dpi=110)
+    plt.close(figure)
+    return path_out
