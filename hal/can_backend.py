@@ -151,9 +151,10 @@ class CanActuators(Actuators):
             if command == proto.HEARTBEAT:
                 beat = proto.decode_heartbeat(bytes(message.data))
                 self._count(board, command, beat.counter)
+                rising = beat.errors & ~(board.heartbeat.errors if board.heartbeat else 0)
                 board.heartbeat, board.heartbeat_time = beat, now
-                for name in beat.error_names():
-                    if name in MOTION_BLOCKING or name == "WATCHDOG":
+                for name, bit in proto.ERRORS.items():
+                    if rising & bit and name in MOTION_BLOCKING:
                         self.faults.raise_fault(name, f"reported by board {node}")
                 return
             feedback = proto.decode_feedback(command, bytes(message.data))

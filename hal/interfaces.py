@@ -145,6 +145,8 @@ class Actuators(abc.ABC):
     def clear_fault(self, name: str) -> bool:
         """Clear one latched fault (the device side too); True if it was set."""
         cleared = self.faults.clear(name)
+        if name == "ESTOP":  # commands stop during an e-stop, so the device watchdog trips with it
+            self.faults.clear("WATCHDOG")
         if cleared:
             self._send_clear(name)
             if not self.faults.blocks_motion:

@@ -126,9 +126,10 @@ class SerialActuators(Actuators):
                 self._lengths, self._time = np.array(message.body["lengths"]), now
                 self._currents = np.array(message.body["currents"])
             elif message.kind == sp.HEARTBEAT:
+                rising = message.body["errors"] & ~(self._heartbeat["errors"] if self._heartbeat else 0)
                 self._heartbeat, self._heartbeat_time = message.body, now
                 for name, bit in ERRORS.items():
-                    if message.body["errors"] & bit and (name in MOTION_BLOCKING or name == "WATCHDOG"):
+                    if rising & bit and name in MOTION_BLOCKING:
                         self.faults.raise_fault(name, "reported by the spool board")
         if self._heartbeat_time > -np.inf and now - self._heartbeat_time > 3 * HEARTBEAT_PERIOD:
             self.faults.raise_fault("HEARTBEAT_LOST", f"spool board silent for {now - self._heartbeat_time:.2f} s")
