@@ -9,7 +9,8 @@ with gain `gain` s⁻¹ — a complementary filter. From it and the current shap
 * strike: |a| above `strike_accel` (rising edge), then a `strike_refractory` dead time;
 * landed: at rest for `landed_rest` with gravity within `landed_angle` of some face's normal,
   which is then the new base polygon;
-* at rest: | |a| − g | < `rest_accel` and |ω| < `rest_gyro` for `rest_time`.
+* at rest: | |a| − g | < `rest_accel` and |ω| < `rest_gyro` for `rest_time`, both low-passed
+  with time constant `rest_filter` so that sensor noise does not restart the timer.
 
 Thresholds live in `DetectorConfig` (defaults from hal-notes, for both robots; a robot file or
 run config may override them). Times in s, angles in rad, accelerations in m/s².
@@ -44,6 +45,7 @@ class DetectorConfig:
     strike_refractory: float = 0.25
     landed_angle: float = math.radians(12)
     landed_rest: float = 0.4
+    rest_filter: float = 0.05  # s
     stale_after: float = 0.05  # s without a sample: the IMU is stale
 
     @classmethod
@@ -89,6 +91,8 @@ class TipStrikeDetector:
         self.was_tipping = False
         self.armed_landing = False
         self.tipping = False
+        self.accel_error = 0.0  # low-passed | |a| - g |, m/s²
+        self.rate_filtered = 0.0  # low-passed |ω|, rad/s
 
     def set_shape(self, shape: np.ndarray) -> None:
         """Face normals (body frame) of the shape the robot has now (N, 3)."""
@@ -133,7 +137,10 @@ class TipStrikeDetector:
                 self.last_strike = sample.time
                 strike = True
                 self.armed_landing = True
-            resting = abs(magnitude - GRAVITY) < c.rest_accel and rate < c.rest_gyro
+            blend = dt / (c.rest_filter + dt) if dt > 0 else 1.0
+            self.accel_error += blend * (abs(magnitude - GRAVITY) - self.accel_error)
+            self.rate_filtered += blend * (rate - self.rate_filtered)
+            resting = self.accel_error < c.rest_accel and self.rate_filtered < c.rest_gyro
             self.rest_since = (self.rest_since if self.rest_since is not None else sample.time) if resting else None
             if self.armed_landing and self.rest_since is not None and sample.time - self.rest_since >= c.landed_rest:
                 face = int(np.argmax(self.normals @ self.down))

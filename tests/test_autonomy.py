@@ -1,0 +1,193 @@
+"""State machine, IMU detection, break detection, controller and bench runs."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hal.interfaces import ImuSample
+from hal.sim import SimConfig, SimulatedRobot
+from onboard import stability
+from onboard.bench import run_bench
+from onboard.break_detector import CableBreakDetector
+from onboard.imu_detect import TipStrikeDetector
+from onboard.runlog import read_log
+from onboard.scene import load_scene
+from onboard.stepper import TIMEOUTS, Inputs, State, StepMachine
+from policies.library import load_shipped_library
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.parametrize(
+    "start, inputs, end",
+    [
+        (State.REST, Inputs(step_requested=True), State.DEFORM),
+        (State.REST, Inputs(tipping=True), State.ROTATE),
+        (State.DEFORM, Inputs(tipping=True), State.ROTATE),
+        (State.DEFORM, Inputs(strike=True), State.STRIKE),
+        (State.ROTATE, Inputs(strike=True), State.STRIKE),
+        (State.ROTATE, Inputs(landed=True), State.RECOVER),
+        (State.STRIKE, Inputs(landed=True), State.RECOVER),
+        (State.RECOVER, Inputs(tipping=True), State.ROTATE),
+        (State.RECOVER, Inputs(at_targets=True, at_rest=True), State.REST),
+        (State.RECOVER, Inputs(at_targets=True), State.RECOVER),
+        (State.FAULT, Inputs(fault_cleared=True), State.RECOVER),
+        (State.ESTOP, Inputs(estop_cleared=True), State.FAULT),
+        (State.DEFORM, Inputs(cable_failure=True), State.RECOVER),
+        (State.ROTATE, Inputs(cable_failure=True), State.ROTATE),  # deferred while tipping
+        (State.DEFORM, Inputs(fault="WATCHDOG"), State.FAULT),
+        (State.DEFORM, Inputs(estop=True, fault="WATCHDOG", cable_failure=True), State.ESTOP),  # order
+        (State.REST, Inputs(fault="BUS_OFF", cable_failure=True), State.FAULT),
+        (State.ESTOP, Inputs(fault="BUS_OFF", estop=True), State.ESTOP),
+    ],
+)
+def test_transitions(start, inputs, end):
+    machine = StepMachine(state=start, entered=0.0)
+    machine.tick(inputs, 0.1)
+    assert machine.state is end
+
+
+@pytest.mark.parametrize("state, target", [(State.DEFORM, State.RECOVER), (State.ROTATE, State.RECOVER),
+                                           (State.STRIKE, State.RECOVER), (State.RECOVER, State.FAULT)])  # fmt: skip
+def test_timeouts(state, target):
+    machine = StepMachine(state=state, entered=0.0)
+    assert machine.tick(Inputs(), TIMEOUTS[state] - 0.01) == []
+    (_, to, reason), = machine.tick(Inputs(), TIMEOUTS[state] + 0.01)
+    assert to is target and reason.startswith("timeout")
+
+
+def simulate_step(structure, noise_scale=1.0, seed=0):
+    robot = SimulatedRobot(structure, config=SimConfig(accel_noise=0.05 * noise_scale, gyro_noise=0.005 * noise_scale,
+                                                        seed=seed))  # fmt: skip
+    library = load_shipped_library(structure)
+    table = stability.step_table(structure)
+    kind = structure.step_types[0]
+    row = next(r for r in table.select(kind.base, kind.landing) if table.base[r] == robot.base)
+    policy = library.find(kind.name, robot.base, (int(table.a[row]), int(table.b[row])))
+    detector = TipStrikeDetector(structure, robot.base)
+    detector.set_shape(robot.shape)
+    detector.align_to_base()
+    events = {"tip": None, "strike": None, "landed": None}
+    robot.set_targets(dict(enumerate(policy.lengths)))
+    start_base = robot.base
+    for _ in range(600):
+        robot.advance(0.02)
+        out = detector.update([ImuSample(t, a, g) for t, a, g in robot.take_imu()], robot.time)
+        if out.tipping and events["tip"] is None:
+            events["tip"] = robot.time
+        if out.strike and events["strike"] is None:
+            events["strike"] = robot.time
+        if out.landed_face is not None:
+            events["landed"] = (robot.time, out.landed_face)
+            break
+    return robot, events, start_base
+
+
+@pytest.mark.parametrize("noise", [1.0, 4.0])
+def test_detector_sees_tip_strike_and_the_new_face(six_rod, noise):
+    robot, events, start = simulate_step(six_rod, noise)
+    assert robot.landings >= 1 and robot.base != start
+    first_landing = robot.history[0]["time"]
+    assert events["tip"] is not None and events["tip"] < first_landing
+    assert events["strike"] is not None and abs(events["strike"] - first_landing) < 0.05
+    assert events["landed"][1] == robot.history[0]["base"]
+
+
+def test_detector_does_not_fire_at_rest(twelve_rod):
+    robot = SimulatedRobot(twelve_rod, config=SimConfig(accel_noise=0.2, gyro_noise=0.02))
+    detector = TipStrikeDetector(twelve_rod, robot.base)
+    detector.set_shape(robot.shape)
+    detector.align_to_base()
+    for _ in range(250):
+        robot.advance(0.02)
+        out = detector.update([ImuSample(t, a, g) for t, a, g in robot.take_imu()], robot.time)
+        assert not out.tipping and not out.strike and out.landed_face is None
+    assert out.at_rest and out.tilt < math.radians(3)
+
+
+def test_break_detector_debounces_masks_and_latches():
+    detector = CableBreakDetector(3)
+    predicted = np.array([10.0, 10.0, 0.5])  # cable 2 predicted slack: never flagged
+    measured = np.array([10.0, 0.1, 0.0])
+    assert detector.update(0.0, measured, predicted) == []
+    assert detector.update(0.1, measured, predicted) == []
+    assert detector.update(0.15, measured, predicted, masked=True) == []  # the strike resets it
+    assert detector.update(0.2, measured, predicted) == []
+    assert detector.update(0.45, measured, predicted) == [1]
+    assert detector.update(0.6, measured, predicted) == [] and detector.flagged == [1]
+
+
+@pytest.mark.parametrize("hal", ["sim", "can-virtual", "serial-pty"])
+def test_bench_run_rolls_toward_the_goal_on_every_hal(tmp_path, hal):
+    result = run_bench(load_scene(), hal, 4, tmp_path)
+    summary = result.summary
+    assert summary["steps_completed"] == 4 and summary["landings"] >= 4 and result.refused == 0
+    assert summary["final_position"][0] > 0.5 and summary["base_agrees"]
+    events = read_log(result.log)
+    transitions = [e for e in events if e["event"] == "transition"]
+    assert {"from", "to"} <= set(transitions[0]) and events[-1]["event"] == "summary"
+    assert [e["to"] for e in transitions[:3]] == ["DEFORM", "ROTATE", "STRIKE"]
+
+
+def test_cable_break_mid_run_is_detected_recomputed_and_rolling_resumes(tmp_path):
+    result = run_bench(load_scene(ROOT / "onboard/scenes/six-rod-cable-break.yaml"), "sim", 6, tmp_path)
+    summary = result.summary
+    breaks = [f for f in summary["failures"] if f["kind"] == "cable_break"]
+    assert [f["cable"] for f in breaks] == ["0-4"] and summary["recomputes"] >= 1
+    events = read_log(result.log)
+    injected = next(e["t"] for e in events if e["event"] == "injected")
+    assert any(e["event"] == "landing" and e["t"] > injected for e in events)
+    assert summary["steps_completed"] >= 4 and summary["broken"] == ["0-4"]
+
+
+def test_estop_stops_every_actuator_within_one_cycle(tmp_path, six_rod):
+    from hal.rig import make_rig
+    from onboard.controller import Controller
+    from onboard.runlog import RunLog
+
+    robot = SimulatedRobot(six_rod)
+    rig = make_rig("can-virtual", robot)
+    controller = Controller(six_rod, load_shipped_library(six_rod), rig.actuators, rig.imu,
+                            RunLog(tmp_path / "log.jsonl"), robot.base)  # fmt: skip
+    try:
+        for _ in range(40):  # deforming
+            rig.advance(0.02)
+            controller.tick(robot.time)
+        assert controller.machine.state is State.DEFORM
+        rig.actuators.estop()
+        controller.tick(robot.time)
+        rig.advance(0.02)  # one cycle: the e-stop frame reaches the boards
+        frozen = robot.lengths.copy()
+        for _ in range(25):
+            rig.advance(0.02)
+            controller.tick(robot.time)
+        assert controller.machine.state is State.ESTOP
+        assert np.array_equal(robot.lengths, frozen)
+    finally:
+        rig.close()
+
+
+def test_bench_cli_json(tmp_path):
+    process = subprocess.run([sys.executable, "-m", "onboard.cli", "bench", "--steps", "2", "--json", "--out",
+                              str(tmp_path)], cwd=ROOT, capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert process.returncode == 0, process.stderr
+    data = json.loads(process.stdout)
+    for key in ("steps_attempted", "steps_completed", "landings", "failures_detected", "recomputes",
+                "final_position", "distance_travelled", "log"):  # fmt: skip
+        assert key in data
+    assert Path(data["log"]).exists() and Path(data["path_png"]).stat().st_size > 1000
+
+
+def test_bad_scene_is_a_clear_error(tmp_path):
+    scene = tmp_path / "bad.yaml"
+    scene.write_text("robot: six-rod\nfaults: [{kind: meteor, at_step: 1}]\n")
+    process = subprocess.run([sys.executable, "-m", "onboard.cli", "bench", "--scene", str(scene)], cwd=ROOT,
+                             capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert process.returncode == 2 and "faults[0].kind must be one of" in process.stderr
