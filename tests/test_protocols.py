@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import pytest
@@ -40,12 +41,11 @@ def test_heartbeat_and_clear_round_trip():
 @given(st.integers(0, 31), st.binary(max_size=8))
 def test_can_decoders_never_crash_on_garbage(command, data):
     decoders = [cp.decode_setpoint, cp.decode_heartbeat, cp.decode_clear, cp.decode_estop,
-                lambda d: cp.decode_feedback(cp.FEEDBACK_LENGTH, d), lambda d: cp.decode_feedback(cp.FEEDBACK_CURRENT, d)]
+                lambda d: cp.decode_feedback(cp.FEEDBACK_LENGTH, d),
+                lambda d: cp.decode_feedback(cp.FEEDBACK_CURRENT, d)]  # fmt: skip
     for decode in decoders:
-        try:
+        with contextlib.suppress(cp.FrameError):
             decode(data)
-        except cp.FrameError:
-            pass
 
 
 def test_out_of_range_length_is_refused_by_the_codec():
@@ -87,10 +87,8 @@ def test_decoder_resynchronises_after_garbage_and_counts_errors():
 def test_serial_decoder_never_crashes(data):
     decoder = sp.FrameDecoder()
     for payload in decoder.feed(data):
-        try:
+        with contextlib.suppress(sp.MessageError):
             sp.decode_message(payload)
-        except sp.MessageError:
-            pass
     assert decoder.frames + decoder.errors >= 0
 
 

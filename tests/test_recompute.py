@@ -13,7 +13,7 @@ from policies.verify import verify_policy
 def test_recomputed_policy_never_actuates_the_broken_cable_and_verifies(six_rod):
     face = stability.face_index(six_rod, [0, 4, 8])
     broken = six_rod.cable_index(0, 8)
-    outcome = recompute(six_rod, None, step_type="CO", base=face, edge=(4, 8), broken=[broken])
+    outcome = recompute(six_rod, None, step_type="CO", base=face, edge=(0, 4), broken=[broken])
     assert outcome.status == FOUND
     policy = outcome.policy
     assert broken not in policy.actuated(six_rod)
