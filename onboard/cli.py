@@ -21,6 +21,7 @@ COMMANDS = {
     "recompute": "onboard.commands.recompute",
     "bench": "onboard.commands.bench",
     "run": "onboard.commands.run",
+    "benchmark": "tools.benchmark",
 }
 
 

@@ -1,0 +1,285 @@
+"""`tensegrity benchmark [--json] [--repeat N]`: the speed figures every issue names, measured here.
+
+Each figure is the median of `repeat` runs (after one warm-up), printed with the machine. Beside the
+relaxation figures stands the same work by `tools.reference_relax` (plain per-element loops), so
+the ratios compare across machines. Subprocess figures (import time, resident memory of the
+default bench run) are measured in fresh processes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+HELP = "print the benchmark figures (median of several runs) with their references and targets"
+ROOT = Path(__file__).resolve().parent.parent
+
+TARGETS = {  # figure: (limit, unit, which issue asks)
+    "relax_single_ms": (2.0, "ms", "#2"),
+    "relax_batch_ms_per_shape": (0.3, "ms", "#2"),
+    "twelve_relax_single_ms": (6.0, "ms", "#2 (3x six-rod)"),
+    "twelve_relax_batch_ms_per_shape": (0.9, "ms", "#2 (3x six-rod)"),
+    "import_s": (0.3, "s", "#2"),
+    "greedy_co_ms": (50.0, "ms", "#3"),
+    "greedy_pd_ms": (200.0, "ms", "#3"),
+    "greedy_dp_ms": (200.0, "ms", "#3"),
+    "mgmc_co_s": (10.0, "s", "#3 (2 workers)"),
+    "recompute_ms": (100.0, "ms", "#4"),
+    "twelve_recompute_ms": (400.0, "ms", "#4"),
+    "decoder_frames_per_s": (20_000.0, "frames/s (min)", "#5"),
+    "hal_cycle_ms": (2.0, "ms", "#5"),
+    "can_missed_cycles_50hz": (0.0, "cycles", "#5"),
+    "tick_ms": (1.0, "ms", "#6"),
+    "bench_wall_s": (10.0, "s", "#6"),
+    "rss_mb": (60.0, "MB", "#7"),
+    "reference_over_single": (3.0, "x (min)", "#7"),
+    "reference_over_batch": (20.0, "x (min)", "#7"),
+    "atlas_lookup_ms": (1.0, "ms", "#8"),
+}
+MINIMUMS = {"decoder_frames_per_s", "reference_over_single", "reference_over_batch"}
+
+
+def median_time(work: Callable[[], object], repeat: int) -> float:
+    work()
+    times = []
+    for _ in range(repeat):
+        began = time.perf_counter()
+        work()
+        times.append(time.perf_counter() - began)
+    return statistics.median(times)
+
+
+def _deformed(structure, count: int, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    lengths = np.tile(structure.d_neutral, (count, 1))
+    for row in lengths:
+        chosen = rng.choice(structure.n_cables, 4, replace=False)
+        row[chosen] = structure.d_min[chosen] if structure.d_neutral[0] == structure.d_max[0] else \
+            rng.choice([structure.d_min[0], structure.d_max[0]], 4)  # fmt: skip
+    return lengths
+
+
+def relaxation_figures(repeat: int) -> dict:
+    from onboard.relax import relax
+    from onboard.robot_files import load_robot
+    from tools.reference_relax import reference_relax
+
+    figures = {}
+    for prefix, name in (("", "six-rod"), ("twelve_", "twelve-rod")):
+        structure = load_robot(name)
+        neutral = relax(structure).positions[0]
+        batch = _deformed(structure, 24)
+        single = batch[0]
+        figures[f"{prefix}relax_single_ms"] = 1e3 * median_time(
+            lambda s=structure, d=single, x=neutral: relax(s, d, start=x), repeat)  # fmt: skip
+        figures[f"{prefix}relax_batch_ms_per_shape"] = 1e3 / 24 * median_time(
+            lambda s=structure, d=batch, x=neutral: relax(s, d, start=x), repeat)  # fmt: skip
+        result = relax(structure, batch, start=neutral)
+        figures[f"{prefix}relax_iterations_mean"] = float(result.iterations.mean())
+        plain_d, plain_x = single.tolist(), neutral.tolist()
+        reference = median_time(lambda s=structure, d=plain_d, x=plain_x: reference_relax(s, d, x),
+                                max(1, repeat // 3))  # fmt: skip
+        figures[f"{prefix}reference_single_ms"] = 1e3 * reference
+    figures["reference_over_single"] = figures["reference_single_ms"] / figures["relax_single_ms"]
+    figures["reference_over_batch"] = figures["reference_single_ms"] / figures["relax_batch_ms_per_shape"]
+    return figures
+
+
+def search_figures(repeat: int) -> dict:
+    from concurrent.futures import ProcessPoolExecutor
+
+    from onboard import stability
+    from onboard.greedy import GreedySettings, greedy_search
+    from onboard.recompute import recompute
+    from onboard.robot_files import load_robot
+    from tools.mgmc import MgmcSettings, mgmc
+
+    six, twelve = load_robot("six-rod"), load_robot("twelve-rod")
+    figures = {
+        "greedy_co_ms": 1e3 * median_time(lambda: greedy_search(six, stability.step_choice(six, "CO")), repeat),
+        "greedy_pd_ms": 1e3 * median_time(lambda: greedy_search(twelve, stability.step_choice(twelve, "PD"),
+                                                                GreedySettings(symmetric=True), mirror=twelve.mirror),
+                                          repeat),
+        "greedy_dp_ms": 1e3 * median_time(lambda: greedy_search(twelve, stability.step_choice(twelve, "DP"),
+                                                                GreedySettings(symmetric=True), mirror=twelve.mirror),
+                                          repeat),
+    }  # fmt: skip
+    face = stability.face_index(six, [0, 4, 8])
+    figures["recompute_ms"] = 1e3 * median_time(
+        lambda: recompute(six, None, base=face, edge=(0, 4), broken=[six.cable_index(0, 8)]), repeat)  # fmt: skip
+    perpendicular = stability.face_index(twelve, [1, 3, 5, 7])
+    figures["twelve_recompute_ms"] = 1e3 * median_time(
+        lambda: recompute(twelve, None, base=perpendicular, edge=(1, 7), broken=[twelve.cable_index(0, 2)]),
+        repeat)  # fmt: skip
+    with ProcessPoolExecutor(2) as pool:
+        settings = MgmcSettings(generations=30, samples=500, delta=0.01, seed=0)
+        figures["mgmc_co_s"] = median_time(lambda: mgmc(six, stability.step_choice(six, "CO"), settings,
+                                                        executor=pool, workers=2, progress=None), 1)  # fmt: skip
+    figures["mgmc_co_one_worker_s"] = median_time(lambda: mgmc(six, stability.step_choice(six, "CO"), settings,
+                                                               progress=None), 1)  # fmt: skip
+    return figures
+
+
+def hal_figures(repeat: int) -> dict:
+    from hal import can_protocol as cp
+    from hal import serial_protocol as sp
+    from hal.rig import make_rig
+    from hal.sim import SimulatedRobot
+    from onboard.robot_files import load_robot
+
+    frames = [cp.encode_feedback_length(k, 1, [0.1, 0.12, 0.14]) for k in range(2000)]
+    decode = cp.decode_feedback
+    seconds = median_time(lambda: [decode(cp.FEEDBACK_LENGTH, f) for f in frames], repeat)
+    serial_stream = b"".join(sp.encode_frame(sp.encode_feedback(k, 1, [0.1] * 48, [0.5] * 48)) for k in range(500))
+    serial_seconds = median_time(lambda: sp.FrameDecoder().feed(serial_stream), repeat)
+    twelve = load_robot("twelve-rod")
+    rig = make_rig("can-virtual", SimulatedRobot(twelve))
+    missed, cycles, target = 0, [], twelve.d_neutral.copy()
+    try:
+        for _ in range(250):  # 5 s at 50 Hz: command and read all 48 spools each cycle
+            began = time.perf_counter()
+            rig.actuators.command(target)
+            states = rig.actuators.read()
+            cycles.append(time.perf_counter() - began)
+            missed += any(s.age > 0.021 for s in states)
+            rig.advance(0.02)
+    finally:
+        rig.close()
+    return {"decoder_frames_per_s": len(frames) / seconds, "serial_frames_per_s": 500 / serial_seconds,
+            "hal_cycle_ms": 1e3 * statistics.median(cycles), "can_missed_cycles_50hz": float(missed)}  # fmt: skip
+
+
+def controller_figures(repeat: int) -> dict:
+    from onboard.bench import run_bench
+    from onboard.scene import load_scene
+
+    result = run_bench(load_scene(), "sim", None, Path(os.environ.get("TMPDIR", "/tmp")) / "tensegrity-benchmark")
+    ticks = _tick_times()
+    return {"tick_ms": 1e3 * statistics.median(ticks), "tick_p99_ms": 1e3 * float(np.percentile(ticks, 99)),
+            "bench_wall_s": result.seconds,
+            "bench_steps_completed": float(result.summary["steps_completed"])}  # fmt: skip
+
+
+def _tick_times() -> list[float]:
+    """Filter + state machine + command per tick, on the simulated HAL at rest and deforming."""
+    import tempfile
+
+    from hal.rig import make_rig
+    from hal.sim import SimulatedRobot
+    from onboard.controller import Controller
+    from onboard.robot_files import load_robot
+    from onboard.runlog import RunLog
+    from policies.library import load_shipped_library
+
+    structure = load_robot("six-rod")
+    robot = SimulatedRobot(structure)
+    rig = make_rig("sim", robot)
+    with tempfile.TemporaryDirectory() as folder:
+        controller = Controller(structure, load_shipped_library(structure), rig.actuators, rig.imu,
+                                RunLog(Path(folder) / "log.jsonl", sync=False), robot.base)  # fmt: skip
+        times = []
+        for _ in range(300):
+            rig.advance(0.02)
+            began = time.perf_counter()
+            controller.tick(robot.time)
+            times.append(time.perf_counter() - began)
+        controller.log.close()
+    rig.close()
+    return times
+
+
+def process_figures() -> dict:
+    code = "import time; t = time.perf_counter(); import onboard.relax, onboard.greedy; print(time.perf_counter() - t)"
+    imports = []
+    for _ in range(5):
+        out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
+        imports.append(float(out.stdout))
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    subprocess.run([sys.executable, "-m", "onboard.cli", "bench", "--no-plot", "--json", "--out",
+                    str(Path(os.environ.get("TMPDIR", "/tmp")) / "tensegrity-benchmark")], cwd=ROOT,
+                   capture_output=True, check=True)  # fmt: skip
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    return {"import_s": statistics.median(imports), "rss_mb": max(peak, before) / 1024.0}
+
+
+def atlas_figures(repeat: int) -> dict:
+    from onboard import stability
+    from onboard.robot_files import load_robot
+    from policies.library import failure_key, load_shipped_library
+
+    six = load_robot("six-rod")
+    library = load_shipped_library(six)
+    face = stability.face_index(six, [0, 4, 8])
+    key = failure_key()
+    seconds = median_time(lambda: [library.find("CO", face, (0, 4), key) for _ in range(1000)], repeat)
+    return {"atlas_lookup_ms": seconds}  # 1000 lookups: ms per lookup
+
+
+def machine() -> str:
+    return (f"{platform.machine()}, {os.cpu_count()} cores, {platform.processor() or 'cpu'}, "
+            f"Python {platform.python_version()}, numpy {np.__version__}")
+
+
+def collect(repeat: int, parts: list[str]) -> dict:
+    figures: dict[str, float] = {}
+    steps = {"relax": lambda: relaxation_figures(repeat), "search": lambda: search_figures(max(3, repeat // 3)),
+             "hal": lambda: hal_figures(repeat), "controller": lambda: controller_figures(repeat),
+             "process": process_figures, "atlas": lambda: atlas_figures(repeat)}  # fmt: skip
+    for part in parts:
+        figures.update(steps[part]())
+    return figures
+
+
+def verdicts(figures: dict) -> dict:
+    out = {}
+    for name, (limit, _, _) in TARGETS.items():
+        if name in figures:
+            out[name] = figures[name] >= limit if name in MINIMUMS else figures[name] <= limit
+    return out
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--repeat", type=int, default=15, help="runs per figure (median)")
+    parser.add_argument("--only", action="append", choices=["relax", "search", "hal", "controller", "process", "atlas"],
+                        help="measure only these groups (repeatable)")
+
+
+def run(args: argparse.Namespace) -> int:
+    parts = args.only or ["relax", "search", "hal", "controller", "process", "atlas"]
+    figures = collect(args.repeat, parts)
+    met = verdicts(figures)
+    if args.json:
+        json.dump({"machine": machine(), "figures": figures, "targets": {k: v[0] for k, v in TARGETS.items()},
+                   "met": met}, sys.stdout, indent=1)  # fmt: skip
+        sys.stdout.write("\n")
+        return 0
+    print(f"machine: {machine()}")
+    print(f"{'figure':34s} {'value':>12s}  {'target':>16s}  ok")
+    for name, value in figures.items():
+        limit = TARGETS.get(name)
+        target = "" if limit is None else f"{'>=' if name in MINIMUMS else '<='} {limit[0]:g} {limit[1].split()[0]}"
+        flag = "" if name not in met else ("yes" if met[name] else "NO")
+        print(f"{name:34s} {value:12.4g}  {target:>16s}  {flag}")
+    return 0
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(prog="python -m tools.benchmark")
+    add_arguments(parser)
+    return run(parser.parse_args())
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
