@@ -12,14 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from onboard.mechanics import (
-    Kernel,
-    cable_state,
-    node_forces,
-    out_of_balance,
-    project_rods,
-    rod_axes,
-)
+from onboard.mechanics import Kernel, cable_state, node_forces, project_rods
 
 
 def lagrangian_hessian(
@@ -60,22 +53,27 @@ def constraint_jacobian(kernel: Kernel, x: np.ndarray) -> np.ndarray:
 
 
 def _equations(
-    kernel: Kernel, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Residual vector (B, 3N + R) of the KKT equations, and the out-of-balance measure (B,) N."""
-    batch = x.shape[0]
-    state = cable_state(kernel, x, slack_length)
-    forces = node_forces(kernel, x, state)
-    ends = x[:, : 2 * kernel.n_rods].reshape(batch, kernel.n_rods, 2, 3)
-    axis = ends[:, :, 1] - ends[:, :, 0]
-    balance = forces.copy()
-    rods = balance[:, : 2 * kernel.n_rods].reshape(batch, kernel.n_rods, 2, 3)
-    rods[:, :, 0] -= lam[..., None] * axis
-    rods[:, :, 1] += lam[..., None] * axis
-    gap = 0.5 * (np.einsum("brk,brk->br", axis, axis) - kernel.rod_lengths**2)
-    residual, _ = out_of_balance(kernel, forces, rod_axes(kernel, x))
-    measure = np.sqrt(np.einsum("bnk,bnk->bn", residual, residual).max(axis=1))
-    return np.concatenate([balance.reshape(batch, 3 * kernel.n_nodes), gap], axis=1), measure
+    kernel: Kernel, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """KKT residual (B, 3N + R), out-of-balance measure (B,) N, and the multipliers used (B, R).
+
+    Without `lam`, the least-squares rod multipliers of the current forces are used."""
+    batch, two_r = x.shape[0], 2 * kernel.n_rods
+    forces = node_forces(kernel, x, cable_state(kernel, x, slack_length))
+    axis = x[:, 1:two_r:2] - x[:, 0:two_r:2]
+    squared = (axis * axis).sum(axis=-1)
+    first, second = forces[:, 0:two_r:2], forces[:, 1:two_r:2]
+    compression_density = 0.5 * ((first - second) * axis).sum(axis=-1) / squared  # N/m
+    lam = compression_density if lam is None else lam
+    best = compression_density[..., None] * axis
+    worst = np.maximum(((first - best) ** 2).sum(axis=-1).max(axis=1), ((second + best) ** 2).sum(axis=-1).max(axis=1))
+    if kernel.n_nodes > two_r:
+        worst = np.maximum(worst, (forces[:, two_r:] ** 2).sum(axis=-1).max(axis=1))
+    balance = forces
+    balance[:, 0:two_r:2] -= lam[..., None] * axis
+    balance[:, 1:two_r:2] += lam[..., None] * axis
+    gap = 0.5 * (squared - kernel.rod_lengths**2)
+    return np.concatenate([balance.reshape(batch, 3 * kernel.n_nodes), gap], axis=1), np.sqrt(worst), lam
 
 
 def polish(
@@ -84,14 +82,12 @@ def polish(
     """Newton from shapes x (B, N, 3) to residual ≤ tol N.
 
     Returns the new positions (rods exact), a (B,) bool of shapes that reached tol, and the
-    number of Newton steps each took.
+    number of Newton steps each took. Candidate steps are projected onto exact rod lengths
+    before they are judged, so the accepted point needs no second evaluation.
     """
     x = x.copy()
     batch, n = x.shape[0], kernel.n_nodes
-    state = cable_state(kernel, x, slack_length)
-    _, compression = out_of_balance(kernel, node_forces(kernel, x, state), rod_axes(kernel, x))
-    lam = compression / kernel.rod_lengths
-    equations, measure = _equations(kernel, x, slack_length, lam)
+    equations, measure, lam = _equations(kernel, x, slack_length)
     solved = measure <= tol
     failed = np.zeros(batch, dtype=bool)
     steps = np.zeros(batch, dtype=np.int64)
@@ -112,29 +108,22 @@ def polish(
         except np.linalg.LinAlgError:
             failed[work] = True
             break
-        norm_before = np.linalg.norm(equations[work], axis=1)
-        accepted = np.zeros(work.size, dtype=bool)
-        trial_x, trial_l = xw.copy(), lw.copy()
-        trial_eq, trial_measure = equations[work].copy(), measure[work].copy()
+        before = np.linalg.norm(equations[work], axis=1)
+        pending = np.ones(work.size, dtype=bool)
         for fraction in (1.0, 0.5, 0.25, 0.125):
-            pending = ~accepted
-            if not pending.any():
+            rows = np.nonzero(pending)[0]
+            if not rows.size:
                 break
-            cand_x = xw[pending] + fraction * delta[pending, : 3 * n].reshape(-1, n, 3)
-            cand_l = lw[pending] + fraction * delta[pending, 3 * n :]
-            cand_eq, cand_measure = _equations(kernel, cand_x, sw[pending], cand_l)
-            better = np.isfinite(cand_measure) & (np.linalg.norm(cand_eq, axis=1) < norm_before[pending])
-            slots = np.nonzero(pending)[0][better]
-            trial_x[slots], trial_l[slots] = cand_x[better], cand_l[better]
-            trial_eq[slots], trial_measure[slots] = cand_eq[better], cand_measure[better]
-            accepted[slots] = True
+            trial = xw[rows] + fraction * delta[rows, : 3 * n].reshape(-1, n, 3)
+            project_rods(kernel, trial)
+            trial_lam = lw[rows] + fraction * delta[rows, 3 * n :]
+            trial_eq, trial_measure, _ = _equations(kernel, trial, sw[rows], trial_lam)
+            better = np.isfinite(trial_measure) & (np.linalg.norm(trial_eq, axis=1) < before[rows])
+            take = work[rows[better]]
+            x[take], lam[take], equations[take], measure[take] = (
+                trial[better], trial_lam[better], trial_eq[better], trial_measure[better])  # fmt: skip
+            pending[rows[better]] = False
         steps[work] += 1
-        failed[work[~accepted]] = True
-        project_rods(kernel, trial_x)
-        moved = work[accepted]
-        if not moved.size:
-            break
-        x[moved], lam[moved] = trial_x[accepted], trial_l[accepted]
-        equations[moved], measure[moved] = _equations(kernel, x[moved], slack_length[moved], lam[moved])
+        failed[work[pending]] = True
         solved |= measure <= tol
     return x, solved, steps

@@ -88,7 +88,10 @@ class Equilibrium:
     ke_resets: np.ndarray  # (B,) kinetic-energy peaks (velocity resets)
     energy: np.ndarray  # (B,) J, potential energy of the springs (Eq. 15)
     status: list[str]  # (B,) converged | cap | slack | mechanism | diverged
-    min_stiffness: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (B,) N/m, or NaN-free 0s
+    # (B,) N/m: the smallest stiffness beyond rigid motion — exact for batches of up to 8 shapes and
+    # for every mechanism; for larger batches a rigid shape reports the certified lower bound
+    # (1e-7 × the largest cable stiffness); 0 where not checked
+    min_stiffness: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def converged(self) -> np.ndarray:

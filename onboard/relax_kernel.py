@@ -23,12 +23,18 @@ from onboard.mechanics import (
 if TYPE_CHECKING:
     from onboard.relax import Equilibrium, RelaxSettings
 
+EXACT_STIFFNESS_BATCH = 8  # batches up to this size get the exact smallest stiffness
 _DIVERGED_SIZE = 1e3  # a node farther than this many structure diameters from the start: diverged
 
 
 def _fictitious_mass(kernel: Kernel, state: CableState, factor: float) -> np.ndarray:
     """(B,) a node mass that keeps a unit time step stable: factor × the largest nodal stiffness."""
-    per_cable = kernel.keff + state.density
+    return _nodal_mass(kernel, state.density, factor)
+
+
+def _nodal_mass(kernel: Kernel, density: np.ndarray, factor: float) -> np.ndarray:
+    """(B,) factor × the largest nodal stiffness Σ (k_eff + T/L) for force densities (B, C) N/m."""
+    per_cable = kernel.keff + density
     nodal = per_cable @ kernel.abs_incidence
     if kernel.contact is not None:
         nodal = nodal + kernel.contact.stiffness_bound
@@ -90,7 +96,8 @@ def _relaxation(
     while active.size:
         vec = matmul(incidence, x)
         length = sqrt((vec * vec).sum(axis=-1))
-        forces = matmul(force_map, (keff * maximum(length - rest, 0.0) / length)[..., None] * vec)
+        density = keff * maximum(length - rest, 0.0) / length
+        forces = matmul(force_map, density[..., None] * vec)
         if kernel.contact is not None:
             forces += kernel.contact.forces(x[:, :two_r])
         axes = (x[:, 1:two_r:2] - x[:, 0:two_r:2]) * inv_rod
@@ -120,7 +127,7 @@ def _relaxation(
                 break
             active, x, v, rest, budget = active[stay], x[stay], v[stay], rest[stay], budget[stay]
             kinetic, mass, best, step = kinetic[stay], mass[stay], best[stay], step[stay]
-            forces, axes = forces[stay], axes[stay]
+            forces, axes, density = forces[stay], axes[stay], density[stay]
         v += step * forces
         v_first, v_second = v[:, 0:two_r:2], v[:, 1:two_r:2]
         along = (0.5 * ((v_second - v_first) * axes).sum(axis=-1))[..., None] * axes
@@ -130,7 +137,7 @@ def _relaxation(
         peak = energy < kinetic
         if peak.any():
             batch.resets[active[peak]] += 1
-            mass[peak] = _fictitious_mass(kernel, cable_state(kernel, x[peak], rest[peak]), settings.mass_factor)
+            mass[peak] = _nodal_mass(kernel, density[peak], settings.mass_factor)
             restart = (0.5 / mass[peak])[:, None, None] * forces[peak]
             r_first, r_second = restart[:, 0:two_r:2], restart[:, 1:two_r:2]
             back = (0.5 * ((r_second - r_first) * axes[peak]).sum(axis=-1))[..., None] * axes[peak]
@@ -225,16 +232,23 @@ def _report(
             status.append("cap")
     stiffness = np.zeros(x.shape[0])
     if settings.check_rigidity:
-        candidates = np.array([s == "converged" for s in status])
-        if candidates.any():
+        candidates = np.nonzero([s == "converged" for s in status])[0]
+        if candidates.size:
             lam = compression[candidates] / kernel.rod_lengths
-            stiffness[candidates] = rigidity.smallest_stiffness(
-                kernel, x[candidates], slack_length[candidates], lam
-            )
             floor = rigidity.MECHANISM_FRACTION * float(kernel.keff.max())
-            for b in np.nonzero(candidates)[0]:
-                if stiffness[b] < floor:
-                    status[b] = "mechanism"
+            args = (kernel, x[candidates], slack_length[candidates], lam)
+            if candidates.size <= EXACT_STIFFNESS_BATCH:
+                stiffness[candidates] = rigidity.smallest_stiffness(*args)
+                rigid = stiffness[candidates] >= floor
+            else:
+                rigid = rigidity.stiffer_than(*args, floor)
+                stiffness[candidates] = floor
+                if not rigid.all():
+                    soft = candidates[~rigid]
+                    stiffness[soft] = rigidity.smallest_stiffness(kernel, x[soft], slack_length[soft],
+                                                                  compression[soft] / kernel.rod_lengths)
+            for b in candidates[~rigid]:
+                status[b] = "mechanism"
     return result_type(
         positions=x[:, kernel.inverse].copy(),
         cable_lengths=state.lengths,

@@ -31,18 +31,38 @@ def rigid_motion_basis(x: np.ndarray) -> np.ndarray:
     return basis / np.linalg.norm(basis, axis=1, keepdims=True)
 
 
+def _stiffness_matrix(kernel: Kernel, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """(B, 3N, 3N): P H P + α (I − P) + α G Gᵀ, with P the projector onto the rod-constraint
+    tangent space and G the rigid motions. The three terms have orthogonal ranges (rods are
+    disjoint, so the constraint rows are orthogonal; rigid motions are null vectors of P H P at an
+    equilibrium), so its eigenvalues are those of the stiffness beyond rigid motion, plus ones of
+    order α."""
+    hessian = lagrangian_hessian(kernel, x, slack_length, lam)
+    jac = constraint_jacobian(kernel, x)
+    rows = jac / np.linalg.norm(jac, axis=2, keepdims=True)
+    normal = rows.transpose(0, 2, 1) @ rows
+    projector = np.eye(normal.shape[1]) - normal
+    rigid = rigid_motion_basis(x)
+    alpha = 1e3 * float(kernel.keff.max())
+    return projector @ hessian @ projector + alpha * (normal + rigid @ rigid.transpose(0, 2, 1))
+
+
 def smallest_stiffness(
     kernel: Kernel, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray
 ) -> np.ndarray:
     """(B,) N/m: the smallest eigenvalue of the stiffness on the constraint manifold, rigid motions
     excluded. `lam` (B, R) is the rod compression divided by the rod length."""
-    hessian = lagrangian_hessian(kernel, x, slack_length, lam)
-    jac = constraint_jacobian(kernel, x)
-    _, _, vt = np.linalg.svd(jac, full_matrices=True)
-    tangent = vt[:, kernel.n_rods :]  # (B, 3N - R, 3N), rows span the constraint null space
-    reduced = tangent @ hessian @ tangent.transpose(0, 2, 1)
-    # Rigid motions are exact null vectors of the reduced stiffness at an equilibrium, so a
-    # penalty on their span lifts them without touching any other eigenvalue.
-    rigid = tangent @ rigid_motion_basis(x)
-    penalty = 1e3 * float(kernel.keff.max()) * (rigid @ rigid.transpose(0, 2, 1))
-    return np.linalg.eigvalsh(reduced + penalty)[:, 0]
+    return np.linalg.eigvalsh(_stiffness_matrix(kernel, x, slack_length, lam))[:, 0]
+
+
+def stiffer_than(
+    kernel: Kernel, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray, floor: float
+) -> np.ndarray:
+    """(B,) bool: every stiffness beyond rigid motion exceeds `floor` N/m (a Cholesky test, much
+    cheaper than eigenvalues for large batches)."""
+    matrix = _stiffness_matrix(kernel, x, slack_length, lam) - floor * np.eye(3 * kernel.n_nodes)
+    try:
+        np.linalg.cholesky(matrix)
+        return np.ones(x.shape[0], dtype=bool)
+    except np.linalg.LinAlgError:
+        return np.linalg.eigvalsh(matrix)[:, 0] > 0

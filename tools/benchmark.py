@@ -12,7 +12,6 @@ import argparse
 import json
 import os
 import platform
-import resource
 import statistics
 import subprocess
 import sys
@@ -205,12 +204,13 @@ def process_figures() -> dict:
     for _ in range(5):
         out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
         imports.append(float(out.stdout))
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    subprocess.run([sys.executable, "-m", "onboard.cli", "bench", "--no-plot", "--json", "--out",
-                    str(Path(os.environ.get("TMPDIR", "/tmp")) / "tensegrity-benchmark")], cwd=ROOT,
-                   capture_output=True, check=True)  # fmt: skip
-    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    return {"import_s": statistics.median(imports), "rss_mb": max(peak, before) / 1024.0}
+    # a fresh parent whose only child is the bench run, so no earlier child's peak counts
+    folder = str(Path(os.environ.get("TMPDIR", "/tmp")) / "tensegrity-benchmark")
+    probe = ("import resource, subprocess, sys; subprocess.run([sys.executable, '-m', 'onboard.cli', 'bench', "
+             f"'--no-plot', '--json', '--out', {folder!r}], capture_output=True, check=True); "
+             "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
+    out = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True, text=True, check=True)
+    return {"import_s": statistics.median(imports), "rss_mb": float(out.stdout) / 1024.0}
 
 
 def atlas_figures(repeat: int) -> dict:
