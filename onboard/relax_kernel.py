@@ -175,9 +175,10 @@ def solve(
     everyone = np.arange(x.shape[0])
     use_newton = settings.polish and kernel.contact is None
     first_target = max(settings.newton_switch, settings.tol) if use_newton else settings.tol
-    _relaxation(kernel, batch, everyone, slack_length, settings, first_target, scale)
-    if use_newton:
-        _polish_with_fallback(kernel, batch, slack_length, settings, scale)
+    with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is caught and reported as "diverged"
+        _relaxation(kernel, batch, everyone, slack_length, settings, first_target, scale)
+        if use_newton:
+            _polish_with_fallback(kernel, batch, slack_length, settings, scale)
     return _report(kernel, batch, actuation, slack_length, settings, Equilibrium)
 
 
