@@ -22,6 +22,7 @@ COMMANDS = {
     "bench": "onboard.commands.bench",
     "run": "onboard.commands.run",
     "benchmark": "tools.benchmark",
+    "tradeoff": "tools.tradeoff",
 }
 
 

@@ -30,7 +30,9 @@ from onboard.errors import TensegrityError
 from onboard.relax import Equilibrium, RelaxSettings, relax
 from onboard.structure import Structure
 
-SEARCH_RELAX = RelaxSettings(tol=1e-6)
+# Onboard search accuracy, from `tensegrity tradeoff six-rod`: 1e-4 N keeps cable lengths within
+# ~1e-7 m and h within ~1e-7 m of a 1e-11 N reference, and is the fastest such setting.
+SEARCH_RELAX = RelaxSettings(tol=1e-4)
 
 
 @dataclass(frozen=True)

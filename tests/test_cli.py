@@ -117,3 +117,19 @@ def test_recompute_reports_no_prestress():
                          check=False)  # fmt: skip
     data = json.loads(process.stdout)
     assert process.returncode == 1 and data["status"] == "no prestress" and "mechanism" in data["reason"]
+
+
+def test_tradeoff_json_rows(tmp_path):
+    data = json.loads(tensegrity("tradeoff", "six-rod", "--no-search", "--repeat", "1", "--out", str(tmp_path),
+                                 "--json").stdout)  # fmt: skip
+    assert data["rows"] and all({"setting", "seconds", "iterations", "length_error"} <= set(r) for r in data["rows"])
+    loose = next(r for r in data["rows"] if r["setting"] == "tol 0.01 N")
+    tight = next(r for r in data["rows"] if r["setting"] == "tol 1e-09 N")
+    assert tight["length_error"] < loose["length_error"]
+    assert (tmp_path / "tradeoff-six-rod.md").exists() and data["recommended"]["onboard_relax"]
+
+
+def test_benchmark_prints_figures_with_targets():
+    data = json.loads(tensegrity("benchmark", "--only", "atlas", "--only", "hal", "--repeat", "3", "--json").stdout)
+    assert data["figures"]["decoder_frames_per_s"] > 0 and "atlas_lookup_ms" in data["met"]
+    assert data["figures"]["can_missed_cycles_50hz"] >= 0 and data["machine"]

@@ -26,8 +26,9 @@ def check_finite(result):
 
 def scaled_six_rod(rod_length=0.65, stiffness=1193.0):
     scale = rod_length / 0.65
-    return structure_from_dict(six_rod_document(rod_length=rod_length, stiffness=stiffness,
-                                                rest_length=0.038 * scale, d_min=0.20 * scale, d_max=0.30 * scale))  # fmt: skip
+    document = six_rod_document(rod_length=rod_length, stiffness=stiffness, rest_length=0.038 * scale,
+                                d_min=0.20 * scale, d_max=0.30 * scale)
+    return structure_from_dict(document)
 
 
 def retracted(structure, cables=(0, 5, 9, 14)):

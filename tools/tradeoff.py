@@ -1,0 +1,202 @@
+"""`tensegrity tradeoff NAME [--out DIR] [--json]`: what speed costs in accuracy, measured.
+
+Relaxation rows: a batch of deformed actuations relaxed under each setting (tolerance, mass
+factor, float32/float64, warm start, Newton polish); time per shape, mean iterations, the largest
+cable-length error (m) and heuristic error (m) against a tight reference (1e-11 N, float64,
+polished). Search rows: greedy binary vs three levels, MGMC over generations × samples; time,
+evaluations, the policy's h and energy, and whether it verifies (tips over its edge and lands on
+the intended kind). Writes `tradeoff-NAME.md`, `tradeoff-NAME.json` and a PNG of the Pareto fronts,
+and recommends onboard and workstation settings from the data.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+HELP = "measure the speed–accuracy trade of relaxation and search settings"
+
+
+def _relax_rows(structure, step: str, repeat: int) -> list[dict]:
+    from onboard import stability
+    from onboard.relax import RelaxSettings, relax
+    from tools.benchmark import _deformed
+
+    choice = stability.step_choice(structure, step)
+    lengths = _deformed(structure, 24, seed=3)
+    neutral = relax(structure).positions[0]
+    reference = relax(structure, lengths, start=neutral, settings=RelaxSettings(tol=1e-11))
+    h_ref, _ = stability.best_step(structure, reference.positions, choice)
+    variants = [(f"tol {tol:g} N", RelaxSettings(tol=tol), True) for tol in (1e-2, 1e-3, 1e-4, 1e-6, 1e-8, 1e-9)]
+    variants += [
+        ("tol 1e-6, mass factor 0.55", RelaxSettings(mass_factor=0.55), True),
+        ("tol 1e-6, mass factor 1.5", RelaxSettings(mass_factor=1.5), True),
+        ("tol 1e-6, no Newton polish", RelaxSettings(polish=False), True),
+        ("tol 1e-4, no Newton polish", RelaxSettings(tol=1e-4, polish=False), True),
+        ("tol 1e-6, cold start", RelaxSettings(), False),
+        ("float32, tol 1e-3", RelaxSettings(dtype="float32", tol=1e-3, polish=False), True),
+        ("float32, tol 1e-4", RelaxSettings(dtype="float32", tol=1e-4, polish=False), True),
+        ("tol 1e-6, no rigidity check", RelaxSettings(check_rigidity=False), True),
+    ]
+    rows = []
+    for name, settings, warm in variants:
+        start = neutral if warm else None
+        times = []
+        for _ in range(repeat):
+            began = time.perf_counter()
+            result = relax(structure, lengths, start=start, settings=settings)
+            times.append(time.perf_counter() - began)
+        h, _ = stability.best_step(structure, result.positions, choice)
+        finite = np.isfinite(h) & np.isfinite(h_ref)
+        rows.append({
+            "kind": "relax", "setting": name, "seconds": float(np.median(times)) / len(lengths),
+            "iterations": float(result.iterations.mean()),
+            "length_error": float(np.abs(result.cable_lengths - reference.cable_lengths).max()),
+            "h_error": float(np.abs(h[finite] - h_ref[finite]).max()) if finite.any() else None,
+            "converged": float(result.converged.mean()),
+        })  # fmt: skip
+    return rows
+
+
+def _search_rows(structure, step: str, workers: int) -> list[dict]:
+    from concurrent.futures import ProcessPoolExecutor
+
+    from onboard import stability
+    from onboard.greedy import GreedySettings, greedy_search
+    from policies.policy import Policy
+    from policies.verify import verify_policy
+    from tools.mgmc import MgmcSettings, mgmc
+
+    choice = stability.step_choice(structure, step)
+    symmetric = bool(structure.mirror)
+    rows = []
+
+    def record(name: str, result, seconds: float, evaluations: int, method: str) -> None:
+        policy = Policy.create(structure, step_type=step, base=result.base, axis=result.edge, landing=result.landing,
+                               lengths=result.lengths, heuristic=result.heuristic, energy=result.energy,
+                               method=method)  # fmt: skip
+        rows.append({"kind": "search", "setting": name, "seconds": seconds, "iterations": evaluations,
+                     "h": result.heuristic, "energy": result.energy,
+                     "lands_as_intended": bool(np.isfinite(result.heuristic) and verify_policy(structure, policy).ok)})
+
+    for levels in (2, 3):
+        settings = GreedySettings(levels=levels, symmetric=symmetric)
+        began = time.perf_counter()
+        result = greedy_search(structure, choice, settings, mirror=structure.mirror or None)
+        record(f"greedy, {levels} levels{' (mirror pairs)' if symmetric else ''}", result,
+               time.perf_counter() - began, result.evaluations, "greedy")  # fmt: skip
+    with ProcessPoolExecutor(workers) as pool:
+        for generations, samples in ((5, 100), (10, 200), (25, 100), (30, 500)):
+            settings = MgmcSettings(generations=generations, samples=samples, delta=0.01, seed=0)
+            result = mgmc(structure, choice, settings, executor=pool, workers=workers, progress=None)
+            record(f"MGMC {generations} × {samples}", result, result.seconds, result.evaluations, "mgmc")
+    return rows
+
+
+def recommend(rows: list[dict]) -> dict:
+    """Onboard: the fastest relaxation within 10 µm of cable length (the actuators' resolution) and
+    0.1 mm of h; workstation: the most accurate within twice the onboard cost."""
+    relax = [r for r in rows if r["kind"] == "relax" and r["converged"] == 1.0]
+    good = [r for r in relax if r["length_error"] <= 1e-5 and (r["h_error"] or 0) <= 1e-4]
+    onboard = min(good, key=lambda r: r["seconds"]) if good else None
+    workstation = None
+    if onboard:
+        affordable = [r for r in relax if r["seconds"] <= 2 * onboard["seconds"]]
+        workstation = min(affordable, key=lambda r: (r["length_error"], r["seconds"]))
+    search = [r for r in rows if r["kind"] == "search" and r["lands_as_intended"]]
+    fast = min(search, key=lambda r: r["seconds"]) if search else None
+    best = min(search, key=lambda r: r["h"]) if search else None
+    def name(row: dict | None) -> str | None:
+        return row["setting"] if row else None
+
+    return {"onboard_relax": name(onboard), "workstation_relax": name(workstation),
+            "onboard_search": name(fast), "workstation_search": name(best)}  # fmt: skip
+
+
+def markdown(name: str, rows: list[dict], advice: dict, machine: str) -> str:
+    lines = [f"# Speed–accuracy trade: {name}", "", f"Machine: {machine}.", "",
+             "| setting | s per shape / s | iterations or evaluations | length error (m) | h error (m) | h (m) "
+             "| energy (J) | verifies |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+
+    def cell(row: dict, key: str, fmt: str) -> str:
+        value = row.get(key)
+        return "" if value is None else format(value, fmt)
+
+    for r in rows:
+        verifies = "" if "lands_as_intended" not in r else ("yes" if r["lands_as_intended"] else "no")
+        lines.append(f"| {r['setting']} | {r['seconds']:.3g} | {r['iterations']:.4g} | {cell(r, 'length_error', '.2e')} | "
+                     f"{cell(r, 'h_error', '.2e')} | {cell(r, 'h', '+.4f')} | {cell(r, 'energy', '.3f')} | {verifies} |")
+    lines += ["", "Recommended (from these rows):", ""]
+    lines += [f"- {key.replace('_', ' ')}: {value}" for key, value in advice.items()]
+    return "\n".join(lines) + "\n"
+
+
+def plot(rows: list[dict], path: Path, title: str) -> Path:
+    from tools.plots import _pyplot
+
+    plt = _pyplot()
+    figure, (left, right) = plt.subplots(1, 2, figsize=(11, 4.5))
+    relax = [r for r in rows if r["kind"] == "relax"]
+    for r in relax:
+        left.loglog(r["seconds"] * 1e3, max(r["length_error"], 1e-16), "o", color="tab:blue")
+        left.annotate(r["setting"], (r["seconds"] * 1e3, max(r["length_error"], 1e-16)), fontsize=6)
+    left.set_xlabel("ms per shape")
+    left.set_ylabel("largest cable-length error (m)")
+    left.set_title("relaxation")
+    for r in (r for r in rows if r["kind"] == "search"):
+        right.semilogx(r["seconds"], r["h"], "s", color="tab:green" if r["lands_as_intended"] else "tab:red")
+        right.annotate(r["setting"], (r["seconds"], r["h"]), fontsize=7)
+    right.set_xlabel("seconds")
+    right.set_ylabel("policy h (m), lower is more reliable")
+    right.set_title("search")
+    figure.suptitle(title)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("robot", help="shipped robot name or YAML file")
+    parser.add_argument("--step", help="step type for the heuristic and the searches (default: the first)")
+    parser.add_argument("--out", default="out", help="folder for the table, JSON and plot (default out/)")
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--no-search", action="store_true", help="relaxation rows only")
+    parser.add_argument("--json", action="store_true")
+
+
+def run(args: argparse.Namespace) -> int:
+    from onboard.atomic import write_text_atomic
+    from onboard.cli_args import print_json
+    from onboard.robot_files import load_robot
+    from tools.benchmark import machine
+
+    structure = load_robot(args.robot)
+    step = args.step or structure.step_types[0].name
+    rows = _relax_rows(structure, step, args.repeat)
+    if not args.no_search:
+        rows += _search_rows(structure, step, args.workers)
+    advice = recommend(rows)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    table = markdown(f"{structure.name} ({step})", rows, advice, machine())
+    write_text_atomic(out / f"tradeoff-{structure.name}.md", table)
+    report = json.dumps({"rows": rows, "recommended": advice}, indent=1)
+    write_text_atomic(out / f"tradeoff-{structure.name}.json", report)
+    png = None
+    try:
+        png = str(plot(rows, out / f"tradeoff-{structure.name}.png", f"{structure.name}: speed vs accuracy"))
+    except Exception as error:
+        png = f"not written: {error}"
+    if args.json:
+        print_json({"rows": rows, "recommended": advice, "table": str(out / f"tradeoff-{structure.name}.md"),
+                    "plot": png})  # fmt: skip
+    else:
+        print(table)
+        print(f"plot: {png}")
+    return 0
