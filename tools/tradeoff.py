@@ -128,8 +128,9 @@ def markdown(name: str, rows: list[dict], advice: dict, machine: str) -> str:
 
     for r in rows:
         verifies = "" if "lands_as_intended" not in r else ("yes" if r["lands_as_intended"] else "no")
-        lines.append(f"| {r['setting']} | {r['seconds']:.3g} | {r['iterations']:.4g} | {cell(r, 'length_error', '.2e')} | "
-                     f"{cell(r, 'h_error', '.2e')} | {cell(r, 'h', '+.4f')} | {cell(r, 'energy', '.3f')} | {verifies} |")
+        lines.append(f"| {r['setting']} | {r['seconds']:.3g} | {r['iterations']:.4g} | "
+                     f"{cell(r, 'length_error', '.2e')} | {cell(r, 'h_error', '.2e')} | {cell(r, 'h', '+.4f')} | "
+                     f"{cell(r, 'energy', '.3f')} | {verifies} |")
     lines += ["", "Recommended (from these rows):", ""]
     lines += [f"- {key.replace('_', ' ')}: {value}" for key, value in advice.items()]
     return "\n".join(lines) + "\n"
