@@ -19,7 +19,7 @@ from onboard.controller import Controller, ControllerConfig
 from onboard.runlog import RunLog
 from onboard.scene import Scene
 from onboard.stepper import State
-from policies.library import load_shipped_library
+from policies.library import load_libraries
 
 CONTROL_PERIOD = 0.02  # s (50 Hz)
 TIME_PER_STEP = 40.0  # s of simulated time allowed per step
@@ -38,7 +38,7 @@ class BenchResult:
 
 
 def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
-              progress: Callable[[str], None] | None = None) -> BenchResult:  # fmt: skip
+              progress: Callable[[str], None] | None = None, atlas: list[Path] = ()) -> BenchResult:  # fmt: skip
     """Run a scene; the JSON-lines log goes to `out`/run-<time>.jsonl."""
     began = time.perf_counter()
     structure = scene.structure
@@ -49,7 +49,7 @@ def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
     out.mkdir(parents=True, exist_ok=True)
     log = RunLog(out / f"run-{time.strftime('%Y%m%d-%H%M%S')}-{hal}.jsonl")
     steps = steps or scene.steps
-    controller = Controller(structure, load_shipped_library(structure), rig.actuators, rig.imu, log, robot.base,
+    controller = Controller(structure, load_libraries(structure, atlas), rig.actuators, rig.imu, log, robot.base,
                             ControllerConfig(goal=scene.goal, max_steps=steps))  # fmt: skip
     log.write(0.0, "start", robot=structure.name, hal=hal, scene=scene.source, goal=list(scene.goal), steps=steps,
               base=list(structure.faces[robot.base].nodes))  # fmt: skip

@@ -140,6 +140,15 @@ def load_library(path: str | Path, structure: Structure) -> PolicyLibrary:
     return PolicyLibrary(structure, policies)
 
 
+def load_libraries(structure: Structure, paths: Iterable[str | Path]) -> PolicyLibrary:
+    """The shipped library plus the policies of every file in `paths` (e.g. an atlas), in one index."""
+    library = load_shipped_library(structure)
+    for path in paths:
+        for policy in load_library(path, structure).policies:
+            library.add(policy)
+    return library
+
+
 def shipped_library_path(robot: str) -> Path:
     """Where the shipped library of a robot lives."""
     return LIBRARY_DIR / f"{robot}.yaml"

@@ -18,6 +18,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", type=int, help="override the scene's number of steps")
     parser.add_argument("--out", default="runs", help="folder for the run log and the path plot (default runs/)")
     parser.add_argument("--no-plot", action="store_true", help="skip the PNG of the path")
+    parser.add_argument("--atlas", action="append", default=[], metavar="FILE",
+                        help="extra policy library (e.g. a failure atlas) looked up before recomputing")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
@@ -37,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     progress = None if args.json else print
     if not args.json:
         print(f"bench: {scene.structure.name} via {args.hal}, goal {scene.goal} m, {args.steps or scene.steps} steps")
-    result = run_bench(scene, args.hal, args.steps, Path(args.out), progress)
+    result = run_bench(scene, args.hal, args.steps, Path(args.out), progress, [Path(p) for p in args.atlas])
     report = {**result.summary, "log": str(result.log), "wall_seconds": result.seconds,
               "refused_commands": result.refused}  # fmt: skip
     if not args.no_plot:

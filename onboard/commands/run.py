@@ -4,6 +4,7 @@ Config (YAML)::
 
     robot: six-rod
     library: policies/library/six-rod.yaml     # optional; default the shipped one
+    atlas: [atlas/six-rod.yaml]                 # optional failure atlases (tools.atlas)
     goal: [3.0, 0.0]
     steps: 10
     start: [0, 4, 8]                            # the base polygon it stands on
@@ -55,6 +56,9 @@ def run(args: argparse.Namespace) -> int:
         raise TensegrityError("run config: top level must be a mapping")
     structure = load_robot(str(config.get("robot", "six-rod")))
     library = load_library(config["library"], structure) if config.get("library") else load_shipped_library(structure)
+    for atlas in config.get("atlas", []) or []:  # failure atlases: looked up before any onboard recompute
+        for policy in load_library(atlas, structure).policies:
+            library.add(policy)
     hal_spec = config.get("hal") or {}
     imu_spec = config.get("imu") or {}
     if "start" not in config:
