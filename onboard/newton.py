@@ -10,34 +10,52 @@ times until the residual falls; a shape that does not improve is handed back.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from onboard.mechanics import Kernel, cable_state, node_forces, project_rods
 
 
+def _block_index(rows: np.ndarray, cols: np.ndarray, n: int) -> np.ndarray:
+    """Flat indices in a (3n × 3n) matrix of the 3 × 3 blocks (rows[k], cols[k]): shape (K, 9)."""
+    i, j = np.divmod(np.arange(9), 3)
+    return ((3 * rows[:, None] + i) * 3 * n + 3 * cols[:, None] + j).astype(np.intp)
+
+
+@lru_cache(maxsize=64)
+def _assembly(kernel: Kernel) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Flat block indices for the Hessian: cable off-diagonal pairs (both orders), node diagonals,
+    rod-end diagonals (both ends), rod off-diagonals (both orders)."""
+    n, nodes = kernel.n_nodes, np.arange(kernel.n_nodes)
+    a, b = np.arange(0, 2 * kernel.n_rods, 2), np.arange(1, 2 * kernel.n_rods, 2)
+    off = np.concatenate([_block_index(kernel.ci, kernel.cj, n), _block_index(kernel.cj, kernel.ci, n)])
+    rod_diagonal = np.concatenate([_block_index(a, a, n), _block_index(b, b, n)])
+    rod_off = np.concatenate([_block_index(a, b, n), _block_index(b, a, n)])
+    return off, _block_index(nodes, nodes, n), rod_diagonal, rod_off
+
+
 def lagrangian_hessian(
     kernel: Kernel, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray
 ) -> np.ndarray:
-    """(B, 3N, 3N) N/m: K_T − Σ λ_r ∇²g_r, the tangent stiffness with the rods' geometric term."""
+    """(B, 3N, 3N) N/m: K_T − Σ λ_r ∇²g_r, the tangent stiffness with the rods' geometric term.
+
+    Assembled by flat block indices straight into the final layout (no 5-d temporaries)."""
     batch, n = x.shape[0], kernel.n_nodes
     state = cable_state(kernel, x, slack_length)
     unit = state.vectors / state.lengths[..., None]
     outer = unit[..., :, None] * unit[..., None, :]
     taut = (state.tensions > 0).astype(x.dtype)
-    material = (kernel.keff * taut)[..., None, None] * outer
-    geometric = state.density[..., None, None] * (np.eye(3) - outer)
-    block = material + geometric  # (B, C, 3, 3)
-    tangent = np.zeros((batch, n, n, 3, 3))
-    tangent[:, np.arange(n), np.arange(n)] = np.einsum("cn,bcij->bnij", kernel.abs_incidence, block)
-    tangent[:, kernel.ci, kernel.cj] = -block
-    tangent[:, kernel.cj, kernel.ci] = -block
-    a, b = np.arange(0, 2 * kernel.n_rods, 2), np.arange(1, 2 * kernel.n_rods, 2)
-    identity = lam[..., None, None] * np.eye(3)
-    tangent[:, a, a] -= identity
-    tangent[:, b, b] -= identity
-    tangent[:, a, b] += identity
-    tangent[:, b, a] += identity
-    return tangent.transpose(0, 1, 3, 2, 4).reshape(batch, 3 * n, 3 * n)
+    block = ((kernel.keff * taut - state.density)[..., None, None] * outer
+             + state.density[..., None, None] * np.eye(3)).reshape(batch, -1, 9)  # fmt: skip
+    off, diagonal, rod_diagonal, rod_off = _assembly(kernel)
+    flat = np.zeros((batch, 9 * n * n))
+    flat[:, off.ravel()] = -np.concatenate([block, block], axis=1).reshape(batch, -1)
+    flat[:, diagonal.ravel()] = (kernel.abs_incidence.T @ block).reshape(batch, -1)
+    identity = (lam[..., None] * np.eye(3).ravel()).reshape(batch, -1)
+    flat[:, rod_diagonal.ravel()] -= np.concatenate([identity, identity], axis=1)
+    flat[:, rod_off.ravel()] = np.concatenate([identity, identity], axis=1)
+    return flat.reshape(batch, 3 * n, 3 * n)
 
 
 def constraint_jacobian(kernel: Kernel, x: np.ndarray) -> np.ndarray:

@@ -241,3 +241,24 @@ def test_warm_start_needs_fewer_iterations(six_rod, six_neutral):
     first = relax(six_rod, lengths, settings=RelaxSettings(polish=False))
     warm = relax(six_rod, lengths * 1.0 + 1e-3, start=first.positions[0], settings=RelaxSettings(polish=False))
     assert warm.iterations[0] < cold.iterations[0]
+
+
+def test_lagrangian_hessian_matches_finite_differences(twelve_rod):
+    from onboard import mechanics, newton
+
+    lengths = random_actuations(twelve_rod, 2, seed=12)
+    result = relax(twelve_rod, lengths)
+    kernel = mechanics.kernel_for(twelve_rod, np.zeros(48, dtype=bool), False)
+    x = result.positions[:, kernel.order]
+    slack = lengths + kernel.rest
+    lam = np.random.default_rng(0).normal(size=(2, 12))
+
+    def gradient(y):  # ∇ℒ = −F(y) − Jᵀλ, flattened
+        forces = mechanics.node_forces(kernel, y, mechanics.cable_state(kernel, y, slack))
+        return -forces.reshape(2, -1) - np.einsum("brk,br->bk", newton.constraint_jacobian(kernel, y), lam)
+
+    direction = np.random.default_rng(1).normal(size=x.shape)
+    step = 1e-6
+    numeric = (gradient(x + step * direction) - gradient(x - step * direction)) / (2 * step)
+    analytic = np.einsum("bij,bj->bi", newton.lagrangian_hessian(kernel, x, slack, lam), direction.reshape(2, -1))
+    assert np.allclose(analytic, numeric, rtol=1e-5, atol=1e-4)
