@@ -32,7 +32,8 @@ from onboard.structure import Structure
 
 # Onboard search accuracy, from `tensegrity tradeoff six-rod`: 1e-4 N keeps cable lengths within
 # ~1e-7 m and h within ~1e-7 m of a 1e-11 N reference, and is the fastest such setting.
-SEARCH_RELAX = RelaxSettings(tol=1e-4)
+# The mechanism check runs only on a candidate goal (see `_rigid_goal`), not on every expansion.
+SEARCH_RELAX = RelaxSettings(tol=1e-4, check_rigidity=False)
 
 
 @dataclass(frozen=True)
@@ -113,6 +114,11 @@ def _evaluate(
     return result, h, rows
 
 
+def _rigid_goal(structure: Structure, lengths: np.ndarray, positions: np.ndarray, broken: list[int]) -> bool:
+    """A candidate goal must be a rigid, prestressed equilibrium (checked once, not per expansion)."""
+    return relax(structure, lengths, start=positions, broken=broken).status[0] == "converged"
+
+
 def greedy_search(
     structure: Structure,
     choice: stability.StepChoice,
@@ -178,6 +184,10 @@ def greedy_search(
             if np.isfinite(h[k]):
                 counter += 1
                 heapq.heappush(frontier, (float(h[k]), counter, state, result.positions[k]))
+        for k in np.argsort(h, kind="stable"):
+            if h[k] > 0 or _rigid_goal(structure, lengths[k], result.positions[k], broken):
+                break
+            h[k] = np.inf  # h ≤ 0 but a mechanism: its shape is not determined, not a goal
         k = int(np.argmin(h))
         if h[k] < best[0]:
             best = (float(h[k]), lengths[k], result.take([k]), int(rows[k]))
