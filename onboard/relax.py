@@ -51,7 +51,7 @@ class RelaxSettings:
     max_iterations: int = 20_000  # relaxation steps per shape, Newton steps counted too
     mass_factor: float = 0.8  # fictitious mass / nodal stiffness (unit time step); ≥ 0.5
     polish: bool = True  # Newton polish after relaxation
-    newton_switch: float = 0.5  # N: residual below which Newton takes over
+    newton_switch: float = 1.0  # N: residual below which Newton takes over
     newton_steps: int = 12  # Newton iterations at most per attempt
     dtype: str = "float64"  # "float32" runs the relaxation in single precision
     rod_contact: bool | None = None  # None: the robot file's default

@@ -185,19 +185,26 @@ def solve(
 def _polish_with_fallback(
     kernel: Kernel, batch: _Batch, slack_length: np.ndarray, settings: RelaxSettings, scale: float
 ) -> None:
-    """Newton from the relaxed shapes; shapes Newton cannot finish relax to the tolerance."""
-    ready = np.nonzero(batch.outcome == "ok")[0]
-    if not ready.size:
-        return
-    x, solved, steps = newton.polish(
-        kernel, batch.x[ready], slack_length[ready], settings.tol, settings.newton_steps
-    )
-    batch.x[ready[solved]] = x[solved]
-    batch.iterations[ready] += steps
-    unsolved = ready[~solved]
-    batch.outcome[unsolved] = "cap"
-    if unsolved.size:
-        _relaxation(kernel, batch, unsolved, slack_length, settings, settings.tol, scale)
+    """Newton from the relaxed shapes. A shape Newton cannot finish relaxes ten times closer and
+    tries again (twice); what still fails relaxes all the way to the tolerance."""
+    target = max(settings.newton_switch, settings.tol)
+    for attempt in range(3):
+        ready = np.nonzero(batch.outcome == "ok")[0]
+        if not ready.size:
+            return
+        x, solved, steps = newton.polish(kernel, batch.x[ready], slack_length[ready], settings.tol,
+                                         settings.newton_steps)  # fmt: skip
+        batch.x[ready[solved]] = x[solved]
+        batch.iterations[ready] += steps
+        batch.outcome[ready[solved]] = "done"
+        unsolved = ready[~solved]
+        if not unsolved.size:
+            return
+        batch.outcome[unsolved] = "cap"
+        target = settings.tol if attempt == 2 else max(settings.tol, target / 10)
+        _relaxation(kernel, batch, unsolved, slack_length, settings, target, scale)
+        if target == settings.tol:
+            return
 
 
 def _report(
