@@ -90,6 +90,7 @@ def _relaxation(
     target_sq = target * target
     limit_sq = (_DIVERGED_SIZE * scale) ** 2 * x.shape[1]
     budget = settings.max_iterations - batch.iterations[active]
+    first_budget = int(budget.min()) if budget.size else 0
     mass = _fictitious_mass(kernel, cable_state(kernel, x, rest), settings.mass_factor).astype(dtype)
     step = (0.5 / mass)[:, None, None]
     steps = 0
@@ -113,7 +114,8 @@ def _relaxation(
             best = np.where(stalled, best, worst)
             finished |= blown | (stalled & (batch.iterations[active] + steps > settings.stall_iterations))
             worst = np.where(blown, np.nan, worst)
-        finished |= steps >= budget
+        if steps >= first_budget:
+            finished |= steps >= budget
         if finished.any():
             done_ok = finished & (worst <= target_sq)
             diverged = finished & ~np.isfinite(worst)

@@ -262,3 +262,17 @@ def test_lagrangian_hessian_matches_finite_differences(twelve_rod):
     numeric = (gradient(x + step * direction) - gradient(x - step * direction)) / (2 * step)
     analytic = np.einsum("bij,bj->bi", newton.lagrangian_hessian(kernel, x, slack, lam), direction.reshape(2, -1))
     assert np.allclose(analytic, numeric, rtol=1e-5, atol=1e-4)
+
+
+def test_rod_contact_keeps_rods_apart_only_when_switched_on(twelve_rod):
+    from onboard.contact import ContactModel
+
+    lengths = twelve_rod.d_neutral.copy()
+    lengths[:8] = 0.08
+    model = ContactModel.for_rods(12, twelve_rod.rod_diameter)
+    gaps = {}
+    for on in (False, True):
+        result = relax(twelve_rod, lengths, settings=RelaxSettings(rod_contact=on))
+        assert result.status == ["converged"]
+        gaps[on] = model.distances(result.positions[0][twelve_rod.rods.reshape(-1)][None])[0].min()
+    assert gaps[False] < 1e-3 < 0.85 * twelve_rod.rod_diameter < gaps[True]
