@@ -10,6 +10,7 @@ ESTOP mirrored from the boards' error bits.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -17,10 +18,11 @@ import can
 import numpy as np
 
 from hal import can_protocol as proto
-from hal.interfaces import Actuators, ActuatorState
+from hal.interfaces import Actuators, ActuatorState, HalError
 from hal.safety import MOTION_BLOCKING
 
 HEARTBEAT_PERIOD = 0.1  # s
+ACTIVATION_WAIT = 1.0  # s of wall clock to wait for every board's first feedback before activating
 ERROR_FRAMES_FOR_BUS_OFF = 50  # error frames within one second
 
 
@@ -75,7 +77,16 @@ class CanActuators(Actuators):
             self.bus = None
 
     def _initial_lengths(self) -> np.ndarray:
+        """Measured lengths to start the rate limiter from; waits up to ACTIVATION_WAIT s (wall
+        clock) for feedback from every board and refuses to activate without it."""
+        deadline = time.monotonic() + ACTIVATION_WAIT
         self.poll()
+        while any(b.length_time == -np.inf for b in self.boards.values()) and time.monotonic() < deadline:
+            time.sleep(0.002)
+            self.poll()
+        silent = [node for node, b in self.boards.items() if b.length_time == -np.inf]
+        if silent:
+            raise HalError(f"no feedback from boards {silent} on {self.channel} within {ACTIVATION_WAIT} s")
         return np.array([self.boards[proto.board_of(c)[0]].lengths[proto.board_of(c)[1]] for c in range(self.n_cables)])
 
     def _enable(self) -> None:

@@ -88,7 +88,11 @@ def make_rig(kind: str, robot: SimulatedRobot) -> Rig:
         rig = Rig(kind, robot, actuators, SerialImu(imu_path), devices, fds)
     else:
         raise HalError(f"unknown HAL {kind!r}: choose one of {', '.join(KINDS)}")
-    rig.actuators.configure()
-    rig.advance(0.02)  # first feedback before activation
-    rig.actuators.activate()
+    try:
+        rig.actuators.configure()
+        rig.advance(0.02)  # first feedback before activation
+        rig.actuators.activate()
+    except BaseException:
+        rig.close()
+        raise
     return rig

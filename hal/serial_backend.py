@@ -9,6 +9,7 @@ ESTOP mirrored from the board's error bits).
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 
 import numpy as np
@@ -20,6 +21,7 @@ from hal.interfaces import Actuators, ActuatorState, HalError, Imu, ImuSample
 from hal.safety import MOTION_BLOCKING
 
 HEARTBEAT_PERIOD = 0.1
+ACTIVATION_WAIT = 1.0  # s of wall clock to wait for the first feedback before activating
 
 
 def open_port(url: str, baudrate: int = 921_600) -> serial.SerialBase:
@@ -98,7 +100,16 @@ class SerialActuators(Actuators):
         self.link.close()
 
     def _initial_lengths(self) -> np.ndarray:
+        """Measured lengths to start the rate limiter from; waits up to ACTIVATION_WAIT s (wall
+        clock) for the first feedback, and refuses to activate without it: starting from a
+        guess would command every actuator toward that guess."""
+        deadline = time.monotonic() + ACTIVATION_WAIT
         self.poll()
+        while self._time == -np.inf and time.monotonic() < deadline:
+            time.sleep(0.002)
+            self.poll()
+        if self._time == -np.inf:
+            raise HalError(f"no feedback from the spool board on {self.link.url} within {ACTIVATION_WAIT} s")
         return self._lengths.copy()
 
     def _enable(self) -> None:

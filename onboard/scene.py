@@ -27,6 +27,7 @@ from onboard.errors import TensegrityError
 from onboard.robot_files import load_robot
 from onboard.stability import face_index
 from onboard.structure import Structure
+from onboard.validate import finite_number
 
 DEFAULT_SCENE = Path(__file__).resolve().parent / "scenes" / "default.yaml"
 FAULT_KINDS = ("cable_break", "jam", "imu_dropout")
@@ -55,13 +56,7 @@ class Scene:
 
 
 def _number(value: Any, where: str) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise TensegrityError(f"scene: {where} must be a number, got {value!r}") from None
-    if not math.isfinite(number):
-        raise TensegrityError(f"scene: {where} must be finite")
-    return number
+    return finite_number(value, f"scene: {where}")
 
 
 def load_scene(path: str | Path | None = None) -> Scene:

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from onboard.errors import TensegrityError
+from onboard.validate import finite_number
 
 
 class StructureError(TensegrityError):
@@ -170,13 +171,7 @@ def _per_cable(spec: Mapping[str, Any], key: str, defaults: Mapping[str, Any], w
         value = defaults[key]
     else:
         raise StructureError(f"{where}: missing field {key!r} (and no default in cable_defaults)")
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise StructureError(f"{where}.{key}: expected a number, got {value!r}") from None
-    if not np.isfinite(number):
-        raise StructureError(f"{where}.{key}: must be finite")
-    return number
+    return finite_number(value, f"{where}.{key}", StructureError)
 
 
 def _node_pair(value: Any, n_nodes: int, where: str) -> tuple[int, int]:

@@ -14,6 +14,7 @@ import numpy as np
 
 from onboard.errors import TensegrityError
 from onboard.structure import Structure
+from onboard.validate import finite_number
 from policies.symmetry import Symmetry, face_image
 
 
@@ -121,13 +122,7 @@ def _face_by_nodes(structure: Structure, nodes: Any, where: str) -> int:
 
 
 def _number(value: Any, where: str) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise PolicyError(f"{where}: expected a number, got {value!r}") from None
-    if not np.isfinite(number):
-        raise PolicyError(f"{where}: must be finite")
-    return number
+    return finite_number(value, where, PolicyError)
 
 
 def policy_from_dict(structure: Structure, robot_hash: str, data: Any, where: str) -> Policy:

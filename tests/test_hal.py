@@ -182,3 +182,17 @@ def test_sigterm_leaves_the_actuators_holding(tmp_path):
     process.terminate()
     out, _ = process.communicate(timeout=20)
     assert "state finalized holding True" in out and process.returncode == 143
+
+
+@pytest.mark.parametrize("kind", ["can-virtual", "serial-pty"])
+def test_activation_without_feedback_is_refused(kind, twelve_rod, monkeypatch):
+    import hal.can_backend
+    import hal.serial_backend
+
+    monkeypatch.setattr(hal.can_backend, "ACTIVATION_WAIT", 0.05)
+    monkeypatch.setattr(hal.serial_backend, "ACTIVATION_WAIT", 0.05)
+    robot = SimulatedRobot(twelve_rod)
+    monkeypatch.setattr("hal.rig.Rig.advance", lambda self, dt: None)  # the devices never publish
+    with pytest.raises(HalError, match="no feedback"):
+        make_rig(kind, robot)
+    assert np.allclose(robot.targets, twelve_rod.d_neutral)  # nothing was commanded

@@ -29,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
     from onboard.cli_args import pairs, print_json
-    from onboard.commands.greedy import parse_failures, parse_step
+    from onboard.commands.greedy import parse_failures, parse_step, step_fields
     from onboard.errors import TensegrityError
     from onboard.greedy import GreedySettings, greedy_search
     from onboard.robot_files import load_robot
@@ -62,9 +62,7 @@ def run(args: argparse.Namespace) -> int:
         "heuristic": result.heuristic,
         "evaluations": result.evaluations,
         "energy": result.energy,
-        "base": list(structure.faces[result.base].nodes),
-        "axis": list(result.edge),
-        "landing": list(structure.faces[result.landing].nodes) if result.landing >= 0 else None,
+        **step_fields(structure, result.base, result.edge, result.landing),
         "seconds": result.seconds,
         "settings": {**settings.as_dict(), "workers": args.workers, "init": args.init},
         "history": result.history,

@@ -22,6 +22,15 @@ def _pyplot():
     return plt
 
 
+def _save(plt, figure, path: Path) -> Path:
+    """Write a figure as PNG (folders made as needed) and release it."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path
+
+
 def plot_mgmc_history(history: list[dict], folder: str | Path, title: str) -> Path:
     """Mean ± std and minimum h per generation (as the paper's Fig. 8a)."""
     plt = _pyplot()
@@ -36,12 +45,7 @@ def plot_mgmc_history(history: list[dict], folder: str | Path, title: str) -> Pa
     axes.set_ylabel("heuristic h (m)")
     axes.set_title(title)
     axes.legend()
-    path = Path(folder) / f"{title.replace(' ', '-')}-history.png"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.tight_layout()
-    figure.savefig(path, dpi=120)
-    plt.close(figure)
-    return path
+    return _save(plt, figure, Path(folder) / f"{title.replace(' ', '-')}-history.png")
 
 
 def plot_shape(structure: Structure, positions: np.ndarray, base: int, folder: str | Path, name: str) -> Path:
@@ -69,12 +73,7 @@ def plot_shape(structure: Structure, positions: np.ndarray, base: int, folder: s
         axes.view_init(elevation, azimuth)
         axes.set_title(label)
         axes.set_box_aspect((1, 1, 1))
-    path = Path(folder) / f"{name}.png"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
-    return path
+    return _save(plt, figure, Path(folder) / f"{name}.png")
 
 
 def plot_path(structure: Structure, path: list[list[float]], faces_world: list[np.ndarray], goal: tuple[float, float],
@@ -94,9 +93,4 @@ def plot_path(structure: Structure, path: list[list[float]], faces_world: list[n
     axes.set_ylabel("y (m)")
     axes.set_title(title)
     axes.legend()
-    path_out = Path(file)
-    path_out.parent.mkdir(parents=True, exist_ok=True)
-    figure.tight_layout()
-    figure.savefig(path_out, dpi=110)
-    plt.close(figure)
-    return path_out
+    return _save(plt, figure, Path(file))

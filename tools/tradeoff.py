@@ -137,7 +137,7 @@ def markdown(name: str, rows: list[dict], advice: dict, machine: str) -> str:
 
 
 def plot(rows: list[dict], path: Path, title: str) -> Path:
-    from tools.plots import _pyplot
+    from tools.plots import _pyplot, _save
 
     plt = _pyplot()
     figure, (left, right) = plt.subplots(1, 2, figsize=(11, 4.5))
@@ -155,10 +155,7 @@ def plot(rows: list[dict], path: Path, title: str) -> Path:
     right.set_ylabel("policy h (m), lower is more reliable")
     right.set_title("search")
     figure.suptitle(title)
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
-    return path
+    return _save(plt, figure, path)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

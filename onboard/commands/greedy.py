@@ -81,6 +81,16 @@ def search_mirror(structure: Structure, base: int | None, edge: tuple[int, int] 
     return structure.mirror
 
 
+def step_fields(structure: Structure, base: int, edge: tuple[int, int], landing: int) -> dict:
+    """The base, axis and landing polygon of a step as node lists (JSON fields)."""
+    return {
+        "base": list(structure.faces[base].nodes),
+        "axis": list(edge),
+        "landing": list(structure.faces[landing].nodes) if landing >= 0 else None,
+        "landing_kind": structure.faces[landing].kind if landing >= 0 else None,
+    }
+
+
 def result_report(structure: Structure, result: GreedyResult, step_type: str | None) -> dict:
     from onboard.cli_args import pairs
 
@@ -95,10 +105,7 @@ def result_report(structure: Structure, result: GreedyResult, step_type: str | N
         "evaluations": result.evaluations,
         "expansions": result.expansions,
         "energy": result.energy,
-        "base": list(structure.faces[result.base].nodes),
-        "axis": list(result.edge),
-        "landing": list(structure.faces[result.landing].nodes) if result.landing >= 0 else None,
-        "landing_kind": structure.faces[result.landing].kind if result.landing >= 0 else None,
+        **step_fields(structure, result.base, result.edge, result.landing),
         "seconds": result.seconds,
     }
 

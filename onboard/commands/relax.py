@@ -51,22 +51,13 @@ def run(args: argparse.Namespace) -> int:
     )
     result = relax(structure, lengths, broken=broken, jammed=jammed, settings=settings)
     shape = result.take([0])
+    fields = ("positions", "cable_lengths", "actuation", "tensions", "spring_stretch", "rod_compression",
+              "residual", "rod_length_error", "iterations", "ke_resets", "energy", "min_stiffness")
     report = {
         "robot": structure.name,
         "converged": bool(shape.converged[0]),
         "status": shape.status[0],
-        "positions": shape.positions[0],
-        "cable_lengths": shape.cable_lengths[0],
-        "actuation": shape.actuation[0],
-        "tensions": shape.tensions[0],
-        "spring_stretch": shape.spring_stretch[0],
-        "rod_compression": shape.rod_compression[0],
-        "residual": shape.residual[0],
-        "rod_length_error": shape.rod_length_error[0],
-        "iterations": shape.iterations[0],
-        "ke_resets": shape.ke_resets[0],
-        "energy": shape.energy[0],
-        "min_stiffness": shape.min_stiffness[0],
+        **{name: getattr(shape, name)[0] for name in fields},
         "broken": [[int(a), int(b)] for a, b in structure.cables[broken]],
         "slack": [[int(a), int(b)] for a, b in structure.cables[(shape.tensions[0] <= 0)]],
     }
