@@ -191,3 +191,22 @@ def test_bad_scene_is_a_clear_error(tmp_path):
     process = subprocess.run([sys.executable, "-m", "onboard.cli", "bench", "--scene", str(scene)], cwd=ROOT,
                              capture_output=True, text=True, timeout=60)  # fmt: skip
     assert process.returncode == 2 and "faults[0].kind must be one of" in process.stderr
+
+
+def test_twelve_rod_rolls_straight(tmp_path):
+    result = run_bench(load_scene(ROOT / "onboard/scenes/twelve-rod-straight.yaml"), "sim", 10, tmp_path)
+    summary = result.summary
+    assert summary["steps_completed"] == 10 and summary["failures_detected"] == 0
+    width = 0.45 / (1 + np.sqrt(2)) * 2  # a rectangle's width at the start shape, m
+    assert abs(summary["true_position"][1]) < width and summary["true_position"][0] > 1.0
+    kinds = [landing for landing in result.landed_faces]
+    assert len(kinds) == 10
+
+
+def test_jam_and_imu_dropout_are_recorded_and_rolling_goes_on(tmp_path):
+    result = run_bench(load_scene(ROOT / "onboard/scenes/six-rod-jam.yaml"), "sim", 6, tmp_path)
+    summary = result.summary
+    assert [f["cable"] for f in summary["failures"] if f["kind"] == "jam"] == ["0-10"]
+    assert summary["jammed"] == {"0-10": pytest.approx(0.3)} and summary["steps_completed"] >= 4
+    events = read_log(result.log)
+    assert any(e["event"] == "injected" and e["kind"] == "imu_dropout" for e in events)
