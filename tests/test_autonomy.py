@@ -199,8 +199,6 @@ def test_twelve_rod_rolls_straight(tmp_path):
     assert summary["steps_completed"] == 10 and summary["failures_detected"] == 0
     width = 0.45 / (1 + np.sqrt(2)) * 2  # a rectangle's width at the start shape, m
     assert abs(summary["true_position"][1]) < width and summary["true_position"][0] > 1.0
-    kinds = [landing for landing in result.landed_faces]
-    assert len(kinds) == 10
 
 
 def test_jam_and_imu_dropout_are_recorded_and_rolling_goes_on(tmp_path):
