@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hal.safety import CommandLimiter, FaultLatch
+from onboard.errors import TensegrityError
 
 
 class Lifecycle(enum.Enum):
@@ -30,8 +31,9 @@ class Lifecycle(enum.Enum):
     FINALIZED = "finalized"
 
 
-class HalError(RuntimeError):
-    """A HAL call made in the wrong lifecycle state, or a link that cannot be opened."""
+class HalError(TensegrityError):
+    """A HAL call made in the wrong lifecycle state, a link that cannot be opened, or a device
+    that does not answer. The command line prints it as one line."""
 
 
 @dataclass(frozen=True)

@@ -208,3 +208,23 @@ def test_jam_and_imu_dropout_are_recorded_and_rolling_goes_on(tmp_path):
     assert summary["jammed"] == {"0-10": pytest.approx(0.3)} and summary["steps_completed"] >= 4
     events = read_log(result.log)
     assert any(e["event"] == "injected" and e["kind"] == "imu_dropout" for e in events)
+
+
+def test_an_incline_is_modelled_only_when_the_scene_asks(tmp_path):
+    scene = load_scene(ROOT / "onboard/scenes/six-rod-incline.yaml")
+    assert scene.incline == pytest.approx(math.radians(5)) and load_scene().incline == 0
+    result = run_bench(scene, "sim", 3, tmp_path)
+    assert result.summary["landings"] >= 3 and result.refused == 0
+
+
+def test_run_command_refuses_a_silent_bus_and_bad_configs(tmp_path):
+    config = tmp_path / "robot.yaml"
+    config.write_text("robot: six-rod\nstart: [0, 4, 8]\nhal: {kind: can, interface: virtual, channel: silent-bus}\n"
+                      f"imu: {{port: 'loop://'}}\nlog: {tmp_path}\n")  # fmt: skip
+    process = subprocess.run([sys.executable, "-m", "onboard.cli", "run", "--config", str(config)], cwd=ROOT,
+                             capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert process.returncode == 2 and "no feedback from boards" in process.stderr and "Traceback" not in process.stderr
+    config.write_text("robot: six-rod\nhal: {kind: can}\n")
+    process = subprocess.run([sys.executable, "-m", "onboard.cli", "run", "--config", str(config)], cwd=ROOT,
+                             capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert process.returncode == 2 and "'start'" in process.stderr

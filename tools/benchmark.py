@@ -226,6 +226,23 @@ def atlas_figures(repeat: int) -> dict:
     return {"atlas_lookup_ms": seconds}  # 1000 lookups: ms per lookup
 
 
+def atlas_build_figures() -> dict:
+    """The six-rod single-failure atlas, every step type, on 2 and on 1 local worker."""
+    import tempfile
+
+    from tools.atlas import AtlasSettings, build_atlas
+
+    settings = AtlasSettings(pairs="none")
+    figures = {}
+    for workers in (2, 1):
+        with tempfile.TemporaryDirectory() as folder:
+            summary = build_atlas("six-rod", Path(folder), settings, workers=workers, progress=False)
+        figures[f"atlas_six_single_{workers}w_s"] = summary.seconds
+    figures["atlas_cases_distinct"] = float(summary.distinct)
+    figures["atlas_speedup_2w"] = figures["atlas_six_single_1w_s"] / figures["atlas_six_single_2w_s"]
+    return figures
+
+
 def machine() -> str:
     return (f"{platform.machine()}, {os.cpu_count()} cores, {platform.processor() or 'cpu'}, "
             f"Python {platform.python_version()}, numpy {np.__version__}")
@@ -235,7 +252,8 @@ def collect(repeat: int, parts: list[str]) -> dict:
     figures: dict[str, float] = {}
     steps = {"relax": lambda: relaxation_figures(repeat), "search": lambda: search_figures(max(3, repeat // 3)),
              "hal": lambda: hal_figures(repeat), "controller": lambda: controller_figures(repeat),
-             "process": process_figures, "atlas": lambda: atlas_figures(repeat)}  # fmt: skip
+             "process": process_figures, "atlas": lambda: atlas_figures(repeat),
+             "atlas-build": atlas_build_figures}  # fmt: skip
     for part in parts:
         figures.update(steps[part]())
     return figures
@@ -252,12 +270,13 @@ def verdicts(figures: dict) -> dict:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--repeat", type=int, default=15, help="runs per figure (median)")
-    parser.add_argument("--only", action="append", choices=["relax", "search", "hal", "controller", "process", "atlas"],
+    parser.add_argument("--only", action="append",
+                        choices=["relax", "search", "hal", "controller", "process", "atlas", "atlas-build"],
                         help="measure only these groups (repeatable)")
 
 
 def run(args: argparse.Namespace) -> int:
-    parts = args.only or ["relax", "search", "hal", "controller", "process", "atlas"]
+    parts = args.only or ["relax", "search", "hal", "controller", "process", "atlas", "atlas-build"]
     figures = collect(args.repeat, parts)
     met = verdicts(figures)
     if args.json:
