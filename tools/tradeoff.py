@@ -30,7 +30,11 @@ def _relax_rows(structure, step: str, repeat: int) -> list[dict]:
     lengths = _deformed(structure, 24, seed=3)
     neutral = relax(structure).positions[0]
     reference = relax(structure, lengths, start=neutral, settings=RelaxSettings(tol=1e-11))
-    h_ref, _ = stability.best_step(structure, reference.positions, choice)
+    h_best, rows_ref = stability.best_step(structure, reference.positions, choice)
+    # h of the reference's chosen step for every setting: continuous in the shape (the best-step
+    # choice itself can jump between near-equal steps)
+    picked = np.arange(len(lengths))
+    h_ref = stability.heuristic(structure, reference.positions, rows_ref)[picked, picked]
     variants = [(f"tol {tol:g} N", RelaxSettings(tol=tol), True) for tol in (1e-2, 1e-3, 1e-4, 1e-6, 1e-8, 1e-9)]
     variants += [
         ("tol 1e-6, mass factor 0.55", RelaxSettings(mass_factor=0.55), True),
@@ -50,8 +54,8 @@ def _relax_rows(structure, step: str, repeat: int) -> list[dict]:
             began = time.perf_counter()
             result = relax(structure, lengths, start=start, settings=settings)
             times.append(time.perf_counter() - began)
-        h, _ = stability.best_step(structure, result.positions, choice)
-        finite = np.isfinite(h) & np.isfinite(h_ref)
+        h = stability.heuristic(structure, result.positions, rows_ref)[picked, picked]
+        finite = np.isfinite(h) & np.isfinite(h_best)
         rows.append({
             "kind": "relax", "setting": name, "seconds": float(np.median(times)) / len(lengths),
             "iterations": float(result.iterations.mean()),
