@@ -73,14 +73,28 @@ def build(robot: str, workers: int, out: Path) -> Path:
     return path
 
 
+def comparison_table(paths: Sequence[Path]) -> str:
+    """Markdown: per robot and step type, method, evaluations, seconds, h and energy (from the
+    libraries' recorded metadata)."""
+    import yaml
+
+    lines = ["| robot | step | method | evaluations | seconds | h (m) | energy (J) |", "|---|---|---|---|---|---|---|"]
+    for path in paths:
+        data = yaml.safe_load(Path(path).read_text())
+        for p in data["policies"]:
+            lines.append(f"| {data['robot']} | {p['step_type']} | {p['method']} | {p['evaluations']} | "
+                         f"{p['seconds']:.3f} | {p['heuristic']:+.4f} | {p['energy']:.3f} |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m tools.build_libraries", description=__doc__.split("\n")[0])
     parser.add_argument("robots", nargs="*", default=["six-rod", "twelve-rod"])
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=LIBRARY_DIR)
     args = parser.parse_args(argv)
-    for robot in args.robots:
-        print(f"wrote {build(robot, args.workers, args.out)}")
+    paths = [build(robot, args.workers, args.out) for robot in args.robots]
+    print(comparison_table(paths))
     return 0
 
 
