@@ -5,13 +5,13 @@ Batched over the first axis; the relaxation iterates the active (unfinished) sha
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from onboard import newton, rigidity
 from onboard.mechanics import (
-    CableState,
     Kernel,
     cable_state,
     node_forces,
@@ -27,9 +27,12 @@ EXACT_STIFFNESS_BATCH = 8  # batches up to this size get the exact smallest stif
 _DIVERGED_SIZE = 1e3  # a node farther than this many structure diameters from the start: diverged
 
 
-def _fictitious_mass(kernel: Kernel, state: CableState, factor: float) -> np.ndarray:
-    """(B,) a node mass that keeps a unit time step stable: factor × the largest nodal stiffness."""
-    return _nodal_mass(kernel, state.density, factor)
+@lru_cache(maxsize=128)
+def _constants(kernel: Kernel, dtype: str) -> tuple[np.ndarray, ...]:
+    """The kernel's arrays the relaxation loop uses, in its precision (cached per kernel)."""
+    kind = np.dtype(dtype)
+    return (kernel.keff.astype(kind), kernel.force_map.astype(kind), kernel.incidence.astype(kind),
+            (1.0 / kernel.rod_lengths).astype(kind)[:, None], (0.5 * kernel.rod_lengths).astype(kind)[:, None])
 
 
 def _nodal_mass(kernel: Kernel, density: np.ndarray, factor: float) -> np.ndarray:
@@ -77,11 +80,7 @@ def _relaxation(
     active = members.copy()
     x = batch.x[active].astype(dtype)
     rest = slack_length[active].astype(dtype)
-    keff = kernel.keff.astype(dtype)
-    force_map = kernel.force_map.astype(dtype)
-    incidence = kernel.incidence.astype(dtype)
-    inv_rod = (1.0 / kernel.rod_lengths).astype(dtype)[:, None]
-    half_rod = (0.5 * kernel.rod_lengths).astype(dtype)[:, None]
+    keff, force_map, incidence, inv_rod, half_rod = _constants(kernel, settings.dtype)
     two_r = 2 * kernel.n_rods
     sqrt, matmul, maximum = np.sqrt, np.matmul, np.maximum
     v = np.zeros_like(x)
@@ -91,14 +90,16 @@ def _relaxation(
     limit_sq = (_DIVERGED_SIZE * scale) ** 2 * x.shape[1]
     budget = settings.max_iterations - batch.iterations[active]
     first_budget = int(budget.min()) if budget.size else 0
-    mass = _fictitious_mass(kernel, cable_state(kernel, x, rest), settings.mass_factor).astype(dtype)
-    step = (0.5 / mass)[:, None, None]
+    mass = step = None  # set from the first force densities
     steps = 0
     while active.size:
         vec = matmul(incidence, x)
         length = sqrt((vec * vec).sum(axis=-1))
         density = keff * maximum(length - rest, 0.0) / length
         forces = matmul(force_map, density[..., None] * vec)
+        if mass is None:
+            mass = _nodal_mass(kernel, density, settings.mass_factor).astype(dtype)
+            step = (0.5 / mass)[:, None, None]
         if kernel.contact is not None:
             forces += kernel.contact.forces(x[:, :two_r])
         axes = (x[:, 1:two_r:2] - x[:, 0:two_r:2]) * inv_rod
@@ -218,8 +219,7 @@ def _report(
     result_type: type,
 ) -> Equilibrium:
     structure = kernel.structure
-    x = batch.x
-    project_rods(kernel, x)
+    x = batch.x  # rods are exact: every stored shape was projected (start, each step, each Newton trial)
     state = cable_state(kernel, x, slack_length)
     axes = rod_axes(kernel, x)
     residual, compression = out_of_balance(kernel, node_forces(kernel, x, state), axes)
