@@ -4,7 +4,8 @@
 
 Greedy: binary levels; the twelve-rod moves mirror pairs together (the paper's setting). MGMC:
 the paper's settings (six-rod 30 generations × 500 samples, twelve-rod 25 × 100, δd = 0.01 m,
-uniform first generation), seed 0. Each policy is verified (relaxed, h ≤ 0, landing kind) before
+uniform first generation), seed 0, and a second MGMC started from the greedy policy that, once
+h ≤ 1.25 × greedy's h, keeps the least energy. Each policy is verified (relaxed, h ≤ 0, landing kind) before
 it is written.
 """
 
@@ -13,7 +14,10 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 from pathlib import Path
+
+import numpy as np
 
 from onboard import stability
 from onboard.errors import TensegrityError
@@ -42,13 +46,19 @@ def greedy_policy(structure: Structure, step: str, symmetric: bool) -> Policy:
 
 
 def mgmc_policy(structure: Structure, step: str, settings: MgmcSettings, executor: ProcessPoolExecutor,
-                workers: int) -> Policy:  # fmt: skip
+                workers: int, initial: Policy | None = None) -> Policy:  # fmt: skip
+    """MGMC as the paper runs it, or (with `initial`) started from that policy and asked for
+    less energy once h is below 1.25 × the initial's h."""
     choice = stability.step_choice(structure, step)
-    result = mgmc(structure, choice, settings, executor=executor, workers=workers, progress=None)
+    if initial is not None:
+        settings = replace(settings, h_target=1.25 * initial.heuristic)
+    start = np.array(initial.lengths) if initial is not None else None
+    result = mgmc(structure, choice, settings, executor=executor, workers=workers, progress=None, initial=start)
     return Policy.create(
         structure, step_type=step, base=result.base, axis=result.edge, landing=result.landing,
         lengths=result.lengths, heuristic=result.heuristic, energy=result.energy, method="mgmc",
-        settings={**settings.as_dict(), "workers": workers}, evaluations=result.evaluations,
+        settings={**settings.as_dict(), "workers": workers, "init": "greedy" if initial else "uniform"},
+        evaluations=result.evaluations,
         seconds=result.seconds, status="feasible" if result.heuristic <= 0 else "infeasible",
     )  # fmt: skip
 
@@ -60,8 +70,9 @@ def build(robot: str, workers: int, out: Path) -> Path:
     settings = PAPER_MGMC.get(robot, MgmcSettings(generations=25, samples=100))
     with ProcessPoolExecutor(workers) as executor:
         for step in structure.step_types:
-            for policy in (greedy_policy(structure, step.name, symmetric),
-                           mgmc_policy(structure, step.name, settings, executor, workers)):  # fmt: skip
+            greedy = greedy_policy(structure, step.name, symmetric)
+            for policy in (greedy, mgmc_policy(structure, step.name, settings, executor, workers),
+                           mgmc_policy(structure, step.name, settings, executor, workers, initial=greedy)):  # fmt: skip
                 check = verify_policy(structure, policy)
                 if not check.ok:
                     raise TensegrityError(f"{robot} {step.name} {policy.method}: {check.reason}")
@@ -78,11 +89,15 @@ def comparison_table(paths: Sequence[Path]) -> str:
     libraries' recorded metadata)."""
     import yaml
 
-    lines = ["| robot | step | method | evaluations | seconds | h (m) | energy (J) |", "|---|---|---|---|---|---|---|"]
+    lines = ["| robot | step | method | start | evaluations | seconds | h (m) | energy (J) |",
+             "|---|---|---|---|---|---|---|---|"]
     for path in paths:
         data = yaml.safe_load(Path(path).read_text())
         for p in data["policies"]:
-            lines.append(f"| {data['robot']} | {p['step_type']} | {p['method']} | {p['evaluations']} | "
+            start = p["settings"].get("init", "")
+            target = p["settings"].get("h_target")
+            start += f", h ≤ {target:+.4f} then least energy" if target is not None else ""
+            lines.append(f"| {data['robot']} | {p['step_type']} | {p['method']} | {start} | {p['evaluations']} | "
                          f"{p['seconds']:.3f} | {p['heuristic']:+.4f} | {p['energy']:.3f} |")
     return "\n".join(lines) + "\n"
 
