@@ -49,6 +49,7 @@ class ControllerConfig:
     recompute_budget: float = 2.0  # s
     predict_period: float = 0.2  # s between model tension predictions
     mask_after_landing: float = 0.6  # s the break detector stays masked after a strike
+    fault_give_up: float = 10.0  # s in FAULT before the run ends, reported
     jam_time: float = 0.6  # s an actuator may lag its command before it counts as jammed
     jam_gap: float = 4e-3  # m
     deform_speed: float = 0.04  # m/s of the fastest cable: every cable moves on a straight line in
@@ -81,7 +82,6 @@ class Controller:
                                                     np.array([*start_position, 0.0]), GROUND_UP)  # fmt: skip
         self.detector = TipStrikeDetector(structure, start_base, self.config.detector)
         self.detector.set_shape(self.shape)
-        self.detector.align_to_base()
         self.breaks = CableBreakDetector(structure.n_cables)
         self.plan: StepPlan | None = None
         self.targets = self._neutral()
@@ -95,6 +95,7 @@ class Controller:
         self.steps_attempted = 0
         self.steps_completed = 0
         self._landed_this_step = False
+        self._fault_entries = 0
         self.landings: list[dict] = []
         self.failures: list[dict] = []
         self.recomputes = 0
@@ -259,6 +260,8 @@ class Controller:
         lengths = np.array([s.length for s in states])
         velocity = np.array([s.velocity for s in states])
         tensions = np.array([s.tension for s in states])
+        if self.machine.state is State.REST:
+            self._confirm_base(now)  # before the tilt is judged against a base that is not the one
         detected = self.detector.update(self.imu.samples(), now)
         if detected.strike:
             self._last_strike = now
@@ -273,7 +276,7 @@ class Controller:
                 self.done = "steps done"
             elif np.linalg.norm(self.gcom()[:2] - np.array(self.config.goal)) < self.config.goal_radius:
                 self.done = "goal reached"
-            else:
+            elif detected.at_rest:
                 self._plan(now)
         blocking = [name for name in self.actuators.faults.active if name != "ESTOP"]
         inputs = Inputs(
@@ -294,6 +297,7 @@ class Controller:
         for source, target, reason in self.machine.tick(inputs, now):
             self._enter(now, source, target, reason)
         self._deform_watch(now, at_targets)
+        self._give_up_on_faults(now)
         self._command(now)
 
     def _enter(self, now: float, source: State, target: State, reason: str) -> None:
@@ -321,8 +325,35 @@ class Controller:
             self.targets = self._neutral()  # recovery starts at the strike
         elif target is State.ESTOP:
             self.actuators.estop()
+        elif target is State.FAULT:
+            self._fault_entries += 1
         elif target is State.REST:
             self._relax_neutral()
+            self._confirm_base(now)
+
+    def _confirm_base(self, now: float) -> None:
+        """At rest, the base is the face gravity points through; correct a missed landing."""
+        face = self.detector.resting_face()
+        if face is not None and face != self.base:
+            self.log.write(now, "fault", name="BASE_CORRECTED", detail="gravity shows another base polygon",
+                           believed=list(self.structure.faces[self.base].nodes),
+                           face=list(self.structure.faces[face].nodes))  # fmt: skip
+            self.base = face
+            self.detector.reset_base(face)
+            keep = self.world()[list(self.structure.faces[face].nodes)].mean(axis=0)
+            self.rotation, self.translation = pose.seat(self.structure, self.shape, face, self.rotation, keep,
+                                                        GROUND_UP)  # fmt: skip
+
+    def _give_up_on_faults(self, now: float) -> None:
+        """An e-stop ends the run; so does a fault that has not cleared within `fault_give_up`."""
+        state = self.machine.state
+        if state is State.ESTOP and self.done is None:
+            self.done = "e-stop"
+        elif state is State.FAULT and self.done is None and (
+            now - self.machine.entered >= self.config.fault_give_up or self._fault_entries > 3
+        ):
+            self.done = f"fault not cleared: {sorted(self.actuators.faults.active) or 'recovery timed out'}"
+            self.log.write(now, "fault", name="GAVE_UP", detail=self.done)
 
     def _deform_watch(self, now: float, at_targets: bool) -> None:
         if self.machine.state is not State.DEFORM:

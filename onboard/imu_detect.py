@@ -82,7 +82,7 @@ class TipStrikeDetector:
     config: DetectorConfig = field(default_factory=DetectorConfig)
 
     def __post_init__(self) -> None:
-        self.down = np.array([0.0, 0.0, -1.0])
+        self.down: np.ndarray | None = None  # from the first sample's accelerometer unless aligned
         self.normals = np.zeros((len(self.structure.faces), 3))
         self.last_time: float | None = None
         self.tip_since: float | None = None
@@ -105,7 +105,8 @@ class TipStrikeDetector:
         self.tip_since = None
 
     def align_to_base(self) -> None:
-        """Start the gravity estimate on the current base (e.g. at start-up, on the ground)."""
+        """Start the gravity estimate on the current base instead of the first accelerometer
+        sample (for a robot known to rest on it)."""
         self.down = self.normals[self.base].copy()
 
     def update(self, samples: list[ImuSample], now: float) -> DetectorOutput:
@@ -119,6 +120,8 @@ class TipStrikeDetector:
             omega = np.asarray(sample.gyro, float)
             accel = np.asarray(sample.accel, float)
             rate = float(np.linalg.norm(omega))
+            if self.down is None:
+                self.down = -accel / max(float(np.linalg.norm(accel)), 1e-9)
             self.down = self.down - dt * np.cross(omega, self.down)
             magnitude = float(np.linalg.norm(accel))
             if abs(magnitude - GRAVITY) < c.static_accel and rate < c.static_gyro and magnitude > 0:
@@ -154,5 +157,15 @@ class TipStrikeDetector:
         stale = self.last_time is None or now - self.last_time > c.stale_after
         return DetectorOutput(self._tilt(), rate, self.tipping, strike, at_rest, landed, stale)
 
+    def resting_face(self) -> int | None:
+        """The face whose normal the gravity estimate matches within `landed_angle`, if any."""
+        if self.down is None:
+            return None
+        face = int(np.argmax(self.normals @ self.down))
+        close = math.acos(min(1.0, float(self.normals[face] @ self.down))) < self.config.landed_angle
+        return face if close else None
+
     def _tilt(self) -> float:
+        if self.down is None:
+            return 0.0
         return math.acos(max(-1.0, min(1.0, float(self.normals[self.base] @ self.down))))

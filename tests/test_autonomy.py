@@ -228,3 +228,24 @@ def test_run_command_refuses_a_silent_bus_and_bad_configs(tmp_path):
     process = subprocess.run([sys.executable, "-m", "onboard.cli", "run", "--config", str(config)], cwd=ROOT,
                              capture_output=True, text=True, timeout=60)  # fmt: skip
     assert process.returncode == 2 and "'start'" in process.stderr
+
+
+def test_a_wrong_base_belief_is_corrected_from_gravity(tmp_path, six_rod):
+    from hal.rig import make_rig
+    from onboard.controller import Controller
+    from onboard.runlog import RunLog
+
+    robot = SimulatedRobot(six_rod)
+    wrong = next(f for f, face in enumerate(six_rod.faces) if face.kind == "closed" and f != robot.base)
+    rig = make_rig("sim", robot)
+    log = RunLog(tmp_path / "log.jsonl")
+    controller = Controller(six_rod, load_shipped_library(six_rod), rig.actuators, rig.imu, log, wrong)
+    try:
+        for _ in range(60):
+            rig.advance(0.02)
+            controller.tick(robot.time)
+    finally:
+        rig.close()
+        log.close()
+    assert controller.base == robot.base
+    assert any(e["event"] == "fault" and e["name"] == "BASE_CORRECTED" for e in read_log(tmp_path / "log.jsonl"))
