@@ -68,6 +68,15 @@ class Tip:
     start_translation: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
+def _rotation_vector(turn: np.ndarray) -> np.ndarray:
+    """Axis × angle (rad) of a rotation matrix."""
+    angle = float(np.arccos(np.clip((np.trace(turn) - 1) / 2, -1.0, 1.0)))
+    if angle < 1e-12:
+        return np.zeros(3)
+    axis = np.array([turn[2, 1] - turn[1, 2], turn[0, 2] - turn[2, 0], turn[1, 0] - turn[0, 1]])
+    return angle * axis / max(np.linalg.norm(axis), 1e-300)
+
+
 class SimulatedRobot:
     """A robot on the ground, advanced on a simulated clock; see the module docstring."""
 
@@ -97,6 +106,7 @@ class SimulatedRobot:
         self.landings = 0
         self.last_landing_time = -np.inf
         self.angular_velocity = np.zeros(3)  # world frame, rad/s
+        self._settling_rate = np.zeros(3)  # world frame, rad/s: re-seating after a shape change
         self._next_imu = 0.0
         self._imu_buffer: list = []
         self._dropout_until = -1.0
@@ -158,15 +168,7 @@ class SimulatedRobot:
         result = relax(self.structure, self.lengths, start=self.shape, broken=sorted(self.broken),
                        settings=RelaxSettings(tol=1e-5))  # fmt: skip
         if result.status[0] in ("converged", "cap") and np.all(np.isfinite(result.positions)):
-            new = result.positions[0]
-            # remove the relaxation's rigid drift: best-fit rotation of the new shape onto the old
-            a, b = new - new.mean(0), self.shape - self.shape.mean(0)
-            u, _, vt = np.linalg.svd(a.T @ b)
-            fix = u @ vt
-            if np.linalg.det(fix) < 0:
-                u[:, -1] *= -1
-                fix = u @ vt
-            self.shape = a @ fix + self.shape.mean(0)
+            self.shape = pose.align_shape(result.positions[0], self.shape)  # no rigid drift of the body frame
         self.tensions = np.where([c in self.broken for c in range(self.structure.n_cables)], 0.0, result.tensions[0])
         self._relaxed_lengths = self.lengths.copy()
 
@@ -185,13 +187,16 @@ class SimulatedRobot:
             if np.abs(self.lengths - self._relaxed_lengths).max() > self.config.relax_threshold or (
                 np.any(self.lengths != self._relaxed_lengths) and np.all(self.lengths == self.targets)
             ):
+                before = self.rotation.copy()
                 self._relax_shape()
                 self._seat()
+                self._settling_rate = _rotation_vector(self.rotation @ before.T) / dt  # the gyro sees it
             self._check_tip()
         else:
             self._advance_tip(dt)
         self.time += dt
         self._imu(dt)
+        self._settling_rate = np.zeros(3)
 
     def _gravity_body(self) -> np.ndarray:
         return self.rotation.T @ np.array([0.0, 0.0, -1.0])
@@ -239,8 +244,10 @@ class SimulatedRobot:
             self.angular_velocity = np.zeros(3)
             self.landings += 1
             self.last_landing_time = self.time
+            before = self.rotation.copy()
             self._relax_shape()
             self._seat()
+            self._settling_rate = _rotation_vector(self.rotation @ before.T) / dt  # the gyro sees it
             self.history.append({"time": self.time, "base": self.base, "gcom": self.gcom_world()[:2].tolist()})
 
     # sensors ---------------------------------------------------------------------------------
@@ -258,7 +265,7 @@ class SimulatedRobot:
             if 0 <= since < c.impact_duration:
                 up = self.rotation.T @ self.ground_normal
                 force = force + c.impact_accel * np.sin(np.pi * since / c.impact_duration) * up
-            gyro = self.rotation.T @ self.angular_velocity
+            gyro = self.rotation.T @ (self.angular_velocity + self._settling_rate)
             accel = force + np.array(c.accel_bias) + self.rng.normal(0, c.accel_noise * noise_scale, 3)
             gyro = gyro + np.array(c.gyro_bias) + self.rng.normal(0, c.gyro_noise * noise_scale, 3)
             self._imu_buffer.append((t, accel, gyro))

@@ -148,7 +148,7 @@ class Controller:
             return policy
         outcome = recompute(self.structure, self.library, step_type=step_type, base=self.base, edge=axis,
                             broken=sorted(self.broken), jammed=self.jammed, budget=self.config.recompute_budget,
-                            alternatives=False)  # fmt: skip
+                            alternatives=False, start_shape=self.shape)  # fmt: skip
         self.recomputes += 1
         self.log.write(now, "recompute", status=outcome.status, step_type=step_type,
                        base=list(self.structure.faces[self.base].nodes), axis=list(axis),
@@ -206,7 +206,7 @@ class Controller:
     def _relax_neutral(self) -> None:
         """The model shape at the neutral under the known failures; the detector's face normals."""
         result = relax(self.structure, self._neutral(), start=self.shape, broken=sorted(self.broken))
-        self.shape = result.positions[0]
+        self.shape = pose.align_shape(result.positions[0], self.shape)  # the IMU's frame does not drift
         self.detector.set_shape(self.shape)
 
     def _name(self, cable: int) -> str:

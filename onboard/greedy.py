@@ -128,8 +128,11 @@ def greedy_search(
     jammed: dict[int, float] | None = None,
     mirror: tuple[int, ...] | None = None,
     start_lengths: np.ndarray | None = None,
+    start_shape: np.ndarray | None = None,
 ) -> GreedyResult:
-    """Best-first search for lengths that put the GCoM over a rotation edge (h ≤ 0)."""
+    """Best-first search for lengths that put the GCoM over a rotation edge (h ≤ 0).
+
+    `start_shape` (N, 3) m: the robot's current shape, to continue the neutral equilibrium from."""
     settings = settings or GreedySettings()
     began = time.perf_counter()
     broken = sorted(set(broken or []))
@@ -139,7 +142,9 @@ def greedy_search(
         base_lengths[cable] = value
     options = length_levels(structure, settings.levels)
     groups = actuator_groups(structure, set(broken) | set(jammed), mirror if settings.symmetric else None)
-    neutral = relax(structure, structure.d_neutral, broken=broken, settings=settings.relax)
+    # the neutral the robot really has: continued from `start_shape` (its current shape) when given,
+    # since a damaged structure can have more than one equilibrium
+    neutral = relax(structure, structure.d_neutral, start=start_shape, broken=broken, settings=settings.relax)
     root, h_root, row_root = _evaluate(structure, base_lengths, neutral.positions[0], choice, broken, settings.relax)
     evaluations = 1
     counter = 0

@@ -63,3 +63,14 @@ def tip_axis(structure: Structure, world: np.ndarray, row: int, node: int, angle
     if abs((rotation(axis, angle) @ (world[node] - a)) @ ground_normal) > 1e-6 * float(structure.rod_lengths.max()):
         axis = -axis
     return a, axis
+
+
+def align_shape(shape: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """`shape` (N, 3) moved rigidly (rotation, no reflection, and translation) onto `reference`
+    in the least-squares sense (Kabsch). Relaxation results carry an arbitrary rigid drift; a body
+    frame that an IMU is fixed to must not."""
+    a, b = shape - shape.mean(axis=0), reference - reference.mean(axis=0)
+    u, _, vt = np.linalg.svd(a.T @ b)
+    if np.linalg.det(u @ vt) < 0:
+        u[:, -1] *= -1
+    return a @ (u @ vt) + reference.mean(axis=0)

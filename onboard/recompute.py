@@ -4,6 +4,8 @@ A broken cable is removed; a jammed actuator keeps its length; neither is ever a
 
 1. The damaged structure must still have a prestressed, rigid equilibrium at the neutral
    actuation; if not (`slack`, `mechanism`), every step is reported impossible, with the reason.
+   Given the robot's current shape (`start_shape`), the equilibrium is continued from it: a
+   damaged structure can have more than one.
 2. The library is asked first (a cached policy for this failure set, through symmetry); a cached
    policy is re-verified before it is used.
 3. Otherwise the greedy search runs within the time budget (and an optional evaluation budget)
@@ -51,12 +53,13 @@ class Recomputed:
     neutral_status: str = "converged"
 
 
-def prestress_check(structure: Structure, broken: list[int], jammed: dict[int, float]) -> tuple[str, str]:
+def prestress_check(structure: Structure, broken: list[int], jammed: dict[int, float],
+                    start: np.ndarray | None = None) -> tuple[str, str]:  # fmt: skip
     """(relaxation status, reason) of the damaged structure at neutral; reason empty when usable."""
     lengths = structure.d_neutral.astype(float).copy()
     for cable, value in jammed.items():
         lengths[cable] = value
-    result = relax(structure, lengths, broken=broken)
+    result = relax(structure, lengths, start=start, broken=broken)
     status = result.status[0]
     reasons = {
         "slack": "no cable carries tension: the damaged structure has no prestress, so its shape is not determined",
@@ -98,11 +101,12 @@ def recompute(
     budget: float = DEFAULT_BUDGET,
     max_evaluations: int = 20_000,
     alternatives: bool = True,
+    start_shape: np.ndarray | None = None,
 ) -> Recomputed:
     """Find (or fetch) a verified policy for one step of the damaged robot; see the module docstring."""
     began = time.perf_counter()
     broken, jammed = sorted(set(int(c) for c in broken)), dict(jammed or {})
-    neutral_status, reason = prestress_check(structure, broken, jammed)
+    neutral_status, reason = prestress_check(structure, broken, jammed, start_shape)
     if reason:
         return Recomputed(NO_PRESTRESS, None, 1, time.perf_counter() - began, reason, neutral_status=neutral_status)
     choice = stability.step_choice(structure, step_type, base, edge)
@@ -117,7 +121,7 @@ def recompute(
             if cached.step_type == step_name and verify_policy(structure, cached).ok:
                 return Recomputed(CACHED, cached, 1, time.perf_counter() - began)
     settings = GreedySettings(max_evaluations=max_evaluations, time_budget=budget)
-    result = greedy_search(structure, choice, settings, broken=broken, jammed=jammed)
+    result = greedy_search(structure, choice, settings, broken=broken, jammed=jammed, start_shape=start_shape)
     evaluations = result.evaluations
     policy = _policy(structure, result, step_name, broken, jammed, "feasible")
     check = verify_policy(structure, policy) if result.feasible else None
@@ -129,7 +133,8 @@ def recompute(
     why = check.reason if check is not None else f"best h {result.heuristic:+.4f} m after {evaluations} evaluations"
     found = []
     if alternatives:
-        found, spent = _alternatives(structure, library, result, broken, jammed, budget, max_evaluations)
+        found, spent = _alternatives(structure, library, result, broken, jammed, budget, max_evaluations,
+                                     start_shape)  # fmt: skip
         evaluations += spent
     return Recomputed(NOT_FEASIBLE, policy, evaluations, time.perf_counter() - began, why, found)
 
@@ -137,6 +142,7 @@ def recompute(
 def _alternatives(
     structure: Structure, library: PolicyLibrary | None, result: GreedyResult,
     broken: list[int], jammed: dict[int, float], budget: float, max_evaluations: int,
+    start_shape: np.ndarray | None = None,
 ) -> tuple[list[dict], int]:
     """Feasible steps from the same base (other edges, other step types), each with a budget share."""
     table = stability.step_table(structure)
@@ -149,7 +155,7 @@ def _alternatives(
     for row in rows:
         step = _step_type_of(structure, int(row))
         single = stability.StepChoice(np.array([row]), step, structure.step_type(step).landing)
-        attempt = greedy_search(structure, single, share, broken=broken, jammed=jammed)
+        attempt = greedy_search(structure, single, share, broken=broken, jammed=jammed, start_shape=start_shape)
         spent += attempt.evaluations
         if attempt.feasible:
             policy = _policy(structure, attempt, step, broken, jammed, "feasible")
