@@ -5,9 +5,10 @@ many actuation vectors. The method, per shape:
 
 1. Dynamic relaxation: leapfrog integration of fictitious node masses (Eqs. 3-5) under the cable
    forces (Eqs. 8-11, tension-only). Rods are held exactly: the rod-axial part of the node forces
-   and of the relative velocity is removed (the constraint force of Eqs. 12-13) and, after each
-   position update, both rod ends are moved along the rod so that it has exactly its length
-   (this also supplies the centripetal term of Eq. 13). Kinetic damping: when the kinetic energy
+   is removed (the constraint force of Eqs. 12-13), so velocities gain no relative axial part from
+   them, and after each position update both rod ends are moved along the rod so that it has
+   exactly its length (this also removes what rotation leaves and supplies the centripetal term
+   of Eq. 13). Kinetic damping: when the kinetic energy
    (Eq. 6) falls, every velocity of that shape is set to zero and the next half step restarts
    with Eq. 5. The fictitious mass is chosen from the nodal stiffness so that a unit time step is
    stable (Gershgorin bound, `mass_factor` ≥ 0.5).

@@ -132,20 +132,12 @@ def _relaxation(
             kinetic, mass, best, step = kinetic[stay], mass[stay], best[stay], step[stay]
             forces, axes, density = forces[stay], axes[stay], density[stay]
         v += step * forces
-        v_first, v_second = v[:, 0:two_r:2], v[:, 1:two_r:2]
-        along = (0.5 * ((v_second - v_first) * axes).sum(axis=-1))[..., None] * axes
-        v_first += along
-        v_second -= along
         energy = (v * v).sum(axis=(1, 2))
         peak = energy < kinetic
         if peak.any():
             batch.resets[active[peak]] += 1
             mass[peak] = _nodal_mass(kernel, density[peak], settings.mass_factor)
-            restart = (0.5 / mass[peak])[:, None, None] * forces[peak]
-            r_first, r_second = restart[:, 0:two_r:2], restart[:, 1:two_r:2]
-            back = (0.5 * ((r_second - r_first) * axes[peak]).sum(axis=-1))[..., None] * axes[peak]
-            r_first += back
-            r_second -= back
+            restart = (0.5 / mass[peak])[:, None, None] * forces[peak]  # Eq. 5
             v[peak] = restart
             energy[peak] = (restart * restart).sum(axis=(1, 2))
             step = (1.0 / mass)[:, None, None]
