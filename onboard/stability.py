@@ -185,6 +185,9 @@ def heuristic(
     return np.einsum("bsk,bsk->bs", point - frame.origin, frame.inward)
 
 
+LANDING_TIE = 1e-6  # rad: landing angles closer than this are simultaneous
+
+
 @dataclass
 class Landing:
     """Result of tipping about an edge. Arrays (B, S)."""
@@ -201,13 +204,16 @@ def landing(structure: Structure, positions: np.ndarray, rows: np.ndarray) -> La
     rel = positions[:, None, :, :] - frame.origin[:, :, None, :]  # (B, S, N, 3)
     beyond = -np.einsum("bsnk,bsk->bsn", rel, frame.inward)  # horizontal distance past the edge
     height = -np.einsum("bsnk,bsk->bsn", rel, frame.down)  # above the ground
-    along = np.einsum("bsnk,bsk->bsn", rel, frame.axis)
-    radial = np.sqrt(np.maximum(np.einsum("bsnk,bsnk->bsn", rel, rel) - along**2, 0.0))
     angle = np.arctan2(height, beyond)
     scale = float(structure.rod_lengths.max())
-    on_axis = radial < 1e-9 * scale
+    on_axis = np.hypot(height, beyond) < 1e-9 * scale  # distance from the edge's line, no cancellation
+    on_axis[:, np.arange(rows.size), table.a[rows]] = True  # the edge's own nodes, whatever rounding says
+    on_axis[:, np.arange(rows.size), table.b[rows]] = True
     angle = np.where(on_axis | (angle <= 1e-9), np.inf, angle)
-    node = angle.argmin(axis=2)
+    # nodes that touch together (a polygon lands flat) tie to ~1e-12 rad: among them prefer one that
+    # forms a face with the edge, so a flat landing is named by its polygon, not by rounding
+    forms_face = table.landing_face[rows][None, :, :] >= 0
+    node = (angle + np.where(forms_face, 0.0, LANDING_TIE)).argmin(axis=2)
     first = np.take_along_axis(angle, node[..., None], axis=2)[..., 0]
     faces = table.landing_face[rows[None, :], node]
     return Landing(node=node, angle=first, face=faces)
