@@ -79,18 +79,6 @@ def lengths_from_data(structure: Structure, data: Any, where: str) -> np.ndarray
     return lengths
 
 
-def check_within_limits(structure: Structure, lengths: np.ndarray) -> None:
-    """TensegrityError naming the first cable whose length is outside [d_min, d_max]."""
-    outside = np.nonzero((lengths < structure.d_min - 1e-12) | (lengths > structure.d_max + 1e-12))[0]
-    if outside.size:
-        c = int(outside[0])
-        i, j = structure.cables[c]
-        raise TensegrityError(
-            f"cable {i}-{j}: {lengths[c]} m is outside its limits "
-            f"[{structure.d_min[c]}, {structure.d_max[c]}] m"
-        )
-
-
 def pairs(array: Iterable) -> list[list[int]]:
     """[[i, j], ...] as plain ints."""
     return [[int(a), int(b)] for a, b in array]

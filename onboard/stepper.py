@@ -48,10 +48,6 @@ class Transition:
     guard: Callable[[Inputs], bool]
 
 
-def _always(_: Inputs) -> bool:
-    return True
-
-
 # (source, target, reason, guard), checked in this order for the current state
 TABLE: tuple[Transition, ...] = (
     Transition(State.REST, State.ROTATE, "tipping detected (unplanned)", lambda i: i.tipping),

@@ -116,10 +116,6 @@ class Structure:
             object.__setattr__(self, "_lookup_cache", lookup)
         return lookup
 
-    def faces_of_kind(self, kind: str) -> list[int]:
-        """Indices of the faces whose kind is `kind`."""
-        return [f for f, face in enumerate(self.faces) if face.kind == kind]
-
     def step_type(self, name: str) -> StepType:
         """The step type called `name` (case-insensitive); StructureError names the choices."""
         for step in self.step_types:
