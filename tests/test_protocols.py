@@ -84,12 +84,13 @@ def test_decoder_resynchronises_after_garbage_and_counts_errors():
 
 @settings(max_examples=300)
 @given(st.binary(max_size=600))
-def test_serial_decoder_never_crashes(data):
+def test_serial_decoder_survives_garbage_and_resynchronises(data):
     decoder = sp.FrameDecoder()
     for payload in decoder.feed(data):
         with contextlib.suppress(sp.MessageError):
             sp.decode_message(payload)
-    assert decoder.frames + decoder.errors >= 0
+    good = sp.encode_frame(sp.encode_clear(7, 0x1234))
+    assert decoder.feed(good)[-1] == sp.encode_clear(7, 0x1234)  # the next good frame always gets through
 
 
 def test_message_round_trips():
