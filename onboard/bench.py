@@ -17,7 +17,7 @@ from hal.rig import make_rig
 from hal.sim import SimConfig, SimulatedRobot
 from onboard.controller import Controller, ControllerConfig
 from onboard.runlog import RunLog
-from onboard.scene import Scene
+from onboard.scene import Fault, Scene
 from onboard.stepper import State
 from policies.library import load_libraries
 
@@ -90,7 +90,7 @@ def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
                        time.perf_counter() - began, robot.time, refused)  # fmt: skip
 
 
-def _inject(robot: SimulatedRobot, fault) -> None:
+def _inject(robot: SimulatedRobot, fault: Fault) -> None:
     if fault.kind == "cable_break":
         robot.break_cable(fault.cable)
     elif fault.kind == "jam":

@@ -329,7 +329,6 @@ class Controller:
             self._fault_entries += 1
         elif target is State.REST:
             self._relax_neutral()
-            self._confirm_base(now)
 
     def _confirm_base(self, now: float) -> None:
         """At rest, the base is the face gravity points through; correct a missed landing."""

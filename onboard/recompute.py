@@ -24,6 +24,7 @@ computer a few times slower still finishes well inside 2 s. Imports numpy and th
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -96,7 +97,7 @@ def recompute(
     step_type: str | None = None,
     base: int | None = None,
     edge: tuple[int, int] | None = None,
-    broken: list[int] = (),  # type: ignore[assignment]
+    broken: Sequence[int] = (),
     jammed: dict[int, float] | None = None,
     budget: float = DEFAULT_BUDGET,
     max_evaluations: int = 20_000,

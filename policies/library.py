@@ -26,6 +26,7 @@ import yaml
 
 from onboard.atomic import write_text_atomic
 from onboard.structure import Structure
+from onboard.yaml_text import dump_yaml
 from policies.policy import Policy, PolicyError, policy_from_dict
 from policies.symmetry import face_image, symmetry_group
 
@@ -96,20 +97,8 @@ class PolicyLibrary:
 
     def save(self, path: str | Path) -> None:
         """Write the library atomically (a crash leaves the old file or the new one, whole)."""
-        text = yaml.dump(self.to_dict(), Dumper=_LibraryDumper, sort_keys=False, width=100)
+        text = dump_yaml(self.to_dict())
         write_text_atomic(path, f"# Policy library for {self.structure.name}; indices 0-based, SI units.\n{text}")
-
-
-class _LibraryDumper(yaml.SafeDumper):
-    pass
-
-
-def _represent_list(dumper: yaml.SafeDumper, value: list) -> yaml.Node:
-    flow = all(not isinstance(v, (list, dict)) for v in value)
-    return dumper.represent_sequence("tag:yaml.org,2002:seq", value, flow_style=flow)
-
-
-_LibraryDumper.add_representer(list, _represent_list)
 
 
 def load_library(path: str | Path, structure: Structure) -> PolicyLibrary:

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from onboard.errors import TensegrityError
+from onboard.stability import face_index
 from onboard.structure import Structure
 from onboard.validate import finite_number
 from policies.symmetry import Symmetry, face_image
@@ -114,11 +115,10 @@ def _cable_by_name(structure: Structure, text: Any, where: str) -> int:
 def _face_by_nodes(structure: Structure, nodes: Any, where: str) -> int:
     if not isinstance(nodes, list):
         raise PolicyError(f"{where}: expected a list of node indices")
-    wanted = set(nodes)
-    for f, face in enumerate(structure.faces):
-        if set(face.nodes) == wanted:
-            return f
-    raise PolicyError(f"{where}: {nodes} is not a face of robot {structure.name!r}")
+    try:
+        return face_index(structure, nodes)
+    except TensegrityError as error:
+        raise PolicyError(f"{where}: {error}") from None
 
 
 def _number(value: Any, where: str) -> float:

@@ -132,4 +132,5 @@ def test_tradeoff_json_rows(tmp_path):
 def test_benchmark_prints_figures_with_targets():
     data = json.loads(tensegrity("benchmark", "--only", "atlas", "--only", "hal", "--repeat", "3", "--json").stdout)
     assert data["figures"]["decoder_frames_per_s"] > 0 and "atlas_lookup_ms" in data["met"]
-    assert data["figures"]["can_missed_cycles_50hz"] >= 0 and data["machine"]
+    assert data["figures"]["can_missed_cycles_50hz"] == 0 and data["met"]["can_missed_cycles_50hz"]
+    assert data["figures"]["atlas_lookup_ms"] > 0 and data["machine"]

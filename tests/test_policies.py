@@ -72,7 +72,7 @@ def test_library_round_trip(tmp_path, six_rod):
         (lambda d: d.update(robot_hash="0000"), "another definition"),
         (lambda d: d["policies"][0].update(lengths=[0.3] * 23), "expected 24 lengths"),
         (lambda d: d["policies"][0]["lengths"].__setitem__(3, 0.9), r"outside \[0.2, 0.3\]"),
-        (lambda d: d["policies"][0].update(base=[0, 1, 2]), "is not a face"),
+        (lambda d: d["policies"][0].update(base=[0, 1, 2]), r"policies\[0\].base: nodes \[0, 1, 2\] are not a face"),
         (lambda d: d["policies"][0].update(step_type="XY"), "no step type 'XY'"),
         (lambda d: d["policies"][0].update(broken=["0-1"]), "no cable joins nodes 0 and 1"),
         (lambda d: d["policies"][0].pop("heuristic"), "missing field 'heuristic'"),

@@ -94,11 +94,10 @@ def test_node_relabelling_invariance(six_rod_dict, six_rod):
     lengths = random_actuations(six_rod, 2, seed=4)
     a, b = relax(six_rod, lengths), relax(relabelled, lengths)
     assert np.allclose(a.cable_lengths, b.cable_lengths, atol=1e-8)
-    assert np.allclose(a.positions[:, :, :], b.positions[:, perm, :], atol=1e-7) or np.allclose(
-        np.linalg.norm(a.positions - a.positions.mean(1, keepdims=True), axis=2),
-        np.linalg.norm(b.positions[:, perm] - b.positions.mean(1, keepdims=True), axis=2),
-        atol=1e-7,
-    )
+    # the same shape up to rigid motion: node i here is node perm[i] there
+    radius_a = np.linalg.norm(a.positions - a.positions.mean(1, keepdims=True), axis=2)
+    radius_b = np.linalg.norm(b.positions - b.positions.mean(1, keepdims=True), axis=2)
+    assert np.allclose(radius_a, radius_b[:, perm], atol=1e-7)
 
 
 def test_six_rod_neutral_is_the_regular_shape(six_rod):
