@@ -19,9 +19,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from hal.safety import CommandLimiter, FaultLatch
-from onboard.errors import TensegrityError
+from tensegrity_roll.hal.safety import CommandLimiter, FaultLatch
+from tensegrity_roll.onboard.core.errors import TensegrityError
 
 
 class Lifecycle(enum.Enum):

@@ -16,12 +16,12 @@ import tty
 import uuid
 from dataclasses import dataclass, field
 
-from hal.can_backend import CanActuators
-from hal.emulate import CanBoardsEmulator, SerialBoardEmulator, SerialImuEmulator
-from hal.interfaces import Actuators, HalError, Imu
-from hal.serial_backend import SerialActuators, SerialImu
-from hal.sim import SimulatedRobot
-from hal.sim_hal import SimActuators, SimImu
+from tensegrity_roll.hal.backends.can_backend import CanActuators
+from tensegrity_roll.hal.backends.serial_backend import SerialActuators, SerialImu
+from tensegrity_roll.hal.backends.sim_hal import SimActuators, SimImu
+from tensegrity_roll.hal.emulators.devices import CanBoardsEmulator, SerialBoardEmulator, SerialImuEmulator
+from tensegrity_roll.hal.interfaces import Actuators, HalError, Imu
+from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
 
 KINDS = ("sim", "can-virtual", "serial-pty")
 

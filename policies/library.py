@@ -23,12 +23,11 @@ from dataclasses import replace
 from pathlib import Path
 
 import yaml
-
-from onboard.atomic import write_text_atomic
-from onboard.structure import Structure
-from onboard.yaml_text import dump_yaml
-from policies.policy import Policy, PolicyError, policy_from_dict
-from policies.symmetry import face_image, symmetry_group
+from tensegrity_roll.onboard.core.atomic import write_text_atomic
+from tensegrity_roll.onboard.core.yaml_text import dump_yaml
+from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.policies.policy import Policy, PolicyError, policy_from_dict
+from tensegrity_roll.policies.symmetry import face_image, symmetry_group
 
 SCHEMA_VERSION = 1
 LIBRARY_DIR = Path(__file__).resolve().parent / "library"

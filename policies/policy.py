@@ -11,12 +11,11 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
-
-from onboard.errors import TensegrityError
-from onboard.stability import face_index
-from onboard.structure import Structure
-from onboard.validate import finite_number
-from policies.symmetry import Symmetry, face_image
+from tensegrity_roll.onboard.core.errors import TensegrityError
+from tensegrity_roll.onboard.core.validate import finite_number
+from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics.stability import face_index
+from tensegrity_roll.policies.symmetry import Symmetry, face_image
 
 
 class PolicyError(TensegrityError):

@@ -12,9 +12,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-
-from onboard.relax import relax
-from onboard.structure import Structure
+from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics.relax import relax
 
 
 @dataclass(frozen=True)

@@ -5,11 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from onboard import stability
-from onboard.relax import RelaxSettings, relax
-from onboard.structure import Structure
-from policies.policy import Policy
+from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
+from tensegrity_roll.policies.policy import Policy
 
 
 @dataclass(frozen=True)

@@ -6,9 +6,8 @@ import copy
 
 import pytest
 import yaml
-
-from onboard.relax import relax
-from onboard.robot_files import load_robot, robot_path
+from tensegrity_roll.onboard.model.robot_files import load_robot, robot_path
+from tensegrity_roll.onboard.physics.relax import relax
 
 
 @pytest.fixture(scope="session")

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from onboard import stability
-from policies.library import failure_key, load_libraries, load_library
-from policies.symmetry import face_image, symmetry_group
-from tools.atlas import AtlasSettings, build_atlas, enumerate_cases, failure_sets
+from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.policies.library import failure_key, load_libraries, load_library
+from tensegrity_roll.policies.symmetry import face_image, symmetry_group
+from tensegrity_roll.tools.atlas import AtlasSettings, build_atlas, enumerate_cases, failure_sets
 
 SMALL = AtlasSettings(generations=2, samples=20, pairs="none", steps=("OC",))
 

@@ -10,18 +10,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tensegrity_roll.hal.interfaces import ImuSample
+from tensegrity_roll.hal.world.quasi_static import SimConfig, SimulatedRobot
+from tensegrity_roll.onboard.app.bench import run_bench
+from tensegrity_roll.onboard.app.scene import load_scene
+from tensegrity_roll.onboard.autonomy.break_detector import CableBreakDetector
+from tensegrity_roll.onboard.autonomy.imu_detect import TipStrikeDetector
+from tensegrity_roll.onboard.autonomy.runlog import read_log
+from tensegrity_roll.onboard.autonomy.stepper import TIMEOUTS, Inputs, State, StepMachine
+from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.policies.library import load_shipped_library
 
-from hal.interfaces import ImuSample
-from hal.sim import SimConfig, SimulatedRobot
-from onboard import stability
-from onboard.bench import run_bench
-from onboard.break_detector import CableBreakDetector
-from onboard.imu_detect import TipStrikeDetector
-from onboard.runlog import read_log
-from onboard.scene import load_scene
-from onboard.stepper import TIMEOUTS, Inputs, State, StepMachine
-from policies.library import load_shipped_library
-
+CLI = [sys.executable, "-m", "tensegrity_roll.onboard"]
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -137,7 +137,7 @@ def test_bench_run_rolls_toward_the_goal_on_every_hal(tmp_path, hal):
 
 
 def test_cable_break_mid_run_is_detected_recomputed_and_rolling_resumes(tmp_path):
-    result = run_bench(load_scene(ROOT / "onboard/scenes/six-rod-cable-break.yaml"), "sim", 6, tmp_path)
+    result = run_bench(load_scene(ROOT / "onboard/app/scenes/six-rod-cable-break.yaml"), "sim", 6, tmp_path)
     summary = result.summary
     breaks = [f for f in summary["failures"] if f["kind"] == "cable_break"]
     assert [f["cable"] for f in breaks] == ["0-4"] and summary["recomputes"] >= 1
@@ -148,9 +148,9 @@ def test_cable_break_mid_run_is_detected_recomputed_and_rolling_resumes(tmp_path
 
 
 def test_estop_stops_every_actuator_within_one_cycle(tmp_path, six_rod):
-    from hal.rig import make_rig
-    from onboard.controller import Controller
-    from onboard.runlog import RunLog
+    from tensegrity_roll.hal.rig import make_rig
+    from tensegrity_roll.onboard.autonomy.controller import Controller
+    from tensegrity_roll.onboard.autonomy.runlog import RunLog
 
     robot = SimulatedRobot(six_rod)
     rig = make_rig("can-virtual", robot)
@@ -175,7 +175,7 @@ def test_estop_stops_every_actuator_within_one_cycle(tmp_path, six_rod):
 
 
 def test_bench_cli_json(tmp_path):
-    process = subprocess.run([sys.executable, "-m", "onboard.cli", "bench", "--steps", "2", "--json", "--out",
+    process = subprocess.run([*CLI, "bench", "--steps", "2", "--json", "--out",
                               str(tmp_path)], cwd=ROOT, capture_output=True, text=True, timeout=300)  # fmt: skip
     assert process.returncode == 0, process.stderr
     data = json.loads(process.stdout)
@@ -188,13 +188,13 @@ def test_bench_cli_json(tmp_path):
 def test_bad_scene_is_a_clear_error(tmp_path):
     scene = tmp_path / "bad.yaml"
     scene.write_text("robot: six-rod\nfaults: [{kind: meteor, at_step: 1}]\n")
-    process = subprocess.run([sys.executable, "-m", "onboard.cli", "bench", "--scene", str(scene)], cwd=ROOT,
+    process = subprocess.run([*CLI, "bench", "--scene", str(scene)], cwd=ROOT,
                              capture_output=True, text=True, timeout=60)  # fmt: skip
     assert process.returncode == 2 and "faults[0].kind must be one of" in process.stderr
 
 
 def test_twelve_rod_rolls_straight(tmp_path):
-    result = run_bench(load_scene(ROOT / "onboard/scenes/twelve-rod-straight.yaml"), "sim", 10, tmp_path)
+    result = run_bench(load_scene(ROOT / "onboard/app/scenes/twelve-rod-straight.yaml"), "sim", 10, tmp_path)
     summary = result.summary
     assert summary["steps_completed"] == 10 and summary["failures_detected"] == 0
     width = 0.45 / (1 + np.sqrt(2)) * 2  # a rectangle's width at the start shape, m
@@ -202,7 +202,7 @@ def test_twelve_rod_rolls_straight(tmp_path):
 
 
 def test_jam_and_imu_dropout_are_recorded_and_rolling_goes_on(tmp_path):
-    result = run_bench(load_scene(ROOT / "onboard/scenes/six-rod-jam.yaml"), "sim", 6, tmp_path)
+    result = run_bench(load_scene(ROOT / "onboard/app/scenes/six-rod-jam.yaml"), "sim", 6, tmp_path)
     summary = result.summary
     assert [f["cable"] for f in summary["failures"] if f["kind"] == "jam"] == ["0-10"]
     assert summary["jammed"] == {"0-10": pytest.approx(0.3)} and summary["steps_completed"] >= 4
@@ -211,7 +211,7 @@ def test_jam_and_imu_dropout_are_recorded_and_rolling_goes_on(tmp_path):
 
 
 def test_an_incline_is_modelled_only_when_the_scene_asks(tmp_path):
-    scene = load_scene(ROOT / "onboard/scenes/six-rod-incline.yaml")
+    scene = load_scene(ROOT / "onboard/app/scenes/six-rod-incline.yaml")
     assert scene.incline == pytest.approx(math.radians(5)) and load_scene().incline == 0
     result = run_bench(scene, "sim", 3, tmp_path)
     assert result.summary["landings"] >= 3 and result.refused == 0
@@ -221,19 +221,19 @@ def test_run_command_refuses_a_silent_bus_and_bad_configs(tmp_path):
     config = tmp_path / "robot.yaml"
     config.write_text("robot: six-rod\nstart: [0, 4, 8]\nhal: {kind: can, interface: virtual, channel: silent-bus}\n"
                       f"imu: {{port: 'loop://'}}\nlog: {tmp_path}\n")  # fmt: skip
-    process = subprocess.run([sys.executable, "-m", "onboard.cli", "run", "--config", str(config)], cwd=ROOT,
+    process = subprocess.run([*CLI, "run", "--config", str(config)], cwd=ROOT,
                              capture_output=True, text=True, timeout=60)  # fmt: skip
     assert process.returncode == 2 and "no feedback from boards" in process.stderr and "Traceback" not in process.stderr
     config.write_text("robot: six-rod\nhal: {kind: can}\n")
-    process = subprocess.run([sys.executable, "-m", "onboard.cli", "run", "--config", str(config)], cwd=ROOT,
+    process = subprocess.run([*CLI, "run", "--config", str(config)], cwd=ROOT,
                              capture_output=True, text=True, timeout=60)  # fmt: skip
     assert process.returncode == 2 and "'start'" in process.stderr
 
 
 def test_a_wrong_base_belief_is_corrected_from_gravity(tmp_path, six_rod):
-    from hal.rig import make_rig
-    from onboard.controller import Controller
-    from onboard.runlog import RunLog
+    from tensegrity_roll.hal.rig import make_rig
+    from tensegrity_roll.onboard.autonomy.controller import Controller
+    from tensegrity_roll.onboard.autonomy.runlog import RunLog
 
     robot = SimulatedRobot(six_rod)
     wrong = next(f for f, face in enumerate(six_rod.faces) if face.kind == "closed" and f != robot.base)

@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def tensegrity(*args: str, check: bool = True) -> subprocess.CompletedProcess:
-    process = subprocess.run([sys.executable, "-m", "onboard.cli", *args], cwd=ROOT, capture_output=True,
+    process = subprocess.run([sys.executable, "-m", "tensegrity_roll.onboard", *args], cwd=ROOT, capture_output=True,
                              text=True, timeout=300)  # fmt: skip
     if check and process.returncode != 0:
         raise AssertionError(f"exit {process.returncode}: {process.stderr}")

@@ -7,12 +7,11 @@ import dataclasses
 
 import numpy as np
 import pytest
-
-from onboard import mechanics
-from onboard import relax_kernel as rk
-from onboard.relax import RelaxInputError, RelaxSettings, relax
-from onboard.structure import structure_from_dict
-from tools.robotgen import six_rod as six_rod_document
+from tensegrity_roll.onboard.model.structure import structure_from_dict
+from tensegrity_roll.onboard.physics import mechanics
+from tensegrity_roll.onboard.physics import relax_kernel as rk
+from tensegrity_roll.onboard.physics.relax import RelaxInputError, RelaxSettings, relax
+from tensegrity_roll.tools.robotgen import six_rod as six_rod_document
 
 STATUSES = {"converged", "cap", "slack", "mechanism", "diverged"}
 

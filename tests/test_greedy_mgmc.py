@@ -6,11 +6,10 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
-
-from onboard import stability
-from onboard.greedy import GreedySettings, greedy_search
-from onboard.relax import relax
-from tools.mgmc import MgmcSettings, mgmc
+from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics.relax import relax
+from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
+from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
 
 
 @pytest.mark.parametrize("step", ["CO", "OC", "OO"])

@@ -10,11 +10,10 @@ from pathlib import Path
 import can
 import numpy as np
 import pytest
-
-from hal import can_protocol as cp
-from hal.interfaces import HalError, Lifecycle
-from hal.rig import make_rig
-from hal.sim import SimulatedRobot
+from tensegrity_roll.hal.interfaces import HalError, Lifecycle
+from tensegrity_roll.hal.rig import make_rig
+from tensegrity_roll.hal.wire import can_protocol as cp
+from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -163,10 +162,10 @@ def test_sigterm_leaves_the_actuators_holding(tmp_path):
     script.write_text(textwrap.dedent(f"""
         import sys, time
         sys.path.insert(0, {str(ROOT)!r})
-        from hal.rig import make_rig
-        from hal.sim import SimulatedRobot
-        from hal.interfaces import install_signal_handlers
-        from onboard.robot_files import load_robot
+        from tensegrity_roll.hal.rig import make_rig
+        from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
+        from tensegrity_roll.hal.interfaces import install_signal_handlers
+        from tensegrity_roll.onboard.model.robot_files import load_robot
         rig = make_rig("sim", SimulatedRobot(load_robot("six-rod")))
         install_signal_handlers(rig.actuators)
         rig.actuators.command({{0: 0.2}})
@@ -186,13 +185,12 @@ def test_sigterm_leaves_the_actuators_holding(tmp_path):
 
 @pytest.mark.parametrize("kind", ["can-virtual", "serial-pty"])
 def test_activation_without_feedback_is_refused(kind, twelve_rod, monkeypatch):
-    import hal.can_backend
-    import hal.serial_backend
+    from tensegrity_roll.hal.backends import can_backend, serial_backend
 
-    monkeypatch.setattr(hal.can_backend, "ACTIVATION_WAIT", 0.05)
-    monkeypatch.setattr(hal.serial_backend, "ACTIVATION_WAIT", 0.05)
+    monkeypatch.setattr(can_backend, "ACTIVATION_WAIT", 0.05)
+    monkeypatch.setattr(serial_backend, "ACTIVATION_WAIT", 0.05)
     robot = SimulatedRobot(twelve_rod)
-    monkeypatch.setattr("hal.rig.Rig.advance", lambda self, dt: None)  # the devices never publish
+    monkeypatch.setattr("tensegrity_roll.hal.rig.Rig.advance", lambda self, dt: None)  # the devices never publish
     with pytest.raises(HalError, match="no feedback"):
         make_rig(kind, robot)
     assert np.allclose(robot.targets, twelve_rod.d_neutral)  # nothing was commanded

@@ -5,13 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import yaml
-
-from onboard import stability
-from onboard.relax import relax
-from policies.library import PolicyLibrary, load_library, load_shipped_library
-from policies.policy import PolicyError
-from policies.symmetry import face_image, stabilising_mirror, symmetry_group
-from policies.verify import verify_policy
+from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics.relax import relax
+from tensegrity_roll.policies.library import PolicyLibrary, load_library, load_shipped_library
+from tensegrity_roll.policies.policy import PolicyError
+from tensegrity_roll.policies.symmetry import face_image, stabilising_mirror, symmetry_group
+from tensegrity_roll.policies.verify import verify_policy
 
 
 def test_symmetry_group_orders(six_rod, twelve_rod):

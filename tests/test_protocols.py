@@ -8,9 +8,8 @@ import math
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from hal import can_protocol as cp
-from hal import serial_protocol as sp
+from tensegrity_roll.hal.wire import can_protocol as cp
+from tensegrity_roll.hal.wire import serial_protocol as sp
 
 lengths = st.floats(min_value=0.0, max_value=0.65, allow_nan=False)
 

@@ -3,11 +3,17 @@
 from __future__ import annotations
 
 import numpy as np
-
-from onboard import stability
-from onboard.recompute import CACHED, FOUND, NO_PRESTRESS, NOT_FEASIBLE, recompute, recompute_directions
-from policies.library import PolicyLibrary, failure_key, load_library
-from policies.verify import verify_policy
+from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.search.recompute import (
+    CACHED,
+    FOUND,
+    NO_PRESTRESS,
+    NOT_FEASIBLE,
+    recompute,
+    recompute_directions,
+)
+from tensegrity_roll.policies.library import PolicyLibrary, failure_key, load_library
+from tensegrity_roll.policies.verify import verify_policy
 
 
 def test_recomputed_policy_never_actuates_the_broken_cable_and_verifies(six_rod):
@@ -45,7 +51,7 @@ def test_the_cache_is_used_on_the_second_request(tmp_path, six_rod):
 
 
 def test_cache_serves_a_symmetric_failure(six_rod):
-    from policies.symmetry import face_image, symmetry_group
+    from tensegrity_roll.policies.symmetry import face_image, symmetry_group
 
     library = PolicyLibrary(six_rod)
     face = stability.face_index(six_rod, [0, 4, 8])

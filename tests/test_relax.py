@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from onboard.relax import RelaxInputError, RelaxSettings, relax
-from onboard.structure import structure_from_dict
+from tensegrity_roll.onboard.model.structure import structure_from_dict
+from tensegrity_roll.onboard.physics.relax import RelaxInputError, RelaxSettings, relax
 
 
 def random_actuations(structure, count, seed, retract=(1, 8)):
@@ -243,7 +242,7 @@ def test_warm_start_needs_fewer_iterations(six_rod, six_neutral):
 
 
 def test_lagrangian_hessian_matches_finite_differences(twelve_rod):
-    from onboard import mechanics, newton
+    from tensegrity_roll.onboard.physics import mechanics, newton
 
     lengths = random_actuations(twelve_rod, 2, seed=12)
     result = relax(twelve_rod, lengths)
@@ -264,7 +263,7 @@ def test_lagrangian_hessian_matches_finite_differences(twelve_rod):
 
 
 def test_rod_contact_keeps_rods_apart_only_when_switched_on(twelve_rod):
-    from onboard.contact import ContactModel
+    from tensegrity_roll.onboard.physics.contact import ContactModel
 
     lengths = twelve_rod.d_neutral.copy()
     lengths[:8] = 0.08

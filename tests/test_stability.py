@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from onboard import stability
-from onboard.structure import structure_from_dict
+from tensegrity_roll.onboard.model.structure import structure_from_dict
+from tensegrity_roll.onboard.physics import stability
 
 
 def prism(com_offset: float, top_shift: float = 0.0):

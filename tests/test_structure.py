@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from onboard.robot_files import load_robot, shipped_robots
-from onboard.structure import StructureError, structure_from_dict
+from tensegrity_roll.onboard.model.robot_files import load_robot, shipped_robots
+from tensegrity_roll.onboard.model.structure import StructureError, structure_from_dict
 
 SIX_ROD_PAPER = [
     (1, 5), (1, 6), (1, 9), (1, 11), (2, 7), (2, 8), (2, 9), (2, 11), (3, 5), (3, 6), (3, 10),

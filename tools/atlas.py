@@ -1,6 +1,6 @@
 """Policy atlas: MGMC policies for every step of every failure case, on local processes or Dask.
 
-    python -m tools.atlas six-rod --out atlas/ [--pairs none|adjacent|all] [--workers 2]
+    python -m tensegrity_roll.tools.atlas six-rod --out atlas/ [--pairs none|adjacent|all] [--workers 2]
         [--scheduler tcp://HOST:8786] [--generations 10 --samples 100 --seed 0]
 
 Cases are robot × failure set (every single broken cable, plus cable pairs: none, those sharing
@@ -31,16 +31,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
-from onboard import stability
-from onboard.greedy import GreedySettings, greedy_search
-from onboard.recompute import prestress_check
-from onboard.robot_files import load_robot
-from onboard.structure import Structure
-from policies.library import PolicyLibrary
-from policies.policy import Policy
-from policies.symmetry import face_image, symmetry_group
-from tools.mgmc import MgmcSettings, mgmc
+from tensegrity_roll.onboard.model.robot_files import load_robot
+from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
+from tensegrity_roll.onboard.search.recompute import prestress_check
+from tensegrity_roll.policies.library import PolicyLibrary
+from tensegrity_roll.policies.policy import Policy
+from tensegrity_roll.policies.symmetry import face_image, symmetry_group
+from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
 
 Case = tuple[tuple[int, ...], str, int, tuple[int, int]]  # (broken cables, step type, base face, edge)
 
@@ -165,7 +164,7 @@ def _executor(scheduler: str | None, workers: int) -> tuple[Executor, object | N
         try:
             from distributed import Client
         except ImportError:
-            from onboard.errors import TensegrityError
+            from tensegrity_roll.onboard.core.errors import TensegrityError
 
             raise TensegrityError("a Dask scheduler needs the dask extra: "
                                   "pip install 'tensegrity-roll[dask]'") from None
@@ -210,7 +209,7 @@ def build_atlas(robot: str, out: Path, settings: AtlasSettings, workers: int = 2
 
 def write_library(structure: Structure, entries: Iterable[dict], path: Path) -> Path:
     """The atlas as a policy library of its feasible policies, in case order (deterministic)."""
-    from policies.policy import policy_from_dict
+    from tensegrity_roll.policies.policy import policy_from_dict
 
     library = PolicyLibrary(structure)
     for entry in sorted(entries, key=lambda e: json.dumps(e["case"])):
@@ -221,7 +220,7 @@ def write_library(structure: Structure, entries: Iterable[dict], path: Path) -> 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tools.atlas", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m tensegrity_roll.tools.atlas", description=__doc__.split("\n")[0])
     parser.add_argument("robot")
     parser.add_argument("--out", type=Path, default=Path("atlas"))
     parser.add_argument("--pairs", choices=["none", "adjacent", "all"], default="adjacent")

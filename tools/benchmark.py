@@ -70,9 +70,9 @@ def _deformed(structure, count: int, seed: int = 0) -> np.ndarray:
 
 
 def relaxation_figures(repeat: int) -> dict:
-    from onboard.relax import relax
-    from onboard.robot_files import load_robot
-    from tools.reference_relax import reference_relax
+    from tensegrity_roll.onboard.model.robot_files import load_robot
+    from tensegrity_roll.onboard.physics.relax import relax
+    from tensegrity_roll.tools.reference_relax import reference_relax
 
     figures = {}
     for prefix, name in (("", "six-rod"), ("twelve_", "twelve-rod")):
@@ -98,11 +98,11 @@ def relaxation_figures(repeat: int) -> dict:
 def search_figures(repeat: int) -> dict:
     from concurrent.futures import ProcessPoolExecutor
 
-    from onboard import stability
-    from onboard.greedy import GreedySettings, greedy_search
-    from onboard.recompute import recompute
-    from onboard.robot_files import load_robot
-    from tools.mgmc import MgmcSettings, mgmc
+    from tensegrity_roll.onboard.model.robot_files import load_robot
+    from tensegrity_roll.onboard.physics import stability
+    from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
+    from tensegrity_roll.onboard.search.recompute import recompute
+    from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
 
     six, twelve = load_robot("six-rod"), load_robot("twelve-rod")
     figures = {
@@ -131,11 +131,11 @@ def search_figures(repeat: int) -> dict:
 
 
 def hal_figures(repeat: int) -> dict:
-    from hal import can_protocol as cp
-    from hal import serial_protocol as sp
-    from hal.rig import make_rig
-    from hal.sim import SimulatedRobot
-    from onboard.robot_files import load_robot
+    from tensegrity_roll.hal.rig import make_rig
+    from tensegrity_roll.hal.wire import can_protocol as cp
+    from tensegrity_roll.hal.wire import serial_protocol as sp
+    from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
+    from tensegrity_roll.onboard.model.robot_files import load_robot
 
     frames = [cp.encode_feedback_length(k, 1, [0.1, 0.12, 0.14]) for k in range(2000)]
     decode = cp.decode_feedback
@@ -160,8 +160,8 @@ def hal_figures(repeat: int) -> dict:
 
 
 def controller_figures(repeat: int) -> dict:
-    from onboard.bench import run_bench
-    from onboard.scene import load_scene
+    from tensegrity_roll.onboard.app.bench import run_bench
+    from tensegrity_roll.onboard.app.scene import load_scene
 
     result = run_bench(load_scene(), "sim", None, Path(os.environ.get("TMPDIR", "/tmp")) / "tensegrity-benchmark")
     ticks = _tick_times()
@@ -174,12 +174,12 @@ def _tick_times() -> list[float]:
     """Filter + state machine + command per tick, on the simulated HAL at rest and deforming."""
     import tempfile
 
-    from hal.rig import make_rig
-    from hal.sim import SimulatedRobot
-    from onboard.controller import Controller
-    from onboard.robot_files import load_robot
-    from onboard.runlog import RunLog
-    from policies.library import load_shipped_library
+    from tensegrity_roll.hal.rig import make_rig
+    from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
+    from tensegrity_roll.onboard.autonomy.controller import Controller
+    from tensegrity_roll.onboard.autonomy.runlog import RunLog
+    from tensegrity_roll.onboard.model.robot_files import load_robot
+    from tensegrity_roll.policies.library import load_shipped_library
 
     structure = load_robot("six-rod")
     robot = SimulatedRobot(structure)
@@ -206,7 +206,8 @@ def process_figures() -> dict:
         imports.append(float(out.stdout))
     # a fresh parent whose only child is the bench run, so no earlier child's peak counts
     folder = str(Path(os.environ.get("TMPDIR", "/tmp")) / "tensegrity-benchmark")
-    probe = ("import resource, subprocess, sys; subprocess.run([sys.executable, '-m', 'onboard.cli', 'bench', "
+    probe = ("import resource, subprocess, sys; "
+             "subprocess.run([sys.executable, '-m', 'tensegrity_roll.onboard', 'bench', "
              f"'--no-plot', '--json', '--out', {folder!r}], capture_output=True, check=True); "
              "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
     out = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True, text=True, check=True)
@@ -214,9 +215,9 @@ def process_figures() -> dict:
 
 
 def atlas_figures(repeat: int) -> dict:
-    from onboard import stability
-    from onboard.robot_files import load_robot
-    from policies.library import failure_key, load_shipped_library
+    from tensegrity_roll.onboard.model.robot_files import load_robot
+    from tensegrity_roll.onboard.physics import stability
+    from tensegrity_roll.policies.library import failure_key, load_shipped_library
 
     six = load_robot("six-rod")
     library = load_shipped_library(six)
@@ -230,7 +231,7 @@ def atlas_build_figures() -> dict:
     """The six-rod single-failure atlas, every step type, on 2 and on 1 local worker."""
     import tempfile
 
-    from tools.atlas import AtlasSettings, build_atlas
+    from tensegrity_roll.tools.atlas import AtlasSettings, build_atlas
 
     settings = AtlasSettings(pairs="none")
     figures = {}
@@ -295,7 +296,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(prog="python -m tools.benchmark")
+    parser = argparse.ArgumentParser(prog="python -m tensegrity_roll.tools.benchmark")
     add_arguments(parser)
     return run(parser.parse_args())
 

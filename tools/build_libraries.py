@@ -1,6 +1,6 @@
 """Build the shipped policy libraries: greedy and MGMC policies for every step type of a robot.
 
-    python -m tools.build_libraries [six-rod twelve-rod] [--workers 2] [--out DIR]
+    python -m tensegrity_roll.tools.build_libraries [six-rod twelve-rod] [--workers 2] [--out DIR]
 
 Greedy: binary levels; the twelve-rod moves mirror pairs together (the paper's setting). MGMC:
 the paper's settings (six-rod 30 generations × 500 samples, twelve-rod 25 × 100, δd = 0.01 m,
@@ -18,16 +18,15 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-
-from onboard import stability
-from onboard.errors import TensegrityError
-from onboard.greedy import GreedySettings, greedy_search
-from onboard.robot_files import load_robot
-from onboard.structure import Structure
-from policies.library import LIBRARY_DIR, PolicyLibrary
-from policies.policy import Policy
-from policies.verify import verify_policy
-from tools.mgmc import MgmcSettings, mgmc
+from tensegrity_roll.onboard.core.errors import TensegrityError
+from tensegrity_roll.onboard.model.robot_files import load_robot
+from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
+from tensegrity_roll.policies.library import LIBRARY_DIR, PolicyLibrary
+from tensegrity_roll.policies.policy import Policy
+from tensegrity_roll.policies.verify import verify_policy
+from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
 
 PAPER_MGMC = {"six-rod": MgmcSettings(generations=30, samples=500, delta=0.01),
               "twelve-rod": MgmcSettings(generations=25, samples=100, delta=0.01)}  # fmt: skip
@@ -103,7 +102,9 @@ def comparison_table(paths: Sequence[Path]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tools.build_libraries", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m tensegrity_roll.tools.build_libraries", description=__doc__.split("\n")[0]
+    )
     parser.add_argument("robots", nargs="*", default=["six-rod", "twelve-rod"])
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=LIBRARY_DIR)

@@ -8,7 +8,7 @@ HELP = "multigeneration Monte Carlo search for a policy (workstation)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from onboard.commands.greedy import add_step_arguments
+    from tensegrity_roll.onboard.app.commands.greedy import add_step_arguments
 
     add_step_arguments(parser)
     parser.add_argument("--generations", type=int, default=30)
@@ -28,12 +28,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
-    from onboard.cli_args import pairs, print_json
-    from onboard.commands.greedy import parse_failures, parse_step, step_fields
-    from onboard.errors import TensegrityError
-    from onboard.greedy import GreedySettings, greedy_search
-    from onboard.robot_files import load_robot
-    from tools.mgmc import MgmcSettings, mgmc
+    from tensegrity_roll.onboard.app.cli_args import pairs, print_json
+    from tensegrity_roll.onboard.app.commands.greedy import parse_failures, parse_step, step_fields
+    from tensegrity_roll.onboard.core.errors import TensegrityError
+    from tensegrity_roll.onboard.model.robot_files import load_robot
+    from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
+    from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
 
     if args.generations < 1 or args.samples < 1 or args.workers < 1:
         raise TensegrityError("--generations, --samples and --workers must be at least 1")
@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
         "history": result.history,
     }
     if args.plot:
-        from tools.plots import plot_mgmc_history, plot_shape
+        from tensegrity_roll.tools.plots import plot_mgmc_history, plot_shape
 
         report["plots"] = [
             str(plot_mgmc_history(result.history, args.plot, f"{structure.name} {choice.step_type} MGMC")),

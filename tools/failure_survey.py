@@ -1,6 +1,6 @@
 """Failure survey: which steps can the robot still make after cables break? (workstation tool)
 
-    python -m tools.failure_survey [--six-pairs 6] [--twelve-cables 6] [--twelve-pairs 3] [--out DIR]
+    python -m tensegrity_roll.tools.failure_survey [--six-pairs 6] [--twelve-cables 6] [--twelve-pairs 3] [--out DIR]
 
 Breaks each six-rod cable in turn, a sample of twelve-rod cables, and a sample of cable pairs of
 each; for every failure set, every step type and every direction (base polygon × rotation edge),
@@ -21,13 +21,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-
-from onboard import stability
-from onboard.atomic import write_text_atomic
-from onboard.recompute import recompute
-from onboard.robot_files import load_robot
-from onboard.structure import Structure
-from policies.symmetry import face_image, symmetry_group
+from tensegrity_roll.onboard.core.atomic import write_text_atomic
+from tensegrity_roll.onboard.model.robot_files import load_robot
+from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.search.recompute import recompute
+from tensegrity_roll.policies.symmetry import face_image, symmetry_group
 
 
 def survey_failure(structure: Structure, broken: list[int], budget: float) -> list[dict]:
@@ -155,7 +154,9 @@ def run_survey(robots: dict[str, tuple[int | None, int]], budget: float, seed: i
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tools.failure_survey", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m tensegrity_roll.tools.failure_survey", description=__doc__.split("\n")[0]
+    )
     parser.add_argument("--six-pairs", type=int, default=6, help="sampled cable pairs of the six-rod")
     parser.add_argument("--twelve-cables", type=int, default=6, help="sampled single cables of the twelve-rod")
     parser.add_argument("--twelve-pairs", type=int, default=3, help="sampled cable pairs of the twelve-rod")

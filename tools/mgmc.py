@@ -21,10 +21,9 @@ from concurrent.futures import Executor
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from onboard import stability
-from onboard.relax import RelaxSettings, relax
-from onboard.structure import Structure
+from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
 
 
 @dataclass(frozen=True)

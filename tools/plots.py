@@ -5,10 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-
-from onboard import stability
-from onboard.errors import TensegrityError
-from onboard.structure import Structure
+from tensegrity_roll.onboard.core.errors import TensegrityError
+from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics import stability
 
 
 def _pyplot():

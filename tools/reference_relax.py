@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from onboard.structure import Structure
+from tensegrity_roll.onboard.model.structure import Structure
 
 
 def reference_relax(structure: Structure, lengths: list[float], start: list[list[float]] | None = None,

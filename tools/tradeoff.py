@@ -22,9 +22,9 @@ HELP = "measure the speed–accuracy trade of relaxation and search settings"
 
 
 def _relax_rows(structure, step: str, repeat: int) -> list[dict]:
-    from onboard import stability
-    from onboard.relax import RelaxSettings, relax
-    from tools.benchmark import _deformed
+    from tensegrity_roll.onboard.physics import stability
+    from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
+    from tensegrity_roll.tools.benchmark import _deformed
 
     choice = stability.step_choice(structure, step)
     lengths = _deformed(structure, 24, seed=3)
@@ -69,11 +69,11 @@ def _relax_rows(structure, step: str, repeat: int) -> list[dict]:
 def _search_rows(structure, step: str, workers: int) -> list[dict]:
     from concurrent.futures import ProcessPoolExecutor
 
-    from onboard import stability
-    from onboard.greedy import GreedySettings, greedy_search
-    from policies.policy import Policy
-    from policies.verify import verify_policy
-    from tools.mgmc import MgmcSettings, mgmc
+    from tensegrity_roll.onboard.physics import stability
+    from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
+    from tensegrity_roll.policies.policy import Policy
+    from tensegrity_roll.policies.verify import verify_policy
+    from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
 
     choice = stability.step_choice(structure, step)
     symmetric = bool(structure.mirror)
@@ -141,7 +141,7 @@ def markdown(name: str, rows: list[dict], advice: dict, machine: str) -> str:
 
 
 def plot(rows: list[dict], path: Path, title: str) -> Path:
-    from tools.plots import _pyplot, _save
+    from tensegrity_roll.tools.plots import _pyplot, _save
 
     plt = _pyplot()
     figure, (left, right) = plt.subplots(1, 2, figsize=(11, 4.5))
@@ -173,10 +173,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from onboard.atomic import write_text_atomic
-    from onboard.cli_args import print_json
-    from onboard.robot_files import load_robot
-    from tools.benchmark import machine
+    from tensegrity_roll.onboard.app.cli_args import print_json
+    from tensegrity_roll.onboard.core.atomic import write_text_atomic
+    from tensegrity_roll.onboard.model.robot_files import load_robot
+    from tensegrity_roll.tools.benchmark import machine
 
     structure = load_robot(args.robot)
     step = args.step or structure.step_types[0].name

@@ -1,0 +1,211 @@
+"""Actuators over CAN (python-can): the host side of `hal.can_protocol`.
+
+One owner per bus: the control loop calls `poll()` (inside `read()`), which drains every frame
+waiting on the bus without blocking and keeps the latest per board, with counters; sends happen
+only from the control loop, each with a timeout. Every cycle's command goes to every board (the
+boards' watchdogs need it). Faults raised here: BUS_OFF (send failures or a burst of error
+frames), HEARTBEAT_LOST (no heartbeat from a board for 3 periods), STALE_FEEDBACK, WATCHDOG and
+ESTOP mirrored from the boards' error bits.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import can
+import numpy as np
+from tensegrity_roll.hal.interfaces import Actuators, ActuatorState, HalError
+from tensegrity_roll.hal.safety import MOTION_BLOCKING
+from tensegrity_roll.hal.wire import can_protocol as proto
+
+HEARTBEAT_PERIOD = 0.1  # s
+ACTIVATION_WAIT = 1.0  # s of wall clock to wait for every board's first feedback before activating
+ERROR_FRAMES_FOR_BUS_OFF = 50  # error frames within one second
+
+
+@dataclass
+class BoardView:
+    """What the host knows of one board."""
+
+    lengths: list[float] = field(default_factory=lambda: [0.0] * proto.SLOTS)
+    previous: list[float] = field(default_factory=lambda: [0.0] * proto.SLOTS)
+    currents: list[float] = field(default_factory=lambda: [0.0] * proto.SLOTS)
+    length_time: float = -np.inf
+    previous_time: float = -np.inf
+    heartbeat: proto.Heartbeat | None = None
+    heartbeat_time: float = -np.inf
+    counters: dict[int, int] = field(default_factory=dict)
+
+
+@dataclass
+class LinkStats:
+    frames: int = 0
+    decode_errors: int = 0
+    unknown: int = 0
+    counter_gaps: int = 0
+    error_frames: int = 0
+    send_failures: int = 0
+
+
+class CanActuators(Actuators):
+    """Actuators on a CAN bus. `channel`/`interface` name the bus explicitly (no config files)."""
+
+    def __init__(self, d_min: np.ndarray, d_max: np.ndarray, *, channel: str, interface: str = "virtual",
+                 bitrate: int = 1_000_000, newtons_per_amp: float = 20.0, max_speed: float = 0.05,
+                 stale_after: float = 0.06, clock: Callable[[], float],
+                 send_timeout: float = 0.01) -> None:  # fmt: skip
+        super().__init__(d_min, d_max, max_speed, stale_after, clock)
+        self.channel, self.interface, self.bitrate = channel, interface, bitrate
+        self.newtons_per_amp = newtons_per_amp
+        self.send_timeout = send_timeout
+        self.boards = {node: BoardView() for node in range(1, self.n_cables // proto.SLOTS + 2)
+                       if (node - 1) * proto.SLOTS < self.n_cables}  # fmt: skip
+        self.stats = LinkStats()
+        self.bus: can.BusABC | None = None
+        self._counter = 0
+        self._error_times: list[float] = []
+
+    def _open(self) -> None:
+        self.bus = can.Bus(interface=self.interface, channel=self.channel, bitrate=self.bitrate)
+
+    def _close(self) -> None:
+        if self.bus is not None:
+            self.bus.shutdown()
+            self.bus = None
+
+    def _initial_lengths(self) -> np.ndarray:
+        """Measured lengths to start the rate limiter from; waits up to ACTIVATION_WAIT s (wall
+        clock) for feedback from every board and refuses to activate without it."""
+        deadline = time.monotonic() + ACTIVATION_WAIT
+        self.poll()
+        while any(b.length_time == -np.inf for b in self.boards.values()) and time.monotonic() < deadline:
+            time.sleep(0.002)
+            self.poll()
+        silent = [node for node, b in self.boards.items() if b.length_time == -np.inf]
+        if silent:
+            raise HalError(f"no feedback from boards {silent} on {self.channel} within {ACTIVATION_WAIT} s")
+        return np.array([self.boards[proto.board_of(c)[0]].lengths[proto.board_of(c)[1]] for c in range(self.n_cables)])
+
+    def _enable(self) -> None:
+        self._send_targets({})
+
+    def _next(self) -> int:
+        self._counter = (self._counter + 1) & 0xFF
+        return self._counter
+
+    def _send(self, node: int, command: int, data: bytes) -> None:
+        assert self.bus is not None
+        message = can.Message(arbitration_id=proto.arbitration_id(node, command), data=data, is_extended_id=False)
+        try:
+            self.bus.send(message, timeout=self.send_timeout)
+        except can.CanError as error:
+            self.stats.send_failures += 1
+            self.faults.raise_fault("BUS_OFF", f"send failed: {error}")
+
+    def _send_targets(self, targets: dict[int, float]) -> None:
+        counter = self._next()
+        for node in self.boards:
+            slots = []
+            for slot in range(proto.SLOTS):
+                cable = (node - 1) * proto.SLOTS + slot
+                slots.append(float(self.limiter.last[cable]) if cable < self.n_cables else None)
+            self._send(node, proto.SETPOINT, proto.encode_setpoint(counter, proto.MODE_TRACK, slots))
+
+    def _send_hold(self) -> None:
+        counter = self._next()
+        for node in self.boards:
+            self._send(node, proto.SETPOINT, proto.encode_setpoint(counter, proto.MODE_HOLD, [None] * proto.SLOTS))
+
+    def _send_estop(self) -> None:
+        self._send(0, proto.ESTOP, proto.encode_estop(self._next()))
+
+    def _send_clear(self, name: str) -> None:
+        mask = proto.ERRORS.get(name, 0)
+        if name == "ESTOP":
+            mask |= proto.ERRORS["WATCHDOG"]
+        if mask:
+            counter = self._next()
+            for node in self.boards:
+                self._send(node, proto.CLEAR, proto.encode_clear(counter, mask))
+
+    def poll(self) -> int:
+        """Drain the bus (non-blocking); returns the number of frames handled."""
+        if self.bus is None:
+            return 0
+        handled = 0
+        while True:
+            message = self.bus.recv(timeout=0.0)
+            if message is None:
+                break
+            handled += 1
+            self._handle(message)
+        self._check_heartbeats()
+        return handled
+
+    def _handle(self, message: can.Message) -> None:
+        now = self.clock()
+        if message.is_error_frame:
+            self.stats.error_frames += 1
+            self._error_times = [t for t in self._error_times if now - t < 1.0] + [now]
+            if len(self._error_times) >= ERROR_FRAMES_FOR_BUS_OFF:
+                self.faults.raise_fault("BUS_OFF", f"{len(self._error_times)} error frames in 1 s")
+            return
+        node, command = proto.split_id(message.arbitration_id)
+        board = self.boards.get(node)
+        if board is None or command not in (proto.FEEDBACK_LENGTH, proto.FEEDBACK_CURRENT, proto.HEARTBEAT):
+            self.stats.unknown += 1
+            return
+        try:
+            if command == proto.HEARTBEAT:
+                beat = proto.decode_heartbeat(bytes(message.data))
+                self._count(board, command, beat.counter)
+                rising = beat.errors & ~(board.heartbeat.errors if board.heartbeat else 0)
+                board.heartbeat, board.heartbeat_time = beat, now
+                for name, bit in proto.ERRORS.items():
+                    if rising & bit and name in MOTION_BLOCKING:
+                        self.faults.raise_fault(name, f"reported by board {node}")
+                return
+            feedback = proto.decode_feedback(command, bytes(message.data))
+        except proto.FrameError:
+            self.stats.decode_errors += 1
+            return
+        self._count(board, command, feedback.counter)
+        if command == proto.FEEDBACK_LENGTH:
+            board.previous, board.previous_time = board.lengths, board.length_time
+            board.lengths, board.length_time = list(feedback.values), now
+        else:
+            board.currents = list(feedback.values)
+        self.stats.frames += 1
+
+    def _count(self, board: BoardView, command: int, counter: int) -> None:
+        last = board.counters.get(command)
+        if last is not None and counter != (last + 1) & 0xFF:
+            self.stats.counter_gaps += 1
+        board.counters[command] = counter
+
+    def _check_heartbeats(self) -> None:
+        now = self.clock()
+        for node, board in self.boards.items():
+            if board.heartbeat_time > -np.inf and now - board.heartbeat_time > 3 * HEARTBEAT_PERIOD:
+                self.faults.raise_fault("HEARTBEAT_LOST", f"board {node} silent for {now - board.heartbeat_time:.2f} s")
+
+    def _read_states(self) -> list[ActuatorState]:
+        self.poll()
+        now = self.clock()
+        states = []
+        for cable in range(self.n_cables):
+            node, slot = proto.board_of(cable)
+            board = self.boards[node]
+            elapsed = board.length_time - board.previous_time
+            velocity = (board.lengths[slot] - board.previous[slot]) / elapsed if 0 < elapsed < 1.0 else 0.0
+            current = board.currents[slot]
+            states.append(ActuatorState(
+                cable=cable, length=board.lengths[slot], velocity=velocity, current=current,
+                tension=max(0.0, current * self.newtons_per_amp),
+                temperature=float(board.heartbeat.temperature) if board.heartbeat else None,
+                faults=frozenset(board.heartbeat.error_names()) if board.heartbeat else frozenset(),
+                age=now - board.length_time,
+            ))  # fmt: skip
+        return states

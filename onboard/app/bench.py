@@ -1,0 +1,98 @@
+"""The bench run: the simulated robot rolls toward a goal through a chosen HAL, on a simulated clock.
+
+The world (simulated robot and emulated devices) and the onboard controller alternate at the
+control rate; scene faults are injected into the world when the controller begins the named step.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tensegrity_roll.hal.rig import make_rig
+from tensegrity_roll.hal.world.quasi_static import SimConfig, SimulatedRobot
+from tensegrity_roll.onboard.app.scene import Fault, Scene
+from tensegrity_roll.onboard.autonomy.controller import Controller, ControllerConfig
+from tensegrity_roll.onboard.autonomy.runlog import RunLog
+from tensegrity_roll.onboard.autonomy.stepper import State
+from tensegrity_roll.policies.library import load_libraries
+
+CONTROL_PERIOD = 0.02  # s (50 Hz)
+TIME_PER_STEP = 40.0  # s of simulated time allowed per step
+
+
+@dataclass
+class BenchResult:
+    summary: dict
+    log: Path
+    landed_faces: list[list[int]]
+    polygons: list[list[list[float]]]  # landed polygons on the ground, (k, 2) m each
+    path: list[list[float]]
+    seconds: float  # wall
+    simulated: float  # s
+    refused: int  # commands the devices refused (must be 0)
+
+
+def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
+              progress: Callable[[str], None] | None = None, atlas: list[Path] = ()) -> BenchResult:  # fmt: skip
+    """Run a scene; the JSON-lines log goes to `out`/run-<time>.jsonl."""
+    began = time.perf_counter()
+    structure = scene.structure
+    config = SimConfig(accel_noise=scene.accel_noise, gyro_noise=scene.gyro_noise, incline=scene.incline,
+                       incline_direction=scene.incline_direction)  # fmt: skip
+    robot = SimulatedRobot(structure, scene.start, config)
+    rig = make_rig(hal, robot)
+    out.mkdir(parents=True, exist_ok=True)
+    log = RunLog(out / f"run-{time.strftime('%Y%m%d-%H%M%S')}-{hal}.jsonl")
+    steps = steps or scene.steps
+    controller = Controller(structure, load_libraries(structure, atlas), rig.actuators, rig.imu, log, robot.base,
+                            ControllerConfig(goal=scene.goal, max_steps=steps))  # fmt: skip
+    log.write(0.0, "start", robot=structure.name, hal=hal, scene=scene.source, goal=list(scene.goal), steps=steps,
+              base=list(structure.faces[robot.base].nodes))  # fmt: skip
+    pending = list(scene.faults)
+    reported = 0
+    try:
+        while controller.done is None and robot.time < TIME_PER_STEP * steps:
+            ready = controller.machine.state is State.REST
+            for fault in [f for f in pending if ready and controller.steps_attempted + 1 >= f.at_step]:
+                pending.remove(fault)
+                _inject(robot, fault)
+                log.write(robot.time, "injected", kind=fault.kind, at_step=fault.at_step,
+                          cable=None if fault.cable is None else f"{structure.cables[fault.cable][0]}-"
+                          f"{structure.cables[fault.cable][1]}")  # fmt: skip
+            rig.advance(CONTROL_PERIOD)
+            controller.tick(robot.time)
+            while progress and reported < len(controller.landings):
+                landing = controller.landings[reported]
+                reported += 1
+                x, y = landing["gcom"]
+                progress(f"step {controller.steps_attempted:2d}: landed on {landing['kind']:13s} {landing['face']} "
+                         f"at ({x:+.3f}, {y:+.3f}) m{'  (chained)' if landing['chained'] else ''}")  # fmt: skip
+        if controller.done is None:
+            controller.done = "time limit"
+    finally:
+        summary = controller.summary()
+        truth = robot.gcom_world()[:2]
+        summary.update(simulated_seconds=robot.time, hal=hal, robot=structure.name, goal=list(scene.goal),
+                       true_position=truth.tolist(),
+                       odometry_error=float(np.linalg.norm(truth - np.array(summary["final_position"]))),
+                       base_agrees=controller.base == robot.base)  # fmt: skip
+        log.write(robot.time, "summary", **summary)
+        log.close()
+        refused = len(rig.refused_commands)
+        rig.close()
+    return BenchResult(summary, log.path, [landing["face"] for landing in controller.landings],
+                       [landing["polygon_world"] for landing in controller.landings], controller.path,
+                       time.perf_counter() - began, robot.time, refused)  # fmt: skip
+
+
+def _inject(robot: SimulatedRobot, fault: Fault) -> None:
+    if fault.kind == "cable_break":
+        robot.break_cable(fault.cable)
+    elif fault.kind == "jam":
+        robot.jam(fault.cable)
+    elif fault.kind == "imu_dropout":
+        robot.imu_dropout(fault.duration)

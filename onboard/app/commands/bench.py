@@ -1,0 +1,65 @@
+"""`tensegrity bench [--scene FILE] [--hal sim|can-virtual|serial-pty] [--steps N] [--json]`: the main job.
+
+The simulated robot rolls toward the scene's goal through the chosen HAL (the simulated HAL, or
+the real CAN / serial code against emulated devices). Without --scene, the embedded default: the
+six-rod on flat ground, 10 steps toward (3, 0) m.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "bench run: the simulated robot rolls toward a goal (default scene embedded)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scene", help="scene YAML (default: the embedded six-rod scene)")
+    parser.add_argument("--hal", choices=["sim", "can-virtual", "serial-pty"], default="sim")
+    parser.add_argument("--steps", type=int, help="override the scene's number of steps")
+    parser.add_argument("--out", default="runs", help="folder for the run log and the path plot (default runs/)")
+    parser.add_argument("--no-plot", action="store_true", help="skip the PNG of the path")
+    parser.add_argument("--atlas", action="append", default=[], metavar="FILE",
+                        help="extra policy library (e.g. a failure atlas) looked up before recomputing")
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    import numpy as np
+    from tensegrity_roll.onboard.app.bench import run_bench
+    from tensegrity_roll.onboard.app.cli_args import print_json
+    from tensegrity_roll.onboard.app.scene import load_scene
+    from tensegrity_roll.onboard.core.errors import TensegrityError
+
+    if args.steps is not None and args.steps < 1:
+        raise TensegrityError(f"--steps must be at least 1, got {args.steps}")
+    scene = load_scene(args.scene)
+    progress = None if args.json else print
+    if not args.json:
+        print(f"bench: {scene.structure.name} via {args.hal}, goal {scene.goal} m, {args.steps or scene.steps} steps")
+    result = run_bench(scene, args.hal, args.steps, Path(args.out), progress, [Path(p) for p in args.atlas])
+    report = {**result.summary, "log": str(result.log), "wall_seconds": result.seconds,
+              "refused_commands": result.refused}  # fmt: skip
+    if not args.no_plot:
+        try:
+            from tensegrity_roll.tools.plots import plot_path
+
+            png = result.log.with_suffix(".png")
+            plot_path(scene.structure, result.path, [np.array(p) for p in result.polygons], scene.goal, png,
+                      f"{scene.structure.name} bench ({args.hal})")  # fmt: skip
+            report["path_png"] = str(png)
+        except TensegrityError as error:
+            report["path_png"] = None
+            report["plot_note"] = str(error)
+    if args.json:
+        print_json({k: v for k, v in report.items()})
+    else:
+        x, y = report["final_position"]
+        print(f"done ({report['outcome']}): {report['steps_completed']}/{report['steps_attempted']} steps, "
+              f"{report['landings']} landings, {report['failures_detected']} failures, "
+              f"{report['recomputes']} recomputes")
+        print(f"  final GCoM ({x:+.3f}, {y:+.3f}) m, travelled {report['distance_travelled']:.3f} m, "
+              f"{result.simulated:.1f} s simulated in {result.seconds:.2f} s")
+        print(f"  log {report['log']}" + (f", path {report['path_png']}" if report.get("path_png") else ""))
+    return 0 if report["steps_completed"] > 0 and report["refused_commands"] == 0 else 1

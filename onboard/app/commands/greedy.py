@@ -1,0 +1,137 @@
+"""`tensegrity greedy NAME --step TYPE [--base I,J,K[,L] --axis I-J] [--broken I-J ...] ...`."""
+
+from __future__ import annotations
+
+import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from tensegrity_roll.onboard.model.structure import Structure
+    from tensegrity_roll.onboard.physics.stability import StepChoice
+    from tensegrity_roll.onboard.search.greedy import GreedyResult
+
+HELP = "find an actuation policy with the greedy best-first search"
+
+
+def add_step_arguments(parser: argparse.ArgumentParser) -> None:
+    """--step/--base/--axis and the failure options, shared with `recompute`."""
+    parser.add_argument("robot", help="shipped robot name or YAML file")
+    parser.add_argument("--step", help="step type (six-rod CO/OC/OO, twelve-rod PD/DP)")
+    parser.add_argument("--base", help="base polygon as node indices I,J,K[,L]")
+    parser.add_argument("--axis", help="rotation edge I-J of the base polygon")
+    parser.add_argument("--broken", action="append", default=[], metavar="I-J", help="a broken cable (repeatable)")
+    parser.add_argument("--jammed", action="append", default=[], metavar="I-J=METRES",
+                        help="a jammed actuator stuck at a length (repeatable)")
+    parser.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_step_arguments(parser)
+    parser.add_argument("--levels", type=int, default=2, help="length levels per actuator (default 2: binary)")
+    parser.add_argument("--budget", type=float, metavar="SECONDS", help="time budget (anytime: best so far)")
+    parser.add_argument("--max-evaluations", type=int, default=20_000, help="relaxation budget")
+    parser.add_argument("--symmetric", action="store_true", help="mirror pairs move together")
+
+
+def parse_step(
+    structure: Structure, args: argparse.Namespace
+) -> tuple[StepChoice, int | None, tuple[int, int] | None]:
+    """(StepChoice, base face or None, edge or None) from --step/--base/--axis."""
+    from tensegrity_roll.onboard.app.cli_args import parse_pair
+    from tensegrity_roll.onboard.core.errors import TensegrityError
+    from tensegrity_roll.onboard.physics import stability
+
+    base = edge = None
+    if args.base:
+        try:
+            nodes = [int(v) for v in args.base.split(",")]
+        except ValueError:
+            raise TensegrityError(f"--base {args.base!r} is not a list of node indices I,J,K[,L]") from None
+        base = stability.face_index(structure, nodes)
+        if not args.axis:
+            raise TensegrityError("--base needs --axis I-J (the rotation edge)")
+        edge = parse_pair(args.axis, "axis")
+    elif args.axis:
+        raise TensegrityError("--axis needs --base")
+    if not args.step and base is None:
+        raise TensegrityError("give --step TYPE, or --base and --axis")
+    return stability.step_choice(structure, args.step, base, edge), base, edge
+
+
+def parse_failures(structure: Structure, args: argparse.Namespace) -> tuple[list[int], dict[int, float]]:
+    from tensegrity_roll.onboard.app.cli_args import cable_of, parse_assignment
+
+    broken = [cable_of(structure, text) for text in args.broken]
+    jammed = dict(parse_assignment(structure, text) for text in args.jammed)
+    return broken, jammed
+
+
+def search_mirror(structure: Structure, base: int | None, edge: tuple[int, int] | None) -> tuple[int, ...]:
+    """The mirror for a symmetric search: the one fixing (base, edge), else the robot file's."""
+    from tensegrity_roll.onboard.core.errors import TensegrityError
+    from tensegrity_roll.policies.symmetry import stabilising_mirror
+
+    if base is not None:
+        element = stabilising_mirror(structure, base, edge)
+        if element is None:
+            raise TensegrityError(f"no mirror of {structure.name} fixes that base and edge; drop --symmetric")
+        return element.nodes
+    if not structure.mirror:
+        raise TensegrityError(f"robot {structure.name!r} defines no mirror; give --base and --axis")
+    return structure.mirror
+
+
+def step_fields(structure: Structure, base: int, edge: tuple[int, int], landing: int) -> dict:
+    """The base, axis and landing polygon of a step as node lists (JSON fields)."""
+    return {
+        "base": list(structure.faces[base].nodes),
+        "axis": list(edge),
+        "landing": list(structure.faces[landing].nodes) if landing >= 0 else None,
+        "landing_kind": structure.faces[landing].kind if landing >= 0 else None,
+    }
+
+
+def result_report(structure: Structure, result: GreedyResult, step_type: str | None) -> dict:
+    from tensegrity_roll.onboard.app.cli_args import pairs
+
+    return {
+        "robot": structure.name,
+        "step_type": step_type,
+        "status": result.status,
+        "feasible": result.feasible,
+        "lengths": result.lengths,
+        "actuated": pairs(structure.cables[result.moved]) if result.moved else [],
+        "heuristic": result.heuristic,
+        "evaluations": result.evaluations,
+        "expansions": result.expansions,
+        "energy": result.energy,
+        **step_fields(structure, result.base, result.edge, result.landing),
+        "seconds": result.seconds,
+    }
+
+
+def print_summary(report: dict) -> None:
+    print(f"{report['robot']} {report['step_type'] or ''}: {report['status']}, h = {report['heuristic']:.4f} m "
+          f"after {report['evaluations']} evaluations in {report['seconds'] * 1e3:.1f} ms")
+    print(f"  base {report['base']} over {report['axis']} -> lands on {report['landing']} ({report['landing_kind']})")
+    print(f"  actuated {report['actuated']}, energy {report['energy']:.4f} J")
+
+
+def run(args: argparse.Namespace) -> int:
+    from tensegrity_roll.onboard.app.cli_args import print_json
+    from tensegrity_roll.onboard.model.robot_files import load_robot
+    from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
+
+    structure = load_robot(args.robot)
+    choice, base, edge = parse_step(structure, args)
+    broken, jammed = parse_failures(structure, args)
+    mirror = search_mirror(structure, base, edge) if args.symmetric else None
+    settings = GreedySettings(levels=args.levels, max_evaluations=args.max_evaluations,
+                              time_budget=args.budget, symmetric=args.symmetric)  # fmt: skip
+    result = greedy_search(structure, choice, settings, broken=broken, jammed=jammed, mirror=mirror)
+    report = result_report(structure, result, choice.step_type)
+    if args.json:
+        print_json(report)
+    else:
+        print_summary(report)
+    return 0 if result.feasible else 1

@@ -1,0 +1,94 @@
+"""`tensegrity policy show|expand|check LIBRARY`: read, expand through symmetry, and verify a library.
+
+LIBRARY is a library file, or a robot name for its shipped library.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from tensegrity_roll.policies.library import PolicyLibrary
+
+HELP = "show, expand (through symmetry) or check a policy library"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("action", choices=["show", "expand", "check"])
+    parser.add_argument("library", help="library YAML file, or a robot name for its shipped library")
+    parser.add_argument("--robot", help="robot name or file (default: the one the library names)")
+    parser.add_argument("--step", help="only this step type")
+    parser.add_argument("--json", action="store_true")
+
+
+def open_library(library: str, robot: str | None) -> PolicyLibrary:
+    from pathlib import Path
+
+    from tensegrity_roll.onboard.app.cli_args import read_data_file
+    from tensegrity_roll.onboard.core.errors import TensegrityError
+    from tensegrity_roll.onboard.model.robot_files import load_robot
+    from tensegrity_roll.policies.library import load_library, shipped_library_path
+
+    path = Path(library)
+    if not path.suffix and not path.exists():
+        path = shipped_library_path(library)
+        robot = robot or library
+    data = read_data_file(path)
+    if not isinstance(data, dict) or "robot" not in data:
+        raise TensegrityError(f"{str(path)!r} is not a policy library (no 'robot' field)")
+    return load_library(path, load_robot(robot or str(data["robot"])))
+
+
+def run(args: argparse.Namespace) -> int:
+    from tensegrity_roll.onboard.app.cli_args import pairs, print_json
+    from tensegrity_roll.onboard.physics import stability
+    from tensegrity_roll.policies.verify import verify_policy
+
+    library = open_library(args.library, args.robot)
+    structure = library.structure
+    steps = [s.name for s in structure.step_types if not args.step or s.name.upper() == args.step.upper()]
+    if args.action == "show":
+        rows = [{"index": k, **p.to_dict(structure)} for k, p in enumerate(library.policies)
+                if p.step_type in steps]  # fmt: skip
+        if args.json:
+            print_json({"robot": structure.name, "robot_hash": library.robot_hash, "policies": rows})
+        else:
+            print(f"{structure.name} ({library.robot_hash}): {len(rows)} policies")
+            for row in rows:
+                failures = f" broken {row['broken']}" if row["broken"] else ""
+                print(f"  [{row['index']}] {row['step_type']} {row['method']:9s} base {row['base']} axis {row['axis']} "
+                      f"h {row['heuristic']:+.4f} m, energy {row['energy']:.3f} J, "
+                      f"{len(row['actuated'])} actuated{failures}")
+        return 0
+    table = stability.step_table(structure)
+    expanded, failed = [], 0
+    for step in steps:
+        kind = structure.step_type(step)
+        for row in table.select(kind.base, kind.landing):
+            base, axis = int(table.base[row]), (int(table.a[row]), int(table.b[row]))
+            policy = library.find(step, base, axis)
+            entry = {"step_type": step, "base": list(structure.faces[base].nodes), "axis": list(axis),
+                     "found": policy is not None}  # fmt: skip
+            if policy is not None:
+                entry["method"] = policy.method
+                entry["actuated"] = pairs(structure.cables[policy.actuated(structure)])
+                if args.action == "check":
+                    check = verify_policy(structure, policy)
+                    entry.update(ok=check.ok, heuristic=check.heuristic, reason=check.reason)
+                    failed += not check.ok
+            else:
+                failed += args.action == "check"
+            expanded.append(entry)
+    if args.json:
+        print_json({"robot": structure.name, "steps": expanded, "failed": failed})
+    else:
+        for entry in expanded:
+            state = ("ok" if entry.get("ok") else f"FAIL {entry.get('reason', 'no policy')}") \
+                if args.action == "check" else ("" if entry["found"] else "no policy")
+            h = f" h {entry['heuristic']:+.4f} m" if "heuristic" in entry else ""
+            print(f"{entry['step_type']} base {entry['base']} axis {entry['axis']}:{h} "
+                  f"{len(entry.get('actuated', []))} actuated {state}")
+        if args.action == "check":
+            print(f"{len(expanded) - failed}/{len(expanded)} steps verified")
+    return 1 if failed else 0

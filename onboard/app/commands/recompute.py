@@ -1,0 +1,77 @@
+"""`tensegrity recompute NAME --broken I-J [...] [--jammed I-J=METRES] [--step TYPE | --base ... --axis I-J]
+[--budget SECONDS] [--library FILE] --json`: a policy for the damaged robot, within a time budget."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "recompute a policy onboard after a cable breaks or an actuator jams"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from tensegrity_roll.onboard.app.commands.greedy import add_step_arguments
+    from tensegrity_roll.onboard.search.recompute import DEFAULT_BUDGET
+
+    add_step_arguments(parser)
+    parser.add_argument("--budget", type=float, default=DEFAULT_BUDGET, metavar="SECONDS",
+                        help=f"time budget (default {DEFAULT_BUDGET} s)")
+    parser.add_argument("--max-evaluations", type=int, default=20_000, help="relaxation budget")
+    parser.add_argument("--library", metavar="FILE", help="policy cache: read first, recomputed policies written back")
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from tensegrity_roll.onboard.app.cli_args import pairs, print_json
+    from tensegrity_roll.onboard.app.commands.greedy import parse_failures, parse_step
+    from tensegrity_roll.onboard.core.errors import TensegrityError
+    from tensegrity_roll.onboard.model.robot_files import load_robot
+    from tensegrity_roll.onboard.search.recompute import CACHED, FOUND, recompute
+    from tensegrity_roll.policies.library import PolicyLibrary, load_library
+
+    structure = load_robot(args.robot)
+    if not args.budget > 0:
+        raise TensegrityError(f"--budget must be a positive number of seconds, got {args.budget}")
+    _, base, edge = parse_step(structure, args)
+    broken, jammed = parse_failures(structure, args)
+    library = None
+    if args.library:
+        path = Path(args.library)
+        library = load_library(path, structure) if path.exists() else PolicyLibrary(structure)
+        held = len(library.policies)
+    outcome = recompute(structure, library, step_type=args.step, base=base, edge=edge, broken=broken,
+                        jammed=jammed, budget=args.budget, max_evaluations=args.max_evaluations)  # fmt: skip
+    if library is not None and len(library.policies) > held:
+        library.save(args.library)
+    policy = outcome.policy
+    report = {
+        "robot": structure.name,
+        "status": outcome.status,
+        "reason": outcome.reason,
+        "broken": pairs(structure.cables[broken]) if broken else [],
+        "jammed": {f"{structure.cables[c][0]}-{structure.cables[c][1]}": v for c, v in jammed.items()},
+        "neutral_status": outcome.neutral_status,
+        "lengths": list(policy.lengths) if policy else None,
+        "actuated": pairs(structure.cables[policy.actuated(structure)]) if policy else [],
+        "heuristic": policy.heuristic if policy else None,
+        "energy": policy.energy if policy else None,
+        "step_type": policy.step_type if policy else args.step,
+        "base": list(structure.faces[policy.base].nodes) if policy else None,
+        "axis": list(policy.axis) if policy else None,
+        "landing": list(structure.faces[policy.landing].nodes) if policy and policy.landing >= 0 else None,
+        "evaluations": outcome.evaluations,
+        "seconds": outcome.seconds,
+        "alternatives": outcome.alternatives,
+        "cached": outcome.status == CACHED,
+    }
+    if args.json:
+        print_json(report)
+    else:
+        print(f"{structure.name}: {report['status']} {report['reason']}".rstrip())
+        if policy:
+            print(f"  {report['step_type']} base {report['base']} axis {report['axis']}: h {policy.heuristic:+.4f} m, "
+                  f"{len(report['actuated'])} actuated, {outcome.evaluations} evaluations, "
+                  f"{outcome.seconds * 1e3:.0f} ms")
+        for other in outcome.alternatives:
+            print(f"  alternative: {other['step_type']} over {other['axis']} h {other['heuristic']:+.4f} m")
+    return 0 if outcome.status in (FOUND, CACHED) else 1

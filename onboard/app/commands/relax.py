@@ -1,0 +1,78 @@
+"""`tensegrity relax NAME|FILE [--lengths FILE] [--set I-J=METRES ...] [--broken I-J ...] ...`."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "relax a robot to its equilibrium shape for given cable lengths"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("robot", help="shipped robot name or YAML file")
+    parser.add_argument("--lengths", help="YAML/JSON: a list in cable order or a mapping 'I-J': metres")
+    parser.add_argument("--set", action="append", default=[], metavar="I-J=METRES",
+                        help="set one cable's actuator length (repeatable)")
+    parser.add_argument("--broken", action="append", default=[], metavar="I-J",
+                        help="remove a broken cable (repeatable)")
+    parser.add_argument("--jammed", action="append", default=[], metavar="I-J=METRES",
+                        help="a jammed actuator stuck at a length (repeatable)")
+    parser.add_argument("--tol", type=float, default=1e-6, metavar="NEWTONS",
+                        help="largest out-of-balance node force (default 1e-6 N)")
+    parser.add_argument("--rod-contact", choices=["on", "off"], help="model rod-rod contact (default: robot file)")
+    parser.add_argument("--no-polish", action="store_true", help="plain dynamic relaxation, no Newton polish")
+    parser.add_argument("--float32", action="store_true", help="relax in single precision")
+    parser.add_argument("--max-iterations", type=int, default=20_000)
+    parser.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    from tensegrity_roll.onboard.app.cli_args import (
+        cable_of,
+        lengths_from_data,
+        parse_assignment,
+        print_json,
+        read_data_file,
+    )
+    from tensegrity_roll.onboard.core.errors import TensegrityError
+    from tensegrity_roll.onboard.model.robot_files import load_robot
+    from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
+
+    structure = load_robot(args.robot)
+    lengths = structure.d_neutral.astype(float).copy()
+    if args.lengths:
+        lengths = lengths_from_data(structure, read_data_file(args.lengths), args.lengths)
+    for text in args.set:
+        cable, value = parse_assignment(structure, text)
+        lengths[cable] = value
+    jammed = dict(parse_assignment(structure, text) for text in args.jammed)
+    broken = [cable_of(structure, text) for text in args.broken]
+    if not args.tol > 0:
+        raise TensegrityError(f"--tol must be a positive number of newtons, got {args.tol}")
+    settings = RelaxSettings(
+        tol=args.tol,
+        polish=not args.no_polish,
+        dtype="float32" if args.float32 else "float64",
+        rod_contact=None if args.rod_contact is None else args.rod_contact == "on",
+        max_iterations=args.max_iterations,
+    )
+    result = relax(structure, lengths, broken=broken, jammed=jammed, settings=settings)
+    shape = result.take([0])
+    fields = ("positions", "cable_lengths", "actuation", "tensions", "spring_stretch", "rod_compression",
+              "residual", "rod_length_error", "iterations", "ke_resets", "energy", "min_stiffness")
+    report = {
+        "robot": structure.name,
+        "converged": bool(shape.converged[0]),
+        "status": shape.status[0],
+        **{name: getattr(shape, name)[0] for name in fields},
+        "broken": [[int(a), int(b)] for a, b in structure.cables[broken]],
+        "slack": [[int(a), int(b)] for a, b in structure.cables[(shape.tensions[0] <= 0)]],
+    }
+    if args.json:
+        print_json(report)
+    else:
+        print(f"{structure.name}: {report['status']} after {report['iterations']} iterations "
+              f"({report['ke_resets']} kinetic-energy resets)")
+        print(f"  residual {report['residual']:.3g} N, rod-length error {report['rod_length_error']:.3g} m")
+        low, high = shape.tensions[0].min(), shape.tensions[0].max()
+        print(f"  energy {report['energy']:.6g} J, tensions {low:.4g}..{high:.4g} N")
+    return 0 if report["converged"] else 1

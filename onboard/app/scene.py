@@ -1,0 +1,113 @@
+"""Bench scenes (YAML): which robot, where it starts and goes, the ground, the IMU noise, faults.
+
+    robot: six-rod               # shipped name or robot file
+    start: [0, 4, 8]             # base polygon (node indices), optional
+    goal: [3.0, 0.0]             # m
+    steps: 10
+    ground: flat                 # or {incline_deg: 5, direction_deg: 0}
+    imu_noise: {accel: 0.05, gyro: 0.005}
+    faults:
+      - {kind: cable_break, cable: "0-4", at_step: 3}
+      - {kind: jam, cable: "1-6", at_step: 5}
+      - {kind: imu_dropout, at_step: 2, duration: 0.5}
+
+Only what a scene names is modelled: no incline unless `ground` asks, no fault model unless
+`faults` lists one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tensegrity_roll.onboard.app.cli_args import parse_pair, read_data_file
+from tensegrity_roll.onboard.core.errors import TensegrityError
+from tensegrity_roll.onboard.core.validate import finite_number
+from tensegrity_roll.onboard.model.robot_files import load_robot
+from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics.stability import face_index
+
+DEFAULT_SCENE = Path(__file__).resolve().parent / "scenes" / "default.yaml"
+FAULT_KINDS = ("cable_break", "jam", "imu_dropout")
+
+
+@dataclass(frozen=True)
+class Fault:
+    kind: str
+    at_step: int
+    cable: int | None = None
+    duration: float = 0.5  # s, for imu_dropout
+
+
+@dataclass(frozen=True)
+class Scene:
+    structure: Structure
+    start: int | None
+    goal: tuple[float, float]
+    steps: int
+    incline: float = 0.0  # rad
+    incline_direction: float = 0.0  # rad
+    accel_noise: float = 0.05
+    gyro_noise: float = 0.005
+    faults: tuple[Fault, ...] = field(default_factory=tuple)
+    source: str = ""
+
+
+def _number(value: Any, where: str) -> float:
+    return finite_number(value, f"scene: {where}")
+
+
+def load_scene(path: str | Path | None = None) -> Scene:
+    """The scene in `path` (YAML), or the embedded default; TensegrityError names a bad field."""
+    file = Path(path) if path else DEFAULT_SCENE
+    data = read_data_file(file)
+    if not isinstance(data, dict):
+        raise TensegrityError(f"scene {str(file)!r}: top level must be a mapping")
+    unknown = set(data) - {"robot", "start", "goal", "steps", "ground", "imu_noise", "faults", "description"}
+    if unknown:
+        raise TensegrityError(f"scene: unknown field(s) {', '.join(sorted(unknown))}")
+    structure = load_robot(str(data.get("robot", "six-rod")))
+    start = None
+    if data.get("start") is not None:
+        if not isinstance(data["start"], list):
+            raise TensegrityError("scene: start must be a list of node indices (a base polygon)")
+        start = face_index(structure, data["start"])
+    goal = data.get("goal", [3.0, 0.0])
+    if not isinstance(goal, list) or len(goal) != 2:
+        raise TensegrityError("scene: goal must be [x, y] in metres")
+    steps = data.get("steps", 10)
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+        raise TensegrityError(f"scene: steps must be a whole number ≥ 1, got {steps!r}")
+    incline = direction = 0.0
+    ground = data.get("ground", "flat")
+    if ground != "flat":
+        if not isinstance(ground, dict) or "incline_deg" not in ground:
+            raise TensegrityError("scene: ground must be 'flat' or {incline_deg: ANGLE, direction_deg: ANGLE}")
+        incline = math.radians(_number(ground["incline_deg"], "ground.incline_deg"))
+        direction = math.radians(_number(ground.get("direction_deg", 0.0), "ground.direction_deg"))
+        if not 0 <= incline < math.radians(45):
+            raise TensegrityError("scene: ground.incline_deg must be in [0, 45)")
+    noise = data.get("imu_noise", {}) or {}
+    if not isinstance(noise, dict):
+        raise TensegrityError("scene: imu_noise must be {accel: m/s², gyro: rad/s}")
+    faults = []
+    for k, entry in enumerate(data.get("faults", []) or []):
+        where = f"faults[{k}]"
+        if not isinstance(entry, dict) or entry.get("kind") not in FAULT_KINDS:
+            raise TensegrityError(f"scene: {where}.kind must be one of {', '.join(FAULT_KINDS)}")
+        at_step = entry.get("at_step")
+        if isinstance(at_step, bool) or not isinstance(at_step, int) or at_step < 1:
+            raise TensegrityError(f"scene: {where}.at_step must be a step number ≥ 1")
+        cable = None
+        if entry["kind"] != "imu_dropout":
+            if "cable" not in entry:
+                raise TensegrityError(f"scene: {where} needs a cable 'I-J'")
+            cable = structure.cable_index(*parse_pair(str(entry["cable"])))
+        faults.append(Fault(entry["kind"], at_step, cable, _number(entry.get("duration", 0.5), f"{where}.duration")))
+    return Scene(structure=structure, start=start, goal=(_number(goal[0], "goal[0]"), _number(goal[1], "goal[1]")),
+                 steps=steps, incline=incline, incline_direction=direction,
+                 accel_noise=_number(noise.get("accel", 0.05), "imu_noise.accel"),
+                 gyro_noise=_number(noise.get("gyro", 0.005), "imu_noise.gyro"), faults=tuple(faults),
+                 source=str(file))  # fmt: skip

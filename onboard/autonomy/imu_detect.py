@@ -1,0 +1,170 @@
+"""Gravity estimation and tip-over / strike / landing detection from IMU samples.
+
+Gravity (a unit "down" vector in the body frame) is propagated with the gyro and corrected toward
+the accelerometer only when quasi-static (| |a| − g | < `static_accel` and |ω| < `static_gyro`),
+with gain `gain` s⁻¹ — a complementary filter. From it and the current shape's face normals:
+
+* tilt: angle between gravity and the current base polygon's outward normal;
+* tipping: |ω| above `tip_gyro` or tilt above `tip_tilt`, held for `tip_debounce`;
+* strike: |a| above `strike_accel` (rising edge), then a `strike_refractory` dead time;
+* landed: at rest for `landed_rest` with gravity within `landed_angle` of some face's normal,
+  which is then the new base polygon;
+* at rest: | |a| − g | < `rest_accel` and |ω| < `rest_gyro` for `rest_time`, both low-passed
+  with time constant `rest_filter` so that sensor noise does not restart the timer.
+
+Thresholds live in `DetectorConfig` (defaults from hal-notes, for both robots; a robot file or
+run config may override them). Times in s, angles in rad, accelerations in m/s².
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+from tensegrity_roll.hal.interfaces import ImuSample
+from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics import pose
+
+GRAVITY = 9.80665
+
+
+@dataclass(frozen=True)
+class DetectorConfig:
+    gain: float = 1.5
+    static_accel: float = 0.1 * GRAVITY
+    static_gyro: float = 0.5
+    rest_accel: float = 0.5
+    rest_gyro: float = 0.3
+    rest_time: float = 0.5
+    tip_gyro: float = 0.7
+    tip_tilt: float = math.radians(15)
+    tip_debounce: float = 0.06
+    strike_accel: float = 2.5 * GRAVITY
+    strike_refractory: float = 0.25
+    landed_angle: float = math.radians(12)
+    landed_rest: float = 0.4
+    rest_filter: float = 0.05  # s
+    stale_after: float = 0.05  # s without a sample: the IMU is stale
+
+    @classmethod
+    def from_dict(cls, data: dict) -> DetectorConfig:
+        """Config from a mapping; unknown keys are an error naming them (angles in degrees when
+        the key ends in `_deg`)."""
+        from tensegrity_roll.onboard.core.errors import TensegrityError
+
+        known = {f.name for f in fields(cls)}
+        values = {}
+        for key, value in (data or {}).items():
+            name = key[:-4] if key.endswith("_deg") else key
+            if name not in known:
+                raise TensegrityError(f"detector config: unknown key {key!r}")
+            values[name] = math.radians(float(value)) if key.endswith("_deg") else float(value)
+        return cls(**values)
+
+
+@dataclass
+class DetectorOutput:
+    tilt: float  # rad from the current base's normal
+    rate: float  # rad/s, |ω|
+    tipping: bool
+    strike: bool  # a strike happened in this update
+    at_rest: bool
+    landed_face: int | None  # set once when the robot has settled on a new face
+    stale: bool  # no IMU sample recently
+
+
+@dataclass
+class TipStrikeDetector:
+    structure: Structure
+    base: int
+    config: DetectorConfig = field(default_factory=DetectorConfig)
+
+    def __post_init__(self) -> None:
+        self.down: np.ndarray | None = None  # from the first sample's accelerometer unless aligned
+        self.normals = np.zeros((len(self.structure.faces), 3))
+        self.last_time: float | None = None
+        self.tip_since: float | None = None
+        self.rest_since: float | None = None
+        self.last_strike = -math.inf
+        self.was_tipping = False
+        self.armed_landing = False
+        self.tipping = False
+        self.accel_error = 0.0  # low-passed | |a| - g |, m/s²
+        self.rate_filtered = 0.0  # low-passed |ω|, rad/s
+
+    def set_shape(self, shape: np.ndarray) -> None:
+        """Face normals (body frame) of the shape the robot has now (N, 3)."""
+        self.normals = np.array([pose.face_down(self.structure, shape, f) for f in range(len(self.structure.faces))])
+
+    def reset_base(self, base: int) -> None:
+        self.base = base
+        self.armed_landing = False
+        self.tipping = False
+        self.tip_since = None
+
+    def align_to_base(self) -> None:
+        """Start the gravity estimate on the current base instead of the first accelerometer
+        sample (for a robot known to rest on it)."""
+        self.down = self.normals[self.base].copy()
+
+    def update(self, samples: list[ImuSample], now: float) -> DetectorOutput:
+        c = self.config
+        strike = False
+        rate = 0.0
+        landed = None
+        for sample in samples:
+            dt = 0.0 if self.last_time is None else max(0.0, sample.time - self.last_time)
+            self.last_time = sample.time
+            omega = np.asarray(sample.gyro, float)
+            accel = np.asarray(sample.accel, float)
+            rate = float(np.linalg.norm(omega))
+            if self.down is None:
+                self.down = -accel / max(float(np.linalg.norm(accel)), 1e-9)
+            self.down = self.down - dt * np.cross(omega, self.down)
+            magnitude = float(np.linalg.norm(accel))
+            if abs(magnitude - GRAVITY) < c.static_accel and rate < c.static_gyro and magnitude > 0:
+                self.down = self.down + min(1.0, c.gain * dt) * (-accel / magnitude - self.down)
+            self.down /= np.linalg.norm(self.down)
+            tilt = self._tilt()
+            moving = rate > c.tip_gyro or tilt > c.tip_tilt
+            if moving:
+                self.tip_since = sample.time if self.tip_since is None else self.tip_since
+                if sample.time - self.tip_since >= c.tip_debounce:
+                    self.tipping = True
+                    self.armed_landing = True
+            else:
+                self.tip_since = None
+            if magnitude > c.strike_accel and sample.time - self.last_strike > c.strike_refractory:
+                self.last_strike = sample.time
+                strike = True
+                self.armed_landing = True
+            blend = dt / (c.rest_filter + dt) if dt > 0 else 1.0
+            self.accel_error += blend * (abs(magnitude - GRAVITY) - self.accel_error)
+            self.rate_filtered += blend * (rate - self.rate_filtered)
+            resting = self.accel_error < c.rest_accel and self.rate_filtered < c.rest_gyro
+            self.rest_since = (self.rest_since if self.rest_since is not None else sample.time) if resting else None
+            if self.armed_landing and self.rest_since is not None and sample.time - self.rest_since >= c.landed_rest:
+                face = int(np.argmax(self.normals @ self.down))
+                if math.acos(min(1.0, float(self.normals[face] @ self.down))) < c.landed_angle:
+                    landed = face
+                    self.armed_landing = False
+                    self.tipping = False
+        at_rest = self.rest_since is not None and self.last_time is not None and (
+            self.last_time - self.rest_since >= c.rest_time
+        )
+        stale = self.last_time is None or now - self.last_time > c.stale_after
+        return DetectorOutput(self._tilt(), rate, self.tipping, strike, at_rest, landed, stale)
+
+    def resting_face(self) -> int | None:
+        """The face whose normal the gravity estimate matches within `landed_angle`, if any."""
+        if self.down is None:
+            return None
+        face = int(np.argmax(self.normals @ self.down))
+        close = math.acos(min(1.0, float(self.normals[face] @ self.down))) < self.config.landed_angle
+        return face if close else None
+
+    def _tilt(self) -> float:
+        if self.down is None:
+            return 0.0
+        return math.acos(max(-1.0, min(1.0, float(self.normals[self.base] @ self.down))))

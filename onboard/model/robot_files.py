@@ -1,0 +1,51 @@
+"""Robot files: find a shipped robot by name or read a YAML file, and give it back as text."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+from tensegrity_roll.onboard.model.structure import Structure, StructureError, structure_from_dict
+
+ROBOTS_DIR = Path(__file__).resolve().parent / "robots"
+
+
+def shipped_robots() -> list[str]:
+    """Names of the robots shipped with the package."""
+    return sorted(p.stem for p in ROBOTS_DIR.glob("*.yaml"))
+
+
+def robot_path(name_or_path: str | Path) -> Path:
+    """The file behind a shipped robot name or a path; StructureError when neither exists."""
+    candidate = Path(name_or_path)
+    if candidate.suffix in (".yaml", ".yml") or candidate.exists():
+        if not candidate.is_file():
+            raise StructureError(f"robot file {str(candidate)!r} does not exist")
+        return candidate
+    shipped = ROBOTS_DIR / f"{name_or_path}.yaml"
+    if shipped.is_file():
+        return shipped
+    raise StructureError(
+        f"unknown robot {str(name_or_path)!r}: not a file, and not one of {', '.join(shipped_robots())}"
+    )
+
+
+def robot_text(name_or_path: str | Path) -> str:
+    """The YAML text of a robot file (a shipped one to copy, or a user's)."""
+    return robot_path(name_or_path).read_text(encoding="utf-8")
+
+
+_CACHE: dict[tuple[str, float], Structure] = {}
+
+
+def load_robot(name_or_path: str | Path) -> Structure:
+    """Load and validate a robot by shipped name or YAML path (cached by path and mtime)."""
+    path = robot_path(name_or_path)
+    key = (str(path.resolve()), path.stat().st_mtime)
+    if key not in _CACHE:
+        try:
+            data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        except yaml.YAMLError as error:
+            raise StructureError(f"robot file {str(path)!r} is not valid YAML: {error}") from None
+        _CACHE[key] = structure_from_dict(data)
+    return _CACHE[key]

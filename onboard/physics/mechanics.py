@@ -1,0 +1,138 @@
+"""Mechanics primitives shared by the relaxation, the Newton polish and the rigidity check.
+
+`Kernel` holds the per-structure constants in internal node order: rod r joins nodes (2r, 2r+1)
+and nodes on no rod come last; `Kernel.order` maps internal to structure order. Every function is
+batched over the first axis. Units: m, N.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics import contact as rod_contact
+
+
+@dataclass(frozen=True, eq=False)
+class Kernel:
+    """Per-structure constants for the solver, in internal node order."""
+
+    structure: Structure
+    order: np.ndarray  # (N,) internal -> structure node index
+    inverse: np.ndarray  # (N,) structure -> internal node index
+    n_rods: int
+    rod_lengths: np.ndarray  # (R,) m
+    ci: np.ndarray  # (C,) internal start node of each cable
+    cj: np.ndarray  # (C,) internal end node
+    incidence: np.ndarray  # (C, N): -1 at ci, +1 at cj
+    force_map: np.ndarray  # (N, C): node forces = force_map @ (force density * cable vector)
+    abs_incidence: np.ndarray  # (C, N)
+    keff: np.ndarray  # (C,) N/m, zero for broken cables
+    alive: np.ndarray  # (C,) bool, not broken
+    springs: np.ndarray  # (C,) n
+    rest: np.ndarray  # (C,) m, n * l0 (the actuator length is added per shape)
+    contact: rod_contact.ContactModel | None
+
+    @property
+    def n_nodes(self) -> int:
+        return int(self.order.shape[0])
+
+
+def kernel_for(structure: Structure, broken: np.ndarray, contact: bool) -> Kernel:
+    """The (cached) kernel for a structure, a broken-cable mask and the contact switch."""
+    return _kernel(structure, tuple(bool(b) for b in broken), bool(contact))
+
+
+@lru_cache(maxsize=64)
+def _kernel(structure: Structure, broken: tuple[bool, ...], contact: bool) -> Kernel:
+    rod_nodes = structure.rods.reshape(-1)
+    free = np.setdiff1d(np.arange(structure.n_nodes), rod_nodes)
+    order = np.concatenate([rod_nodes, free]).astype(np.intp)
+    inverse = np.empty_like(order)
+    inverse[order] = np.arange(order.size)
+    ci, cj = inverse[structure.cables[:, 0]], inverse[structure.cables[:, 1]]
+    incidence = np.zeros((structure.n_cables, structure.n_nodes))
+    incidence[np.arange(structure.n_cables), ci] = -1.0
+    incidence[np.arange(structure.n_cables), cj] = 1.0
+    alive = ~np.array(broken, dtype=bool)
+    model = None
+    if contact and structure.rod_diameter > 0:
+        model = rod_contact.ContactModel.for_rods(structure.n_rods, structure.rod_diameter)
+    return Kernel(
+        structure=structure,
+        order=order,
+        inverse=inverse,
+        n_rods=structure.n_rods,
+        rod_lengths=structure.rod_lengths.copy(),
+        ci=ci,
+        cj=cj,
+        incidence=incidence,
+        force_map=-incidence.T.copy(),
+        abs_incidence=np.abs(incidence),
+        keff=np.where(alive, structure.effective_stiffness, 0.0),
+        alive=alive,
+        springs=structure.springs_per_cable.copy(),
+        rest=structure.springs_per_cable * structure.rest_length,
+        contact=model,
+    )
+
+
+@dataclass
+class CableState:
+    """Cable quantities of a batch of shapes. Shapes (B, C, 3) and (B, C)."""
+
+    vectors: np.ndarray  # from ci to cj, m
+    lengths: np.ndarray  # m
+    tensions: np.ndarray  # N
+    density: np.ndarray  # N/m, tension / length
+
+
+def cable_state(kernel: Kernel, x: np.ndarray, slack_length: np.ndarray) -> CableState:
+    """Cable vectors, lengths and tensions for positions x (B, N, 3) and slack lengths (B, C)."""
+    vectors = x[:, kernel.cj] - x[:, kernel.ci]
+    lengths = np.sqrt(np.einsum("bck,bck->bc", vectors, vectors))
+    tensions = kernel.keff * np.maximum(lengths - slack_length, 0.0)
+    density = tensions / np.maximum(lengths, np.finfo(x.dtype).tiny)
+    return CableState(vectors, lengths, tensions, density)
+
+
+def node_forces(kernel: Kernel, x: np.ndarray, state: CableState) -> np.ndarray:
+    """(B, N, 3) N: cable forces on the nodes, plus rod contact when it is modelled."""
+    forces = np.matmul(kernel.force_map, state.density[..., None] * state.vectors)
+    if kernel.contact is not None:
+        forces += kernel.contact.forces(x[:, : 2 * kernel.n_rods])
+    return forces
+
+
+def rod_axes(kernel: Kernel, x: np.ndarray) -> np.ndarray:
+    """(B, R, 3): unit vectors from the first to the second end of each rod."""
+    ends = x[:, : 2 * kernel.n_rods].reshape(x.shape[0], kernel.n_rods, 2, 3)
+    axis = ends[:, :, 1] - ends[:, :, 0]
+    return axis / np.linalg.norm(axis, axis=-1, keepdims=True)
+
+
+def out_of_balance(kernel: Kernel, forces: np.ndarray, axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Forces left after the best rod compressions, and those compressions.
+
+    Returns the residual forces (B, N, 3) N and the rod compressions (B, R) N (positive pushes
+    the rod ends apart): the least-squares rod force for each rod's pair of node forces.
+    """
+    residual = forces.copy()
+    rods = residual[:, : 2 * kernel.n_rods].reshape(forces.shape[0], kernel.n_rods, 2, 3)
+    compression = 0.5 * np.einsum("brk,brk->br", rods[:, :, 0] - rods[:, :, 1], axes)
+    push = compression[..., None] * axes
+    rods[:, :, 0] -= push
+    rods[:, :, 1] += push
+    return residual, compression
+
+
+def project_rods(kernel: Kernel, x: np.ndarray) -> None:
+    """Move both ends of every rod along it, in place, so that it has exactly its length."""
+    ends = x[:, : 2 * kernel.n_rods].reshape(x.shape[0], kernel.n_rods, 2, 3)
+    axis = ends[:, :, 1] - ends[:, :, 0]
+    length = np.linalg.norm(axis, axis=-1, keepdims=True)
+    shift = 0.5 * (length - kernel.rod_lengths[:, None]) / length * axis
+    ends[:, :, 0] += shift
+    ends[:, :, 1] -= shift

@@ -1,0 +1,280 @@
+"""Base polygons, the ground projection of the centre of mass (GCoM) and the heuristic h (Fig. 4).
+
+For a relaxed shape, a base polygon and one of its edges as rotation axis:
+
+* The robot rests on the plane of the base polygon (flat ground, gravity along the polygon's
+  outward normal). A four-node polygon that is no longer planar rests on a *supporting triangle*:
+  the rotation edge plus the one of the other two nodes whose plane leaves every polygon node on
+  the body's side (the hull facet through the edge). Planar polygons give the same plane either way.
+* GCoM: the centre of mass projected along that normal onto that plane.
+* h: signed distance (m) from the GCoM to the rotation edge's line, in the plane, positive on the
+  polygon's side. The robot tips over the edge when h ≤ 0; the more negative, the more reliable.
+* Landing: rotating the shape about the edge, the node that reaches the ground first (smallest
+  rotation angle) fixes the landing plane; the landing polygon is the face holding the edge and that
+  node.
+
+A *step* is (base face, rotation edge, the face on the other side of the edge). A step type (e.g.
+CO: closed → open) selects the steps whose base and neighbour kinds match. Shapes are batched:
+positions (B, N, 3) m; outputs (B, S) for S steps. Imports numpy and the standard library only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from tensegrity_roll.onboard.core.errors import TensegrityError
+from tensegrity_roll.onboard.model.structure import Structure
+
+
+@dataclass(frozen=True, eq=False)
+class StepTable:
+    """Every (base face, rotation edge) of a structure, with the face across that edge.
+
+    S rows. `third` and `fourth` are the base's other nodes (fourth = -1 for triangles).
+    """
+
+    base: np.ndarray  # (S,) face index
+    a: np.ndarray  # (S,) edge node
+    b: np.ndarray  # (S,) edge node
+    third: np.ndarray  # (S,) a base node off the edge
+    fourth: np.ndarray  # (S,) the other base node off the edge, or -1
+    neighbour: np.ndarray  # (S,) face across the edge, or -1
+    base_kind: tuple[str, ...]
+    neighbour_kind: tuple[str, ...]
+    landing_face: np.ndarray  # (S, N): face holding the edge and node n (not the base), or -1
+    siblings: np.ndarray  # (S, K): the other rows of the same base, padded with S (a +inf column)
+
+    def select(self, base_kind: str, landing_kind: str) -> np.ndarray:
+        """Row indices of the steps from a face of `base_kind` over an edge to `landing_kind`."""
+        return np.array(
+            [s for s in range(self.base.size)
+             if self.base_kind[s] == base_kind and self.neighbour_kind[s] == landing_kind],
+            dtype=np.intp,
+        )  # fmt: skip
+
+    def find(self, base: int, a: int, b: int) -> int:
+        """The row of base face `base` with rotation edge {a, b}; TensegrityError if not an edge."""
+        for s in range(self.base.size):
+            if self.base[s] == base and {int(self.a[s]), int(self.b[s])} == {a, b}:
+                return s
+        raise TensegrityError(f"nodes {a}-{b} are not an edge of face {base}")
+
+
+@lru_cache(maxsize=32)
+def step_table(structure: Structure) -> StepTable:
+    """The (cached) step table of a structure, from its faces."""
+    faces = structure.faces
+    rows = []
+    for f, face in enumerate(faces):
+        nodes = face.nodes
+        for k, (a, b) in enumerate(face.edges()):
+            others = [nodes[(k + 2 + m) % len(nodes)] for m in range(len(nodes) - 2)]
+            neighbour = next(
+                (g for g, other in enumerate(faces) if g != f and a in other.nodes and b in other.nodes), -1
+            )
+            rows.append((f, a, b, others[0], others[1] if len(others) > 1 else -1, neighbour))
+    columns = np.array(rows, dtype=np.intp).T
+    landing_face = np.full((len(rows), structure.n_nodes), -1, dtype=np.intp)
+    for s, (f, a, b, *_) in enumerate(rows):
+        for g, other in enumerate(faces):
+            if g != f and a in other.nodes and b in other.nodes:
+                for n in other.nodes:
+                    if n not in (a, b):
+                        landing_face[s, n] = g
+    groups = [np.flatnonzero(columns[0] == columns[0][s]) for s in range(len(rows))]
+    width = max(len(g) for g in groups) - 1
+    siblings = np.full((len(rows), max(width, 1)), len(rows), dtype=np.intp)
+    for s, group in enumerate(groups):
+        others = group[group != s]
+        siblings[s, : others.size] = others
+    return StepTable(
+        base=columns[0], a=columns[1], b=columns[2], third=columns[3], fourth=columns[4],
+        neighbour=columns[5],
+        base_kind=tuple(faces[f].kind for f in columns[0]),
+        neighbour_kind=tuple(faces[g].kind if g >= 0 else "" for g in columns[5]),
+        landing_face=landing_face,
+        siblings=siblings,
+    )  # fmt: skip
+
+
+def face_index(structure: Structure, nodes: tuple[int, ...] | list[int]) -> int:
+    """Index of the face with exactly these nodes (any order); TensegrityError if none."""
+    wanted = set(int(n) for n in nodes)
+    for f, face in enumerate(structure.faces):
+        if set(face.nodes) == wanted:
+            return f
+    raise TensegrityError(f"nodes {sorted(wanted)} are not a face of robot {structure.name!r}")
+
+
+@dataclass
+class Support:
+    """Ground geometry of each (shape, step). Arrays (B, S, 3) or (B, S)."""
+
+    origin: np.ndarray  # a point on the rotation edge (node a), m
+    axis: np.ndarray  # unit vector along the edge, a -> b
+    down: np.ndarray  # unit outward normal of the ground plane (points into the ground)
+    inward: np.ndarray  # unit in-plane vector, perpendicular to the edge, toward the polygon
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
+
+
+def support(structure: Structure, positions: np.ndarray, rows: np.ndarray) -> Support:
+    """Ground plane and edge frame for steps `rows` of every shape; positions (B, N, 3)."""
+    table = step_table(structure)
+    a, b = positions[:, table.a[rows]], positions[:, table.b[rows]]
+    third = positions[:, table.third[rows]]
+    centroid = positions.mean(axis=1, keepdims=True)
+    axis = _unit(b - a)
+
+    def outward_normal(c: np.ndarray) -> np.ndarray:
+        n = _unit(np.cross(axis, c - a))
+        flip = np.einsum("bsk,bsk->bs", n, a - centroid) < 0
+        return np.where(flip[..., None], -n, n)
+
+    down = outward_normal(third)
+    fourth_index = table.fourth[rows]
+    quads = fourth_index >= 0
+    if quads.any():
+        fourth = positions[:, np.where(quads, fourth_index, table.third[rows])]
+        # the supporting triangle leaves the other off-edge node on the body side of its plane
+        fourth_sticks_out = np.einsum("bsk,bsk->bs", fourth - a, down) > 0
+        use_fourth = quads[None, :] & fourth_sticks_out
+        down = np.where(use_fourth[..., None], outward_normal(fourth), down)
+        third = np.where(use_fourth[..., None], fourth, third)
+    inward = _unit(np.cross(down, axis))
+    flip = np.einsum("bsk,bsk->bs", inward, third - a) < 0
+    inward = np.where(flip[..., None], -inward, inward)
+    return Support(origin=a, axis=axis, down=down, inward=inward)
+
+
+def centre_of_mass(structure: Structure, positions: np.ndarray) -> np.ndarray:
+    """(B, 3) m: the centre of mass of the shapes (node masses from the robot file)."""
+    weights = structure.masses / structure.masses.sum()
+    return np.einsum("n,bnk->bk", weights, positions)
+
+
+def gcom(
+    structure: Structure, positions: np.ndarray, rows: np.ndarray, gravity: np.ndarray | None = None
+) -> np.ndarray:
+    """(B, S, 3) m: the centre of mass projected onto each step's ground plane.
+
+    Along the plane's normal on flat ground; along `gravity` ((B, 3) unit vectors in the shape's
+    frame) on an incline.
+    """
+    return _projected(support(structure, positions, rows), centre_of_mass(structure, positions), gravity)
+
+
+def _projected(frame: Support, com: np.ndarray, gravity: np.ndarray | None) -> np.ndarray:
+    com = com[:, None, :]
+    along = frame.down if gravity is None else np.broadcast_to(gravity[:, None, :], frame.down.shape)
+    height = np.einsum("bsk,bsk->bs", com - frame.origin, frame.down) / np.einsum("bsk,bsk->bs", along, frame.down)
+    return com - height[..., None] * along
+
+
+def heuristic(
+    structure: Structure, positions: np.ndarray, rows: np.ndarray, gravity: np.ndarray | None = None
+) -> np.ndarray:
+    """(B, S) m: h for steps `rows`: signed GCoM distance to each rotation edge, positive inside."""
+    frame = support(structure, positions, rows)
+    point = _projected(frame, centre_of_mass(structure, positions), gravity)
+    return np.einsum("bsk,bsk->bs", point - frame.origin, frame.inward)
+
+
+LANDING_TIE = 1e-6  # rad: landing angles closer than this are simultaneous
+
+
+@dataclass
+class Landing:
+    """Result of tipping about an edge. Arrays (B, S)."""
+
+    node: np.ndarray  # the node that touches first
+    angle: np.ndarray  # rad, rotation needed until it touches
+    face: np.ndarray  # index of the landing face, -1 if no face holds the edge and that node
+
+
+def landing(structure: Structure, positions: np.ndarray, rows: np.ndarray) -> Landing:
+    """Rotate each shape about each step's edge (away from the polygon) until a node lands."""
+    table = step_table(structure)
+    frame = support(structure, positions, rows)
+    rel = positions[:, None, :, :] - frame.origin[:, :, None, :]  # (B, S, N, 3)
+    beyond = -np.einsum("bsnk,bsk->bsn", rel, frame.inward)  # horizontal distance past the edge
+    height = -np.einsum("bsnk,bsk->bsn", rel, frame.down)  # above the ground
+    angle = np.arctan2(height, beyond)
+    scale = float(structure.rod_lengths.max())
+    on_axis = np.hypot(height, beyond) < 1e-9 * scale  # distance from the edge's line, no cancellation
+    on_axis[:, np.arange(rows.size), table.a[rows]] = True  # the edge's own nodes, whatever rounding says
+    on_axis[:, np.arange(rows.size), table.b[rows]] = True
+    angle = np.where(on_axis | (angle <= 1e-9), np.inf, angle)
+    # nodes that touch together (a polygon lands flat) tie to ~1e-12 rad: among them prefer one that
+    # forms a face with the edge, so a flat landing is named by its polygon, not by rounding
+    forms_face = table.landing_face[rows][None, :, :] >= 0
+    node = (angle + np.where(forms_face, 0.0, LANDING_TIE)).argmin(axis=2)
+    first = np.take_along_axis(angle, node[..., None], axis=2)[..., 0]
+    faces = table.landing_face[rows[None, :], node]
+    return Landing(node=node, angle=first, face=faces)
+
+
+@dataclass(frozen=True)
+class StepChoice:
+    """Which steps the heuristic ranges over: rows of the step table, and their description."""
+
+    rows: np.ndarray
+    step_type: str | None
+    landing_kind: str | None
+
+
+def step_choice(
+    structure: Structure, step_type: str | None = None, base: int | None = None,
+    edge: tuple[int, int] | None = None,
+) -> StepChoice:
+    """All qualifying steps of a step type, or the one (base, edge); TensegrityError if none."""
+    table = step_table(structure)
+    kind = structure.step_type(step_type) if step_type else None
+    if base is not None:
+        if edge is None:
+            raise TensegrityError("a base polygon needs a rotation edge (--axis I-J)")
+        row = table.find(base, *edge)
+        if kind is not None and (table.base_kind[row] != kind.base or table.neighbour_kind[row] != kind.landing):
+            raise TensegrityError(
+                f"{kind.name} goes from a {kind.base} face to a {kind.landing} one; face {base} "
+                f"is {table.base_kind[row]} and edge {edge[0]}-{edge[1]} leads to a {table.neighbour_kind[row]} face"
+            )
+        landing_kind = kind.landing if kind else table.neighbour_kind[row]
+        return StepChoice(np.array([row]), kind.name if kind else None, landing_kind)
+    if kind is None:
+        raise TensegrityError("give a step type or a base polygon with a rotation edge")
+    rows = table.select(kind.base, kind.landing)
+    if not rows.size:
+        raise TensegrityError(f"robot {structure.name!r} has no {kind.name} step")
+    return StepChoice(rows, kind.name, kind.landing)
+
+
+def landing_ok(structure: Structure, positions: np.ndarray, choice: StepChoice) -> np.ndarray:
+    """(B, S) bool: tipping over each chosen step lands on a face of the step's landing kind."""
+    faces = landing(structure, positions, choice.rows).face
+    kinds = np.array([f.kind == choice.landing_kind for f in structure.faces] + [False])
+    return kinds[faces]
+
+
+def best_step(structure: Structure, positions: np.ndarray, choice: StepChoice) -> tuple[np.ndarray, np.ndarray]:
+    """(B,) the effective heuristic of the best chosen step, and (B,) its step-table row.
+
+    The robot tips over the base's edge with the smallest h, so a step is only taken when its
+    own edge is that one. The effective heuristic is max(h, h − h_other) with h_other the
+    smallest h of the base's other edges: it equals h when the step's edge comes first, it is
+    ≤ 0 exactly when the step is taken, and it still ranks shapes that tip the wrong way. A step
+    that would land on the wrong kind of face scores +inf.
+    """
+    table = step_table(structure)
+    h_all = heuristic(structure, positions, np.arange(table.base.size))
+    h = h_all[:, choice.rows]
+    padded = np.concatenate([h_all, np.full((h_all.shape[0], 1), np.inf)], axis=1)
+    others = padded[:, table.siblings[choice.rows]].min(axis=2)
+    effective = np.maximum(h, h - others)
+    effective = np.where(landing_ok(structure, positions, choice), effective, np.inf)
+    best = effective.argmin(axis=1)
+    return effective[np.arange(h.shape[0]), best], choice.rows[best]

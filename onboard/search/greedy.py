@@ -1,0 +1,228 @@
+"""Greedy best-first search for an actuation policy (paper, "Greedy search method").
+
+The search starts from the neutral actuation (with jammed actuators at their stuck length). A
+search node is a set of actuator moves; expanding a node moves one more actuator group (one
+cable, or a mirror pair in symmetric mode) from neutral to one of its other levels. All children
+of an expansion are relaxed in one batch, warm-started from the parent's shape. The next node to
+expand is the one with the smallest heuristic among all generated so far; the search stops at
+the first expansion that yields a child with h ≤ 0 (the best such child).
+
+Levels: with `levels=2` (binary, as the paper) an actuator at d_max may retract to d_min, one at
+d_min may extend to d_max, and one in between may go to either — this is what lets the
+twelve-rod (neutral 0.12 m in [0.08, 0.16] m) make DP steps at all. `levels=k` offers k evenly
+spaced lengths in [d_min, d_max].
+
+Budgets: `max_evaluations` (relaxations) and `time_budget` (s). The search is anytime: when a
+budget runs out it returns the best node found, with status "evaluations" or "time". Broken and
+jammed cables are never actuated. Imports numpy and the standard library only.
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from tensegrity_roll.onboard.core.errors import TensegrityError
+from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics.relax import Equilibrium, RelaxSettings, relax
+
+# Onboard search accuracy, from `tensegrity tradeoff six-rod`: 1e-4 N keeps cable lengths within
+# ~1e-7 m and h within ~1e-7 m of a 1e-11 N reference, and is the fastest such setting.
+# The mechanism check runs only on a candidate goal (see `_rigid_goal`), not on every expansion.
+SEARCH_RELAX = RelaxSettings(tol=1e-4, check_rigidity=False)
+
+
+@dataclass(frozen=True)
+class GreedySettings:
+    """Search options; see the module docstring."""
+
+    levels: int = 2
+    max_evaluations: int = 20_000
+    time_budget: float | None = None  # s
+    symmetric: bool = False  # twelve-rod: mirror pairs move together
+    relax: RelaxSettings = SEARCH_RELAX
+
+    def as_dict(self) -> dict:
+        return {"levels": self.levels, "max_evaluations": self.max_evaluations,
+                "time_budget": self.time_budget, "symmetric": self.symmetric, "tol": self.relax.tol}  # fmt: skip
+
+
+@dataclass
+class GreedyResult:
+    """The policy found (or the best so far) and how the search went."""
+
+    lengths: np.ndarray  # (C,) m, robot cable order
+    moved: list[int]  # cable indices whose length differs from the start
+    heuristic: float  # m
+    row: int  # step-table row (base, edge) of that heuristic
+    base: int  # face index
+    edge: tuple[int, int]
+    landing: int  # landing face index (-1 when no face)
+    energy: float  # J, potential energy above the neutral's
+    evaluations: int  # relaxations run
+    expansions: int
+    seconds: float
+    status: str  # found | evaluations | time | exhausted
+    equilibrium: Equilibrium = field(repr=False)
+
+    @property
+    def feasible(self) -> bool:
+        return self.heuristic <= 0
+
+
+def length_levels(structure: Structure, levels: int) -> list[np.ndarray]:
+    """Per cable, the lengths (m) an actuator may move to from its neutral."""
+    if levels < 2:
+        raise TensegrityError(f"levels must be at least 2, got {levels}")
+    options = []
+    for c in range(structure.n_cables):
+        grid = np.linspace(structure.d_min[c], structure.d_max[c], levels)
+        keep = np.abs(grid - structure.d_neutral[c]) > 1e-12
+        options.append(grid[keep])
+    return options
+
+
+def actuator_groups(
+    structure: Structure, frozen: set[int], mirror: tuple[int, ...] | None
+) -> list[tuple[int, ...]]:
+    """Cables that move together: singletons, or orbits of a node mirror; frozen cables left out."""
+    groups, seen = [], set()
+    for c, (i, j) in enumerate(structure.cables):
+        if c in seen or c in frozen:
+            continue
+        group = {c}
+        if mirror:
+            group.add(structure.cable_index(mirror[i], mirror[j]))
+        if group & frozen:
+            continue
+        seen |= group
+        groups.append(tuple(sorted(group)))
+    return groups
+
+
+def _evaluate(
+    structure: Structure, lengths: np.ndarray, start: np.ndarray, choice: stability.StepChoice,
+    broken: list[int], settings: RelaxSettings,
+) -> tuple[Equilibrium, np.ndarray, np.ndarray]:
+    result = relax(structure, lengths, start=start, broken=broken, settings=settings)
+    h, rows = stability.best_step(structure, result.positions, choice)
+    h = np.where(result.converged, h, np.inf)
+    return result, h, rows
+
+
+def _rigid_goal(structure: Structure, lengths: np.ndarray, positions: np.ndarray, broken: list[int]) -> bool:
+    """A candidate goal must be a rigid, prestressed equilibrium (checked once, not per expansion)."""
+    return relax(structure, lengths, start=positions, broken=broken).status[0] == "converged"
+
+
+def greedy_search(
+    structure: Structure,
+    choice: stability.StepChoice,
+    settings: GreedySettings | None = None,
+    *,
+    broken: list[int] | None = None,
+    jammed: dict[int, float] | None = None,
+    mirror: tuple[int, ...] | None = None,
+    start_lengths: np.ndarray | None = None,
+    start_shape: np.ndarray | None = None,
+) -> GreedyResult:
+    """Best-first search for lengths that put the GCoM over a rotation edge (h ≤ 0).
+
+    `start_shape` (N, 3) m: the robot's current shape, to continue the neutral equilibrium from."""
+    settings = settings or GreedySettings()
+    began = time.perf_counter()
+    broken = sorted(set(broken or []))
+    jammed = dict(jammed or {})
+    base_lengths = structure.d_neutral.astype(float).copy() if start_lengths is None else start_lengths.copy()
+    for cable, value in jammed.items():
+        base_lengths[cable] = value
+    options = length_levels(structure, settings.levels)
+    groups = actuator_groups(structure, set(broken) | set(jammed), mirror if settings.symmetric else None)
+    # the neutral the robot really has: continued from `start_shape` (its current shape) when given,
+    # since a damaged structure can have more than one equilibrium
+    neutral = relax(structure, structure.d_neutral, start=start_shape, broken=broken, settings=settings.relax)
+    root, h_root, row_root = _evaluate(structure, base_lengths, neutral.positions[0], choice, broken, settings.relax)
+    evaluations = 1
+    counter = 0
+    best = (float(h_root[0]), base_lengths, root, int(row_root[0]))
+    frontier = [(float(h_root[0]), counter, (), root.positions[0])]
+    seen = {()}
+    expansions, status = 0, "exhausted"
+    if best[0] <= 0:
+        status = "found"
+        frontier = []
+    while frontier:
+        if settings.time_budget is not None and time.perf_counter() - began >= settings.time_budget:
+            status = "time"
+            break
+        remaining = settings.max_evaluations - evaluations
+        if remaining <= 0:
+            status = "evaluations"
+            break
+        _, _, moves, positions = heapq.heappop(frontier)
+        moved_groups = {g for g, _ in moves}
+        children = []
+        for g, group in enumerate(groups):
+            if g in moved_groups:
+                continue
+            for level in range(len(options[group[0]])):
+                state = tuple(sorted((*moves, (g, level))))
+                if state not in seen:
+                    seen.add(state)
+                    children.append(state)
+        if not children:
+            continue
+        children = children[:remaining]
+        lengths = np.tile(base_lengths, (len(children), 1))
+        for row, state in enumerate(children):
+            for g, level in state:
+                for cable in groups[g]:
+                    lengths[row, cable] = options[cable][level]
+        result, h, rows = _evaluate(structure, lengths, positions, choice, broken, settings.relax)
+        evaluations += len(children)
+        expansions += 1
+        for k, state in enumerate(children):
+            if np.isfinite(h[k]):
+                counter += 1
+                heapq.heappush(frontier, (float(h[k]), counter, state, result.positions[k]))
+        for k in np.argsort(h, kind="stable"):
+            if h[k] > 0 or _rigid_goal(structure, lengths[k], result.positions[k], broken):
+                break
+            h[k] = np.inf  # h ≤ 0 but a mechanism: its shape is not determined, not a goal
+        k = int(np.argmin(h))
+        if h[k] < best[0]:
+            best = (float(h[k]), lengths[k], result.take([k]), int(rows[k]))
+        if h[k] <= 0:
+            status = "found"
+            break
+    return _result(structure, choice, best, neutral, evaluations, expansions, time.perf_counter() - began,
+                   status, base_lengths, broken)  # fmt: skip
+
+
+def _result(
+    structure: Structure, choice: stability.StepChoice, best: tuple, neutral: Equilibrium,
+    evaluations: int, expansions: int, seconds: float, status: str, base_lengths: np.ndarray,
+    broken: list[int],
+) -> GreedyResult:
+    h, lengths, equilibrium, row = best
+    table = stability.step_table(structure)
+    landed = stability.landing(structure, equilibrium.positions, np.array([row]))
+    moved = [int(c) for c in np.nonzero(np.abs(lengths - base_lengths) > 1e-12)[0] if c not in broken]
+    return GreedyResult(
+        lengths=np.asarray(lengths, dtype=float),
+        moved=moved,
+        heuristic=h,
+        row=row,
+        base=int(table.base[row]),
+        edge=(int(table.a[row]), int(table.b[row])),
+        landing=int(landed.face[0, 0]),
+        energy=float(equilibrium.energy[0] - neutral.energy[0]),
+        evaluations=evaluations,
+        expansions=expansions,
+        seconds=seconds,
+        status=status,
+        equilibrium=equilibrium,
+    )

@@ -1,0 +1,183 @@
+"""Recompute policies onboard after a cable breaks or an actuator jams.
+
+A broken cable is removed; a jammed actuator keeps its length; neither is ever actuated. Steps:
+
+1. The damaged structure must still have a prestressed, rigid equilibrium at the neutral
+   actuation; if not (`slack`, `mechanism`), every step is reported impossible, with the reason.
+   Given the robot's current shape (`start_shape`), the equilibrium is continued from it: a
+   damaged structure can have more than one.
+2. The library is asked first (a cached policy for this failure set, through symmetry); a cached
+   policy is re-verified before it is used.
+3. Otherwise the greedy search runs within the time budget (and an optional evaluation budget)
+   for the step the robot needs now: a base polygon and rotation edge, or the best step of a type.
+4. The result is verified (relaxed, h ≤ 0, landing kind). A verified policy is cached in the
+   library under its failure set. When none is found within the budget, the best one is returned
+   with status "not feasible within budget", plus the alternatives from the same base (other
+   directions, other step types) that are feasible, each searched with a share of the budget.
+
+`DEFAULT_BUDGET` fits the robot's computer: on this workstation one recompute takes tens of ms
+for the six-rod and a few hundred for the twelve-rod (see `tensegrity benchmark`); a single-board
+computer a few times slower still finishes well inside 2 s. Imports numpy and the standard library
+(and pyyaml only through the library file).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics.relax import relax
+from tensegrity_roll.onboard.search.greedy import GreedyResult, GreedySettings, greedy_search
+from tensegrity_roll.policies.library import PolicyLibrary, failure_key
+from tensegrity_roll.policies.policy import Policy
+from tensegrity_roll.policies.verify import verify_policy
+
+DEFAULT_BUDGET = 2.0  # s
+FOUND, CACHED, NOT_FEASIBLE, NO_PRESTRESS = "found", "cached", "not feasible within budget", "no prestress"
+
+
+@dataclass
+class Recomputed:
+    """Outcome of one recompute; `policy` is None only when the structure has no prestress."""
+
+    status: str
+    policy: Policy | None
+    evaluations: int
+    seconds: float
+    reason: str = ""
+    alternatives: list[dict] = field(default_factory=list)
+    neutral_status: str = "converged"
+
+
+def prestress_check(structure: Structure, broken: list[int], jammed: dict[int, float],
+                    start: np.ndarray | None = None) -> tuple[str, str]:  # fmt: skip
+    """(relaxation status, reason) of the damaged structure at neutral; reason empty when usable."""
+    lengths = structure.d_neutral.astype(float).copy()
+    for cable, value in jammed.items():
+        lengths[cable] = value
+    result = relax(structure, lengths, start=start, broken=broken)
+    status = result.status[0]
+    reasons = {
+        "slack": "no cable carries tension: the damaged structure has no prestress, so its shape is not determined",
+        "mechanism": f"the damaged structure is a mechanism (smallest stiffness {result.min_stiffness[0]:.2e} N/m): "
+                     "its shape is not determined by the actuators",
+        "diverged": "the relaxation of the damaged structure diverged",
+        "cap": "the damaged structure did not reach equilibrium within the iteration cap",
+    }  # fmt: skip
+    return status, reasons.get(status, "")
+
+
+def _policy(structure: Structure, result: GreedyResult, step_type: str, broken: list[int],
+            jammed: dict[int, float], status: str) -> Policy:  # fmt: skip
+    return Policy.create(
+        structure, step_type=step_type, base=result.base, axis=result.edge, landing=result.landing,
+        lengths=result.lengths, heuristic=result.heuristic, energy=result.energy, method="recompute",
+        settings={"search": "greedy", "levels": 2, "search_status": result.status},
+        evaluations=result.evaluations, seconds=result.seconds, broken=broken, jammed=jammed, status=status,
+    )  # fmt: skip
+
+
+def _step_type_of(structure: Structure, row: int) -> str:
+    table = stability.step_table(structure)
+    for step in structure.step_types:
+        if table.base_kind[row] == step.base and table.neighbour_kind[row] == step.landing:
+            return step.name
+    return ""
+
+
+def recompute(
+    structure: Structure,
+    library: PolicyLibrary | None,
+    *,
+    step_type: str | None = None,
+    base: int | None = None,
+    edge: tuple[int, int] | None = None,
+    broken: Sequence[int] = (),
+    jammed: dict[int, float] | None = None,
+    budget: float = DEFAULT_BUDGET,
+    max_evaluations: int = 20_000,
+    alternatives: bool = True,
+    start_shape: np.ndarray | None = None,
+) -> Recomputed:
+    """Find (or fetch) a verified policy for one step of the damaged robot; see the module docstring."""
+    began = time.perf_counter()
+    broken, jammed = sorted(set(int(c) for c in broken)), dict(jammed or {})
+    neutral_status, reason = prestress_check(structure, broken, jammed, start_shape)
+    if reason:
+        return Recomputed(NO_PRESTRESS, None, 1, time.perf_counter() - began, reason, neutral_status=neutral_status)
+    choice = stability.step_choice(structure, step_type, base, edge)
+    step_name = choice.step_type or _step_type_of(structure, int(choice.rows[0]))
+    key = failure_key(broken, jammed)
+    if library is not None and base is not None:
+        cached = library.find(step_name, base, edge, key)  # type: ignore[arg-type]
+        if cached is not None and verify_policy(structure, cached).ok:
+            return Recomputed(CACHED, cached, 1, time.perf_counter() - began)
+    elif library is not None:
+        for cached in library.for_failures(key):
+            if cached.step_type == step_name and verify_policy(structure, cached).ok:
+                return Recomputed(CACHED, cached, 1, time.perf_counter() - began)
+    settings = GreedySettings(max_evaluations=max_evaluations, time_budget=budget)
+    result = greedy_search(structure, choice, settings, broken=broken, jammed=jammed, start_shape=start_shape)
+    evaluations = result.evaluations
+    policy = _policy(structure, result, step_name, broken, jammed, "feasible")
+    check = verify_policy(structure, policy) if result.feasible else None
+    if check is not None and check.ok:
+        if library is not None:
+            library.add(policy)
+        return Recomputed(FOUND, policy, evaluations, time.perf_counter() - began)
+    policy = _policy(structure, result, step_name, broken, jammed, NOT_FEASIBLE)
+    why = check.reason if check is not None else f"best h {result.heuristic:+.4f} m after {evaluations} evaluations"
+    found = []
+    if alternatives:
+        found, spent = _alternatives(structure, library, result, broken, jammed, budget, max_evaluations,
+                                     start_shape)  # fmt: skip
+        evaluations += spent
+    return Recomputed(NOT_FEASIBLE, policy, evaluations, time.perf_counter() - began, why, found)
+
+
+def _alternatives(
+    structure: Structure, library: PolicyLibrary | None, result: GreedyResult,
+    broken: list[int], jammed: dict[int, float], budget: float, max_evaluations: int,
+    start_shape: np.ndarray | None = None,
+) -> tuple[list[dict], int]:
+    """Feasible steps from the same base (other edges, other step types), each with a budget share."""
+    table = stability.step_table(structure)
+    base = result.base
+    rows = [int(r) for r in np.nonzero(table.base == base)[0] if r != result.row and _step_type_of(structure, int(r))]
+    found, spent = [], 0
+    if not rows:
+        return found, spent
+    share = GreedySettings(max_evaluations=max(1, max_evaluations // len(rows)), time_budget=budget / len(rows))
+    for row in rows:
+        step = _step_type_of(structure, int(row))
+        single = stability.StepChoice(np.array([row]), step, structure.step_type(step).landing)
+        attempt = greedy_search(structure, single, share, broken=broken, jammed=jammed, start_shape=start_shape)
+        spent += attempt.evaluations
+        if attempt.feasible:
+            policy = _policy(structure, attempt, step, broken, jammed, "feasible")
+            if verify_policy(structure, policy).ok:
+                if library is not None:
+                    library.add(policy)
+                found.append({"step_type": step, "base": list(structure.faces[base].nodes),
+                              "axis": list(attempt.edge), "heuristic": attempt.heuristic,
+                              "evaluations": attempt.evaluations})  # fmt: skip
+    return found, spent
+
+
+def recompute_directions(
+    structure: Structure, library: PolicyLibrary | None, base: int, broken: list[int],
+    jammed: dict[int, float] | None = None, budget: float = DEFAULT_BUDGET,
+) -> list[Recomputed]:
+    """Every rolling direction from `base` (for the robot's idle time), cached in the library."""
+    table = stability.step_table(structure)
+    results = []
+    for row in np.nonzero(table.base == base)[0]:
+        if not _step_type_of(structure, int(row)):
+            continue
+        results.append(recompute(structure, library, base=base, edge=(int(table.a[row]), int(table.b[row])),
+                                 broken=broken, jammed=jammed, budget=budget, alternatives=False))  # fmt: skip
+    return results
