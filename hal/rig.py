@@ -21,7 +21,7 @@ from tensegrity_roll.hal.backends.serial_backend import SerialActuators, SerialI
 from tensegrity_roll.hal.backends.sim_hal import SimActuators, SimImu
 from tensegrity_roll.hal.emulators.devices import CanBoardsEmulator, SerialBoardEmulator, SerialImuEmulator
 from tensegrity_roll.hal.interfaces import Actuators, HalError, Imu
-from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
+from tensegrity_roll.hal.world.plant import Plant
 
 KINDS = ("sim", "can-virtual", "serial-pty")
 
@@ -29,7 +29,7 @@ KINDS = ("sim", "can-virtual", "serial-pty")
 @dataclass
 class Rig:
     kind: str
-    robot: SimulatedRobot
+    robot: Plant
     actuators: Actuators
     imu: Imu
     devices: list = field(default_factory=list)
@@ -65,7 +65,7 @@ def _pty() -> tuple[int, int, str]:
     return master, slave, os.ttyname(slave)
 
 
-def make_rig(kind: str, robot: SimulatedRobot) -> Rig:
+def make_rig(kind: str, robot: Plant) -> Rig:
     """Build and activate a rig of `kind` around `robot`; see the module docstring."""
     structure = robot.structure
 

@@ -1,4 +1,4 @@
-"""The simulated HAL: `Actuators` and `Imu` implemented directly on a `SimulatedRobot`."""
+"""The simulated HAL: `Actuators` and `Imu` implemented directly on a simulated world (a `Plant`)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from collections.abc import Callable
 
 import numpy as np
 from tensegrity_roll.hal.interfaces import Actuators, ActuatorState, Imu, ImuSample
-from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
+from tensegrity_roll.hal.world.plant import Plant
 
 AMPS_PER_NEWTON = 0.05  # A/N: spool radius over torque constant, for the current reading
 
@@ -14,7 +14,7 @@ AMPS_PER_NEWTON = 0.05  # A/N: spool radius over torque constant, for the curren
 class SimActuators(Actuators):
     """Actuators of a simulated robot; feedback is always fresh (age 0)."""
 
-    def __init__(self, robot: SimulatedRobot, max_speed: float = 0.05, stale_after: float = 0.06,
+    def __init__(self, robot: Plant, max_speed: float = 0.05, stale_after: float = 0.06,
                  clock: Callable[[], float] | None = None) -> None:  # fmt: skip
         structure = robot.structure
         super().__init__(structure.d_min, structure.d_max, max_speed, stale_after, clock or (lambda: robot.time))
@@ -60,7 +60,7 @@ class SimActuators(Actuators):
 class SimImu(Imu):
     """The simulated robot's IMU."""
 
-    def __init__(self, robot: SimulatedRobot) -> None:
+    def __init__(self, robot: Plant) -> None:
         self.robot = robot
 
     def samples(self) -> list[ImuSample]:

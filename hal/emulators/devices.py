@@ -1,4 +1,4 @@
-"""Protocol-accurate device emulators backed by a `SimulatedRobot`, for bench runs and tests.
+"""Protocol-accurate device emulators backed by a simulated world (a `Plant`), for bench runs and tests.
 
 `CanBoardsEmulator` plays every actuator board of `hal.can_protocol` on a python-can bus
 (normally the in-process `virtual` interface); `SerialBoardEmulator` and `SerialImuEmulator` play
@@ -24,14 +24,14 @@ import numpy as np
 from tensegrity_roll.hal.backends.sim_hal import AMPS_PER_NEWTON
 from tensegrity_roll.hal.wire import can_protocol as cp
 from tensegrity_roll.hal.wire import serial_protocol as sp
-from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
+from tensegrity_roll.hal.world.plant import Plant
 
 
 @dataclass
 class DeviceSafety:
     """Per-cable device-side state shared by the CAN boards and the serial board."""
 
-    robot: SimulatedRobot
+    robot: Plant
     watchdog_timeout: float = 0.1
     errors: int = 0
     last_command: float = 0.0
@@ -78,7 +78,7 @@ class DeviceSafety:
 class CanBoardsEmulator:
     """Every actuator board of the robot on one CAN bus."""
 
-    def __init__(self, robot: SimulatedRobot, channel: str, interface: str = "virtual",
+    def __init__(self, robot: Plant, channel: str, interface: str = "virtual",
                  watchdog_timeout: float = 0.1, seed: int = 0) -> None:  # fmt: skip
         self.robot = robot
         self.safety = DeviceSafety(robot, watchdog_timeout, last_command=robot.time)
@@ -191,7 +191,7 @@ class _PtyDevice:
 class SerialBoardEmulator(_PtyDevice):
     """One controller board driving every spool, on the master side of a pty."""
 
-    def __init__(self, robot: SimulatedRobot, master: int, watchdog_timeout: float = 0.1, seed: int = 0) -> None:
+    def __init__(self, robot: Plant, master: int, watchdog_timeout: float = 0.1, seed: int = 0) -> None:
         super().__init__(master, seed)
         self.robot = robot
         self.safety = DeviceSafety(robot, watchdog_timeout, last_command=robot.time)
@@ -223,7 +223,7 @@ class SerialBoardEmulator(_PtyDevice):
 class SerialImuEmulator(_PtyDevice):
     """The robot's IMU streaming samples on the master side of a pty."""
 
-    def __init__(self, robot: SimulatedRobot, master: int, seed: int = 0) -> None:
+    def __init__(self, robot: Plant, master: int, seed: int = 0) -> None:
         super().__init__(master, seed)
         self.robot = robot
 

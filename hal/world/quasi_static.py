@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from tensegrity_roll.hal.world.plant import ImuReading, ground_normal, project_to_ground
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import pose, stability
 from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
@@ -67,7 +68,7 @@ class Tip:
     start_translation: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
-def _rotation_vector(turn: np.ndarray) -> np.ndarray:
+def rotation_vector(turn: np.ndarray) -> np.ndarray:
     """Axis × angle (rad) of a rotation matrix."""
     angle = float(np.arccos(np.clip((np.trace(turn) - 1) / 2, -1.0, 1.0)))
     if angle < 1e-12:
@@ -116,11 +117,7 @@ class SimulatedRobot:
     @property
     def ground_normal(self) -> np.ndarray:
         """World up-normal of the ground plane."""
-        c = self.config
-        if c.incline == 0:
-            return np.array([0.0, 0.0, 1.0])
-        tilt = np.array([np.cos(c.incline_direction), np.sin(c.incline_direction), 0.0])
-        return -np.sin(c.incline) * tilt + np.cos(c.incline) * np.array([0.0, 0.0, 1.0])
+        return ground_normal(self.config.incline, self.config.incline_direction)
 
     def world_positions(self) -> np.ndarray:
         """(N, 3) m: node positions in the world frame."""
@@ -129,9 +126,7 @@ class SimulatedRobot:
     def gcom_world(self) -> np.ndarray:
         """(3,) m: the centre of mass projected along gravity onto the ground plane."""
         com = stability.centre_of_mass(self.structure, self.world_positions()[None])[0]
-        normal = self.ground_normal
-        point = self.translation_ground_point()
-        return com - ((com - point) @ normal / normal[2]) * np.array([0.0, 0.0, 1.0])
+        return project_to_ground(com, self.ground_normal, self.translation_ground_point())
 
     def translation_ground_point(self) -> np.ndarray:
         return self.world_positions()[list(self.structure.faces[self.base].nodes)].mean(axis=0)
@@ -189,7 +184,7 @@ class SimulatedRobot:
                 before = self.rotation.copy()
                 self._relax_shape()
                 self._seat()
-                self._settling_rate = _rotation_vector(self.rotation @ before.T) / dt  # the gyro sees it
+                self._settling_rate = rotation_vector(self.rotation @ before.T) / dt  # the gyro sees it
             self._check_tip()
         else:
             self._advance_tip(dt)
@@ -246,7 +241,7 @@ class SimulatedRobot:
             before = self.rotation.copy()
             self._relax_shape()
             self._seat()
-            self._settling_rate = _rotation_vector(self.rotation @ before.T) / dt  # the gyro sees it
+            self._settling_rate = rotation_vector(self.rotation @ before.T) / dt  # the gyro sees it
             self.history.append({"time": self.time, "base": self.base, "gcom": self.gcom_world()[:2].tolist()})
 
     # sensors ---------------------------------------------------------------------------------
@@ -269,7 +264,7 @@ class SimulatedRobot:
             gyro = gyro + np.array(c.gyro_bias) + self.rng.normal(0, c.gyro_noise * noise_scale, 3)
             self._imu_buffer.append((t, accel, gyro))
 
-    def take_imu(self) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    def take_imu(self) -> list[ImuReading]:
         """IMU samples (time s, accel m/s², gyro rad/s in the body frame) since the last call."""
         samples, self._imu_buffer = self._imu_buffer, []
         return samples

@@ -13,7 +13,9 @@ from pathlib import Path
 
 import numpy as np
 from tensegrity_roll.hal.rig import make_rig
-from tensegrity_roll.hal.world.quasi_static import SimConfig, SimulatedRobot
+from tensegrity_roll.hal.world.factory import make_world
+from tensegrity_roll.hal.world.plant import Plant
+from tensegrity_roll.hal.world.quasi_static import SimConfig
 from tensegrity_roll.onboard.app.scene import Fault, Scene
 from tensegrity_roll.onboard.autonomy.controller import Controller, ControllerConfig
 from tensegrity_roll.onboard.autonomy.runlog import RunLog
@@ -37,20 +39,23 @@ class BenchResult:
 
 
 def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
-              progress: Callable[[str], None] | None = None, atlas: list[Path] = ()) -> BenchResult:  # fmt: skip
-    """Run a scene; the JSON-lines log goes to `out`/run-<time>.jsonl."""
+              progress: Callable[[str], None] | None = None, atlas: list[Path] = (),
+              world: str | None = None) -> BenchResult:  # fmt: skip
+    """Run a scene in its world (or `world`, overriding it); the JSON-lines log goes to `out`/run-<time>.jsonl."""
     began = time.perf_counter()
     structure = scene.structure
     config = SimConfig(accel_noise=scene.accel_noise, gyro_noise=scene.gyro_noise, incline=scene.incline,
                        incline_direction=scene.incline_direction)  # fmt: skip
-    robot = SimulatedRobot(structure, scene.start, config)
+    world = world or scene.world
+    robot = make_world(world, structure, scene.start, config)
     rig = make_rig(hal, robot)
     out.mkdir(parents=True, exist_ok=True)
     log = RunLog(out / f"run-{time.strftime('%Y%m%d-%H%M%S')}-{hal}.jsonl")
     steps = steps or scene.steps
     controller = Controller(structure, load_libraries(structure, atlas), rig.actuators, rig.imu, log, robot.base,
                             ControllerConfig(goal=scene.goal, max_steps=steps))  # fmt: skip
-    log.write(0.0, "start", robot=structure.name, hal=hal, scene=scene.source, goal=list(scene.goal), steps=steps,
+    log.write(0.0, "start", robot=structure.name, hal=hal, world=world, scene=scene.source, goal=list(scene.goal),
+              steps=steps,
               base=list(structure.faces[robot.base].nodes))  # fmt: skip
     pending = list(scene.faults)
     reported = 0
@@ -76,7 +81,7 @@ def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
     finally:
         summary = controller.summary()
         truth = robot.gcom_world()[:2]
-        summary.update(simulated_seconds=robot.time, hal=hal, robot=structure.name, goal=list(scene.goal),
+        summary.update(simulated_seconds=robot.time, hal=hal, world=world, robot=structure.name, goal=list(scene.goal),
                        true_position=truth.tolist(),
                        odometry_error=float(np.linalg.norm(truth - np.array(summary["final_position"]))),
                        base_agrees=controller.base == robot.base)  # fmt: skip
@@ -89,7 +94,7 @@ def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
                        time.perf_counter() - began, robot.time, refused)  # fmt: skip
 
 
-def _inject(robot: SimulatedRobot, fault: Fault) -> None:
+def _inject(robot: Plant, fault: Fault) -> None:
     if fault.kind == "cable_break":
         robot.break_cable(fault.cable)
     elif fault.kind == "jam":

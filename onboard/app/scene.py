@@ -5,6 +5,7 @@
     goal: [3.0, 0.0]             # m
     steps: 10
     ground: flat                 # or {incline_deg: 5, direction_deg: 0}
+    world: quasi-static          # or dynamic (MuJoCo; needs the `dynamic` extra)
     imu_noise: {accel: 0.05, gyro: 0.005}
     faults:
       - {kind: cable_break, cable: "0-4", at_step: 3}
@@ -22,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from tensegrity_roll.hal.world.factory import WORLDS
 from tensegrity_roll.onboard.app.cli_args import parse_pair, read_data_file
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.core.validate import finite_number
@@ -53,6 +55,7 @@ class Scene:
     gyro_noise: float = 0.005
     faults: tuple[Fault, ...] = field(default_factory=tuple)
     source: str = ""
+    world: str = "quasi-static"
 
 
 def _number(value: Any, where: str) -> float:
@@ -65,7 +68,8 @@ def load_scene(path: str | Path | None = None) -> Scene:
     data = read_data_file(file)
     if not isinstance(data, dict):
         raise TensegrityError(f"scene {str(file)!r}: top level must be a mapping")
-    unknown = set(data) - {"robot", "start", "goal", "steps", "ground", "imu_noise", "faults", "description"}
+    unknown = set(data) - {"robot", "start", "goal", "steps", "ground", "imu_noise", "faults", "description",
+                       "world"}
     if unknown:
         raise TensegrityError(f"scene: unknown field(s) {', '.join(sorted(unknown))}")
     structure = load_robot(str(data.get("robot", "six-rod")))
@@ -89,6 +93,9 @@ def load_scene(path: str | Path | None = None) -> Scene:
         direction = math.radians(_number(ground.get("direction_deg", 0.0), "ground.direction_deg"))
         if not 0 <= incline < math.radians(45):
             raise TensegrityError("scene: ground.incline_deg must be in [0, 45)")
+    world = data.get("world", "quasi-static")
+    if world not in WORLDS:
+        raise TensegrityError(f"scene: world must be one of {', '.join(WORLDS)}, got {world!r}")
     noise = data.get("imu_noise", {}) or {}
     if not isinstance(noise, dict):
         raise TensegrityError("scene: imu_noise must be {accel: m/s², gyro: rad/s}")
@@ -110,4 +117,4 @@ def load_scene(path: str | Path | None = None) -> Scene:
                  steps=steps, incline=incline, incline_direction=direction,
                  accel_noise=_number(noise.get("accel", 0.05), "imu_noise.accel"),
                  gyro_noise=_number(noise.get("gyro", 0.005), "imu_noise.gyro"), faults=tuple(faults),
-                 source=str(file))  # fmt: skip
+                 source=str(file), world=world)  # fmt: skip

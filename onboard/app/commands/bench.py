@@ -1,8 +1,10 @@
-"""`tensegrity bench [--scene FILE] [--hal sim|can-virtual|serial-pty] [--steps N] [--json]`: the main job.
+"""`tensegrity bench [--scene FILE] [--hal sim|can-virtual|serial-pty] [--world quasi-static|dynamic] [--steps N]
+[--json]`: the main job.
 
 The simulated robot rolls toward the scene's goal through the chosen HAL (the simulated HAL, or
 the real CAN / serial code against emulated devices). Without --scene, the embedded default: the
-six-rod on flat ground, 10 steps toward (3, 0) m.
+six-rod on flat ground, 10 steps toward (3, 0) m. --world overrides the scene's world: the
+quasi-static model (default) or the dynamic MuJoCo world (needs the `dynamic` extra).
 """
 
 from __future__ import annotations
@@ -13,8 +15,12 @@ HELP = "bench run: the simulated robot rolls toward a goal (default scene embedd
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from tensegrity_roll.hal.world.factory import WORLDS
+
     parser.add_argument("--scene", help="scene YAML (default: the embedded six-rod scene)")
     parser.add_argument("--hal", choices=["sim", "can-virtual", "serial-pty"], default="sim")
+    parser.add_argument("--world", choices=WORLDS,
+                        help="simulated world (default: the scene's, else quasi-static)")
     parser.add_argument("--steps", type=int, help="override the scene's number of steps")
     parser.add_argument("--out", default="runs", help="folder for the run log and the path plot (default runs/)")
     parser.add_argument("--no-plot", action="store_true", help="skip the PNG of the path")
@@ -36,9 +42,11 @@ def run(args: argparse.Namespace) -> int:
         raise TensegrityError(f"--steps must be at least 1, got {args.steps}")
     scene = load_scene(args.scene)
     progress = None if args.json else print
+    world = args.world or scene.world
     if not args.json:
-        print(f"bench: {scene.structure.name} via {args.hal}, goal {scene.goal} m, {args.steps or scene.steps} steps")
-    result = run_bench(scene, args.hal, args.steps, Path(args.out), progress, [Path(p) for p in args.atlas])
+        print(f"bench: {scene.structure.name} via {args.hal} in the {world} world, goal {scene.goal} m, "
+              f"{args.steps or scene.steps} steps")
+    result = run_bench(scene, args.hal, args.steps, Path(args.out), progress, [Path(p) for p in args.atlas], world)
     report = {**result.summary, "log": str(result.log), "wall_seconds": result.seconds,
               "refused_commands": result.refused}  # fmt: skip
     if not args.no_plot:
@@ -47,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
 
             png = result.log.with_suffix(".png")
             plot_path(scene.structure, result.path, [np.array(p) for p in result.polygons], scene.goal, png,
-                      f"{scene.structure.name} bench ({args.hal})")  # fmt: skip
+                      f"{scene.structure.name} bench ({args.hal}, {world})")  # fmt: skip
             report["path_png"] = str(png)
         except TensegrityError as error:
             report["path_png"] = None

@@ -1,0 +1,367 @@
+"""The dynamic world: the robot as MuJoCo rigid bodies and tendons behind the `Plant` interface.
+
+Built from the robot file (`model_xml`), so any robot the format describes runs:
+
+* each rod is a rigid body on a free joint carrying its two nodes' masses at the nodes (inertia of
+  the two point masses, plus a thin-cylinder term of the rod's radius); a node that ends no rod
+  is a small body with its mass;
+* each cable is a spatial tendon between its two node sites. n springs (k, l0) in series with the
+  actuator length d is one spring of stiffness k/n whose rest length is d + n·l0; it is
+  tension-only through MuJoCo's spring dead band [0, d + n·l0]. Damping `cable_damping` (N·s/m)
+  acts on a taut cable only (switched every step). A broken cable's stiffness and damping are
+  zeroed: it carries nothing;
+* the actuators move toward their targets at `actuator_speed` (m/s), clamped to [d_min, d_max];
+  a jammed one does not move. Every physics step the rest lengths follow them;
+* the ground is a plane with friction `friction`, tilted only when the config has an incline.
+  The rods touch it at their ends (a `foot_radius` sphere at each node); they touch each other,
+  as capsules of the rod diameter, only when the robot file's `rod_contact` is on;
+* the IMU is a site fixed at the middle of rod 0: its accelerometer (specific force; impacts are
+  what the contact produces, not a template) and the angular rate, both expressed in the robot's
+  body frame — the least-squares rigid fit of the nodes to the starting shape, which is the model
+  frame the controller uses. (A rod here spins freely about its own axis, since the cables attach
+  on the axis; the hardware's off-axis attachments hold that spin, so the rod's own frame is not
+  the sensor frame.) Then the quasi-static world's bias and noise model (`SimConfig`), at `imu_rate`;
+* tensions are the tendon forces (spring plus damping, ≥ 0) plus the tension noise.
+
+At construction the robot is placed in its relaxed neutral shape on its base, then left to settle
+for up to `presettle` s (gravity sag, contact; cable damping at least `PRESETTLE_DAMPING`) before
+the clock is reset to 0. `base` is the face it last settled on (judged whenever it comes to rest).
+Settings and their reasons: docs/dynamic-world.md. Needs the optional `mujoco` package (extra
+`dynamic`); the onboard path never imports this module.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from tensegrity_roll.hal.world.plant import ImuReading, ground_normal, project_to_ground
+from tensegrity_roll.hal.world.quasi_static import GRAVITY, SimConfig, rotation_vector
+from tensegrity_roll.onboard.core.errors import TensegrityError
+from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics import pose, stability
+from tensegrity_roll.onboard.physics.relax import relax
+
+try:
+    import mujoco
+except ImportError:  # pragma: no cover - exercised only without the extra
+    mujoco = None
+
+
+PRESETTLE_DAMPING = 30.0  # N·s/m, cable damping while the robot settles at construction
+
+
+@dataclass(frozen=True)
+class DynamicConfig(SimConfig):
+    """`SimConfig` (actuator speed, IMU and tension sensor models, incline, seed) plus the physics (SI)."""
+
+    timestep: float = 0.002  # s, physics step (docs/dynamic-world.md)
+    friction: float = 0.8  # sliding friction coefficient, rod on ground
+    cable_damping: float = 10.0  # N·s/m along a taut cable
+    body_damping: float = 0.0  # N·s/m and N·m·s/rad on every free joint (air drag; 0 in a normal run)
+    gravity: bool = True
+    ground: bool = True
+    contact_time: float = 0.01  # s, contact time constant (MuJoCo solref)
+    stiffness_scale: tuple[float, ...] = ()  # per cable factor on k (empty: 1)
+    mass_scale: tuple[float, ...] = ()  # per node factor on the mass (empty: 1)
+    foot_radius: float = 0.002  # m, the contact sphere at each node that touches the ground
+    presettle: float = 4.0  # s allowed to settle at construction
+    rest_speed: float = 0.02  # m/s: every node slower than this counts as at rest
+    rest_hold: float = 0.3  # s the robot must stay that slow to be at rest
+    default_radius: float = 0.005  # m, contact radius of a rod when the robot file gives no diameter
+    start_shape: tuple = field(default=(), repr=False)  # (N, 3) model-frame shape to start from (default relaxed)
+
+
+def _require_mujoco() -> None:
+    if mujoco is None:
+        raise TensegrityError("the dynamic world needs MuJoCo: pip install 'tensegrity-roll[dynamic]'")
+
+
+def _scales(values: tuple[float, ...], count: int, what: str) -> np.ndarray:
+    if not values:
+        return np.ones(count)
+    array = np.asarray(values, dtype=float)
+    if array.shape != (count,) or not np.all(np.isfinite(array)) or np.any(array <= 0):
+        raise TensegrityError(f"dynamic world: {what} needs {count} positive factors")
+    return array
+
+
+def _quat(matrix: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of a rotation matrix."""
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(matrix, dtype=float).ravel())
+    return quat
+
+
+def _numbers(values: np.ndarray) -> str:
+    return " ".join(f"{float(v):.9g}" for v in np.ravel(values))
+
+
+def _rod_frame(ends: np.ndarray) -> np.ndarray:
+    """3 × 3 rotation (body → world) whose x axis runs along the rod from its first end to its second."""
+    axis = (ends[1] - ends[0]) / np.linalg.norm(ends[1] - ends[0])
+    other = np.array([0.0, 0, 1]) if abs(axis[2]) < 0.9 else np.array([1.0, 0, 0])
+    second = np.cross(other, axis)
+    second /= np.linalg.norm(second)
+    return np.column_stack([axis, second, np.cross(axis, second)])
+
+
+def _rod_inertia(local: np.ndarray, masses: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """(centre of mass (3,), diagonal inertia (3,) about it, mass) of a rod along the body x axis whose
+    end nodes at `local` (2, 3) carry `masses` (2,); a thin-cylinder term keeps it regular."""
+    mass = float(masses.sum())
+    com = masses @ local / mass
+    offsets = local[:, 0] - com[0]
+    across = float(masses @ offsets**2) + 0.25 * mass * radius**2
+    return com, np.array([0.5 * mass * radius**2, across, across]), mass
+
+
+def model_xml(structure: Structure, world: np.ndarray, config: DynamicConfig) -> str:
+    """MJCF of the robot with its nodes at `world` (N, 3) m. See the module docstring for what is modelled."""
+    c = config
+    radius = structure.rod_diameter / 2 if structure.rod_diameter > 0 else c.default_radius
+    masses = structure.masses * _scales(c.mass_scale, structure.n_nodes, "mass_scale")
+    stiffness = structure.effective_stiffness * _scales(c.stiffness_scale, structure.n_cables, "stiffness_scale")
+    gravity = f"0 0 {-GRAVITY}" if c.gravity else "0 0 0"
+    lines = [f'<mujoco model="{structure.name}">',
+             f'<option timestep="{c.timestep}" integrator="implicitfast" gravity="{gravity}"/>',
+             f'<default><geom condim="3" friction="{c.friction} 0.005 0.0001" solref="{c.contact_time} 1"/>'
+             f'<joint damping="{c.body_damping}"/></default>', "<worldbody>"]  # fmt: skip
+    if c.ground:
+        normal = ground_normal(c.incline, c.incline_direction)
+        lines.append(f'<geom name="ground" type="plane" size="0 0 1" contype="0" conaffinity="1" '
+                     f'quat="{_numbers(_quat(pose.align(np.array([0.0, 0, 1]), normal)))}"/>')  # fmt: skip
+    feet = f'contype="1" conaffinity="0" size="{c.foot_radius:.9g}" mass="0"'  # ground contact at the node
+    on_rod = {int(n) for pair in structure.rods for n in pair}
+    for r, (a, b) in enumerate(structure.rods):
+        ends = world[[a, b]]
+        frame = _rod_frame(ends)
+        centre = ends.mean(axis=0)
+        local = (ends - centre) @ frame
+        com, inertia, mass = _rod_inertia(local, masses[[a, b]], radius)
+        lines += [f'<body name="rod{r}" pos="{_numbers(centre)}" quat="{_numbers(_quat(frame))}">',
+                  f'<joint name="rod{r}" type="free"/>',
+                  f'<inertial pos="{_numbers(com)}" mass="{mass:.9g}" diaginertia="{_numbers(inertia)}"/>']
+        if structure.rod_contact:
+            lines.append(f'<geom type="capsule" fromto="{_numbers(local)}" size="{radius:.9g}" mass="0" '
+                         'contype="2" conaffinity="2"/>')  # fmt: skip
+        for node, point in zip((a, b), local, strict=True):
+            lines += [f'<site name="n{node}" pos="{_numbers(point)}"/>',
+                      f'<geom type="sphere" pos="{_numbers(point)}" {feet}/>']
+        if r == 0:
+            lines.append('<site name="imu" pos="0 0 0"/>')
+        lines.append("</body>")
+    for n in range(structure.n_nodes):
+        if n not in on_rod:
+            lines += [f'<body name="node{n}" pos="{_numbers(world[n])}"><joint type="free"/>',
+                      f'<inertial pos="0 0 0" mass="{max(masses[n], 1e-6):.9g}" diaginertia="1e-7 1e-7 1e-7"/>',
+                      f'<geom type="sphere" {feet}/><site name="n{n}"/></body>']
+    lines += ["</worldbody>", "<tendon>"]
+    for cable, (i, j) in enumerate(structure.cables):
+        rest = structure.d_neutral[cable] + structure.springs_per_cable[cable] * structure.rest_length[cable]
+        lines.append(f'<spatial name="c{cable}" stiffness="{stiffness[cable]:.9g}" springlength="0 {rest:.9g}">'
+                     f'<site site="n{i}"/><site site="n{j}"/></spatial>')  # fmt: skip
+    lines += ["</tendon>", '<sensor><accelerometer name="accel" site="imu"/></sensor>',
+              "</mujoco>"]  # fmt: skip
+    return "\n".join(lines)
+
+
+class DynamicRobot:
+    """A robot on the ground in MuJoCo, advanced on a simulated clock; see the module docstring."""
+
+    def __init__(self, structure: Structure, base_face: int | None = None, config: DynamicConfig | None = None,
+                 position: tuple[float, float] = (0.0, 0.0)) -> None:  # fmt: skip
+        _require_mujoco()
+        self.structure = structure
+        self.config = c = config or DynamicConfig()
+        self.rng = np.random.default_rng(c.seed)
+        self.normal = ground_normal(c.incline, c.incline_direction)
+        shape = np.asarray(c.start_shape, float) if len(c.start_shape) else relax(structure).positions[0]
+        self.shape0 = shape
+        kinds = [s.base for s in structure.step_types] or [structure.faces[0].kind]
+        self.base = base_face if base_face is not None else int(
+            next(f for f, face in enumerate(structure.faces) if face.kind == kinds[0]))  # fmt: skip
+        rotation, translation = pose.seat(structure, shape, self.base, np.eye(3), np.array([*position, 0.0]),
+                                          self.normal)  # fmt: skip
+        world = shape @ rotation.T + translation + (c.foot_radius if c.ground else 0.0) * self.normal
+        self.model = mujoco.MjModel.from_xml_string(model_xml(structure, world, c))
+        self.data = mujoco.MjData(self.model)
+        self._sites = np.array([mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, f"n{n}")
+                                for n in range(structure.n_nodes)])  # fmt: skip
+        table = stability.step_table(structure)
+        self._face_rows = np.array([table.find(f, *face.nodes[:2]) for f, face in enumerate(structure.faces)])
+        self._extra = structure.springs_per_cable * structure.rest_length  # rest length = d + n·l0
+        self._intact = np.ones(structure.n_cables)
+        self._moving = np.ones(structure.n_cables)
+        self.lengths = structure.d_neutral.astype(float).copy()
+        self.targets = self.lengths.copy()
+        self.broken: set[int] = set()
+        self.jammed: set[int] = set()
+        self.landings = 0
+        self.history: list[dict] = []
+        self._imu_buffer: list[ImuReading] = []
+        self._next_imu = 0.0
+        self._dropout_until = -1.0
+        self._burst_until = -1.0
+        self._last_positions = self.world_positions()
+        self._last_check = 0.0
+        self._slow_since: float | None = 0.0
+        self._judged = False  # the resting face has been judged since the robot came to rest
+        self._offset = 0.0  # s of presettling taken off the clock
+        self._imu_site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "imu")
+        self._centred_shape = shape - shape.mean(axis=0)
+        self._damping = max(c.cable_damping, PRESETTLE_DAMPING)
+        self._apply_actuators(0.0)
+        mujoco.mj_forward(self.model, self.data)
+        self._last_rotation, self._last_imu_time = self.body_rotation(), 0.0
+        rested = self.settle(c.presettle)
+        self._damping = c.cable_damping
+        self._offset = self.data.time
+        self._next_imu, self._imu_buffer, self._last_check, self._last_imu_time = 0.0, [], 0.0, 0.0
+        self._slow_since = -c.rest_hold if rested else None
+        self.history.clear()
+        self.landings = 0
+
+    # state -----------------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return float(self.data.time - self._offset)
+
+    def world_positions(self) -> np.ndarray:
+        return self.data.site_xpos[self._sites].copy()
+
+    def gcom_world(self) -> np.ndarray:
+        com = stability.centre_of_mass(self.structure, self.world_positions()[None])[0]
+        return project_to_ground(com, self.normal, self.config.foot_radius * self.normal)
+
+    def body_rotation(self) -> np.ndarray:
+        """3 × 3 rotation, model frame → world: the least-squares rigid fit (Kabsch) of the node
+        positions to the starting shape — the robot's body frame, in which the IMU reports."""
+        world = self.world_positions()
+        u, _, vt = np.linalg.svd(self._centred_shape.T @ (world - world.mean(axis=0)))
+        if np.linalg.det(u @ vt) < 0:
+            u[:, -1] *= -1
+        return (u @ vt).T
+
+    def cable_lengths(self) -> np.ndarray:
+        """(C,) m: node-to-node cable lengths."""
+        world = self.world_positions()
+        return np.linalg.norm(world[self.structure.cables[:, 1]] - world[self.structure.cables[:, 0]], axis=1)
+
+    def cable_forces(self) -> np.ndarray:
+        """(C,) N: tendon forces (spring plus damping), zero when slack or broken."""
+        d, m = self.data, self.model
+        stretch = d.ten_length - m.tendon_lengthspring[:, 1]
+        force = m.tendon_stiffness * stretch + m.tendon_damping * d.ten_velocity
+        return np.where(stretch > 0, np.maximum(force, 0.0), 0.0)
+
+    def resting_face(self) -> int:
+        """The face whose outward normal points most nearly into the ground now."""
+        downs = stability.support(self.structure, self.world_positions()[None], self._face_rows).down[0]
+        return int(np.argmax(downs @ -self.normal))
+
+    def touching(self, tolerance: float = 3e-3) -> np.ndarray:
+        """(N,) bool: nodes within `tolerance` m of contact with the ground."""
+        height = (self.world_positions() @ self.normal) - self.config.foot_radius
+        return height < tolerance
+
+    @property
+    def at_rest(self) -> bool:
+        return self._slow_since is not None and self.time - self._slow_since >= self.config.rest_hold
+
+    # actuators and faults --------------------------------------------------------------------
+    def set_targets(self, targets: dict[int, float]) -> None:
+        for cable, value in targets.items():
+            self.targets[int(cable)] = float(value)
+
+    def hold(self) -> None:
+        self.targets = self.lengths.copy()
+
+    def break_cable(self, cable: int) -> None:
+        self.broken.add(int(cable))
+        self._intact[int(cable)] = 0.0
+        self.model.tendon_stiffness[int(cable)] = 0.0
+
+    def jam(self, cable: int) -> None:
+        self.jammed.add(int(cable))
+        self._moving[int(cable)] = 0.0
+
+    def imu_dropout(self, duration: float) -> None:
+        self._dropout_until = self.time + duration
+
+    def imu_noise_burst(self, duration: float) -> None:
+        self._burst_until = self.time + duration
+
+    # time ------------------------------------------------------------------------------------
+    def advance(self, dt: float) -> None:
+        """Advance the simulated clock by dt s (whole physics steps; the remainder carries over)."""
+        end = self.time + dt - 0.5 * self.config.timestep
+        while self.time < end:
+            self._step()
+
+    def settle(self, limit: float) -> bool:
+        """Run with the actuators as they are until at rest (True) or `limit` s have passed."""
+        end = self.time + limit
+        while self.time < end:
+            self._step()
+            if self.at_rest:
+                return True
+        return False
+
+    def _apply_actuators(self, dt: float) -> None:
+        c, s = self.config, self.structure
+        move = np.clip(self.targets - self.lengths, -c.actuator_speed * dt, c.actuator_speed * dt) * self._moving
+        self.lengths = np.clip(self.lengths + move, s.d_min, s.d_max)
+        rest = self.lengths + self._extra
+        self.model.tendon_lengthspring[:, 1] = rest
+        taut = self.data.ten_length > rest
+        self.model.tendon_damping[:] = np.where(taut, self._damping, 0.0) * self._intact
+
+    def _step(self) -> None:
+        self._apply_actuators(self.config.timestep)
+        mujoco.mj_step(self.model, self.data)
+        if self.time + 1e-12 >= self._next_imu:
+            self._imu()
+        if self.time - self._last_check >= 0.02:
+            self._watch_rest()
+
+    def _watch_rest(self) -> None:
+        positions = self.world_positions()
+        speed = np.linalg.norm(positions - self._last_positions, axis=1).max() / (self.time - self._last_check)
+        self._last_positions, self._last_check = positions, self.time
+        if speed >= self.config.rest_speed:
+            self._slow_since, self._judged = None, False
+            return
+        self._slow_since = self.time if self._slow_since is None else self._slow_since
+        if self.at_rest and self.config.ground and not self._judged:
+            self._judged = True
+            face = self.resting_face()
+            if face != self.base:
+                self.base = face
+                self.landings += 1
+                self.history.append({"time": self.time, "base": face, "gcom": self.gcom_world()[:2].tolist()})
+
+    # sensors ---------------------------------------------------------------------------------
+    def _imu(self) -> None:
+        c = self.config
+        t = self.time
+        self._next_imu += 1.0 / c.imu_rate
+        scale = 10.0 if t < self._burst_until else 1.0
+        rotation = self.body_rotation()
+        force = rotation.T @ self.data.site_xmat[self._imu_site].reshape(3, 3) @ self.data.sensordata[0:3]
+        elapsed = t - self._last_imu_time
+        rate = rotation.T @ rotation_vector(rotation @ self._last_rotation.T) / elapsed if elapsed > 0 else np.zeros(3)
+        self._last_rotation, self._last_imu_time = rotation, t
+        if t < self._dropout_until:
+            return
+        accel = force + np.array(c.accel_bias) + self.rng.normal(0, c.accel_noise * scale, 3)
+        gyro = rate + np.array(c.gyro_bias) + self.rng.normal(0, c.gyro_noise * scale, 3)
+        self._imu_buffer.append((t, accel, gyro))
+
+    def take_imu(self) -> list[ImuReading]:
+        samples, self._imu_buffer = self._imu_buffer, []
+        return samples
+
+    def measured_tensions(self) -> np.ndarray:
+        noisy = self.cable_forces() + self.rng.normal(0, self.config.tension_noise, self.structure.n_cables)
+        return np.maximum(noisy, 0.0) * self._intact
