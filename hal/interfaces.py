@@ -19,7 +19,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from tensegrity_roll.hal.safety import CommandLimiter, FaultLatch
+from tensegrity_roll.hal.safety import CommandLimiter, Fault, FaultLatch
 from tensegrity_roll.onboard.core.errors import TensegrityError
 
 
@@ -140,14 +140,14 @@ class Actuators(abc.ABC):
 
     def estop(self) -> None:
         """Latch the e-stop: every actuator stops now, commands are refused until cleared."""
-        self.faults.raise_fault("ESTOP", "e-stop requested")
+        self.faults.raise_fault(Fault.ESTOP, "e-stop requested")
         self._send_estop()
 
     def clear_fault(self, name: str) -> bool:
         """Clear one latched fault (the device side too); True if it was set."""
         cleared = self.faults.clear(name)
-        if name == "ESTOP":  # commands stop during an e-stop, so the device watchdog trips with it
-            self.faults.clear("WATCHDOG")
+        if name == Fault.ESTOP:  # commands stop during an e-stop, so the device watchdog trips with it
+            self.faults.clear(Fault.WATCHDOG)
         if cleared:
             self._send_clear(name)
             if not self.faults.blocks_motion:
@@ -159,7 +159,7 @@ class Actuators(abc.ABC):
         states = self._read_states()
         stale = [s.cable for s in states if s.age > self.stale_after]
         if stale and self.state is Lifecycle.ACTIVE:
-            self.faults.raise_fault("STALE_FEEDBACK", f"no feedback for cables {stale[:6]} in {self.stale_after} s")
+            self.faults.raise_fault(Fault.STALE_FEEDBACK, f"no feedback for cables {stale[:6]} in {self.stale_after} s")
         return states
 
     def tensions(self) -> np.ndarray:

@@ -7,6 +7,7 @@ reports what it actually sent.
 
 from __future__ import annotations
 
+import enum
 import json
 import threading
 from collections.abc import Callable
@@ -15,9 +16,29 @@ from pathlib import Path
 
 import numpy as np
 
-MOTION_BLOCKING = frozenset(
-    {"ESTOP", "BUS_OFF", "WATCHDOG", "STALE_FEEDBACK", "HEARTBEAT_LOST", "OVERCURRENT", "DEVICE_FAULT"}
-)
+
+class Fault(str, enum.Enum):
+    """Every fault name the HAL latches: raised by the host side, or reported by a device (the
+    heartbeat error bits of `hal.wire.can_protocol.ERRORS`). A member compares and hashes equal
+    to its name, so `Fault.ESTOP in latch.active` works on the plain strings the latch keeps."""
+
+    ESTOP = "ESTOP"  # e-stop latched (host or device)
+    BUS_OFF = "BUS_OFF"  # CAN send failed or too many error frames
+    WATCHDOG = "WATCHDOG"  # a board got no setpoint for its watchdog time: holding
+    STALE_FEEDBACK = "STALE_FEEDBACK"  # an actuator reading is older than `stale_after`
+    HEARTBEAT_LOST = "HEARTBEAT_LOST"  # a board stopped sending heartbeats
+    OVERCURRENT = "OVERCURRENT"
+    OVERTEMPERATURE = "OVERTEMPERATURE"
+    DEVICE_FAULT = "DEVICE_FAULT"
+    LIMIT_REFUSED = "LIMIT_REFUSED"  # a device refused a setpoint outside its limits
+    COUNTER_GAP = "COUNTER_GAP"  # setpoint counter jumped (frames lost)
+
+    def __str__(self) -> str:
+        return self.value
+
+
+MOTION_BLOCKING = frozenset({Fault.ESTOP, Fault.BUS_OFF, Fault.WATCHDOG, Fault.STALE_FEEDBACK, Fault.HEARTBEAT_LOST,
+                             Fault.OVERCURRENT, Fault.DEVICE_FAULT})  # fmt: skip
 
 
 class CommandLimiter:
@@ -74,8 +95,9 @@ class FaultLatch:
         self._lock = threading.Lock()
         self._stream = open(log_path, "a", encoding="utf-8") if log_path else None  # noqa: SIM115
 
-    def raise_fault(self, name: str, detail: str = "") -> bool:
-        """Latch `name`; True if it was not set before."""
+    def raise_fault(self, name: Fault | str, detail: str = "") -> bool:
+        """Latch `name` (kept as its plain string); True if it was not set before."""
+        name = str(name)
         with self._lock:
             if name in self.active:
                 return False
@@ -83,7 +105,8 @@ class FaultLatch:
             self._record(name, "raised", detail)
             return True
 
-    def clear(self, name: str) -> bool:
+    def clear(self, name: Fault | str) -> bool:
+        name = str(name)
         with self._lock:
             if name not in self.active:
                 return False

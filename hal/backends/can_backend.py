@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import can
 import numpy as np
 from tensegrity_roll.hal.interfaces import Actuators, ActuatorState, HalError
-from tensegrity_roll.hal.safety import MOTION_BLOCKING
+from tensegrity_roll.hal.safety import MOTION_BLOCKING, Fault
 from tensegrity_roll.hal.wire import can_protocol as proto
 
 HEARTBEAT_PERIOD = 0.1  # s
@@ -102,7 +102,7 @@ class CanActuators(Actuators):
             self.bus.send(message, timeout=self.send_timeout)
         except can.CanError as error:
             self.stats.send_failures += 1
-            self.faults.raise_fault("BUS_OFF", f"send failed: {error}")
+            self.faults.raise_fault(Fault.BUS_OFF, f"send failed: {error}")
 
     def _send_targets(self, targets: dict[int, float]) -> None:
         counter = self._next()
@@ -123,7 +123,7 @@ class CanActuators(Actuators):
 
     def _send_clear(self, name: str) -> None:
         mask = proto.ERRORS.get(name, 0)
-        if name == "ESTOP":
+        if name == Fault.ESTOP:
             mask |= proto.ERRORS["WATCHDOG"]
         if mask:
             counter = self._next()
@@ -150,7 +150,7 @@ class CanActuators(Actuators):
             self.stats.error_frames += 1
             self._error_times = [t for t in self._error_times if now - t < 1.0] + [now]
             if len(self._error_times) >= ERROR_FRAMES_FOR_BUS_OFF:
-                self.faults.raise_fault("BUS_OFF", f"{len(self._error_times)} error frames in 1 s")
+                self.faults.raise_fault(Fault.BUS_OFF, f"{len(self._error_times)} error frames in 1 s")
             return
         node, command = proto.split_id(message.arbitration_id)
         board = self.boards.get(node)
@@ -189,7 +189,8 @@ class CanActuators(Actuators):
         now = self.clock()
         for node, board in self.boards.items():
             if board.heartbeat_time > -np.inf and now - board.heartbeat_time > 3 * HEARTBEAT_PERIOD:
-                self.faults.raise_fault("HEARTBEAT_LOST", f"board {node} silent for {now - board.heartbeat_time:.2f} s")
+                silent = now - board.heartbeat_time
+                self.faults.raise_fault(Fault.HEARTBEAT_LOST, f"board {node} silent for {silent:.2f} s")
 
     def _read_states(self) -> list[ActuatorState]:
         self.poll()

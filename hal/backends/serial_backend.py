@@ -15,7 +15,7 @@ from collections.abc import Callable
 import numpy as np
 import serial
 from tensegrity_roll.hal.interfaces import Actuators, ActuatorState, HalError, Imu, ImuSample
-from tensegrity_roll.hal.safety import MOTION_BLOCKING
+from tensegrity_roll.hal.safety import MOTION_BLOCKING, Fault
 from tensegrity_roll.hal.wire import serial_protocol as sp
 from tensegrity_roll.hal.wire.can_protocol import ERRORS, MODE_HOLD, MODE_TRACK
 
@@ -124,7 +124,7 @@ class SerialActuators(Actuators):
         self.link.write(sp.encode_estop(self.link.next_seq()))
 
     def _send_clear(self, name: str) -> None:
-        mask = ERRORS.get(name, 0) | (ERRORS["WATCHDOG"] if name == "ESTOP" else 0)
+        mask = ERRORS.get(name, 0) | (ERRORS["WATCHDOG"] if name == Fault.ESTOP else 0)
         if mask:
             self.link.write(sp.encode_clear(self.link.next_seq(), mask))
 
@@ -142,7 +142,7 @@ class SerialActuators(Actuators):
                     if rising & bit and name in MOTION_BLOCKING:
                         self.faults.raise_fault(name, "reported by the spool board")
         if self._heartbeat_time > -np.inf and now - self._heartbeat_time > 3 * HEARTBEAT_PERIOD:
-            self.faults.raise_fault("HEARTBEAT_LOST", f"spool board silent for {now - self._heartbeat_time:.2f} s")
+            self.faults.raise_fault(Fault.HEARTBEAT_LOST, f"spool board silent for {now - self._heartbeat_time:.2f} s")
 
     def _read_states(self) -> list[ActuatorState]:
         self.poll()

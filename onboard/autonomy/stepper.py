@@ -1,16 +1,19 @@
 """The step state machine: REST → DEFORM → ROTATE → STRIKE → RECOVER → REST, plus FAULT and ESTOP.
 
 An explicit transition table, a `tick(inputs, now)` API, no threads. Guards are checked in the
-order e-stop > fault > cable failure before the state's own transitions; every state has a
-timeout. The machine decides *what phase* the robot is in; the controller decides *what to
-command* in each phase.
+order e-stop > fault > cable failure before the state's own transitions; every motion state has a
+timeout (`StepperConfig`, s). The machine decides *what phase* the robot is in; the controller
+decides *what to command* in each phase. Every change of state goes through `tick`: a caller
+that wants a transition sets the `Inputs` field that guards it.
 """
 
 from __future__ import annotations
 
 import enum
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+
+from tensegrity_roll.onboard.core.errors import TensegrityError
 
 
 class State(enum.Enum):
@@ -36,6 +39,7 @@ class Inputs:
     landed: bool = False
     at_rest: bool = False
     at_targets: bool = False  # actuators reached their commanded lengths
+    settled: bool = False  # DEFORM: at the policy's lengths for the settle time and no tip
     fault_cleared: bool = False
     estop_cleared: bool = False
 
@@ -48,12 +52,17 @@ class Transition:
     guard: Callable[[Inputs], bool]
 
 
+NO_TIP = "no tip at the policy"
+TIMEOUT_NO_TIP = "timeout: no tip"
+STEP_FAILED = frozenset({NO_TIP, TIMEOUT_NO_TIP})  # reasons of a DEFORM → RECOVER that mean the step failed
+
 # (source, target, reason, guard), checked in this order for the current state
 TABLE: tuple[Transition, ...] = (
     Transition(State.REST, State.ROTATE, "tipping detected (unplanned)", lambda i: i.tipping),
     Transition(State.REST, State.DEFORM, "step requested", lambda i: i.step_requested),
     Transition(State.DEFORM, State.ROTATE, "tipping detected", lambda i: i.tipping),
     Transition(State.DEFORM, State.STRIKE, "strike detected", lambda i: i.strike),
+    Transition(State.DEFORM, State.RECOVER, NO_TIP, lambda i: i.settled),
     Transition(State.ROTATE, State.STRIKE, "strike detected", lambda i: i.strike),
     Transition(State.ROTATE, State.RECOVER, "landed without a detected strike", lambda i: i.landed),
     Transition(State.STRIKE, State.RECOVER, "landed", lambda i: i.landed),
@@ -62,14 +71,41 @@ TABLE: tuple[Transition, ...] = (
     Transition(State.FAULT, State.RECOVER, "fault cleared", lambda i: i.fault_cleared),
     Transition(State.ESTOP, State.FAULT, "e-stop cleared", lambda i: i.estop_cleared),
 )
-TIMEOUTS: dict[State, float] = {  # s in the state before the timeout transition
-    State.DEFORM: 20.0,
-    State.ROTATE: 4.0,
-    State.STRIKE: 3.0,
-    State.RECOVER: 20.0,
-}
+
+
+@dataclass(frozen=True)
+class StepperConfig:
+    """Seconds in a state before its timeout transition (`ON_TIMEOUT`)."""
+
+    deform: float = 20.0
+    rotate: float = 4.0
+    strike: float = 3.0
+    recover: float = 20.0
+
+    def timeouts(self) -> dict[State, float]:
+        return {State.DEFORM: self.deform, State.ROTATE: self.rotate, State.STRIKE: self.strike,
+                State.RECOVER: self.recover}  # fmt: skip
+
+    @classmethod
+    def from_dict(cls, data: dict | None) -> StepperConfig:
+        """Config from a mapping of state name (lower case) to seconds; a bad key or value is an
+        error naming it."""
+        if data is not None and not isinstance(data, dict):
+            raise TensegrityError(f"stepper config: expected a mapping of state to seconds, got {data!r}")
+        known = {f.name for f in fields(cls)}
+        values = {}
+        for key, value in (data or {}).items():
+            if key not in known:
+                raise TensegrityError(f"stepper config: unknown key {key!r} (known: {', '.join(sorted(known))})")
+            if isinstance(value, bool) or not isinstance(value, int | float) or not 0 < value < float("inf"):
+                raise TensegrityError(f"stepper config: {key} must be a positive number of seconds, got {value!r}")
+            values[key] = float(value)
+        return cls(**values)
+
+
+TIMEOUTS: dict[State, float] = StepperConfig().timeouts()  # the defaults, s
 ON_TIMEOUT: dict[State, tuple[State, str]] = {
-    State.DEFORM: (State.RECOVER, "timeout: no tip"),
+    State.DEFORM: (State.RECOVER, TIMEOUT_NO_TIP),
     State.ROTATE: (State.RECOVER, "timeout: no strike"),
     State.STRIKE: (State.RECOVER, "timeout: no landing"),
     State.RECOVER: (State.FAULT, "timeout: not recovered"),
@@ -79,6 +115,8 @@ MOTION_STATES = (State.REST, State.DEFORM, State.RECOVER)
 
 @dataclass
 class StepMachine:
+    """The machine's state and when it was entered (s); `timeouts` from `StepperConfig.timeouts()`."""
+
     state: State = State.REST
     entered: float = 0.0
     timeouts: dict[State, float] = field(default_factory=lambda: dict(TIMEOUTS))

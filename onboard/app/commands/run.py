@@ -18,6 +18,7 @@ Config (YAML)::
     rate_hz: 50
     log: runs/                                  # JSON-lines log folder
     detector: {tip_tilt_deg: 15}                # optional threshold overrides
+    stepper: {deform: 20, rotate: 4}            # optional state timeouts, s (deform rotate strike recover)
 
 Runs a fixed-rate loop on the monotonic clock; Ctrl-C or SIGTERM holds every actuator and shuts
 the HAL down before exiting.
@@ -46,6 +47,7 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.autonomy.controller import Controller, ControllerConfig
     from tensegrity_roll.onboard.autonomy.imu_detect import DetectorConfig
     from tensegrity_roll.onboard.autonomy.runlog import RunLog
+    from tensegrity_roll.onboard.autonomy.stepper import StepperConfig
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.model.robot_files import load_robot
     from tensegrity_roll.onboard.physics.stability import face_index
@@ -89,7 +91,8 @@ def run(args: argparse.Namespace) -> int:
         actuators.activate()
         goal = config.get("goal", [3.0, 0.0])
         settings = ControllerConfig(goal=(float(goal[0]), float(goal[1])), max_steps=int(config.get("steps", 10)),
-                                    detector=DetectorConfig.from_dict(config.get("detector", {})))  # fmt: skip
+                                    detector=DetectorConfig.from_dict(config.get("detector", {})),
+                                    stepper=StepperConfig.from_dict(config.get("stepper")))  # fmt: skip
         controller = Controller(structure, library, actuators, imu, log, start, settings)
         period, began = 1.0 / rate, clock()
         next_tick = began

@@ -1,0 +1,85 @@
+"""Failure monitor: broken cables and jammed actuators, from the HAL's feedback and the model.
+
+* A **break**: the model predicts the tension of every cable for the measured lengths (a relaxation
+  every `predict_period` s, in the states where the robot stands still: `MOTION_STATES`); the
+  `CableBreakDetector` flags a cable whose measured tension stays near zero while the model says
+  it is taut. Masked while rotating or striking and for `mask_after_landing` s after a strike.
+* A **jam**: an actuator more than `jam_gap` m from its command and not moving (|v| < 1 mm/s) for
+  `jam_time` s; it is held at the length it stopped at.
+
+Both are latched: `broken` and `jammed` only grow. `update` returns the new failures as records
+(`kind`, `cable` index, detail) for the controller to log; the model's shape is the controller's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from tensegrity_roll.onboard.autonomy.break_detector import CableBreakDetector
+from tensegrity_roll.onboard.autonomy.sensing import Reading
+from tensegrity_roll.onboard.autonomy.stepper import MOTION_STATES, State
+from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
+
+PREDICT_SETTINGS = RelaxSettings(tol=1e-4)  # the tension prediction needs no more
+
+
+@dataclass(frozen=True)
+class MonitorConfig:
+    predict_period: float = 0.2  # s between model tension predictions
+    mask_after_landing: float = 0.6  # s the break detector stays masked after a strike
+    jam_time: float = 0.6  # s an actuator may lag its command before it counts as jammed
+    jam_gap: float = 4e-3  # m
+    still_speed: float = 1e-3  # m/s: an actuator slower than this is not moving
+
+
+@dataclass(frozen=True)
+class NewFailure:
+    kind: str  # "cable_break" | "jam"
+    cable: int
+    detail: dict[str, float]  # break: measured and predicted tension, N; jam: length, m
+
+
+class FailureMonitor:
+    """See the module docstring. `broken` (cable indices) and `jammed` (cable → held length, m)."""
+
+    def __init__(self, structure: Structure, config: MonitorConfig) -> None:
+        self.structure, self.config = structure, config
+        self.broken: set[int] = set()
+        self.jammed: dict[int, float] = {}
+        self.breaks = CableBreakDetector(structure.n_cables)
+        self.predicted = np.zeros(structure.n_cables)  # N, the model's tensions at the last prediction
+        self._predicted_at = -np.inf
+        self._lag_since = np.full(structure.n_cables, np.nan)
+
+    def broken_mask(self) -> np.ndarray:
+        """(C,) bool: the cables flagged broken."""
+        return np.array([c in self.broken for c in range(self.structure.n_cables)])
+
+    def update(self, now: float, reading: Reading, state: State, targets: np.ndarray, shape: np.ndarray,
+               last_strike: float) -> list[NewFailure]:  # fmt: skip
+        """New failures at this tick (breaks first, then jams). `targets` (C,) m: the lengths last
+        commanded; `shape` (N, 3) m: the model shape to start the prediction from; `last_strike`: s."""
+        config = self.config
+        if now - self._predicted_at >= config.predict_period and state in MOTION_STATES:
+            result = relax(self.structure, reading.lengths, start=shape, broken=sorted(self.broken),
+                           settings=PREDICT_SETTINGS)  # fmt: skip
+            if result.converged[0]:
+                self.predicted = result.tensions[0]
+            self._predicted_at = now
+        new = []
+        masked = state in (State.ROTATE, State.STRIKE) or now - last_strike < config.mask_after_landing
+        predicted = np.where(self.broken_mask(), 0.0, self.predicted)
+        for cable in self.breaks.update(now, reading.tensions, predicted, masked):
+            if cable not in self.broken:
+                self.broken.add(cable)
+                new.append(NewFailure("cable_break", cable, {"measured": float(reading.tensions[cable]),
+                                                             "predicted": float(self.predicted[cable])}))  # fmt: skip
+        lagging = (np.abs(targets - reading.lengths) > config.jam_gap) & (np.abs(reading.velocity) < config.still_speed)
+        lagging &= np.array([c not in self.broken and c not in self.jammed for c in range(self.structure.n_cables)])
+        self._lag_since = np.where(lagging, np.where(np.isnan(self._lag_since), now, self._lag_since), np.nan)
+        for cable in np.nonzero(lagging & (now - np.nan_to_num(self._lag_since, nan=now) >= config.jam_time))[0]:
+            self.jammed[int(cable)] = float(reading.lengths[cable])
+            new.append(NewFailure("jam", int(cable), {"length": float(reading.lengths[cable])}))
+        return new

@@ -1,0 +1,148 @@
+"""Planner: which step to take next from the current base, and the policy for it.
+
+The controller asks at rest: `planner.request(PlanRequest(...))`, then `planner.poll()` each tick
+until it returns a `PlanResult` (today the search runs inside `request`, so the first poll has
+it; a background worker can run it instead without changing the controller: `request` hands the
+snapshot over, `poll` returns None until the worker is done). `cancel()` drops a request whose
+premise changed (a new failure).
+
+A request is a snapshot (arrays copied, sets frozen), so the search never reads the controller's
+live state. Candidates are the rotation edges of the base polygon, best toward the goal first
+(cosine of the direction base centroid → edge midpoint against the direction to the goal, minus
+0.5 per later step type of the robot: OO costs more than CO). For each, the library answers
+through symmetry; when it has no policy for the failure set, the onboard recompute searches one
+within `recompute_budget` s. An edge without a policy is reported back in `infeasible` so that
+it is not tried again for this failure set.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.search.recompute import CACHED, FOUND, Recomputed, recompute
+from tensegrity_roll.policies.library import FailureKey, PolicyLibrary, failure_key
+from tensegrity_roll.policies.policy import Policy
+
+GROUND_UP = np.array([0.0, 0.0, 1.0])
+EdgeKey = tuple[int, frozenset[int], FailureKey]  # (base face, rotation edge's two nodes, failure set)
+
+
+def edge_key(base: int, axis: tuple[int, int], failure: FailureKey) -> EdgeKey:
+    return base, frozenset(axis), failure
+
+
+@dataclass
+class StepPlan:
+    step_type: str
+    base: int
+    axis: tuple[int, int]
+    policy: Policy
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """What the planner needs, copied at the moment of asking."""
+
+    base: int  # face the robot rests on
+    world: np.ndarray  # (N, 3) m: node positions in the world (odometry)
+    gcom: np.ndarray  # (3,) m: ground projection of the centre of mass
+    shape: np.ndarray  # (N, 3) m: the model shape (body frame), the recompute's start
+    broken: frozenset[int]
+    jammed: tuple[tuple[int, float], ...]  # (cable, held length m), sorted
+    skip: frozenset[EdgeKey]  # edges known to fail for this failure set
+
+    @property
+    def failure(self) -> FailureKey:
+        return failure_key(self.broken, dict(self.jammed))
+
+
+@dataclass(frozen=True)
+class RecomputeRecord:
+    """One onboard recompute the planner ran, for the run log."""
+
+    step_type: str
+    base: int
+    axis: tuple[int, int]
+    outcome: Recomputed
+
+
+@dataclass
+class PlanResult:
+    """`plan` None: no candidate edge has a policy (no step possible from this base)."""
+
+    plan: StepPlan | None
+    infeasible: list[EdgeKey] = field(default_factory=list)
+    recomputes: list[RecomputeRecord] = field(default_factory=list)
+
+
+class Planner:
+    """See the module docstring. Runs the search synchronously inside `request`."""
+
+    def __init__(self, structure: Structure, library: PolicyLibrary, goal: tuple[float, float],
+                 recompute_budget: float) -> None:  # fmt: skip
+        self.structure, self.library = structure, library
+        self.goal = np.array([*goal, 0.0])
+        self.recompute_budget = recompute_budget
+        self._result: PlanResult | None = None
+
+    def request(self, request: PlanRequest) -> None:
+        """Start planning for `request` (replaces any result not yet polled)."""
+        self._result = self.plan(request)
+
+    def poll(self) -> PlanResult | None:
+        """The result of the last request, once (None while there is none)."""
+        result, self._result = self._result, None
+        return result
+
+    def cancel(self) -> None:
+        """Forget the last request: its result will not be returned."""
+        self._result = None
+
+    def plan(self, request: PlanRequest) -> PlanResult:
+        """The best candidate edge with a policy; see the module docstring."""
+        table = stability.step_table(self.structure)
+        result = PlanResult(None)
+        for step_type, row in self.candidates(request):
+            axis = (int(table.a[row]), int(table.b[row]))
+            key = edge_key(request.base, axis, request.failure)
+            if key in request.skip:
+                continue
+            policy = self._policy_for(request, step_type, axis, result)
+            if policy is not None:
+                result.plan = StepPlan(step_type, request.base, policy.axis, policy)
+                return result
+            result.infeasible.append(key)
+        return result
+
+    def candidates(self, request: PlanRequest) -> list[tuple[str, int]]:
+        """(step type, step-table row) from the request's base, best toward the goal first."""
+        table = stability.step_table(self.structure)
+        kind = self.structure.faces[request.base].kind
+        world = request.world
+        base_centre = world[list(self.structure.faces[request.base].nodes)].mean(axis=0)
+        goal = self.goal - request.gcom
+        goal /= max(np.linalg.norm(goal), 1e-9)
+        ranked = []
+        for order, step in enumerate(s for s in self.structure.step_types if s.base == kind):
+            for row in table.select(step.base, step.landing):
+                if table.base[row] != request.base:
+                    continue
+                direction = 0.5 * (world[table.a[row]] + world[table.b[row]]) - base_centre
+                direction -= (direction @ GROUND_UP) * GROUND_UP
+                score = float(direction @ goal / max(np.linalg.norm(direction), 1e-9))
+                ranked.append((-score + 0.5 * order, step.name, int(row)))  # later step types (OO) cost more
+        return [(name, row) for _, name, row in sorted(ranked)]
+
+    def _policy_for(self, request: PlanRequest, step_type: str, axis: tuple[int, int],
+                    result: PlanResult) -> Policy | None:  # fmt: skip
+        policy = self.library.find(step_type, request.base, axis, request.failure)
+        if policy is not None:
+            return policy
+        outcome = recompute(self.structure, self.library, step_type=step_type, base=request.base, edge=axis,
+                            broken=sorted(request.broken), jammed=dict(request.jammed),
+                            budget=self.recompute_budget, alternatives=False, start_shape=request.shape)  # fmt: skip
+        result.recomputes.append(RecomputeRecord(step_type, request.base, axis, outcome))
+        return outcome.policy if outcome.status in (FOUND, CACHED) else None
