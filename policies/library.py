@@ -41,6 +41,15 @@ def failure_key(broken: Iterable[int] = (), jammed: dict[int, float] | None = No
     return frozenset(int(c) for c in broken), frozenset((int(c), round(v, 9)) for c, v in (jammed or {}).items())
 
 
+def preference(policy: Policy) -> tuple[int, float]:
+    """Lookup rank, smaller first: policies whose robust h is known and ≤ 0 by robust h, then the
+    others by nominal h — robustness beats the most negative nominal h."""
+    robust = policy.robust_heuristic
+    if robust is not None and robust <= 0:
+        return 0, robust
+    return 1, policy.heuristic
+
+
 class PolicyLibrary:
     """Policies of one robot, indexed by (step type, base, edge, failures) through symmetry."""
 
@@ -53,7 +62,7 @@ class PolicyLibrary:
             self.add(policy)
 
     def add(self, policy: Policy) -> None:
-        """Store a policy (replacing one for the same step and failures with a worse h)."""
+        """Store a policy (replacing one for the same step and failures that `preference` ranks lower)."""
         if policy.robot_hash != self.robot_hash:
             raise PolicyError(f"policy for {policy.robot} ({policy.robot_hash}) does not fit this robot definition")
         number = len(self.policies)
@@ -65,7 +74,7 @@ class PolicyLibrary:
             key = (policy.step_type, face_image(self.structure, element, policy.base),
                    frozenset(element.map_nodes(policy.axis)), (broken, jammed))  # fmt: skip
             held = self._index.get(key)
-            if held is None or self.policies[held[0]].heuristic > policy.heuristic:
+            if held is None or preference(self.policies[held[0]]) > preference(policy):
                 self._index[key] = (number, e)
 
     def find(

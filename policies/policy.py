@@ -42,6 +42,7 @@ class Policy:
     broken: frozenset[int] = frozenset()  # cable indices
     jammed: Mapping[int, float] = field(default_factory=dict)  # cable -> m
     status: str = "feasible"
+    robust_heuristic: float | None = None  # m: the worst h over perturbed models, when evaluated
 
     @classmethod
     def create(cls, structure: Structure, **fields: Any) -> Policy:
@@ -84,6 +85,7 @@ class Policy:
             "axis": list(self.axis),
             "landing": list(structure.faces[self.landing].nodes) if self.landing >= 0 else None,
             "heuristic": round(self.heuristic, 9),
+            **({} if self.robust_heuristic is None else {"robust_heuristic": _rounded(self.robust_heuristic)}),
             "energy": round(self.energy, 9),
             "method": self.method,
             "settings": dict(self.settings),
@@ -95,6 +97,11 @@ class Policy:
             "actuated": {name(c): round(self.lengths[c], 9) for c in self.actuated(structure)},
             "lengths": [round(v, 9) for v in self.lengths],
         }
+
+
+def _rounded(value: float) -> float | str:
+    """A robust h for YAML/JSON: rounded, or the text "inf" (no equilibrium in some model)."""
+    return round(value, 9) if np.isfinite(value) else "inf"
 
 
 def _cable_namer(structure: Structure) -> Callable[[int], str]:
@@ -175,4 +182,13 @@ def policy_from_dict(structure: Structure, robot_hash: str, data: Any, where: st
         broken=broken,
         jammed=jammed,
         status=str(data.get("status", "feasible")),
+        robust_heuristic=_robust_field(data.get("robust_heuristic"), f"{where}.robust_heuristic"),
     )
+
+
+def _robust_field(value: Any, where: str) -> float | None:
+    if value is None:
+        return None
+    if value == "inf":
+        return float("inf")
+    return _number(value, where)

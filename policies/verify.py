@@ -21,15 +21,19 @@ class PolicyCheck:
 
 
 def verify_policy(structure: Structure, policy: Policy, tol: float = 1e-6) -> PolicyCheck:
-    """Relax `policy` with its failures and test h ≤ 0 and the landing polygon's kind."""
+    """Relax `policy` with its failures and test that the base rests on the facet holding the
+    rotation edge, h ≤ 0 and the landing polygon's kind."""
     result = relax(structure, np.array(policy.lengths), broken=sorted(policy.broken),
                    jammed=dict(policy.jammed), settings=RelaxSettings(tol=tol))  # fmt: skip
     row = stability.step_table(structure).find(policy.base, *policy.axis)
     h = float(stability.heuristic(structure, result.positions, np.array([row]))[0, 0])
     landed = int(stability.landing(structure, result.positions, np.array([row])).face[0, 0])
+    rest = float(stability.resting(structure, result.positions, np.array([row])).margin[0, 0])
     wanted = structure.step_type(policy.step_type).landing
     if result.status[0] != "converged":
         reason = f"relaxation {result.status[0]}"
+    elif rest < 0:
+        reason = f"the base rests on its other facet ({-rest:.5f} m past the diagonal): the edge is not on the ground"
     elif h > 0:
         reason = f"h = {h:+.5f} m > 0: the robot does not tip"
     elif landed < 0 or structure.faces[landed].kind != wanted:

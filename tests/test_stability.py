@@ -94,3 +94,26 @@ def test_non_planar_quad_rests_on_its_supporting_triangle(twelve_rod, twelve_neu
     for node in (1, 3, 5, 7):  # every node of the quad on the body side of (or on) the plane
         assert (positions[0, node] - frame.origin[0, 0]) @ frame.down[0, 0] <= 1e-12
     assert (centroid - frame.origin[0, 0]) @ frame.down[0, 0] < 0
+
+
+def test_a_non_planar_quad_rests_on_the_facet_holding_the_centre_of_mass(twelve_rod, twelve_neutral):
+    positions = twelve_neutral.positions.copy()
+    face = stability.face_index(twelve_rod, [1, 3, 5, 7])
+    positions[0, 5] += 0.03 * np.array([1.0, 0, 0])  # fold the quad along a diagonal
+    table = stability.step_table(twelve_rod)
+    rows = np.flatnonzero(table.base == face)
+    on_fourth = stability.support(twelve_rod, positions, rows).on_fourth[0]
+    facets = [frozenset((table.a[r], table.b[r], table.fourth[r] if f else table.third[r]))
+              for r, f in zip(rows, on_fourth, strict=False)]  # fmt: skip
+    first = rows[[f == facets[0] for f in facets]]  # the two edges of one facet, the other two on the other
+    assert first.size == 2 and len(set(facets)) == 2
+    corner = positions[0, next(iter({table.a[first[0]], table.b[first[0]]} & {table.a[first[1]], table.b[first[1]]}))]
+    centre = positions[0, [1, 3, 5, 7]].mean(axis=0)
+    for weight, on_first in ((0.6, True), (-0.6, False)):  # CoM toward, then away from the first facet
+        com = (positions[0].mean(axis=0) + weight * (corner - centre))[None]
+        margin = stability.resting(twelve_rod, positions, rows, com=com).margin[0]
+        assert np.all((margin[np.isin(rows, first)] >= 0) == on_first)
+        assert np.all((margin[~np.isin(rows, first)] >= 0) != on_first)
+        # an edge off the resting facet is never a step, whatever its own h says
+        effective = stability.effective_heuristic(twelve_rod, positions, rows, com=com)[0]
+        assert np.all(effective[margin < 0] > 0)

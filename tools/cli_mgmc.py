@@ -8,9 +8,10 @@ HELP = "multigeneration Monte Carlo search for a policy (workstation)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from tensegrity_roll.onboard.app.commands.greedy import add_step_arguments
+    from tensegrity_roll.onboard.app.commands.greedy import add_robust_arguments, add_step_arguments
 
     add_step_arguments(parser)
+    add_robust_arguments(parser)
     parser.add_argument("--generations", type=int, default=30)
     parser.add_argument("--samples", type=int, default=500)
     parser.add_argument("--delta", type=float, default=0.01, metavar="METRES", help="neighbourhood half-width δd")
@@ -29,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
     from tensegrity_roll.onboard.app.cli_args import pairs, print_json
-    from tensegrity_roll.onboard.app.commands.greedy import parse_failures, parse_step, step_fields
+    from tensegrity_roll.onboard.app.commands.greedy import parse_failures, parse_step, robust_options, step_fields
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.model.robot_files import load_robot
     from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
@@ -42,8 +43,10 @@ def run(args: argparse.Namespace) -> int:
     structure = load_robot(args.robot)
     choice, _, _ = parse_step(structure, args)
     broken, jammed = parse_failures(structure, args)
+    margin, error = robust_options(args)
     settings = MgmcSettings(generations=args.generations, samples=args.samples, delta=args.delta,
-                            seed=args.seed, energy_weight=args.energy_weight, h_target=args.h_target)  # fmt: skip
+                            seed=args.seed, energy_weight=args.energy_weight, h_target=args.h_target,
+                            margin=margin, robust=error)  # fmt: skip
     initial = None
     if args.init == "greedy":
         initial = greedy_search(structure, choice, GreedySettings(), broken=broken, jammed=jammed).lengths
@@ -60,6 +63,9 @@ def run(args: argparse.Namespace) -> int:
         "lengths": result.lengths,
         "actuated": pairs(structure.cables[moved]) if moved else [],
         "heuristic": result.heuristic,
+        "robust_heuristic": result.robust_heuristic,
+        "margin": result.margin,
+        "meets_margin": result.meets_margin,
         "evaluations": result.evaluations,
         "energy": result.energy,
         **step_fields(structure, result.base, result.edge, result.landing),
@@ -77,6 +83,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(report)
     else:
-        print(f"{structure.name} {choice.step_type}: h = {result.heuristic:+.4f} m, energy {result.energy:.3f} J, "
-              f"{result.evaluations} evaluations in {result.seconds:.2f} s")
-    return 0 if result.heuristic <= 0 else 1
+        robust = "" if result.robust_heuristic is None else f", robust h = {result.robust_heuristic:+.4f} m"
+        print(f"{structure.name} {choice.step_type}: h = {result.heuristic:+.4f} m{robust}, "
+              f"energy {result.energy:.3f} J, {result.evaluations} evaluations in {result.seconds:.2f} s")
+    return 0 if result.heuristic <= 0 and result.meets_margin else 1

@@ -7,6 +7,11 @@ ones warm-started from the previous best shape) and scored with the heuristic (t
 every polygon of the step's base kind and its qualifying edges, or one given base and edge).
 Samples that do not reach a verified equilibrium score +inf.
 
+With `robust` (a `ModelError`), the best few samples of each generation (`robust_top`, by score)
+are also evaluated under the perturbed models (`onboard.physics.robust`) and the one with the
+least robust h leads the next generation and is kept; the result reports both h. `margin` (m)
+is what the caller asks of the result's objective (robust h, or h): `meets_margin`.
+
 Reproducible: every sample is drawn in the calling process from `numpy.random.default_rng(seed)`,
 so the result does not depend on the number of workers. Parallel over any
 `concurrent.futures.Executor` (chunks of each generation). Workstation tool.
@@ -24,6 +29,7 @@ import numpy as np
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
+from tensegrity_roll.onboard.physics.robust import ModelError, robust_heuristic
 
 
 @dataclass(frozen=True)
@@ -37,11 +43,17 @@ class MgmcSettings:
     tol: float = 1e-6
     energy_weight: float = 0.0  # m/J: score = h + weight × energy; 0 is the paper's plain h
     h_target: float | None = None  # m: once samples reach h ≤ target, the least energy wins
+    margin: float = 0.0  # m: the objective asked for is ≤ −margin
+    robust: ModelError | None = None
+    robust_top: int = 8  # samples per generation evaluated under the perturbed models
 
     def as_dict(self) -> dict:
-        return {"generations": self.generations, "samples": self.samples, "delta": self.delta,
-                "seed": self.seed, "tol": self.tol, "energy_weight": self.energy_weight,
-                "h_target": self.h_target}  # fmt: skip
+        found = {"generations": self.generations, "samples": self.samples, "delta": self.delta,
+                 "seed": self.seed, "tol": self.tol, "energy_weight": self.energy_weight,
+                 "h_target": self.h_target, "margin": self.margin}  # fmt: skip
+        if self.robust is not None:
+            found["robust"] = {**self.robust.as_dict(), "top": self.robust_top}
+        return found
 
     def score(self, h: np.ndarray, energy: np.ndarray) -> np.ndarray:
         """Lower is better: h (+ weight × energy), or, under an h target, energy among those that
@@ -65,6 +77,13 @@ class MgmcResult:
     seconds: float
     history: list[dict] = field(default_factory=list)  # per generation: min, mean, std, feasible
     positions: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (N, 3) best shape
+    robust_heuristic: float | None = None  # m, with `robust`
+    margin: float = 0.0
+
+    @property
+    def meets_margin(self) -> bool:
+        objective = self.heuristic if self.robust_heuristic is None else self.robust_heuristic
+        return objective <= -self.margin
 
 
 def score_chunk(
@@ -134,6 +153,10 @@ def mgmc(
         finite = h[np.isfinite(h)]
         score = settings.score(h, energy - neutral.energy[0])
         k = int(np.argmin(score))
+        if settings.robust is not None and np.isfinite(h[k]):
+            k, robust = _most_robust(structure, lengths, positions, rows, score, choice, broken, jammed, settings)
+            score = score.copy()
+            score[k] = robust  # the generation's leader and the run's best are ranked by robust h
         history.append({
             "generation": generation,
             "min": float(finite.min()) if finite.size else None,
@@ -152,7 +175,22 @@ def mgmc(
         if progress:
             progress(generation, settings.generations, best_h, started)
     return _finish(structure, best_h, best_lengths, best_row, best_positions, neutral.energy[0], broken,
-                   settings, history, started)  # fmt: skip
+                   settings, history, started, choice, jammed)  # fmt: skip
+
+
+def _most_robust(
+    structure: Structure, lengths: np.ndarray, positions: np.ndarray, rows: np.ndarray, score: np.ndarray,
+    choice: stability.StepChoice, broken: list[int], jammed: dict[int, float], settings: MgmcSettings,
+) -> tuple[int, float]:
+    """(sample index, robust h) of the most robust of the generation's best `robust_top` samples."""
+    top = [int(j) for j in np.argsort(score, kind="stable")[: settings.robust_top] if np.isfinite(score[j])]
+    nominal = relax(structure, lengths[top], start=positions[top], broken=broken,
+                    settings=RelaxSettings(tol=settings.tol, check_rigidity=False))  # fmt: skip
+    steps = stability.StepChoice(rows[top], choice.step_type, choice.landing_kind)
+    assert settings.robust is not None
+    robust = robust_heuristic(structure, nominal, steps, settings.robust, broken=broken, jammed=jammed).robust
+    best = int(np.argmin(robust))
+    return top[best], float(robust[best])
 
 
 def _score(
@@ -170,10 +208,16 @@ def _score(
 def _finish(
     structure: Structure, h: float, lengths: np.ndarray, row: int, positions: np.ndarray,
     neutral_energy: float, broken: list[int], settings: MgmcSettings, history: list[dict], started: float,
+    choice: stability.StepChoice, jammed: dict[int, float],
 ) -> MgmcResult:
     check = relax(structure, lengths, start=positions, broken=broken, settings=RelaxSettings(tol=settings.tol))
     table = stability.step_table(structure)
     landed = stability.landing(structure, check.positions, np.array([row]))
+    robust = None
+    if settings.robust is not None:
+        single = stability.StepChoice(np.array([row]), choice.step_type, choice.landing_kind)
+        robust = float(robust_heuristic(structure, check, single, settings.robust, broken=broken,
+                                        jammed=jammed).robust[0])  # fmt: skip
     return MgmcResult(
         lengths=np.asarray(lengths, dtype=float),
         heuristic=h,
@@ -186,4 +230,6 @@ def _finish(
         seconds=time.perf_counter() - started,
         history=history,
         positions=check.positions[0],
+        robust_heuristic=robust,
+        margin=settings.margin,
     )

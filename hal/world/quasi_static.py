@@ -5,7 +5,8 @@
 * actuators move toward their targets at a finite speed (a jammed one does not move);
 * the shape is relaxed (warm-started) whenever the actual lengths have changed, without the
   broken cables;
-* the robot rests on its base polygon; the pose keeps the base on the ground (no sliding);
+* the robot rests on its base polygon — a non-planar quadrilateral on the facet that holds its
+  centre-of-mass projection (`stability.resting`); the pose keeps the base on the ground (no sliding);
 * when the GCoM (projected along gravity) leaves the base polygon over an edge, the robot tips
   about that edge as a rigid pendulum (θ̈ = g·r·sin(α)/(r² + k²), r the CoM distance from the edge,
   k the radius of gyration) until the next node lands (`onboard.stability.landing`);
@@ -208,6 +209,8 @@ class SimulatedRobot:
         # on an incline, along the true gravity of the seated pose
         gravity = self._gravity_body()[None] if self.config.incline else None
         h = stability.heuristic(self.structure, self.shape[None], rows, gravity)[0]
+        # only the edges of the facet it rests on can be tipped over (seated on it by `_seat`)
+        h = np.where(stability.resting(self.structure, self.shape[None], rows).margin[0] >= 0, h, np.inf)
         k = int(np.argmin(h))
         if h[k] >= 0:
             return

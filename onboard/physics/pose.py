@@ -31,9 +31,11 @@ def align(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def face_down(structure: Structure, shape: np.ndarray, face: int) -> np.ndarray:
-    """(3,) the outward normal (pointing into the ground) of a face of `shape` (N, 3), body frame."""
-    face_nodes = structure.faces[face].nodes
-    row = stability.step_table(structure).find(face, face_nodes[0], face_nodes[1])
+    """(3,) the outward normal (pointing into the ground) of a face of `shape` (N, 3), body frame:
+    of the facet the robot rests on when the face is its base (`stability.resting`)."""
+    rows = np.flatnonzero(stability.step_table(structure).base == face)
+    margin = stability.resting(structure, shape[None], rows).margin[0]
+    row = rows[int(np.argmax(margin))]  # a triangle: every row is the face itself
     return stability.support(structure, shape[None], np.array([row])).down[0, 0]
 
 

@@ -3,9 +3,14 @@
 For a relaxed shape, a base polygon and one of its edges as rotation axis:
 
 * The robot rests on the plane of the base polygon (flat ground, gravity along the polygon's
-  outward normal). A four-node polygon that is no longer planar rests on a *supporting triangle*:
-  the rotation edge plus the one of the other two nodes whose plane leaves every polygon node on
-  the body's side (the hull facet through the edge). Planar polygons give the same plane either way.
+  outward normal). A four-node polygon that is no longer planar is two hull facets (triangles
+  split along the diagonal that leaves every polygon node on the body's side); each edge belongs
+  to one of them and its h is judged on that facet. The robot rests on the facet that holds the
+  projection of its centre of mass (`resting`): the one whose diagonal margin (signed distance of
+  the projected CoM from the diagonal, positive inside the facet) is larger — when the CoM leaves
+  one facet over the diagonal it rocks onto the other, so the larger margin is where it ends; when
+  both hold it (a nearly planar quad), the deeper one. A step is valid only if its rotation edge
+  belongs to the resting facet. Planar polygons give the same plane either way.
 * GCoM: the centre of mass projected along that normal onto that plane.
 * h: signed distance (m) from the GCoM to the rotation edge's line, in the plane, positive on the
   polygon's side. The robot tips over the edge when h ≤ 0; the more negative, the more reliable.
@@ -44,6 +49,9 @@ class StepTable:
     base_kind: tuple[str, ...]
     neighbour_kind: tuple[str, ...]
     landing_face: np.ndarray  # (S, N): face holding the edge and node n (not the base), or -1
+    # (S, 2): for a quadrilateral base, the row of edge (b, third) — on facet (a, b, third) with
+    # this row — and the row of edge (fourth, a) — on facet (a, b, fourth); -1 for triangles
+    same_facet: np.ndarray
     siblings: np.ndarray  # (S, K): the other rows of the same base, padded with S (a +inf column)
 
     def select(self, base_kind: str, landing_kind: str) -> np.ndarray:
@@ -83,6 +91,10 @@ def step_table(structure: Structure) -> StepTable:
                 for n in other.nodes:
                     if n not in (a, b):
                         landing_face[s, n] = g
+    same_facet = np.full((len(rows), 2), -1, dtype=np.intp)
+    for s, (f, a, b, third, fourth, _) in enumerate(rows):
+        if fourth >= 0:
+            same_facet[s] = [_row_of(rows, f, b, third), _row_of(rows, f, fourth, a)]
     groups = [np.flatnonzero(columns[0] == columns[0][s]) for s in range(len(rows))]
     width = max(len(g) for g in groups) - 1
     siblings = np.full((len(rows), max(width, 1)), len(rows), dtype=np.intp)
@@ -92,11 +104,16 @@ def step_table(structure: Structure) -> StepTable:
     return StepTable(
         base=columns[0], a=columns[1], b=columns[2], third=columns[3], fourth=columns[4],
         neighbour=columns[5],
+        same_facet=same_facet,
         base_kind=tuple(faces[f].kind for f in columns[0]),
         neighbour_kind=tuple(faces[g].kind if g >= 0 else "" for g in columns[5]),
         landing_face=landing_face,
         siblings=siblings,
     )  # fmt: skip
+
+
+def _row_of(rows: list[tuple], face: int, a: int, b: int) -> int:
+    return next(s for s, row in enumerate(rows) if row[0] == face and {row[1], row[2]} == {a, b})
 
 
 def face_index(structure: Structure, nodes: tuple[int, ...] | list[int]) -> int:
@@ -116,6 +133,7 @@ class Support:
     axis: np.ndarray  # unit vector along the edge, a -> b
     down: np.ndarray  # unit outward normal of the ground plane (points into the ground)
     inward: np.ndarray  # unit in-plane vector, perpendicular to the edge, toward the polygon
+    on_fourth: np.ndarray  # (B, S) bool: the edge's facet is (a, b, fourth), else (a, b, third)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -145,10 +163,12 @@ def support(structure: Structure, positions: np.ndarray, rows: np.ndarray) -> Su
         use_fourth = quads[None, :] & fourth_sticks_out
         down = np.where(use_fourth[..., None], outward_normal(fourth), down)
         third = np.where(use_fourth[..., None], fourth, third)
+    else:
+        use_fourth = np.zeros(down.shape[:2], dtype=bool)
     inward = _unit(np.cross(down, axis))
     flip = np.einsum("bsk,bsk->bs", inward, third - a) < 0
     inward = np.where(flip[..., None], -inward, inward)
-    return Support(origin=a, axis=axis, down=down, inward=inward)
+    return Support(origin=a, axis=axis, down=down, inward=inward, on_fourth=use_fourth)
 
 
 def centre_of_mass(structure: Structure, positions: np.ndarray) -> np.ndarray:
@@ -176,12 +196,96 @@ def _projected(frame: Support, com: np.ndarray, gravity: np.ndarray | None) -> n
 
 
 def heuristic(
-    structure: Structure, positions: np.ndarray, rows: np.ndarray, gravity: np.ndarray | None = None
+    structure: Structure, positions: np.ndarray, rows: np.ndarray, gravity: np.ndarray | None = None,
+    com: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(B, S) m: h for steps `rows`: signed GCoM distance to each rotation edge, positive inside."""
+    """(B, S) m: h for steps `rows`: signed GCoM distance to each rotation edge, positive inside.
+
+    Each edge on its own facet; `com` (B, 3) m overrides the centre of mass of the robot file's
+    node masses (a payload, a mass error)."""
     frame = support(structure, positions, rows)
-    point = _projected(frame, centre_of_mass(structure, positions), gravity)
+    point = _projected(frame, centre_of_mass(structure, positions) if com is None else com, gravity)
     return np.einsum("bsk,bsk->bs", point - frame.origin, frame.inward)
+
+
+def _line_margin(p: np.ndarray, q: np.ndarray, r: np.ndarray, com: np.ndarray,
+                 gravity: np.ndarray | None) -> np.ndarray:  # fmt: skip
+    """(B, S) m: the centre of mass (B, 1, 3) projected onto the plane of triangle p, q, r
+    ((B, S, 3) each; along its normal, or along `gravity` (B, 1, 3)): its signed distance from
+    line p-q, positive toward r."""
+    axis = _unit(q - p)
+    normal = _unit(np.cross(axis, r - p))
+    along = normal if gravity is None else np.broadcast_to(gravity, normal.shape)
+    height = np.einsum("bsk,bsk->bs", com - p, normal) / np.einsum("bsk,bsk->bs", along, normal)
+    point = com - height[..., None] * along
+    inward = np.cross(normal, axis)
+    flip = np.einsum("bsk,bsk->bs", inward, r - p) < 0
+    return np.where(flip, -1.0, 1.0) * np.einsum("bsk,bsk->bs", point - p, inward)
+
+
+@dataclass
+class Resting:
+    """Which facet of each step's base the robot rests on. Arrays (B, S) m, +inf for triangles."""
+
+    diagonal: np.ndarray  # margin of the projected CoM from the diagonal of the edge's facet
+    margin: np.ndarray  # half (that margin − the other facet's): ≥ 0 where the robot rests on the
+    # edge's facet (on a planar quad, the distance from the diagonal)
+
+
+def resting(
+    structure: Structure, positions: np.ndarray, rows: np.ndarray, gravity: np.ndarray | None = None,
+    com: np.ndarray | None = None,
+) -> Resting:
+    """The resting facet of each step's base (module docstring): for rows `rows`, shapes (B, N, 3)."""
+    table = step_table(structure)
+    shape = (positions.shape[0], rows.size)
+    diagonal, margin = np.full(shape, np.inf), np.full(shape, np.inf)
+    quads = table.fourth[rows] >= 0
+    if quads.any():
+        q = rows[quads]
+        on_fourth = support(structure, positions, q).on_fourth[..., None]
+        a, b = positions[:, table.a[q]], positions[:, table.b[q]]
+        third, fourth = positions[:, table.third[q]], positions[:, table.fourth[q]]
+        # facet (a, b, third): diagonal a-third, the other facet (a, third, fourth);
+        # facet (a, b, fourth): diagonal b-fourth, the other facet (b, third, fourth)
+        p, r = np.where(on_fourth, b, a), np.where(on_fourth, fourth, third)
+        centre = (centre_of_mass(structure, positions) if com is None else com)[:, None, :]
+        pull = None if gravity is None else gravity[:, None, :]
+        own = _line_margin(p, r, np.where(on_fourth, a, b), centre, pull)
+        other = _line_margin(p, r, np.where(on_fourth, third, fourth), centre, pull)
+        diagonal[:, quads] = own
+        margin[:, quads] = 0.5 * (own - other)
+    return Resting(diagonal=diagonal, margin=margin)
+
+
+def effective_heuristic(
+    structure: Structure, positions: np.ndarray, rows: np.ndarray, gravity: np.ndarray | None = None,
+    com: np.ndarray | None = None,
+) -> np.ndarray:
+    """(B, S) m: max(h, h − h_other) for steps `rows`, ≤ 0 exactly when the robot takes the step.
+
+    h_other is the smallest h of the other edges of the facet the edge belongs to (the diagonal
+    of a quadrilateral included). The robot tips over the resting facet's edge whose h is
+    smallest, so a step is taken only when its own edge is that one. An edge off the resting
+    facet scores at least the facet's margin (> 0): the robot is not standing on it.
+    """
+    table = step_table(structure)
+    every = np.arange(table.base.size)
+    h_all = heuristic(structure, positions, every, gravity, com)
+    padded = np.concatenate([h_all, np.full((h_all.shape[0], 1), np.inf)], axis=1)
+    h = h_all[:, rows]
+    others = padded[:, table.siblings[rows]].min(axis=2)
+    quads = table.fourth[rows] >= 0
+    if quads.any():
+        q = rows[quads]
+        rest = resting(structure, positions, q, gravity, com)
+        on_fourth = support(structure, positions, q).on_fourth
+        neighbour = np.where(on_fourth, table.same_facet[q, 1], table.same_facet[q, 0])
+        others[:, quads] = np.minimum(np.take_along_axis(h_all, neighbour, axis=1), rest.diagonal)
+    effective = np.maximum(h, h - others)
+    if quads.any():
+        effective[:, quads] = np.maximum(effective[:, quads], np.where(rest.margin < 0, -rest.margin, -np.inf))
+    return effective
 
 
 LANDING_TIE = 1e-6  # rad: landing angles closer than this are simultaneous
@@ -263,18 +367,11 @@ def landing_ok(structure: Structure, positions: np.ndarray, choice: StepChoice) 
 def best_step(structure: Structure, positions: np.ndarray, choice: StepChoice) -> tuple[np.ndarray, np.ndarray]:
     """(B,) the effective heuristic of the best chosen step, and (B,) its step-table row.
 
-    The robot tips over the base's edge with the smallest h, so a step is only taken when its
-    own edge is that one. The effective heuristic is max(h, h − h_other) with h_other the
-    smallest h of the base's other edges: it equals h when the step's edge comes first, it is
-    ≤ 0 exactly when the step is taken, and it still ranks shapes that tip the wrong way. A step
-    that would land on the wrong kind of face scores +inf.
+    The effective heuristic (`effective_heuristic`) equals h when the step's edge comes first, it
+    is ≤ 0 exactly when the step is taken, and it still ranks shapes that tip the wrong way. A
+    step that would land on the wrong kind of face scores +inf.
     """
-    table = step_table(structure)
-    h_all = heuristic(structure, positions, np.arange(table.base.size))
-    h = h_all[:, choice.rows]
-    padded = np.concatenate([h_all, np.full((h_all.shape[0], 1), np.inf)], axis=1)
-    others = padded[:, table.siblings[choice.rows]].min(axis=2)
-    effective = np.maximum(h, h - others)
+    effective = effective_heuristic(structure, positions, choice.rows)
     effective = np.where(landing_ok(structure, positions, choice), effective, np.inf)
     best = effective.argmin(axis=1)
-    return effective[np.arange(h.shape[0]), best], choice.rows[best]
+    return effective[np.arange(effective.shape[0]), best], choice.rows[best]

@@ -12,6 +12,12 @@ d_min may extend to d_max, and one in between may go to either — this is what 
 twelve-rod (neutral 0.12 m in [0.08, 0.16] m) make DP steps at all. `levels=k` offers k evenly
 spaced lengths in [d_min, d_max].
 
+Margin and robustness: a child is a goal when its objective is ≤ −`margin` m, the objective
+being its effective h, or with `robust` (a `ModelError`) its robust h (`onboard.physics.robust`:
+the worst h over a batch of perturbed models, evaluated only for children whose nominal h
+already meets the margin, so the search still ranks by the cheap nominal h). A goal candidate
+that fails stays in the frontier; the search goes deeper.
+
 Budgets: `max_evaluations` (relaxations) and `time_budget` (s). The search is anytime: when a
 budget runs out it returns the best node found, with status "evaluations" or "time". Broken and
 jammed cables are never actuated. Imports numpy and the standard library only.
@@ -28,6 +34,7 @@ from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.physics.relax import Equilibrium, RelaxSettings, relax
+from tensegrity_roll.onboard.physics.robust import ModelError, robust_heuristic
 
 # Onboard search accuracy, from `tensegrity tradeoff six-rod`: 1e-4 N keeps cable lengths within
 # ~1e-7 m and h within ~1e-7 m of a 1e-11 N reference, and is the fastest such setting.
@@ -44,10 +51,17 @@ class GreedySettings:
     time_budget: float | None = None  # s
     symmetric: bool = False  # twelve-rod: mirror pairs move together
     relax: RelaxSettings = SEARCH_RELAX
+    margin: float = 0.0  # m: a goal's objective must be at most −margin
+    robust: ModelError | None = None  # the objective is the robust h under these model errors
 
     def as_dict(self) -> dict:
-        return {"levels": self.levels, "max_evaluations": self.max_evaluations,
-                "time_budget": self.time_budget, "symmetric": self.symmetric, "tol": self.relax.tol}  # fmt: skip
+        found = {"levels": self.levels, "max_evaluations": self.max_evaluations,
+                 "time_budget": self.time_budget, "symmetric": self.symmetric, "tol": self.relax.tol}  # fmt: skip
+        if self.margin:
+            found["margin"] = self.margin
+        if self.robust is not None:
+            found["robust"] = self.robust.as_dict()
+        return found
 
 
 @dataclass
@@ -67,10 +81,23 @@ class GreedyResult:
     seconds: float
     status: str  # found | evaluations | time | exhausted
     equilibrium: Equilibrium = field(repr=False)
+    robust_heuristic: float | None = None  # m, when the search was robust (the worst case)
+    margin: float = 0.0  # m, asked for
 
     @property
     def feasible(self) -> bool:
+        """The nominal model tips (h ≤ 0)."""
         return self.heuristic <= 0
+
+    @property
+    def objective(self) -> float:
+        """m: the robust h when computed, else the nominal h."""
+        return self.heuristic if self.robust_heuristic is None else self.robust_heuristic
+
+    @property
+    def meets_margin(self) -> bool:
+        """The objective is at most −margin (what the search was asked for)."""
+        return self.objective <= -self.margin
 
 
 def length_levels(structure: Structure, levels: int) -> list[np.ndarray]:
@@ -147,11 +174,12 @@ def greedy_search(
     root, h_root, row_root = _evaluate(structure, base_lengths, neutral.positions[0], choice, broken, settings.relax)
     evaluations = 1
     counter = 0
+    goal = _Goal(structure, choice, settings, broken, jammed)
     best = (float(h_root[0]), base_lengths, root, int(row_root[0]))
     frontier = [(float(h_root[0]), counter, (), root.positions[0])]
     seen = {()}
     expansions, status = 0, "exhausted"
-    if best[0] <= 0:
+    if goal.met(best[0], root, 0):
         status = "found"
         frontier = []
     while frontier:
@@ -195,19 +223,57 @@ def greedy_search(
         k = int(np.argmin(h))
         if h[k] < best[0]:
             best = (float(h[k]), lengths[k], result.take([k]), int(rows[k]))
-        if h[k] <= 0:
+        hit = next((int(j) for j in np.argsort(h, kind="stable")[:GOAL_CHECKS]
+                    if goal.met(float(h[j]), result, int(j))), None)  # fmt: skip
+        if hit is not None:
+            best = (float(h[hit]), lengths[hit], result.take([hit]), int(rows[hit]))
             status = "found"
             break
     return _result(structure, choice, best, neutral, evaluations, expansions, time.perf_counter() - began,
-                   status, base_lengths, broken)  # fmt: skip
+                   status, base_lengths, broken, goal)  # fmt: skip
+
+
+GOAL_CHECKS = 4  # children per expansion whose robust h is computed, best nominal first
+
+
+class _Goal:
+    """The goal test: objective ≤ −margin (see the module docstring); remembers robust h."""
+
+    def __init__(self, structure: Structure, choice: stability.StepChoice, settings: GreedySettings,
+                 broken: list[int], jammed: dict[int, float]) -> None:  # fmt: skip
+        self.structure, self.choice, self.settings = structure, choice, settings
+        self.broken, self.jammed = broken, jammed
+        self.accepted: float | None = None  # robust h of the goal accepted
+
+    def robust(self, one: Equilibrium, row: int) -> float | None:
+        """Robust h of one equilibrium over step `row` (None when the search is not robust)."""
+        if self.settings.robust is None:
+            return None
+        single = stability.StepChoice(np.array([row]), self.choice.step_type, self.choice.landing_kind)
+        return float(robust_heuristic(self.structure, one, single, self.settings.robust,
+                                      broken=self.broken, jammed=self.jammed).robust[0])  # fmt: skip
+
+    def met(self, h: float, result: Equilibrium, k: int) -> bool:
+        margin = self.settings.margin
+        if not h <= -margin:
+            return False
+        if self.settings.robust is None:
+            return True
+        one = result.take([k])
+        robust = self.robust(one, int(stability.best_step(self.structure, one.positions, self.choice)[1][0]))
+        if robust is not None and robust <= -margin:
+            self.accepted = robust
+            return True
+        return False
 
 
 def _result(
     structure: Structure, choice: stability.StepChoice, best: tuple, neutral: Equilibrium,
     evaluations: int, expansions: int, seconds: float, status: str, base_lengths: np.ndarray,
-    broken: list[int],
+    broken: list[int], goal: _Goal,
 ) -> GreedyResult:
     h, lengths, equilibrium, row = best
+    robust = goal.accepted if status == "found" and goal.accepted is not None else goal.robust(equilibrium, row)
     table = stability.step_table(structure)
     landed = stability.landing(structure, equilibrium.positions, np.array([row]))
     moved = [int(c) for c in np.nonzero(np.abs(lengths - base_lengths) > 1e-12)[0] if c not in broken]
@@ -225,4 +291,6 @@ def _result(
         seconds=seconds,
         status=status,
         equilibrium=equilibrium,
+        robust_heuristic=robust,
+        margin=goal.settings.margin,
     )

@@ -25,12 +25,13 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.physics.relax import relax
+from tensegrity_roll.onboard.physics.robust import ModelError
 from tensegrity_roll.onboard.search.greedy import GreedyResult, GreedySettings, greedy_search
 from tensegrity_roll.policies.library import PolicyLibrary, failure_key
 from tensegrity_roll.policies.policy import Policy
@@ -76,8 +77,9 @@ def _policy(structure: Structure, result: GreedyResult, step_type: str, broken: 
     return Policy.create(
         structure, step_type=step_type, base=result.base, axis=result.edge, landing=result.landing,
         lengths=result.lengths, heuristic=result.heuristic, energy=result.energy, method="recompute",
-        settings={"search": "greedy", "levels": 2, "search_status": result.status},
+        settings={"search": "greedy", "levels": 2, "search_status": result.status, "margin": result.margin},
         evaluations=result.evaluations, seconds=result.seconds, broken=broken, jammed=jammed, status=status,
+        robust_heuristic=result.robust_heuristic,
     )  # fmt: skip
 
 
@@ -102,8 +104,14 @@ def recompute(
     max_evaluations: int = 20_000,
     alternatives: bool = True,
     start_shape: np.ndarray | None = None,
+    margin: float = 0.0,
+    robust: ModelError | None = None,
 ) -> Recomputed:
-    """Find (or fetch) a verified policy for one step of the damaged robot; see the module docstring."""
+    """Find (or fetch) a verified policy for one step of the damaged robot; see the module docstring.
+
+    `margin` (m) and `robust` set the search's goal (`greedy`): h ≤ −margin, nominal or robust;
+    when the budget ends first, the best nominally feasible policy is still returned, its robust
+    h recorded."""
     began = time.perf_counter()
     broken, jammed = sorted(set(int(c) for c in broken)), dict(jammed or {})
     neutral_status, reason = prestress_check(structure, broken, jammed, start_shape)
@@ -120,7 +128,7 @@ def recompute(
         for cached in library.for_failures(key):
             if cached.step_type == step_name and verify_policy(structure, cached).ok:
                 return Recomputed(CACHED, cached, 1, time.perf_counter() - began)
-    settings = GreedySettings(max_evaluations=max_evaluations, time_budget=budget)
+    settings = GreedySettings(max_evaluations=max_evaluations, time_budget=budget, margin=margin, robust=robust)
     result = greedy_search(structure, choice, settings, broken=broken, jammed=jammed, start_shape=start_shape)
     evaluations = result.evaluations
     policy = _policy(structure, result, step_name, broken, jammed, "feasible")
@@ -134,7 +142,7 @@ def recompute(
     found = []
     if alternatives:
         found, spent = _alternatives(structure, library, result, broken, jammed, budget, max_evaluations,
-                                     start_shape)  # fmt: skip
+                                     start_shape, settings)  # fmt: skip
         evaluations += spent
     return Recomputed(NOT_FEASIBLE, policy, evaluations, time.perf_counter() - began, why, found)
 
@@ -142,7 +150,7 @@ def recompute(
 def _alternatives(
     structure: Structure, library: PolicyLibrary | None, result: GreedyResult,
     broken: list[int], jammed: dict[int, float], budget: float, max_evaluations: int,
-    start_shape: np.ndarray | None = None,
+    start_shape: np.ndarray | None = None, settings: GreedySettings | None = None,
 ) -> tuple[list[dict], int]:
     """Feasible steps from the same base (other edges, other step types), each with a budget share."""
     table = stability.step_table(structure)
@@ -151,7 +159,8 @@ def _alternatives(
     found, spent = [], 0
     if not rows:
         return found, spent
-    share = GreedySettings(max_evaluations=max(1, max_evaluations // len(rows)), time_budget=budget / len(rows))
+    share = replace(settings or GreedySettings(), max_evaluations=max(1, max_evaluations // len(rows)),
+                    time_budget=budget / len(rows))
     for row in rows:
         step = _step_type_of(structure, int(row))
         single = stability.StepChoice(np.array([row]), step, structure.step_type(step).landing)
@@ -164,6 +173,7 @@ def _alternatives(
                     library.add(policy)
                 found.append({"step_type": step, "base": list(structure.faces[base].nodes),
                               "axis": list(attempt.edge), "heuristic": attempt.heuristic,
+                              "robust_heuristic": attempt.robust_heuristic,
                               "evaluations": attempt.evaluations})  # fmt: skip
     return found, spent
 

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from tensegrity_roll.onboard.model.structure import Structure
+    from tensegrity_roll.onboard.physics.robust import ModelError
     from tensegrity_roll.onboard.physics.stability import StepChoice
     from tensegrity_roll.onboard.search.greedy import GreedyResult
 
@@ -25,8 +26,27 @@ def add_step_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
+def add_robust_arguments(parser: argparse.ArgumentParser, margin: float = 0.0) -> None:
+    """--margin and --robust, shared with `recompute` and `mgmc`."""
+    parser.add_argument("--margin", type=float, default=margin, metavar="METRES",
+                        help=f"a step must reach h ≤ −margin (default {margin} m)")
+    parser.add_argument("--robust", action="store_true",
+                        help="judge h as the worst case over perturbed models (onboard/physics/robust.py)")
+
+
+def robust_options(args: argparse.Namespace) -> tuple[float, ModelError | None]:
+    """(margin m, ModelError or None) from --margin/--robust; TensegrityError on a bad margin."""
+    from tensegrity_roll.onboard.core.errors import TensegrityError
+    from tensegrity_roll.onboard.physics.robust import ModelError
+
+    if not (args.margin >= 0 and args.margin < 1):
+        raise TensegrityError(f"--margin must be a length in metres in [0, 1), got {args.margin}")
+    return float(args.margin), ModelError() if args.robust else None
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_step_arguments(parser)
+    add_robust_arguments(parser)
     parser.add_argument("--levels", type=int, default=2, help="length levels per actuator (default 2: binary)")
     parser.add_argument("--budget", type=float, metavar="SECONDS", help="time budget (anytime: best so far)")
     parser.add_argument("--max-evaluations", type=int, default=20_000, help="relaxation budget")
@@ -102,6 +122,9 @@ def result_report(structure: Structure, result: GreedyResult, step_type: str | N
         "lengths": result.lengths,
         "actuated": pairs(structure.cables[result.moved]) if result.moved else [],
         "heuristic": result.heuristic,
+        "robust_heuristic": result.robust_heuristic,
+        "margin": result.margin,
+        "meets_margin": result.meets_margin,
         "evaluations": result.evaluations,
         "expansions": result.expansions,
         "energy": result.energy,
@@ -111,8 +134,9 @@ def result_report(structure: Structure, result: GreedyResult, step_type: str | N
 
 
 def print_summary(report: dict) -> None:
-    print(f"{report['robot']} {report['step_type'] or ''}: {report['status']}, h = {report['heuristic']:.4f} m "
-          f"after {report['evaluations']} evaluations in {report['seconds'] * 1e3:.1f} ms")
+    robust = "" if report.get("robust_heuristic") is None else f", robust h = {report['robust_heuristic']:.4f} m"
+    print(f"{report['robot']} {report['step_type'] or ''}: {report['status']}, h = {report['heuristic']:.4f} m"
+          f"{robust} after {report['evaluations']} evaluations in {report['seconds'] * 1e3:.1f} ms")
     print(f"  base {report['base']} over {report['axis']} -> lands on {report['landing']} ({report['landing_kind']})")
     print(f"  actuated {report['actuated']}, energy {report['energy']:.4f} J")
 
@@ -126,8 +150,9 @@ def run(args: argparse.Namespace) -> int:
     choice, base, edge = parse_step(structure, args)
     broken, jammed = parse_failures(structure, args)
     mirror = search_mirror(structure, base, edge) if args.symmetric else None
-    settings = GreedySettings(levels=args.levels, max_evaluations=args.max_evaluations,
-                              time_budget=args.budget, symmetric=args.symmetric)  # fmt: skip
+    margin, error = robust_options(args)
+    settings = GreedySettings(levels=args.levels, max_evaluations=args.max_evaluations, time_budget=args.budget,
+                              symmetric=args.symmetric, margin=margin, robust=error)  # fmt: skip
     result = greedy_search(structure, choice, settings, broken=broken, jammed=jammed, mirror=mirror)
     report = result_report(structure, result, choice.step_type)
     if args.json:

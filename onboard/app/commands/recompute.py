@@ -9,10 +9,11 @@ HELP = "recompute a policy onboard after a cable breaks or an actuator jams"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from tensegrity_roll.onboard.app.commands.greedy import add_step_arguments
+    from tensegrity_roll.onboard.app.commands.greedy import add_robust_arguments, add_step_arguments
     from tensegrity_roll.onboard.search.recompute import DEFAULT_BUDGET
 
     add_step_arguments(parser)
+    add_robust_arguments(parser)
     parser.add_argument("--budget", type=float, default=DEFAULT_BUDGET, metavar="SECONDS",
                         help=f"time budget (default {DEFAULT_BUDGET} s)")
     parser.add_argument("--max-evaluations", type=int, default=20_000, help="relaxation budget")
@@ -23,7 +24,7 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from tensegrity_roll.onboard.app.cli_args import pairs, print_json
-    from tensegrity_roll.onboard.app.commands.greedy import parse_failures, parse_step
+    from tensegrity_roll.onboard.app.commands.greedy import parse_failures, parse_step, robust_options
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.model.robot_files import load_robot
     from tensegrity_roll.onboard.search.recompute import CACHED, FOUND, recompute
@@ -34,13 +35,15 @@ def run(args: argparse.Namespace) -> int:
         raise TensegrityError(f"--budget must be a positive number of seconds, got {args.budget}")
     _, base, edge = parse_step(structure, args)
     broken, jammed = parse_failures(structure, args)
+    margin, error = robust_options(args)
     library = None
     if args.library:
         path = Path(args.library)
         library = load_library(path, structure) if path.exists() else PolicyLibrary(structure)
         held = len(library.policies)
     outcome = recompute(structure, library, step_type=args.step, base=base, edge=edge, broken=broken,
-                        jammed=jammed, budget=args.budget, max_evaluations=args.max_evaluations)  # fmt: skip
+                        jammed=jammed, budget=args.budget, max_evaluations=args.max_evaluations, margin=margin,
+                        robust=error)  # fmt: skip
     if library is not None and len(library.policies) > held:
         library.save(args.library)
     policy = outcome.policy
@@ -54,6 +57,8 @@ def run(args: argparse.Namespace) -> int:
         "lengths": list(policy.lengths) if policy else None,
         "actuated": pairs(structure.cables[policy.actuated(structure)]) if policy else [],
         "heuristic": policy.heuristic if policy else None,
+        "robust_heuristic": policy.robust_heuristic if policy else None,
+        "margin": margin,
         "energy": policy.energy if policy else None,
         "step_type": policy.step_type if policy else args.step,
         "base": list(structure.faces[policy.base].nodes) if policy else None,
@@ -69,7 +74,9 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"{structure.name}: {report['status']} {report['reason']}".rstrip())
         if policy:
-            print(f"  {report['step_type']} base {report['base']} axis {report['axis']}: h {policy.heuristic:+.4f} m, "
+            robust = "" if policy.robust_heuristic is None else f" (robust {policy.robust_heuristic:+.4f} m)"
+            print(f"  {report['step_type']} base {report['base']} axis {report['axis']}: "
+                  f"h {policy.heuristic:+.4f} m{robust}, "
                   f"{len(report['actuated'])} actuated, {outcome.evaluations} evaluations, "
                   f"{outcome.seconds * 1e3:.0f} ms")
         for other in outcome.alternatives:
