@@ -26,7 +26,7 @@ import os
 import sys
 import time
 from collections.abc import Iterable, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,6 +39,7 @@ from tensegrity_roll.onboard.search.recompute import prestress_check
 from tensegrity_roll.policies.library import PolicyLibrary
 from tensegrity_roll.policies.policy import Policy
 from tensegrity_roll.policies.symmetry import face_image, symmetry_group
+from tensegrity_roll.tools import parallel
 from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
 
 Case = tuple[tuple[int, ...], str, int, tuple[int, int]]  # (broken cables, step type, base face, edge)
@@ -159,20 +160,6 @@ class AtlasSummary:
     library: Path
 
 
-def _executor(scheduler: str | None, workers: int) -> tuple[Executor, object | None]:
-    if scheduler:
-        try:
-            from distributed import Client
-        except ImportError:
-            from tensegrity_roll.onboard.core.errors import TensegrityError
-
-            raise TensegrityError("a Dask scheduler needs the dask extra: "
-                                  "pip install 'tensegrity-roll[dask]'") from None
-        client = Client(scheduler)
-        return client.get_executor(), client
-    return ProcessPoolExecutor(workers), None
-
-
 def build_atlas(robot: str, out: Path, settings: AtlasSettings, workers: int = 2, scheduler: str | None = None,
                 limit: int | None = None, progress: bool = True) -> AtlasSummary:  # fmt: skip
     """Compute (or resume) the atlas of a robot; `limit` stops after that many new cases."""
@@ -186,7 +173,7 @@ def build_atlas(robot: str, out: Path, settings: AtlasSettings, workers: int = 2
     if limit is not None:
         todo = todo[:limit]
     reused = len([case for case in distinct if case in done])
-    executor, client = _executor(scheduler, workers)
+    executor, client = parallel.executor(scheduler, workers)
     try:
         futures = [executor.submit(compute_case, structure, case, settings) for case in todo]
         for finished, future in enumerate(as_completed(futures), start=1):

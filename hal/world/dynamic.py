@@ -69,10 +69,11 @@ class DynamicConfig(SimConfig):
     rest_speed: float = 0.02  # m/s: every node slower than this counts as at rest
     rest_hold: float = 0.3  # s the robot must stay that slow to be at rest
     default_radius: float = 0.005  # m, contact radius of a rod when the robot file gives no diameter
+    start_yaw: float = 0.0  # rad about the vertical: the robot's heading on its base at the start
     start_shape: tuple = field(default=(), repr=False)  # (N, 3) model-frame shape to start from (default relaxed)
 
 
-def _require_mujoco() -> None:
+def require_mujoco() -> None:
     if mujoco is None:
         raise TensegrityError("the dynamic world needs MuJoCo: pip install 'tensegrity-roll[dynamic]'")
 
@@ -171,7 +172,7 @@ class DynamicRobot:
 
     def __init__(self, structure: Structure, base_face: int | None = None, config: DynamicConfig | None = None,
                  position: tuple[float, float] = (0.0, 0.0)) -> None:  # fmt: skip
-        _require_mujoco()
+        require_mujoco()
         self.structure = structure
         self.config = c = config or DynamicConfig()
         self.rng = np.random.default_rng(c.seed)
@@ -181,7 +182,8 @@ class DynamicRobot:
         kinds = [s.base for s in structure.step_types] or [structure.faces[0].kind]
         self.base = base_face if base_face is not None else int(
             next(f for f, face in enumerate(structure.faces) if face.kind == kinds[0]))  # fmt: skip
-        rotation, translation = pose.seat(structure, shape, self.base, np.eye(3), np.array([*position, 0.0]),
+        heading = pose.rotation(np.array([0.0, 0, 1]), c.start_yaw) if c.start_yaw else np.eye(3)
+        rotation, translation = pose.seat(structure, shape, self.base, heading, np.array([*position, 0.0]),
                                           self.normal)  # fmt: skip
         world = shape @ rotation.T + translation + (c.foot_radius if c.ground else 0.0) * self.normal
         self.model = mujoco.MjModel.from_xml_string(model_xml(structure, world, c))
@@ -211,13 +213,16 @@ class DynamicRobot:
         self._imu_site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "imu")
         self._centred_shape = shape - shape.mean(axis=0)
         self._damping = max(c.cable_damping, PRESETTLE_DAMPING)
-        self._apply_actuators(0.0)
+        self._accel_bias, self._gyro_bias = np.array(c.accel_bias, float), np.array(c.gyro_bias, float)
+        self._rest = self.lengths + self._extra
+        self._tracking, self._until = False, 0.0
+        self._apply_actuators()
         mujoco.mj_forward(self.model, self.data)
         self._last_rotation, self._last_imu_time = self.body_rotation(), 0.0
         rested = self.settle(c.presettle)
         self._damping = c.cable_damping
         self._offset = self.data.time
-        self._next_imu, self._imu_buffer, self._last_check, self._last_imu_time = 0.0, [], 0.0, 0.0
+        self._next_imu, self._imu_buffer, self._last_check, self._last_imu_time, self._until = 0.0, [], 0.0, 0.0, 0.0
         self._slow_since = -c.rest_hold if rested else None
         self.history.clear()
         self.landings = 0
@@ -238,10 +243,15 @@ class DynamicRobot:
         """3 × 3 rotation, model frame → world: the least-squares rigid fit (Kabsch) of the node
         positions to the starting shape — the robot's body frame, in which the IMU reports."""
         world = self.world_positions()
-        u, _, vt = np.linalg.svd(self._centred_shape.T @ (world - world.mean(axis=0)))
-        if np.linalg.det(u @ vt) < 0:
-            u[:, -1] *= -1
-        return (u @ vt).T
+        cross = (world - world.mean(axis=0)).T @ self._centred_shape  # M; the rotation is M (MᵀM)^-½
+        if np.linalg.det(cross) <= 0:  # a reflected or flat fit: the general (SVD) solution
+            u, _, vt = np.linalg.svd(cross.T)
+            u[:, -1] *= np.sign(np.linalg.det(u @ vt)) or 1.0
+            return (u @ vt).T
+        values, vectors, quat = np.zeros(3), np.zeros(9), np.zeros(4)
+        mujoco.mju_eig3(values, vectors, quat, (cross.T @ cross).ravel())
+        vectors = vectors.reshape(3, 3)
+        return cross @ (vectors / np.sqrt(values)) @ vectors.T
 
     def cable_lengths(self) -> np.ndarray:
         """(C,) m: node-to-node cable lengths."""
@@ -273,6 +283,7 @@ class DynamicRobot:
     def set_targets(self, targets: dict[int, float]) -> None:
         for cable, value in targets.items():
             self.targets[int(cable)] = float(value)
+        self._tracking = True
 
     def hold(self) -> None:
         self.targets = self.lengths.copy()
@@ -295,34 +306,39 @@ class DynamicRobot:
     # time ------------------------------------------------------------------------------------
     def advance(self, dt: float) -> None:
         """Advance the simulated clock by dt s (whole physics steps; the remainder carries over)."""
-        end = self.time + dt - 0.5 * self.config.timestep
-        while self.time < end:
+        self._until += dt
+        for _ in range(round((self._until - self.time) / self.config.timestep)):
             self._step()
 
     def settle(self, limit: float) -> bool:
         """Run with the actuators as they are until at rest (True) or `limit` s have passed."""
-        end = self.time + limit
-        while self.time < end:
+        for _ in range(round(limit / self.config.timestep)):
             self._step()
             if self.at_rest:
+                self._until = self.time
                 return True
+        self._until = self.time
         return False
 
-    def _apply_actuators(self, dt: float) -> None:
-        c, s = self.config, self.structure
-        move = np.clip(self.targets - self.lengths, -c.actuator_speed * dt, c.actuator_speed * dt) * self._moving
-        self.lengths = np.clip(self.lengths + move, s.d_min, s.d_max)
-        rest = self.lengths + self._extra
-        self.model.tendon_lengthspring[:, 1] = rest
-        taut = self.data.ten_length > rest
-        self.model.tendon_damping[:] = np.where(taut, self._damping, 0.0) * self._intact
+    def _apply_actuators(self) -> None:
+        """Actuators one step toward their targets, rest lengths after them, damping on taut cables."""
+        if self._tracking:
+            step = self.config.actuator_speed * self.config.timestep
+            gap = self.targets - self.lengths
+            self.lengths += np.minimum(np.maximum(gap, -step), step) * self._moving
+            np.minimum(np.maximum(self.lengths, self.structure.d_min), self.structure.d_max, out=self.lengths)
+            self._rest = self.lengths + self._extra
+            self.model.tendon_lengthspring[:, 1] = self._rest
+            self._tracking = bool(np.any(np.abs(gap) * self._moving > step))
+        self.model.tendon_damping[:] = (self.data.ten_length > self._rest) * self._damping * self._intact
 
     def _step(self) -> None:
-        self._apply_actuators(self.config.timestep)
+        self._apply_actuators()
         mujoco.mj_step(self.model, self.data)
-        if self.time + 1e-12 >= self._next_imu:
-            self._imu()
-        if self.time - self._last_check >= 0.02:
+        now = self.data.time - self._offset
+        if now + 1e-12 >= self._next_imu:
+            self._imu(now)
+        if now - self._last_check >= 0.02:
             self._watch_rest()
 
     def _watch_rest(self) -> None:
@@ -342,21 +358,21 @@ class DynamicRobot:
                 self.history.append({"time": self.time, "base": face, "gcom": self.gcom_world()[:2].tolist()})
 
     # sensors ---------------------------------------------------------------------------------
-    def _imu(self) -> None:
+    def _imu(self, t: float) -> None:
         c = self.config
-        t = self.time
         self._next_imu += 1.0 / c.imu_rate
-        scale = 10.0 if t < self._burst_until else 1.0
         rotation = self.body_rotation()
-        force = rotation.T @ self.data.site_xmat[self._imu_site].reshape(3, 3) @ self.data.sensordata[0:3]
+        force = rotation.T @ (self.data.site_xmat[self._imu_site].reshape(3, 3) @ self.data.sensordata[0:3])
         elapsed = t - self._last_imu_time
-        rate = rotation.T @ rotation_vector(rotation @ self._last_rotation.T) / elapsed if elapsed > 0 else np.zeros(3)
+        turn = rotation_vector(rotation @ self._last_rotation.T)
+        rate = rotation.T @ turn / elapsed if elapsed > 0 else np.zeros(3)
         self._last_rotation, self._last_imu_time = rotation, t
         if t < self._dropout_until:
             return
-        accel = force + np.array(c.accel_bias) + self.rng.normal(0, c.accel_noise * scale, 3)
-        gyro = rate + np.array(c.gyro_bias) + self.rng.normal(0, c.gyro_noise * scale, 3)
-        self._imu_buffer.append((t, accel, gyro))
+        scale = 10.0 if t < self._burst_until else 1.0
+        noise = self.rng.standard_normal(6) * scale
+        self._imu_buffer.append((t, force + self._accel_bias + c.accel_noise * noise[:3],
+                                 rate + self._gyro_bias + c.gyro_noise * noise[3:]))  # fmt: skip
 
     def take_imu(self) -> list[ImuReading]:
         samples, self._imu_buffer = self._imu_buffer, []

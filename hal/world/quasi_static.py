@@ -20,6 +20,7 @@ or an incline (`incline` rad about the horizontal axis at `incline_direction` ra
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -71,11 +72,11 @@ class Tip:
 
 def rotation_vector(turn: np.ndarray) -> np.ndarray:
     """Axis × angle (rad) of a rotation matrix."""
-    angle = float(np.arccos(np.clip((np.trace(turn) - 1) / 2, -1.0, 1.0)))
+    angle = math.acos(min(1.0, max(-1.0, (turn[0, 0] + turn[1, 1] + turn[2, 2] - 1) / 2)))
     if angle < 1e-12:
         return np.zeros(3)
     axis = np.array([turn[2, 1] - turn[1, 2], turn[0, 2] - turn[2, 0], turn[1, 0] - turn[0, 1]])
-    return angle * axis / max(np.linalg.norm(axis), 1e-300)
+    return angle * axis / max(math.sqrt(axis @ axis), 1e-300)
 
 
 class SimulatedRobot:

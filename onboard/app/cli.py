@@ -23,6 +23,7 @@ COMMANDS = {
     "run": "tensegrity_roll.onboard.app.commands.run",
     "benchmark": "tensegrity_roll.tools.benchmark",
     "tradeoff": "tensegrity_roll.tools.tradeoff",
+    "robustness": "tensegrity_roll.tools.robustness",
 }
 
 
