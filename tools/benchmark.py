@@ -45,8 +45,10 @@ TARGETS = {  # figure: (limit, unit, which issue asks)
     "reference_over_single": (3.0, "x (min)", "#7"),
     "reference_over_batch": (20.0, "x (min)", "#7"),
     "atlas_lookup_ms": (1.0, "ms", "#8"),
+    "dynamic_twelve_realtime_x": (5.0, "x (min)", "#12"),
+    "robustness_library_s": (300.0, "s", "#12 (2 workers)"),
 }
-MINIMUMS = {"decoder_frames_per_s", "reference_over_single", "reference_over_batch"}
+MINIMUMS = {"decoder_frames_per_s", "reference_over_single", "reference_over_batch", "dynamic_twelve_realtime_x"}
 
 
 def median_time(work: Callable[[], object], repeat: int) -> float:
@@ -244,6 +246,44 @@ def atlas_build_figures() -> dict:
     return figures
 
 
+def dynamic_figures(repeat: int) -> dict:
+    """Real-time factor of the dynamic world, each robot executing its first shipped policy for 6 s
+    (ramp, tip, landing) after construction: simulated s per CPU s of this process (`_realtime_x`,
+    what an idle machine gives as wall time; the machine is shared) and per wall s (`_wall_x`)."""
+    from tensegrity_roll.hal.world.dynamic import DynamicRobot
+    from tensegrity_roll.onboard.model.robot_files import load_robot
+    from tensegrity_roll.policies.library import load_shipped_library
+
+    figures = {}
+    for name, key in (("six-rod", "dynamic_six_realtime_x"), ("twelve-rod", "dynamic_twelve_realtime_x")):
+        structure = load_robot(name)
+        policy = load_shipped_library(structure).policies[0]
+
+        def step(structure=structure, policy=policy) -> None:
+            world = DynamicRobot(structure, policy.base)
+            world.set_targets(dict(enumerate(policy.lengths)))
+            world.advance(6.0)
+
+        began = time.process_time()
+        figures[key.replace("_x", "_wall_x")] = 6.0 / median_time(step, max(1, repeat // 5))
+        figures[key] = 6.0 * (max(1, repeat // 5) + 1) / (time.process_time() - began)
+    return figures
+
+
+def robustness_figures() -> dict:
+    """Wall time of `tensegrity robustness` over the six-rod and twelve-rod libraries (all 15 shipped
+    policies), 20 trials each, on 2 local workers."""
+    from tensegrity_roll.onboard.model.robot_files import load_robot
+    from tensegrity_roll.tools.robustness import robustness, select
+
+    seconds = 0.0
+    for name in ("six-rod", "twelve-rod"):
+        structure = load_robot(name)
+        policies, indices = select(structure, None, [])
+        seconds += robustness(structure, policies, indices, 20, workers=2, progress=False)[2]
+    return {"robustness_library_s": seconds}
+
+
 def machine() -> str:
     return (f"{platform.machine()}, {os.cpu_count()} cores, {platform.processor() or 'cpu'}, "
             f"Python {platform.python_version()}, numpy {np.__version__}")
@@ -254,7 +294,8 @@ def collect(repeat: int, parts: list[str]) -> dict:
     steps = {"relax": lambda: relaxation_figures(repeat), "search": lambda: search_figures(max(3, repeat // 3)),
              "hal": lambda: hal_figures(repeat), "controller": lambda: controller_figures(repeat),
              "process": process_figures, "atlas": lambda: atlas_figures(repeat),
-             "atlas-build": atlas_build_figures}  # fmt: skip
+             "atlas-build": atlas_build_figures, "dynamic": lambda: dynamic_figures(repeat),
+             "robustness": robustness_figures}  # fmt: skip
     for part in parts:
         figures.update(steps[part]())
     return figures
@@ -272,12 +313,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--repeat", type=int, default=15, help="runs per figure (median)")
     parser.add_argument("--only", action="append",
-                        choices=["relax", "search", "hal", "controller", "process", "atlas", "atlas-build"],
-                        help="measure only these groups (repeatable)")
+                        choices=["relax", "search", "hal", "controller", "process", "atlas", "atlas-build",
+                                 "dynamic", "robustness"],
+                        help="measure only these groups (repeatable; robustness, minutes long, only when named)")
 
 
 def run(args: argparse.Namespace) -> int:
-    parts = args.only or ["relax", "search", "hal", "controller", "process", "atlas", "atlas-build"]
+    parts = args.only or ["relax", "search", "hal", "controller", "process", "atlas", "atlas-build", "dynamic"]
     figures = collect(args.repeat, parts)
     met = verdicts(figures)
     if args.json:
