@@ -19,6 +19,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from tensegrity_roll.hal.calibration import Calibration
 from tensegrity_roll.hal.safety import CommandLimiter, FaultLatch
 from tensegrity_roll.onboard.core.errors import TensegrityError
 
@@ -78,6 +79,7 @@ class Actuators(abc.ABC):
         self.stale_after = stale_after
         self.clock = clock
         self.state = Lifecycle.UNCONFIGURED
+        self.calibration = Calibration.identity(self.n_cables)  # applied by the wire backends
 
     @property
     def n_cables(self) -> int:

@@ -27,6 +27,7 @@ LAYERS = [
     ("hal.backends", 7),
     ("hal.emulators", 7),
     ("hal.rig", 8),
+    ("hal.conformance", 8),
     ("onboard.autonomy", 9),
     ("onboard.app", 10),
     ("tools", 10),

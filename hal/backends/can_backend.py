@@ -5,7 +5,9 @@ waiting on the bus without blocking and keeps the latest per board, with counter
 only from the control loop, each with a timeout. Every cycle's command goes to every board (the
 boards' watchdogs need it). Faults raised here: BUS_OFF (send failures or a burst of error
 frames), HEARTBEAT_LOST (no heartbeat from a board for 3 periods), STALE_FEEDBACK, WATCHDOG and
-ESTOP mirrored from the boards' error bits.
+ESTOP mirrored from the boards' error bits. Activation refuses boards of another protocol version
+and sends every board its limits (LIMITS) before the first SETPOINT; `calibration` is applied at
+the wire (lengths offset, current zero).
 """
 
 from __future__ import annotations
@@ -64,7 +66,7 @@ class CanActuators(Actuators):
                        if (node - 1) * proto.SLOTS < self.n_cables}  # fmt: skip
         self.stats = LinkStats()
         self.bus: can.BusABC | None = None
-        self._counter = 0
+        self._counters: dict[int, int] = {}
         self._error_times: list[float] = []
 
     def _open(self) -> None:
@@ -77,23 +79,49 @@ class CanActuators(Actuators):
 
     def _initial_lengths(self) -> np.ndarray:
         """Measured lengths to start the rate limiter from; waits up to ACTIVATION_WAIT s (wall
-        clock) for feedback from every board and refuses to activate without it."""
+        clock) for feedback and a heartbeat from every board, refuses to activate without them
+        or when a board speaks another protocol version."""
         deadline = time.monotonic() + ACTIVATION_WAIT
+
+        def heard(board: BoardView) -> bool:
+            return board.length_time > -np.inf and board.heartbeat is not None
+
         self.poll()
-        while any(b.length_time == -np.inf for b in self.boards.values()) and time.monotonic() < deadline:
+        while not all(heard(b) for b in self.boards.values()) and time.monotonic() < deadline:
             time.sleep(0.002)
             self.poll()
         silent = [node for node, b in self.boards.items() if b.length_time == -np.inf]
         if silent:
             raise HalError(f"no feedback from boards {silent} on {self.channel} within {ACTIVATION_WAIT} s")
-        return np.array([self.boards[proto.board_of(c)[0]].lengths[proto.board_of(c)[1]] for c in range(self.n_cables)])
+        for node, board in self.boards.items():
+            version = board.heartbeat.version if board.heartbeat else None
+            if version != proto.PROTOCOL_VERSION:
+                raise HalError(f"board {node} on {self.channel} speaks protocol version {version}; "
+                               f"this host speaks {proto.PROTOCOL_VERSION}")  # fmt: skip
+        return np.array([self._measured(c) for c in range(self.n_cables)])
+
+    def _measured(self, cable: int) -> float:
+        node, slot = proto.board_of(cable)
+        return self.calibration.from_wire(cable, self.boards[node].lengths[slot])
 
     def _enable(self) -> None:
+        """HOLD (a board left tracking by another host accepts no LIMITS), LIMITS for every
+        slot, then the first tracking SETPOINT at the measured lengths."""
+        self._send_hold()
+        for node in self.boards:
+            counter = self._next(proto.LIMITS)
+            for slot in range(proto.SLOTS):
+                cable = (node - 1) * proto.SLOTS + slot
+                if cable < self.n_cables:
+                    low, high = (self.calibration.to_wire(cable, float(v[cable]))
+                                 for v in (self.limiter.d_min, self.limiter.d_max))  # fmt: skip
+                    self._send(node, proto.LIMITS, proto.encode_limits(counter, slot, low, high))
         self._send_targets({})
 
-    def _next(self) -> int:
-        self._counter = (self._counter + 1) & 0xFF
-        return self._counter
+    def _next(self, command: int) -> int:
+        """The rolling counter of one message type (every board sees the same sequence)."""
+        self._counters[command] = (self._counters.get(command, -1) + 1) & 0xFF
+        return self._counters[command]
 
     def _send(self, node: int, command: int, data: bytes) -> None:
         assert self.bus is not None
@@ -105,28 +133,29 @@ class CanActuators(Actuators):
             self.faults.raise_fault("BUS_OFF", f"send failed: {error}")
 
     def _send_targets(self, targets: dict[int, float]) -> None:
-        counter = self._next()
+        counter = self._next(proto.SETPOINT)
         for node in self.boards:
             slots = []
             for slot in range(proto.SLOTS):
                 cable = (node - 1) * proto.SLOTS + slot
-                slots.append(float(self.limiter.last[cable]) if cable < self.n_cables else None)
+                fitted = cable < self.n_cables
+                slots.append(self.calibration.to_wire(cable, float(self.limiter.last[cable])) if fitted else None)
             self._send(node, proto.SETPOINT, proto.encode_setpoint(counter, proto.MODE_TRACK, slots))
 
     def _send_hold(self) -> None:
-        counter = self._next()
+        counter = self._next(proto.SETPOINT)
         for node in self.boards:
             self._send(node, proto.SETPOINT, proto.encode_setpoint(counter, proto.MODE_HOLD, [None] * proto.SLOTS))
 
     def _send_estop(self) -> None:
-        self._send(0, proto.ESTOP, proto.encode_estop(self._next()))
+        self._send(0, proto.ESTOP, proto.encode_estop(self._next(proto.ESTOP)))
 
     def _send_clear(self, name: str) -> None:
         mask = proto.ERRORS.get(name, 0)
         if name == "ESTOP":
             mask |= proto.ERRORS["WATCHDOG"]
         if mask:
-            counter = self._next()
+            counter = self._next(proto.CLEAR)
             for node in self.boards:
                 self._send(node, proto.CLEAR, proto.encode_clear(counter, mask))
 
@@ -200,9 +229,9 @@ class CanActuators(Actuators):
             board = self.boards[node]
             elapsed = board.length_time - board.previous_time
             velocity = (board.lengths[slot] - board.previous[slot]) / elapsed if 0 < elapsed < 1.0 else 0.0
-            current = board.currents[slot]
+            current = self.calibration.current(cable, board.currents[slot])
             states.append(ActuatorState(
-                cable=cable, length=board.lengths[slot], velocity=velocity, current=current,
+                cable=cable, length=self._measured(cable), velocity=velocity, current=current,
                 tension=max(0.0, current * self.newtons_per_amp),
                 temperature=float(board.heartbeat.temperature) if board.heartbeat else None,
                 faults=frozenset(board.heartbeat.error_names()) if board.heartbeat else frozenset(),

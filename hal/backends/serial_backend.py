@@ -4,7 +4,8 @@ Ports are opened from a URL or device path (`serial.serial_for_url`: `loop://` f
 a pty's slave path for an emulated device, /dev/ttyACM0 on the robot), non-blocking: `poll()`
 reads what `in_waiting` reports and parses incrementally, so a garbled or partial frame never
 stalls the control loop. Faults as the CAN backend (STALE_FEEDBACK, HEARTBEAT_LOST, WATCHDOG,
-ESTOP mirrored from the board's error bits).
+ESTOP mirrored from the board's error bits); activation as the CAN backend's (protocol version
+checked, LIMITS before the first SETPOINTS, calibration applied at the wire).
 """
 
 from __future__ import annotations
@@ -39,6 +40,8 @@ class _Link:
         self.seq_gaps = 0
         self._last_seq: int | None = None
         self._seq = 0
+        self.bytes_in = 0  # read from the port so far (a bench rig synchronises on these counts)
+        self.bytes_out = 0  # written to the port so far
 
     def open(self) -> None:
         self.port = open_port(self.url, self.baudrate)
@@ -53,6 +56,7 @@ class _Link:
             return []
         waiting = self.port.in_waiting
         data = self.port.read(waiting) if waiting else b""
+        self.bytes_in += len(data)
         out = []
         for payload in self.decoder.feed(data):
             try:
@@ -68,7 +72,7 @@ class _Link:
 
     def write(self, payload: bytes) -> None:
         if self.port is not None:
-            self.port.write(sp.encode_frame(payload))
+            self.bytes_out += self.port.write(sp.encode_frame(payload)) or 0
 
     def next_seq(self) -> int:
         self._seq = (self._seq + 1) & 0xFF
@@ -104,18 +108,31 @@ class SerialActuators(Actuators):
         guess would command every actuator toward that guess."""
         deadline = time.monotonic() + ACTIVATION_WAIT
         self.poll()
-        while self._time == -np.inf and time.monotonic() < deadline:
+        while (self._time == -np.inf or self._heartbeat is None) and time.monotonic() < deadline:
             time.sleep(0.002)
             self.poll()
         if self._time == -np.inf:
             raise HalError(f"no feedback from the spool board on {self.link.url} within {ACTIVATION_WAIT} s")
-        return self._lengths.copy()
+        version = self._heartbeat["version"] if self._heartbeat else None
+        if version != sp.PROTOCOL_VERSION:
+            raise HalError(f"the spool board on {self.link.url} speaks protocol version {version}; "
+                           f"this host speaks {sp.PROTOCOL_VERSION}")  # fmt: skip
+        return self._true_lengths()
+
+    def _true_lengths(self) -> np.ndarray:
+        return self._lengths + self.calibration.length_offset
 
     def _enable(self) -> None:
+        """HOLD, LIMITS for every spool (on the wire's side of the calibration), first SETPOINTS."""
+        self._send_hold()
+        offset = self.calibration.length_offset
+        limits = list(zip((self.limiter.d_min - offset).tolist(), (self.limiter.d_max - offset).tolist(), strict=True))
+        self.link.write(sp.encode_limits(self.link.next_seq(), limits))
         self._send_targets({})
 
     def _send_targets(self, targets: dict[int, float]) -> None:
-        self.link.write(sp.encode_setpoints(self.link.next_seq(), MODE_TRACK, self.limiter.last.tolist()))
+        wire = self.limiter.last - self.calibration.length_offset
+        self.link.write(sp.encode_setpoints(self.link.next_seq(), MODE_TRACK, wire.tolist()))
 
     def _send_hold(self) -> None:
         self.link.write(sp.encode_setpoints(self.link.next_seq(), MODE_HOLD, [None] * self.n_cables))
@@ -150,9 +167,10 @@ class SerialActuators(Actuators):
         elapsed = self._time - self._previous_time
         velocity = (self._lengths - self._previous) / elapsed if 0 < elapsed < 1.0 else np.zeros(self.n_cables)
         temperature = float(self._heartbeat["temperature"]) if self._heartbeat else None
-        return [ActuatorState(cable=c, length=float(self._lengths[c]), velocity=float(velocity[c]),
-                              current=float(self._currents[c]),
-                              tension=max(0.0, float(self._currents[c]) * self.newtons_per_amp),
+        lengths, currents = self._true_lengths(), self._currents - self.calibration.current_zero
+        return [ActuatorState(cable=c, length=float(lengths[c]), velocity=float(velocity[c]),
+                              current=float(currents[c]),
+                              tension=max(0.0, float(currents[c]) * self.newtons_per_amp),
                               temperature=temperature, age=now - self._time)
                 for c in range(self.n_cables)]  # fmt: skip
 

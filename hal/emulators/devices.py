@@ -6,86 +6,43 @@ the one spool board and the IMU of `hal.serial_protocol` on the master side of a
 the caller's loop: `service()` handles what the host sent, `publish()` sends feedback, both on the
 simulated clock, so bench runs are deterministic.
 
-Device-side safety, as the firmware would do it: a command outside a slot's [d_min, d_max] is
-refused and logged (`refused`), so a test can assert that none was sent; a board that hears no
-SETPOINT for `watchdog_timeout` holds and latches WATCHDOG until CLEAR; ESTOP latches until CLEAR.
-Fault injection: `drop_rate` (frames lost), `error_frame_rate` (CAN error frames), `corrupt_rate`
-(serial bytes flipped), `silence()` (the device stops talking).
+Each board is a `BoardLogic` (hal/emulators/board.py): the state machine of docs/hal-protocol.md,
+boot in IDLE, limits from LIMITS, watchdog, e-stop, latched error bits; targets it refused as
+outside its limits are logged (`refused`), so a test can assert that none was sent. Feedback and
+heartbeats are unsolicited, in every state. Fault injection: `drop_rate` (frames lost),
+`error_frame_rate` (CAN error frames), `corrupt_rate` (serial bytes flipped), `silence()` (the device stops talking).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
-from dataclasses import dataclass, field
 
 import can
 import numpy as np
 from tensegrity_roll.hal.backends.sim_hal import AMPS_PER_NEWTON
+from tensegrity_roll.hal.emulators.board import BoardLogic
 from tensegrity_roll.hal.wire import can_protocol as cp
 from tensegrity_roll.hal.wire import serial_protocol as sp
 from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
 
-
-@dataclass
-class DeviceSafety:
-    """Per-cable device-side state shared by the CAN boards and the serial board."""
-
-    robot: SimulatedRobot
-    watchdog_timeout: float = 0.1
-    errors: int = 0
-    last_command: float = 0.0
-    refused: list[tuple[float, int, float]] = field(default_factory=list)  # (time, cable, m)
-    accepted: int = 0
-
-    def apply(self, now: float, mode: int, targets: dict[int, float]) -> None:
-        self.last_command = now
-        if self.errors & (cp.ERRORS["ESTOP"] | cp.ERRORS["WATCHDOG"]):
-            return
-        if mode == cp.MODE_HOLD:
-            self.robot.hold()
-            return
-        structure = self.robot.structure
-        good = {}
-        for cable, value in targets.items():
-            if not structure.d_min[cable] - 1e-9 <= value <= structure.d_max[cable] + 1e-9:
-                self.refused.append((now, cable, value))
-                self.errors |= cp.ERRORS["LIMIT_REFUSED"]
-            else:
-                good[cable] = value
-        self.accepted += len(good)
-        self.robot.set_targets(good)
-
-    def estop(self) -> None:
-        self.errors |= cp.ERRORS["ESTOP"]
-        self.robot.hold()
-
-    def clear(self, mask: int) -> None:
-        self.errors &= ~mask
-
-    def check_watchdog(self, now: float) -> None:
-        if now - self.last_command > self.watchdog_timeout and not self.errors & cp.ERRORS["WATCHDOG"]:
-            self.errors |= cp.ERRORS["WATCHDOG"]
-            self.robot.hold()
-
-    @property
-    def state(self) -> int:
-        if self.errors & cp.ERRORS["ESTOP"]:
-            return cp.STATE_ESTOP
-        return cp.STATE_HOLDING if self.errors & cp.ERRORS["WATCHDOG"] else cp.STATE_TRACKING
+HEARTBEAT_PERIOD = 0.1  # s
+TEMPERATURE = 36  # °C reported by every emulated board
 
 
 class CanBoardsEmulator:
-    """Every actuator board of the robot on one CAN bus."""
+    """Every actuator board of the robot on one CAN bus, one `BoardLogic` per node."""
 
     def __init__(self, robot: SimulatedRobot, channel: str, interface: str = "virtual",
-                 watchdog_timeout: float = 0.1, seed: int = 0) -> None:  # fmt: skip
+                 watchdog_timeout: float = 0.1, seed: int = 0, version: int = cp.PROTOCOL_VERSION) -> None:  # fmt: skip
         self.robot = robot
-        self.safety = DeviceSafety(robot, watchdog_timeout, last_command=robot.time)
         self.bus = can.Bus(interface=interface, channel=channel)
         n = robot.structure.n_cables
         self.nodes = list(range(1, (n + cp.SLOTS - 1) // cp.SLOTS + 1))
-        self.counter = 0
+        self.boards = {node: BoardLogic(robot, [c for c in range((node - 1) * cp.SLOTS, node * cp.SLOTS) if c < n],
+                                        watchdog_timeout, version, last_setpoint=robot.time)
+                       for node in self.nodes}  # fmt: skip
+        self.counters = {command: 0 for command in (cp.FEEDBACK_LENGTH, cp.HEARTBEAT)}
         self.last_heartbeat = -np.inf
         self.drop_rate = 0.0
         self.error_frame_rate = 0.0
@@ -94,26 +51,44 @@ class CanBoardsEmulator:
         self.decode_errors = 0
         self.frames_in = 0
 
+    @property
+    def refused(self) -> list[tuple[float, int, float]]:
+        """(time s, cable, m) of every target a board refused as outside its limits."""
+        return [r for board in self.boards.values() for r in board.refused]
+
     def service(self) -> None:
         now = self.robot.time
         while (message := self.bus.recv(timeout=0.0)) is not None:
             self.frames_in += 1
+            if message.is_error_frame or message.is_extended_id or message.is_remote_frame:
+                continue  # not protocol frames
             node, command = cp.split_id(message.arbitration_id)
-            try:
-                if command == cp.ESTOP and node == 0:
-                    cp.decode_estop(bytes(message.data))
-                    self.safety.estop()
-                elif command == cp.SETPOINT and node in self.nodes:
-                    setpoint = cp.decode_setpoint(bytes(message.data))
-                    first, n = (node - 1) * cp.SLOTS, self.robot.structure.n_cables
-                    targets = {first + s: v for s, v in enumerate(setpoint.lengths) if v is not None and first + s < n}
-                    self.safety.apply(now, setpoint.mode, targets)
-                elif command == cp.CLEAR and node in self.nodes:
-                    _, mask = cp.decode_clear(bytes(message.data))
-                    self.safety.clear(mask)
-            except cp.FrameError:
-                self.decode_errors += 1
-        self.safety.check_watchdog(now)
+            targets = list(self.boards.values()) if node == 0 else [self.boards[node]] if node in self.boards else []
+            if command == cp.SETPOINT and node == 0:
+                targets = []  # setpoints are per board
+            for board in targets:
+                self._handle(board, now, command, bytes(message.data))
+        for board in self.boards.values():
+            board.tick(now)
+
+    def _handle(self, board: BoardLogic, now: float, command: int, data: bytes) -> None:
+        try:
+            if command == cp.ESTOP:
+                cp.decode_estop(data)
+                board.estop()
+            elif command == cp.SETPOINT:
+                setpoint = cp.decode_setpoint(data)
+                board.setpoint(now, setpoint.counter, setpoint.mode, list(setpoint.lengths))
+            elif command == cp.CLEAR:
+                board.clear(cp.decode_clear(data)[1])
+            elif command == cp.LIMITS:
+                limits = cp.decode_limits(data)
+                board.set_limits(limits.slot, limits.d_min, limits.d_max, limits.version)
+            else:
+                raise cp.FrameError(f"command {command} is not for a board")
+        except cp.FrameError:
+            self.decode_errors += 1
+            board.malformed()
 
     def _send(self, node: int, command: int, data: bytes) -> None:
         if self.silent or self.rng.random() < self.drop_rate:
@@ -124,23 +99,30 @@ class CanBoardsEmulator:
         self.bus.send(can.Message(arbitration_id=cp.arbitration_id(node, command), data=data, is_extended_id=False),
                       timeout=0.01)  # fmt: skip
 
+    def _next(self, command: int) -> int:
+        counter = self.counters[command]
+        self.counters[command] = (counter + 1) & 0xFF
+        return counter
+
     def publish(self) -> None:
+        """FEEDBACK_LENGTH and FEEDBACK_CURRENT from every board (one control period); HEARTBEAT
+        when a heartbeat period has passed. Unsolicited, in every state."""
         now = self.robot.time
-        self.counter = (self.counter + 1) & 0xFF
         lengths, tensions = self.robot.lengths, self.robot.measured_tensions()
-        n = self.robot.structure.n_cables
-        for node in self.nodes:
-            cables = [(node - 1) * cp.SLOTS + s for s in range(cp.SLOTS)]
-            slot_lengths = [float(lengths[c]) if c < n else 0.0 for c in cables]
-            currents = [float(tensions[c] * AMPS_PER_NEWTON) if c < n else 0.0 for c in cables]
-            status = self.safety.state
-            self._send(node, cp.FEEDBACK_LENGTH, cp.encode_feedback_length(self.counter, status, slot_lengths))
-            self._send(node, cp.FEEDBACK_CURRENT, cp.encode_feedback_current(self.counter, status, currents))
-        if now - self.last_heartbeat >= 0.1 - 1e-9:
+        counter = self._next(cp.FEEDBACK_LENGTH)
+        beat = self._next(cp.HEARTBEAT) if now - self.last_heartbeat >= HEARTBEAT_PERIOD - 1e-9 else None
+        for node, board in self.boards.items():
+            cables = board.cables + [None] * (cp.SLOTS - len(board.cables))
+            slot_lengths = [float(lengths[c]) if c is not None else 0.0 for c in cables]
+            currents = [float(tensions[c] * AMPS_PER_NEWTON) if c is not None else 0.0 for c in cables]
+            self._send(node, cp.FEEDBACK_LENGTH, cp.encode_feedback_length(counter, board.state, slot_lengths))
+            self._send(node, cp.FEEDBACK_CURRENT, cp.encode_feedback_current(counter, board.state, currents))
+            if beat is not None:
+                self._send(node, cp.HEARTBEAT, cp.encode_heartbeat(beat, board.state, board.errors, TEMPERATURE,
+                                                                   board.refused_count, board.version,
+                                                                   board.limited))  # fmt: skip
+        if beat is not None:
             self.last_heartbeat = now
-            for node in self.nodes:
-                self._send(node, cp.HEARTBEAT, cp.encode_heartbeat(self.counter, self.safety.state, self.safety.errors,
-                                                                   36, len(self.safety.refused)))  # fmt: skip
 
     def close(self) -> None:
         self.bus.shutdown()
@@ -157,6 +139,8 @@ class _PtyDevice:
         self.corrupt_rate = 0.0
         self.silent = False
         self.seq = 0
+        self.bytes_in = 0  # read from the master fd so far (the rig synchronises on these counts)
+        self.bytes_out = 0  # written to the master fd so far
 
     def receive(self) -> list[sp.Message]:
         messages = []
@@ -167,6 +151,7 @@ class _PtyDevice:
                 break
             if not data:
                 break
+            self.bytes_in += len(data)
             for payload in self.decoder.feed(data):
                 try:
                     messages.append(sp.decode_message(payload))
@@ -181,7 +166,7 @@ class _PtyDevice:
         if self.corrupt_rate and self.rng.random() < self.corrupt_rate:
             frame[self.rng.integers(1, len(frame) - 1)] ^= 0x5A
         with contextlib.suppress(BlockingIOError):  # a full pty drops the frame, as a UART would
-            os.write(self.master, bytes(frame))
+            self.bytes_out += os.write(self.master, bytes(frame))
 
     def next_seq(self) -> int:
         self.seq = (self.seq + 1) & 0xFF
@@ -191,33 +176,53 @@ class _PtyDevice:
 class SerialBoardEmulator(_PtyDevice):
     """One controller board driving every spool, on the master side of a pty."""
 
-    def __init__(self, robot: SimulatedRobot, master: int, watchdog_timeout: float = 0.1, seed: int = 0) -> None:
+    def __init__(self, robot: SimulatedRobot, master: int, watchdog_timeout: float = 0.1, seed: int = 0,
+                 version: int = sp.PROTOCOL_VERSION) -> None:  # fmt: skip
         super().__init__(master, seed)
         self.robot = robot
-        self.safety = DeviceSafety(robot, watchdog_timeout, last_command=robot.time)
+        self.board = BoardLogic(robot, list(range(robot.structure.n_cables)), watchdog_timeout, version,
+                                last_setpoint=robot.time)  # fmt: skip
         self.last_heartbeat = -np.inf
+
+    @property
+    def refused(self) -> list[tuple[float, int, float]]:
+        return self.board.refused
 
     def service(self) -> None:
         now = self.robot.time
+        board, n = self.board, len(self.board.cables)
         for message in self.receive():
-            if message.kind == sp.SETPOINTS:
-                targets = {c: v for c, v in enumerate(message.body["lengths"]) if v is not None}
-                self.safety.apply(now, message.body["mode"], targets)
+            board.count(message.seq)  # one sequence for every message the host sends
+            if message.kind == sp.SETPOINTS and len(message.body["lengths"]) == n:
+                board.setpoint(now, None, message.body["mode"], message.body["lengths"])
+            elif message.kind == sp.LIMITS and len(message.body["limits"]) == n:
+                for slot, (low, high) in enumerate(message.body["limits"]):
+                    board.set_limits(slot, low, high, message.body["version"])
             elif message.kind == sp.ESTOP:
-                self.safety.estop()
+                board.estop()
             elif message.kind == sp.CLEAR:
-                self.safety.clear(message.body["mask"])
-        self.safety.check_watchdog(now)
+                board.clear(message.body["mask"])
+            else:
+                board.malformed()
+        board.tick(now)
+
+    def receive(self) -> list[sp.Message]:
+        errors = self.decoder.errors
+        messages = super().receive()
+        if self.decoder.errors > errors:
+            self.board.malformed()
+        return messages
 
     def publish(self) -> None:
         now = self.robot.time
+        board = self.board
         tensions = self.robot.measured_tensions()
-        self.send(sp.encode_feedback(self.next_seq(), self.safety.state, self.robot.lengths.tolist(),
+        self.send(sp.encode_feedback(self.next_seq(), board.state, self.robot.lengths.tolist(),
                                      (tensions * AMPS_PER_NEWTON).tolist()))  # fmt: skip
-        if now - self.last_heartbeat >= 0.1 - 1e-9:
+        if now - self.last_heartbeat >= HEARTBEAT_PERIOD - 1e-9:
             self.last_heartbeat = now
-            self.send(sp.encode_heartbeat(self.next_seq(), self.safety.state, self.safety.errors, 36,
-                                          len(self.safety.refused)))  # fmt: skip
+            self.send(sp.encode_heartbeat(self.next_seq(), board.state, board.errors, TEMPERATURE,
+                                          board.refused_count, board.version, board.limited))  # fmt: skip
 
 
 class SerialImuEmulator(_PtyDevice):

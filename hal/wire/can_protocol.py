@@ -12,14 +12,19 @@ e-stop is id 0x000, the highest priority on the bus. Each controller board (node
 | 0x01| SETPOINT         | host → board| counter u8, mode u8 (0 hold, 1 track), 3 × length u16 (10 µm)     |
 | 0x02| FEEDBACK_LENGTH  | board → host| counter u8, status u8, 3 × length u16 (10 µm)                    |
 | 0x03| FEEDBACK_CURRENT | board → host| counter u8, status u8, 3 × current i16 (mA)                      |
-| 0x04| HEARTBEAT        | board → host| counter u8, state u8, errors u16, temperature i8 (°C), refused u8, 2 spare |
+| 0x04| HEARTBEAT        | board → host| counter u8, state u8, errors u16, temperature i8 (°C), refused u8,|
+|     |                  |             | version u8, limited u8 (slots whose limits are set)              |
 | 0x05| CLEAR            | host → board| counter u8, mask u16 (error bits to clear) (3 bytes)             |
+| 0x06| LIMITS           | host → board| counter u8, slot u8, d_min u16, d_max u16 (10 µm), version u8, 0 |
 
 A length of 0xFFFF in a SETPOINT means "no new target for this slot". Error bits: see `ERRORS`.
+`PROTOCOL_VERSION` travels in HEARTBEAT (board → host) and LIMITS (host → board); each side
+refuses the other's other versions. The board's state machine is in docs/hal-protocol.md.
 """
 
 from __future__ import annotations
 
+import math
 import struct
 from dataclasses import dataclass
 
@@ -28,26 +33,33 @@ LENGTH_LSB = 1e-5  # m per count (10 µm)
 CURRENT_LSB = 1e-3  # A per count
 NO_TARGET = 0xFFFF
 ESTOP_MAGIC = 0xE5
+PROTOCOL_VERSION = 2  # 0: a board from before the version field (its spare byte reads 0)
 
-ESTOP, SETPOINT, FEEDBACK_LENGTH, FEEDBACK_CURRENT, HEARTBEAT, CLEAR = range(6)
+ESTOP, SETPOINT, FEEDBACK_LENGTH, FEEDBACK_CURRENT, HEARTBEAT, CLEAR, LIMITS = range(7)
 COMMAND_NAMES = {ESTOP: "ESTOP", SETPOINT: "SETPOINT", FEEDBACK_LENGTH: "FEEDBACK_LENGTH",
-                 FEEDBACK_CURRENT: "FEEDBACK_CURRENT", HEARTBEAT: "HEARTBEAT", CLEAR: "CLEAR"}  # fmt: skip
+                 FEEDBACK_CURRENT: "FEEDBACK_CURRENT", HEARTBEAT: "HEARTBEAT", CLEAR: "CLEAR",
+                 LIMITS: "LIMITS"}  # fmt: skip
 MODE_HOLD, MODE_TRACK = 0, 1
 STATE_IDLE, STATE_TRACKING, STATE_HOLDING, STATE_ESTOP = range(4)
-ERRORS = {  # heartbeat error bits
-    "WATCHDOG": 1 << 0,  # no SETPOINT for the watchdog time: holding until cleared
+STATE_NAMES = {STATE_IDLE: "idle", STATE_TRACKING: "tracking", STATE_HOLDING: "holding", STATE_ESTOP: "estop"}
+ERRORS = {  # heartbeat error bits; every bit latches until a CLEAR naming it (docs/hal-protocol.md)
+    "WATCHDOG": 1 << 0,  # no SETPOINT for the watchdog time while tracking: holding until cleared
     "ESTOP": 1 << 1,  # e-stop latched
-    "LIMIT_REFUSED": 1 << 2,  # a setpoint outside the slot's limits was refused
+    "LIMIT_REFUSED": 1 << 2,  # a setpoint outside the slot's limits (or a LIMITS) was refused
     "OVERCURRENT": 1 << 3,
     "OVERTEMPERATURE": 1 << 4,
     "COUNTER_GAP": 1 << 5,  # setpoint counter jumped (frames lost)
+    "VERSION": 1 << 6,  # a LIMITS frame of another protocol version was refused
+    "MALFORMED": 1 << 7,  # a frame addressed to the board did not decode
 }
+BLOCKING_ERRORS = ERRORS["WATCHDOG"] | ERRORS["ESTOP"] | ERRORS["OVERCURRENT"]  # the board holds while set
 
 _SETPOINT = struct.Struct("<BB3H")
 _FEEDBACK_LENGTH = struct.Struct("<BB3H")
 _FEEDBACK_CURRENT = struct.Struct("<BB3h")
-_HEARTBEAT = struct.Struct("<BBHbB2x")
+_HEARTBEAT = struct.Struct("<BBHbBBB")
 _CLEAR = struct.Struct("<BH")
+_LIMITS = struct.Struct("<BBHHBx")
 _ESTOP = struct.Struct("<BB")
 
 
@@ -98,6 +110,8 @@ class Heartbeat:
     errors: int
     temperature: int
     refused: int
+    version: int = PROTOCOL_VERSION
+    limited: int = 0  # slots whose limits the host has set
 
     def error_names(self) -> list[str]:
         return [name for name, bit in ERRORS.items() if self.errors & bit]
@@ -134,8 +148,10 @@ def decode_feedback(command: int, data: bytes) -> Feedback:
     return Feedback(counter, status, tuple(v * scale for v in values))  # type: ignore[arg-type]
 
 
-def encode_heartbeat(counter: int, state: int, errors: int, temperature: int, refused: int) -> bytes:
-    return _HEARTBEAT.pack(counter & 0xFF, state, errors & 0xFFFF, max(-128, min(127, temperature)), refused & 0xFF)
+def encode_heartbeat(counter: int, state: int, errors: int, temperature: int, refused: int,
+                     version: int = PROTOCOL_VERSION, limited: int = 0) -> bytes:  # fmt: skip
+    return _HEARTBEAT.pack(counter & 0xFF, state, errors & 0xFFFF, max(-128, min(127, temperature)), refused & 0xFF,
+                           version & 0xFF, limited & 0xFF)  # fmt: skip
 
 
 def decode_heartbeat(data: bytes) -> Heartbeat:
@@ -152,6 +168,32 @@ def decode_clear(data: bytes) -> tuple[int, int]:
     if len(data) != _CLEAR.size:
         raise FrameError(f"CLEAR needs {_CLEAR.size} bytes, got {len(data)}")
     return _CLEAR.unpack(data)
+
+
+@dataclass(frozen=True)
+class Limits:
+    counter: int
+    slot: int
+    d_min: float  # m
+    d_max: float  # m
+    version: int
+
+
+def encode_limits(counter: int, slot: int, d_min: float, d_max: float, version: int = PROTOCOL_VERSION) -> bytes:
+    """LIMITS for one slot: [d_min, d_max] m on the 10 µm grid, rounded inward."""
+    low, high = math.ceil(d_min / LENGTH_LSB - 1e-6), math.floor(d_max / LENGTH_LSB + 1e-6)
+    if not 0 <= low <= high < NO_TARGET:
+        raise ValueError(f"limits [{d_min}, {d_max}] m do not fit the protocol's 0..0.65534 m")
+    return _LIMITS.pack(counter & 0xFF, slot, low, high, version & 0xFF)
+
+
+def decode_limits(data: bytes) -> Limits:
+    if len(data) != _LIMITS.size:
+        raise FrameError(f"LIMITS needs {_LIMITS.size} bytes, got {len(data)}")
+    counter, slot, low, high, version = _LIMITS.unpack(data)
+    if low > high or high >= NO_TARGET or data[7] != 0:
+        raise FrameError(f"LIMITS [{low}, {high}] counts malformed")
+    return Limits(counter, slot, low * LENGTH_LSB, high * LENGTH_LSB, version)
 
 
 def encode_estop(counter: int) -> bytes:

@@ -10,9 +10,10 @@ Payload: type u8, sequence u8, body (little-endian):
 |------|------------|---------------------------------------------------------------------|
 | 0x01 | SETPOINTS  | mode u8 (0 hold, 1 track), n u8, n × length u16 (10 µm; 0xFFFF none) |
 | 0x02 | FEEDBACK   | status u8, n u8, n × (length u16 (10 µm), current i16 (mA))         |
-| 0x03 | HEARTBEAT  | state u8, errors u16 (bits as CAN), temperature i8 (°C), refused u8  |
+| 0x03 | HEARTBEAT  | state u8, errors u16 (bits as CAN), temperature i8 (°C), refused u8, version u8, limited u8 |
 | 0x04 | ESTOP      | magic u8 = 0xE5                                                     |
 | 0x05 | CLEAR      | mask u16                                                            |
+| 0x06 | LIMITS     | version u8, n u8, n × (d_min u16, d_max u16) (10 µm)                |
 | 0x10 | IMU        | time u32 (µs), accel 3 × i16 (±16 g full scale), gyro 3 × i16 (±2000 °/s) |
 """
 
@@ -25,7 +26,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-SETPOINTS, FEEDBACK, HEARTBEAT, ESTOP, CLEAR, IMU = 0x01, 0x02, 0x03, 0x04, 0x05, 0x10
+SETPOINTS, FEEDBACK, HEARTBEAT, ESTOP, CLEAR, LIMITS, IMU = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x10
+PROTOCOL_VERSION = 2  # as the CAN protocol's; a 5-byte HEARTBEAT body is an unversioned board (0)
 MAX_PAYLOAD = 512
 ACCEL_LSB = 16 * 9.80665 / 32768  # m/s² per count
 GYRO_LSB = math.radians(2000) / 32768  # rad/s per count
@@ -156,9 +158,21 @@ def encode_feedback(seq: int, status: int, lengths: list[float], currents: list[
     return struct.pack(f"<BBBB{'Hh' * len(lengths)}", FEEDBACK, seq & 0xFF, status, len(lengths), *values)
 
 
-def encode_heartbeat(seq: int, state: int, errors: int, temperature: int, refused: int) -> bytes:
-    return struct.pack("<BBBHbB", HEARTBEAT, seq & 0xFF, state, errors & 0xFFFF, max(-128, min(127, temperature)),
-                       refused & 0xFF)  # fmt: skip
+def encode_heartbeat(seq: int, state: int, errors: int, temperature: int, refused: int,
+                     version: int = PROTOCOL_VERSION, limited: int = 0) -> bytes:  # fmt: skip
+    return struct.pack("<BBBHbBBB", HEARTBEAT, seq & 0xFF, state, errors & 0xFFFF, max(-128, min(127, temperature)),
+                       refused & 0xFF, version & 0xFF, limited & 0xFF)  # fmt: skip
+
+
+def encode_limits(seq: int, limits: list[tuple[float, float]], version: int = PROTOCOL_VERSION) -> bytes:
+    """LIMITS for every slot, [(d_min, d_max)] m, on the 10 µm grid rounded inward."""
+    counts = []
+    for low, high in limits:
+        c_low, c_high = math.ceil(low / 1e-5 - 1e-6), math.floor(high / 1e-5 + 1e-6)
+        if not 0 <= c_low <= c_high < 0xFFFF:
+            raise ValueError(f"limits [{low}, {high}] m do not fit the protocol")
+        counts += [c_low, c_high]
+    return struct.pack(f"<BBBB{len(counts)}H", LIMITS, seq & 0xFF, version & 0xFF, len(limits), *counts)
 
 
 def encode_estop(seq: int) -> bytes:
@@ -191,9 +205,17 @@ def decode_message(payload: bytes) -> Message:
             return Message(kind, seq, {"status": status, "lengths": [v * 1e-5 for v in values[0::2]],
                                        "currents": [v * 1e-3 for v in values[1::2]]})  # fmt: skip
         if kind == HEARTBEAT:
-            state, errors, temperature, refused = struct.unpack("<BHbB", body)
+            version, limited = struct.unpack("<BB", body[5:]) if len(body) != 5 else (0, 0)
+            state, errors, temperature, refused = struct.unpack("<BHbB", body[:5])
             return Message(kind, seq, {"state": state, "errors": errors, "temperature": temperature,
-                                       "refused": refused})  # fmt: skip
+                                       "refused": refused, "version": version, "limited": limited})  # fmt: skip
+        if kind == LIMITS:
+            version, n = body[0], body[1]
+            counts = struct.unpack(f"<{2 * n}H", body[2:])
+            if any(low > high or high == 0xFFFF for low, high in zip(counts[0::2], counts[1::2], strict=True)):
+                raise MessageError("LIMITS with d_min above d_max")
+            return Message(kind, seq, {"version": version, "limits": [(low * 1e-5, high * 1e-5)
+                                       for low, high in zip(counts[0::2], counts[1::2], strict=True)]})  # fmt: skip
         if kind == ESTOP:
             if body != b"\xe5":
                 raise MessageError("ESTOP magic wrong")
