@@ -32,6 +32,8 @@ class Fault(str, enum.Enum):
     DEVICE_FAULT = "DEVICE_FAULT"
     LIMIT_REFUSED = "LIMIT_REFUSED"  # a device refused a setpoint outside its limits
     COUNTER_GAP = "COUNTER_GAP"  # setpoint counter jumped (frames lost)
+    VERSION = "VERSION"  # a board refused LIMITS of another protocol version
+    MALFORMED = "MALFORMED"  # a board received a frame that did not decode
 
     def __str__(self) -> str:
         return self.value
