@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).with_name("data")))
-from relax_cases import REFERENCE, solve_all  # noqa: E402
+from relax_cases import REFERENCE, solve_all
 
 
 @pytest.fixture(scope="module")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from tensegrity_roll.onboard.model.structure import Structure
 
 
@@ -75,4 +76,53 @@ def reference_relax(structure: Structure, lengths: list[float], start: list[list
                 shift = 0.5 * (now - length) / now * d[k]
                 x[i][k] += shift
                 x[j][k] -= shift
+    return x, max_iterations
+
+
+def numpy_reference_relax(structure: Structure, lengths: np.ndarray, start: np.ndarray | None = None,
+                          tol: float = 1e-6, max_iterations: int = 100_000,
+                          mass_factor: float = 0.8) -> tuple[np.ndarray, int]:  # fmt: skip
+    """(positions (N, 3) m, iterations): the same method written as plain numpy for one shape.
+
+    What a user would write with numpy and no further effort: whole-array expressions per step,
+    an incidence matrix for the cables, fancy indexing for the rods, no batching, no buffers, no Newton polish.
+    """
+    x = np.array(structure.positions if start is None else start, dtype=float)
+    v = np.zeros_like(x)
+    i, j = structure.cables[:, 0], structure.cables[:, 1]
+    a, b = structure.rods[:, 0], structure.rods[:, 1]
+    keff = structure.stiffness / structure.springs_per_cable
+    rest = np.asarray(lengths, dtype=float) + structure.springs_per_cable * structure.rest_length
+    incidence = np.zeros((len(structure.cables), len(x)))  # (C, N): -1 at i, +1 at j
+    incidence[np.arange(len(i)), i] = -1.0
+    incidence[np.arange(len(j)), j] = 1.0
+    nodal = keff @ np.abs(incidence)
+    mass = mass_factor * nodal.max() * 1.05
+    kinetic_before = 0.0
+    for iteration in range(max_iterations):
+        d = incidence @ x
+        length = np.linalg.norm(d, axis=1)
+        tension = keff * np.maximum(length - rest, 0.0)
+        force = -incidence.T @ ((tension / length)[:, None] * d)
+        e = (x[b] - x[a]) / structure.rod_lengths[:, None]
+        mu = 0.5 * np.sum((force[a] - force[b]) * e, axis=1)
+        force[a] -= mu[:, None] * e
+        force[b] += mu[:, None] * e
+        if np.max(np.sum(force * force, axis=1)) <= tol * tol:
+            return x, iteration
+        v += force / mass
+        along = 0.5 * np.sum((v[b] - v[a]) * e, axis=1)
+        v[a] += along[:, None] * e
+        v[b] -= along[:, None] * e
+        kinetic = np.sum(v * v)
+        if kinetic < kinetic_before:
+            v = 0.5 * force / mass
+            kinetic = np.sum(v * v)
+        kinetic_before = kinetic
+        x += v
+        d = x[b] - x[a]
+        now = np.linalg.norm(d, axis=1)
+        shift = (0.5 * (now - structure.rod_lengths) / now)[:, None] * d
+        x[a] += shift
+        x[b] -= shift
     return x, max_iterations

@@ -69,11 +69,14 @@ def twelve_rod_positions(rod_length: float) -> np.ndarray:
     return np.array(rows) * rod_length / (2 * q)
 
 
-def hull_faces(points: np.ndarray, tol: float = 1e-7) -> list[list[int]]:
-    """Faces of the convex hull of `points` (P, 3): node lists, counter-clockwise from outside."""
+def hull_faces(points: np.ndarray, tol: float = 1e-7, neighbours: int | None = None) -> list[list[int]]:
+    """Faces of the convex hull of `points` (P, 3): node lists, counter-clockwise from outside.
+
+    Every triple of points is tried; with `neighbours`, only triples among each point's that many
+    nearest (enough for many evenly spread points, whose faces are small)."""
     scale = float(np.max(np.linalg.norm(points - points.mean(0), axis=1)))
     found: dict[frozenset, list[int]] = {}
-    for i, j, k in itertools.combinations(range(len(points)), 3):
+    for i, j, k in _triples(points, neighbours):
         normal = np.cross(points[j] - points[i], points[k] - points[i])
         size = np.linalg.norm(normal)
         if size < tol * scale**2:
@@ -90,6 +93,13 @@ def hull_faces(points: np.ndarray, tol: float = 1e-7) -> list[list[int]]:
         if on_plane not in found:
             found[on_plane] = _ccw(points, sorted(on_plane), normal)
     return list(found.values())
+
+
+def _triples(points: np.ndarray, neighbours: int | None) -> set[tuple[int, ...]] | itertools.combinations:
+    if neighbours is None:
+        return itertools.combinations(range(len(points)), 3)
+    near = np.argsort(np.linalg.norm(points[:, None] - points[None], axis=2), axis=1)[:, : neighbours + 1]
+    return {tuple(sorted(t)) for row in near for t in itertools.combinations(row.tolist(), 3)}
 
 
 def _ccw(points: np.ndarray, nodes: list[int], normal: np.ndarray) -> list[int]:
@@ -130,6 +140,7 @@ def robot_document(
     step_types: dict,
     classify: Callable[..., str] = classify_face,
     extra: dict | None = None,
+    hull_neighbours: int | None = None,
 ) -> dict:
     """A robot file as a plain mapping, with faces from the convex hull of `positions`."""
     n = len(positions)
@@ -137,7 +148,7 @@ def robot_document(
     cables = [(a - 1, b - 1) for a, b in cables_1_based]
     cable_set = {frozenset(c) for c in cables}
     faces = []
-    for nodes in hull_faces(positions):
+    for nodes in hull_faces(positions, neighbours=hull_neighbours):
         faces.append({"nodes": nodes, "kind": classify(nodes, cable_set, rods, positions)})
     faces.sort(key=lambda f: (f["kind"], f["nodes"]))
     rod_lengths = np.linalg.norm(positions[rods[:, 1]] - positions[rods[:, 0]], axis=1)
@@ -232,6 +243,64 @@ def twelve_rod(
     return document
 
 
+_SPHERE_NEIGHBOURS = 10  # a Fibonacci lattice's hull triangles join points among each other's 10 nearest
+
+
+def sphere_positions(n_rods: int, radius: float) -> tuple[np.ndarray, list[tuple[int, int]]]:
+    """(2R, 3) m node positions and 1-based cables of a generated sphere of `n_rods` rods.
+
+    Nodes lie on a Fibonacci lattice of the sphere (point k at height 1 − (2k+1)/2R); rod r joins
+    lattice points r and r + R, so every rod spans half the height and the same turn (a twisted,
+    non-intersecting bundle through the inside); cables are the edges of the convex hull that are
+    not rods, a triangulated net (about three cables per node) that rods push out from the inside.
+    Nodes are renumbered so that rod r joins nodes 2r and 2r + 1.
+    """
+    count = 2 * n_rods
+    k = np.arange(count)
+    z = 1.0 - (2 * k + 1) / count
+    turn = k * np.pi * (3.0 - np.sqrt(5.0))
+    ring = np.sqrt(1.0 - z * z)
+    lattice = radius * np.stack([ring * np.cos(turn), ring * np.sin(turn), z], axis=1)
+    order = np.stack([np.arange(n_rods), np.arange(n_rods) + n_rods], axis=1).ravel()
+    positions = lattice[order]
+    rods = {frozenset((2 * r, 2 * r + 1)) for r in range(n_rods)}
+    edges = set()
+    for face in hull_faces(positions, neighbours=_SPHERE_NEIGHBOURS):
+        for a, b in zip(face, face[1:] + face[:1], strict=True):
+            edges.add(frozenset((a, b)))
+    cables = sorted(tuple(sorted(e)) for e in edges - rods)
+    return positions, [(a + 1, b + 1) for a, b in cables]
+
+
+def sphere(
+    n_rods: int,
+    radius: float = 0.5,
+    stiffness: float = 1000.0,
+    rest_length: float = 0.02,
+    stretch: float = 0.85,
+    total_mass: float | None = None,
+    name: str | None = None,
+) -> dict:
+    """A generated sphere of `n_rods` rods (`sphere_positions`) for studies and benchmarks: one
+    spring per cable, the actuator's neutral length `stretch` × the mean cable length minus the
+    spring's rest length (every cable taut at the start), its range ±15 % around that."""
+    positions, cables = sphere_positions(n_rods, radius)
+    lengths = [np.linalg.norm(positions[a - 1] - positions[b - 1]) for a, b in cables]
+    neutral = round(float(stretch * np.mean(lengths) - rest_length), 6)
+    return robot_document(
+        name or f"sphere-{n_rods}",
+        f"Generated {n_rods}-rod sphere (Fibonacci lattice nodes, rods across, hull cables); "
+        "for studies and benchmarks, not a built robot.",
+        positions,
+        cables,
+        0.1 * n_rods if total_mass is None else total_mass,
+        {"springs": 1, "stiffness": stiffness, "rest_length": rest_length,
+         "d_min": round(0.85 * neutral, 6), "d_max": round(1.15 * neutral, 6), "d_neutral": neutral},
+        {},
+        hull_neighbours=_SPHERE_NEIGHBOURS,
+    )  # fmt: skip
+
+
 SHIPPED = {
     "six-rod": six_rod,
     "twelve-rod": twelve_rod,
@@ -255,7 +324,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m tensegrity_roll.tools.robotgen", description=__doc__.split("\n")[0]
     )
-    parser.add_argument("family", choices=["six-rod", "twelve-rod", "shipped"])
+    parser.add_argument("family", choices=["six-rod", "twelve-rod", "sphere", "shipped"])
+    parser.add_argument("--rods", type=int, default=30, help="sphere: number of rods (at least 3)")
     parser.add_argument("--rod-length", type=float)
     parser.add_argument("--stiffness", type=float)
     parser.add_argument("--springs", type=int)
@@ -272,8 +342,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         for name, make in SHIPPED.items():
             write_yaml(make(), folder / f"{name}.yaml")
         return 0
-    options = {k: v for k, v in vars(args).items() if k not in ("family", "out") and v is not None}
-    document = (six_rod if args.family == "six-rod" else twelve_rod)(**options)
+    options = {k: v for k, v in vars(args).items() if k not in ("family", "out", "rods") and v is not None}
+    if args.family == "sphere":
+        if args.rods < 3:
+            parser.error(f"--rods must be at least 3, got {args.rods}")
+        unknown = sorted(set(options) - {"stiffness", "rest_length", "total_mass", "name"})
+        if unknown:
+            parser.error(f"sphere takes --stiffness, --rest-length, --mass, --name (not {', '.join(unknown)})")
+        document = sphere(args.rods, **options)
+    else:
+        document = (six_rod if args.family == "six-rod" else twelve_rod)(**options)
     if args.out:
         write_yaml(document, args.out)
     else:

@@ -43,6 +43,8 @@ class RelaxSettings:
             raise RelaxInputError(f"max_iterations must be at least 1, got {self.max_iterations}")
         if not self.mass_factor >= 0.5:
             raise RelaxInputError(f"mass_factor must be at least 0.5 for stability, got {self.mass_factor}")
+        if not (np.isfinite(self.newton_switch) and self.newton_switch > 0):
+            raise RelaxInputError(f"newton_switch must be a positive number of newtons, got {self.newton_switch}")
         if self.dtype not in ("float32", "float64"):
             raise RelaxInputError(f"dtype must be float32 or float64, got {self.dtype!r}")
         return self
@@ -64,10 +66,14 @@ class Equilibrium:
     ke_resets: np.ndarray  # (B,) kinetic-energy peaks (velocity resets)
     energy: np.ndarray  # (B,) J, potential energy of the springs (Eq. 15)
     status: list[str]  # (B,) converged | cap | slack | mechanism | diverged
-    # (B,) N/m: the smallest stiffness beyond rigid motion — exact for batches of up to 8 shapes and
-    # for every mechanism; for larger batches a rigid shape reports the certified lower bound
-    # (1e-7 × the largest cable stiffness); 0 where not checked
+    # (B,) N/m: the smallest stiffness beyond rigid motion — exact for batches of up to 8 shapes of
+    # structures with up to 64 rod coordinates (six- and twelve-rod) and for every mechanism;
+    # otherwise a rigid shape reports the certified lower bound (1e-7 × the largest cable
+    # stiffness, by a Cholesky test); 0 where not checked
     min_stiffness: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    # (B,) why a shape is `cap`: "stalled: …" (no progress; very soft or not an equilibrium) or
+    # "iteration cap"; "" for every other status
+    reason: list[str] = field(default_factory=list)
 
     @property
     def converged(self) -> np.ndarray:
@@ -88,7 +94,7 @@ class Equilibrium:
         for name, value in vars(self).items():
             if isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == self.batch:
                 fields[name] = value[index]
-            elif name == "status":
+            elif name in ("status", "reason") and len(value) == self.batch:
                 fields[name] = list(np.array(value, dtype=object)[index])
             else:
                 fields[name] = value

@@ -79,6 +79,13 @@ def _kernel(structure: Structure, broken: tuple[bool, ...], contact: bool) -> Ke
     )
 
 
+def chunks(batch: int, entries_per_shape: int, budget: int = 2_000_000) -> list[slice]:
+    """Consecutive slices of a batch whose shapes hold at most `budget` matrix entries together
+    (16 MB of float64 by default; one shape per slice at least)."""
+    size = max(1, budget // max(1, entries_per_shape))
+    return [slice(k, k + size) for k in range(0, batch, size)]
+
+
 @dataclass
 class CableState:
     """Cable quantities of a batch of shapes. Shapes (B, C, 3) and (B, C)."""
@@ -126,6 +133,56 @@ def out_of_balance(kernel: Kernel, forces: np.ndarray, axes: np.ndarray) -> tupl
     rods[:, :, 0] -= push
     rods[:, :, 1] += push
     return residual, compression
+
+
+@dataclass
+class Evaluation:
+    """Everything the report needs at a batch of shapes, computed once where the solver stops.
+
+    Shapes (B, C), (B, N, 3), (B, R), (B,) in internal node order."""
+
+    lengths: np.ndarray  # (B, C) m
+    tensions: np.ndarray  # (B, C) N
+    residual: np.ndarray  # (B, N, 3) N, node forces left after the best rod compressions
+    compression: np.ndarray  # (B, R) N, positive pushes the rod ends apart
+    worst: np.ndarray  # (B,) N, largest node residual
+
+    @classmethod
+    def empty(cls, batch: int, n_cables: int, n_nodes: int, n_rods: int) -> Evaluation:
+        return cls(np.zeros((batch, n_cables)), np.zeros((batch, n_cables)), np.zeros((batch, n_nodes, 3)),
+                   np.zeros((batch, n_rods)), np.zeros(batch))  # fmt: skip
+
+    @classmethod
+    def joined(cls, parts: list[Evaluation]) -> Evaluation:
+        """The evaluations of consecutive sub-batches as one."""
+        return cls(*(np.concatenate([vars(p)[name] for p in parts]) for name in vars(parts[0])))
+
+    def take(self, index: np.ndarray) -> Evaluation:
+        return Evaluation(self.lengths[index], self.tensions[index], self.residual[index],
+                          self.compression[index], self.worst[index])  # fmt: skip
+
+    def put(self, index: np.ndarray, other: Evaluation, rows: np.ndarray | slice = slice(None)) -> None:
+        """Store `other`'s `rows` at `index`."""
+        self.lengths[index] = other.lengths[rows]
+        self.tensions[index] = other.tensions[rows]
+        self.residual[index] = other.residual[rows]
+        self.compression[index] = other.compression[rows]
+        self.worst[index] = other.worst[rows]
+
+
+def evaluate(
+    kernel: Kernel, x: np.ndarray, slack_length: np.ndarray, external: np.ndarray | None = None
+) -> Evaluation:
+    """Cable state, residual forces and rod compressions at shapes x (B, N, 3) with exact rods.
+
+    `external`: forces on the nodes (N, 3) or (B, N, 3) N, added to the cable forces."""
+    state = cable_state(kernel, x, slack_length)
+    forces = node_forces(kernel, x, state)
+    if external is not None:
+        forces += external
+    residual, compression = out_of_balance(kernel, forces, rod_axes(kernel, x))
+    worst = np.sqrt(np.einsum("bnk,bnk->bn", residual, residual).max(axis=1))
+    return Evaluation(state.lengths, state.tensions, residual, compression, worst)
 
 
 def project_rods(kernel: Kernel, x: np.ndarray) -> None:

@@ -1,19 +1,29 @@
-"""Constrained Newton polish of nearly relaxed shapes, and the tangent matrices it needs.
+"""Newton polish of nearly relaxed shapes in rod coordinates, and the tangent matrices it needs.
 
-Unknowns per shape: node positions x (3N) and one multiplier per rod, λ (N/m, rod compression
-divided by rod length). Equations: F(x) + Jᵀλ = 0 (cable forces balanced by rod forces) and
-g(x) = ½(|x_b − x_a|² − L²) = 0 (rod lengths). The Jacobian is the KKT matrix
-[[−H, Jᵀ], [J, 0]] with H = K_T − Σ λ_r ∇²g_r the Hessian of the Lagrangian; a tiny −εI keeps
-it regular along rigid motions (which the equations do not fix). A step is halved up to three
-times until the residual falls; a shape that does not improve is handed back.
+The rod lengths are constraints g(x) = ½(|x_b − x_a|² − L²) = 0 with multipliers λ (N/m, rod
+compression divided by rod length). The Hessian of the Lagrangian H = K_T − Σ λ_r ∇²g_r, taken
+at the least-squares λ of the current forces and restricted to the constraints' tangent space
+(`rod_coordinates`: 5 unknowns per rod), is the Newton matrix — a Riemannian Newton method whose
+iterates stay on exact rod lengths by projection. Against the constrained (KKT) form in 3N + R
+unknowns this is a symmetric system in 5R, a third fewer unknowns and no multipliers; a tiny εI
+keeps it regular along rigid motions (which the equations do not fix).
 """
 
 from __future__ import annotations
 
+import contextlib
 from functools import lru_cache
 
 import numpy as np
-from tensegrity_roll.onboard.physics.mechanics import Kernel, cable_state, node_forces, project_rods
+from tensegrity_roll.onboard.physics.mechanics import (
+    Evaluation,
+    Kernel,
+    cable_state,
+    chunks,
+    evaluate,
+    project_rods,
+)
+from tensegrity_roll.onboard.physics.rod_coordinates import RodFrame
 
 
 def _block_index(rows: np.ndarray, cols: np.ndarray, n: int) -> np.ndarray:
@@ -69,78 +79,86 @@ def constraint_jacobian(kernel: Kernel, x: np.ndarray) -> np.ndarray:
     return jac.reshape(batch, kernel.n_rods, 3 * n)
 
 
-def _equations(
-    kernel: Kernel, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray | None = None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """KKT residual (B, 3N + R), out-of-balance measure (B,) N, and the multipliers used (B, R).
-
-    Without `lam`, the least-squares rod multipliers of the current forces are used."""
-    batch, two_r = x.shape[0], 2 * kernel.n_rods
-    forces = node_forces(kernel, x, cable_state(kernel, x, slack_length))
-    axis = x[:, 1:two_r:2] - x[:, 0:two_r:2]
-    squared = (axis * axis).sum(axis=-1)
-    first, second = forces[:, 0:two_r:2], forces[:, 1:two_r:2]
-    compression_density = 0.5 * ((first - second) * axis).sum(axis=-1) / squared  # N/m
-    lam = compression_density if lam is None else lam
-    best = compression_density[..., None] * axis
-    worst = np.maximum(((first - best) ** 2).sum(axis=-1).max(axis=1), ((second + best) ** 2).sum(axis=-1).max(axis=1))
-    if kernel.n_nodes > two_r:
-        worst = np.maximum(worst, (forces[:, two_r:] ** 2).sum(axis=-1).max(axis=1))
-    balance = forces
-    balance[:, 0:two_r:2] -= lam[..., None] * axis
-    balance[:, 1:two_r:2] += lam[..., None] * axis
-    gap = 0.5 * (squared - kernel.rod_lengths**2)
-    return np.concatenate([balance.reshape(batch, 3 * kernel.n_nodes), gap], axis=1), np.sqrt(worst), lam
+def _solve(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Solutions (B, m) of matrix (B, m, m) · ξ = rhs (B, m); NaN rows where a matrix is singular."""
+    try:
+        return np.linalg.solve(matrix, rhs[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        out = np.full(rhs.shape, np.nan)
+        for b in range(matrix.shape[0]):
+            with contextlib.suppress(np.linalg.LinAlgError):
+                out[b] = np.linalg.solve(matrix[b], rhs[b])
+        return out
 
 
 def polish(
-    kernel: Kernel, x: np.ndarray, slack_length: np.ndarray, tol: float, max_steps: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Newton from shapes x (B, N, 3) to residual ≤ tol N.
+    kernel: Kernel,
+    x: np.ndarray,
+    slack_length: np.ndarray,
+    tol: float,
+    max_steps: int,
+    external: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, Evaluation]:
+    """Newton in rod coordinates from shapes x (B, N, 3) to residual ≤ tol N (`_polish`), in
+    chunks of shapes small enough that the matrices stay within a few tens of MB."""
+    ext = None if external is None else np.broadcast_to(external, x.shape)
+    parts = [_polish(kernel, x[s], slack_length[s], tol, max_steps, None if ext is None else ext[s])
+             for s in chunks(x.shape[0], (3 * kernel.n_nodes) ** 2)]  # fmt: skip
+    if len(parts) == 1:
+        return parts[0]
+    return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
+            np.concatenate([p[2] for p in parts]), Evaluation.joined([p[3] for p in parts]))  # fmt: skip
 
-    Returns the new positions (rods exact), a (B,) bool of shapes that reached tol, and the
-    number of Newton steps each took. Candidate steps are projected onto exact rod lengths
-    before they are judged, so the accepted point needs no second evaluation.
+
+def _polish(
+    kernel: Kernel,
+    x: np.ndarray,
+    slack_length: np.ndarray,
+    tol: float,
+    max_steps: int,
+    external: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, Evaluation]:
+    """Newton in rod coordinates from shapes x (B, N, 3) to residual ≤ tol N.
+
+    Each step solves (Tᵀ H T + εI) ξ = Tᵀ f (5 unknowns per rod, `onboard.physics.rod_coordinates`)
+    with H the Hessian of the Lagrangian at the least-squares rod compressions and f the node
+    forces, moves the nodes by T ξ and projects onto exact rod lengths; the step is halved up to
+    three times until the 2-norm of the residual falls, and a shape that does not improve is handed
+    back. Returns the new positions (rods exact), a (B,) bool of shapes that reached tol, the
+    number of Newton steps each took, and the evaluation at the returned positions.
     """
     x = x.copy()
-    batch, n = x.shape[0], kernel.n_nodes
-    equations, measure, lam = _equations(kernel, x, slack_length)
-    solved = measure <= tol
+    batch = x.shape[0]
+    current = evaluate(kernel, x, slack_length, external)
+    solved = current.worst <= tol
     failed = np.zeros(batch, dtype=bool)
     steps = np.zeros(batch, dtype=np.int64)
     regular = 1e-9 * float(kernel.keff.max())
-    size = 3 * n + kernel.n_rods
     for _ in range(max_steps):
         work = np.nonzero(~solved & ~failed)[0]
         if not work.size:
             break
-        xw, lw, sw = x[work], lam[work], slack_length[work]
-        matrix = np.zeros((work.size, size, size))
-        jac = constraint_jacobian(kernel, xw)
-        matrix[:, : 3 * n, : 3 * n] = -lagrangian_hessian(kernel, xw, sw, lw) - regular * np.eye(3 * n)
-        matrix[:, : 3 * n, 3 * n :] = jac.transpose(0, 2, 1)
-        matrix[:, 3 * n :, : 3 * n] = jac
-        try:
-            delta = np.linalg.solve(matrix, -equations[work][..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            failed[work] = True
-            break
-        before = np.linalg.norm(equations[work], axis=1)
+        xw, sw, now = x[work], slack_length[work], current.take(work)
+        frame = RodFrame.at(xw, kernel.n_rods)
+        matrix = frame.reduce_matrix(lagrangian_hessian(kernel, xw, sw, now.compression / kernel.rod_lengths))
+        matrix[:, np.arange(frame.size), np.arange(frame.size)] += regular
+        delta = frame.expand(np.nan_to_num(_solve(matrix, frame.reduce(now.residual)), nan=0.0))
+        before = np.sqrt(np.einsum("bnk,bnk->b", now.residual, now.residual))
         pending = np.ones(work.size, dtype=bool)
         for fraction in (1.0, 0.5, 0.25, 0.125):
             rows = np.nonzero(pending)[0]
             if not rows.size:
                 break
-            trial = xw[rows] + fraction * delta[rows, : 3 * n].reshape(-1, n, 3)
+            trial = xw[rows] + fraction * delta[rows]
             project_rods(kernel, trial)
-            trial_lam = lw[rows] + fraction * delta[rows, 3 * n :]
-            trial_eq, trial_measure, _ = _equations(kernel, trial, sw[rows], trial_lam)
-            better = np.isfinite(trial_measure) & (np.linalg.norm(trial_eq, axis=1) < before[rows])
+            after = evaluate(kernel, trial, sw[rows], None if external is None else external[work[rows]])
+            size = np.sqrt(np.einsum("bnk,bnk->b", after.residual, after.residual))
+            better = np.isfinite(after.worst) & (size < before[rows])
             take = work[rows[better]]
-            x[take], lam[take], equations[take], measure[take] = (
-                trial[better], trial_lam[better], trial_eq[better], trial_measure[better])  # fmt: skip
+            x[take] = trial[better]
+            current.put(take, after, better)
             pending[rows[better]] = False
         steps[work] += 1
         failed[work[pending]] = True
-        solved |= measure <= tol
-    return x, solved, steps
+        solved |= current.worst <= tol
+    return x, solved, steps, current

@@ -91,12 +91,15 @@ def relax(
     broken: object = None,
     jammed: dict[int, float] | None = None,
     settings: RelaxSettings | None = None,
+    external: np.ndarray | None = None,
 ) -> Equilibrium:
     """Equilibrium shapes of `structure` for actuation `lengths` ((C,) or (B, C) m).
 
     `start`: warm-start positions ((N, 3) or (B, N, 3) m); default the robot's start shape.
     `broken`: cable indices removed from the structure. `jammed`: {cable: d (m)} overriding the
-    given lengths. Never returns NaN; see the module docstring for the statuses.
+    given lengths. `external`: forces on the nodes ((N, 3) or (B, N, 3) N), added to the cable
+    forces — none by default (a free structure: loads need supports to balance them). Never
+    returns NaN; see the module docstring for the statuses.
     """
     settings = (settings or RelaxSettings()).validated()
     actuation = actuation_matrix(structure, lengths).copy()
@@ -110,4 +113,11 @@ def relax(
     positions = _start_positions(structure, start, actuation.shape[0])
     contact = structure.rod_contact if settings.rod_contact is None else settings.rod_contact
     kernel = mechanics.kernel_for(structure, broken_mask, contact)
-    return rk.solve(kernel, actuation, positions, settings)
+    if external is not None:
+        external = np.array(external, dtype=float)
+        if external.shape not in ((structure.n_nodes, 3), (actuation.shape[0], structure.n_nodes, 3)):
+            raise RelaxInputError(f"external forces must be ({structure.n_nodes}, 3) or "
+                                  f"({actuation.shape[0]}, {structure.n_nodes}, 3), got {external.shape}")  # fmt: skip
+        if not np.all(np.isfinite(external)):
+            raise RelaxInputError("external forces must be finite (found NaN or inf)")
+    return rk.solve(kernel, actuation, positions, settings, external)

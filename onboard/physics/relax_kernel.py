@@ -1,6 +1,9 @@
 """The solver loops behind `onboard.relax`: kinetic-damping relaxation, polish, report.
 
-Batched over the first axis; the relaxation iterates the active (unfinished) shapes only.
+Batched over the first axis; the relaxation iterates the active (unfinished) shapes only. Where a
+shape stops (relaxation or Newton) its cable state, residual and rod compressions are kept, so
+the report computes nothing twice. External node forces (N, 3) or (B, N, 3) N, in internal node
+order, are added to the cable forces everywhere (relaxation, Newton, report); none by default.
 """
 
 from __future__ import annotations
@@ -10,25 +13,30 @@ from functools import lru_cache
 import numpy as np
 from tensegrity_roll.onboard.physics import newton, rigidity
 from tensegrity_roll.onboard.physics.equilibrium import Equilibrium, RelaxInputError, RelaxSettings
-from tensegrity_roll.onboard.physics.mechanics import (
-    Kernel,
-    cable_state,
-    node_forces,
-    out_of_balance,
-    project_rods,
-    rod_axes,
-)
+from tensegrity_roll.onboard.physics.mechanics import Evaluation, Kernel, chunks, evaluate, project_rods
 
-EXACT_STIFFNESS_BATCH = 8  # batches up to this size get the exact smallest stiffness
+EXACT_STIFFNESS_BATCH = 8  # batches up to this size get the exact smallest stiffness …
+EXACT_STIFFNESS_UNKNOWNS = 64  # … when the structure has at most this many rod coordinates
 _DIVERGED_SIZE = 1e3  # a node farther than this many structure diameters from the start: diverged
+_SQRT_HALF = float(np.sqrt(0.5))
+_DR_ENTRIES = 1 << 16  # (cables + nodes) × shapes per relaxation chunk: keeps the arrays in cache
+
+if hasattr(np, "vecdot"):  # numpy ≥ 2: a ufunc, a third of einsum's call cost on small arrays
+    _dot = np.vecdot
+else:  # pragma: no cover - numpy 1.x
+
+    def _dot(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> np.ndarray:
+        return np.einsum("...k,...k->...", a, b, out=out)
 
 
 @lru_cache(maxsize=128)
 def _constants(kernel: Kernel, dtype: str) -> tuple[np.ndarray, ...]:
-    """The kernel's arrays the relaxation loop uses, in its precision (cached per kernel)."""
+    """The kernel's arrays the relaxation loop uses, in its precision (cached per kernel):
+    k_eff (C,), force map (N, C), incidence (C, N), 1/(√2 L) (R, 1), L/2 (R, 1)."""
     kind = np.dtype(dtype)
     return (kernel.keff.astype(kind), kernel.force_map.astype(kind), kernel.incidence.astype(kind),
-            (1.0 / kernel.rod_lengths).astype(kind)[:, None], (0.5 * kernel.rod_lengths).astype(kind)[:, None])
+            (_SQRT_HALF / kernel.rod_lengths).astype(kind)[:, None],
+            (0.5 * kernel.rod_lengths).astype(kind)[:, None])  # fmt: skip
 
 
 def _nodal_mass(kernel: Kernel, density: np.ndarray, factor: float) -> np.ndarray:
@@ -40,19 +48,66 @@ def _nodal_mass(kernel: Kernel, density: np.ndarray, factor: float) -> np.ndarra
     return factor * np.maximum(nodal.max(axis=1), np.finfo(float).tiny)
 
 
-def _largest_square(residual: np.ndarray) -> np.ndarray:
-    return np.einsum("bnk,bnk->bn", residual, residual).max(axis=1)
-
-
 class _Batch:
     """Bookkeeping of the whole batch while active subsets are iterated."""
 
-    def __init__(self, x: np.ndarray) -> None:
+    def __init__(self, kernel: Kernel, x: np.ndarray) -> None:
         size = x.shape[0]
         self.x = x
         self.iterations = np.zeros(size, dtype=np.int64)
         self.resets = np.zeros(size, dtype=np.int64)
         self.outcome = np.array(["cap"] * size, dtype=object)
+        self.reason = np.array(["iteration cap"] * size, dtype=object)
+        self.evaluation = Evaluation.empty(size, kernel.incidence.shape[0], kernel.n_nodes, kernel.n_rods)
+        self.fresh = np.zeros(size, dtype=bool)  # evaluation holds the state at x
+
+
+class _Arrays:
+    """The relaxation loop's arrays for up to `size` shapes, allocated once; the loop works on
+    views of the first `count` rows, made again only when finished shapes leave (compaction)."""
+
+    STATE = ("x", "v", "rest", "ext", "kinetic", "mass", "step", "best", "budget", "active", "forces", "density")
+
+    def __init__(self, kernel: Kernel, x: np.ndarray, rest: np.ndarray, ext: np.ndarray | None,
+                 budget: np.ndarray, active: np.ndarray) -> None:  # fmt: skip
+        count, dtype = x.shape[0], x.dtype
+        n_cables, n_nodes, n_rods = rest.shape[1], x.shape[1], kernel.n_rods
+        self.full = {
+            "x": x, "v": np.zeros_like(x), "rest": rest, "ext": ext,
+            "kinetic": np.zeros(count), "mass": np.zeros(count), "step": np.zeros((count, 1, 1), dtype),
+            "best": np.full(count, np.inf), "budget": budget, "active": active,
+            "forces": np.empty_like(x), "kick": np.empty_like(x), "density": np.empty((count, n_cables), dtype),
+            "vec": np.empty((count, n_cables, 3), dtype), "pull": np.empty((count, n_cables, 3), dtype),
+            "length": np.empty((count, n_cables), dtype), "axes": np.empty((count, n_rods, 3), dtype),
+            "push": np.empty((count, n_rods, 3), dtype), "compression": np.empty((count, n_rods), dtype),
+            "rod": np.empty((count, n_rods), dtype), "square": np.empty((count, n_nodes), dtype),
+            "worst": np.empty(count), "going": np.empty(count, dtype=bool), "energy": np.empty(count),
+            "peak": np.empty(count, dtype=bool), "push_scale": np.empty(count, dtype),
+        }  # fmt: skip
+        self.two_r = 2 * n_rods
+        self.count = count
+        self.view()
+
+    def view(self) -> None:
+        """Set the attributes to views of the first `count` rows."""
+        n, two_r = self.count, self.two_r
+        for name, array in self.full.items():
+            setattr(self, name, None if array is None else array[:n])
+        self.density3 = self.density[..., None]
+        self.compression3 = self.compression[..., None]
+        self.rod3 = self.rod[..., None]
+        self.first, self.second = self.x[:, 0:two_r:2], self.x[:, 1:two_r:2]
+        self.f_first, self.f_second = self.forces[:, 0:two_r:2], self.forces[:, 1:two_r:2]
+        self.v_flat = self.v.reshape(n, 3 * self.v.shape[1])
+
+    def keep(self, stay: np.ndarray) -> None:
+        """Compact: only the shapes marked in `stay` (count,) remain, in order."""
+        for name in self.STATE:
+            array = self.full[name]
+            if array is not None:
+                array[: int(stay.sum())] = array[: self.count][stay]
+        self.count = int(stay.sum())
+        self.view()
 
 
 def _relaxation(
@@ -63,138 +118,209 @@ def _relaxation(
     settings: RelaxSettings,
     target: float,
     scale: float,
+    external: np.ndarray | None,
 ) -> None:
     """Kinetic-damping relaxation of `members` until their residual is at most `target` N.
 
-    Finished members get outcome "ok" (target reached), "diverged" or stay "cap". The loop body
-    is written for speed (about twenty small numpy operations): rods are exact after every
-    projection, so their unit axes are the end differences over the rod lengths; rod ends are
-    strided views (rod r joins internal nodes 2r and 2r+1); divergence and stalling are checked
-    every 32 steps.
+    Finished members get outcome "ok" (target reached), "diverged" or stay "cap" (with the
+    reason: stalled or the iteration cap); every member but a diverged one leaves its evaluation.
+    The loop body is about thirty numpy calls on buffers allocated once (`_Arrays`): rods are exact
+    after every projection, so their unit axes are the end differences over the rod lengths; rod
+    ends are strided views (rod r joins internal nodes 2r and 2r+1); divergence and stalling are
+    checked every 32 steps.
     """
     dtype = np.dtype(settings.dtype)
-    active = members.copy()
-    x = batch.x[active].astype(dtype)
-    rest = slack_length[active].astype(dtype)
     keff, force_map, incidence, inv_rod, half_rod = _constants(kernel, settings.dtype)
-    two_r = 2 * kernel.n_rods
-    sqrt, matmul, maximum = np.sqrt, np.matmul, np.maximum
-    v = np.zeros_like(x)
-    kinetic = np.zeros(active.size, dtype=dtype)
-    best = np.full(active.size, np.inf)
+    a = _Arrays(kernel, batch.x[members].astype(dtype), slack_length[members].astype(dtype),
+                None if external is None else external[members].astype(dtype),
+                settings.max_iterations - batch.iterations[members], members.copy())  # fmt: skip
+    matmul, sqrt = np.matmul, np.sqrt
     target_sq = target * target
-    limit_sq = (_DIVERGED_SIZE * scale) ** 2 * x.shape[1]
-    budget = settings.max_iterations - batch.iterations[active]
-    first_budget = int(budget.min()) if budget.size else 0
-    mass = step = None  # set from the first force densities
+    limit_sq = (_DIVERGED_SIZE * scale) ** 2 * a.x.shape[1]
+    first_budget = int(a.budget.min()) if a.count else 0
     steps = 0
-    while active.size:
-        vec = matmul(incidence, x)
-        length = sqrt((vec * vec).sum(axis=-1))
-        density = keff * maximum(length - rest, 0.0) / length
-        forces = matmul(force_map, density[..., None] * vec)
-        if mass is None:
-            mass = _nodal_mass(kernel, density, settings.mass_factor).astype(dtype)
-            step = (0.5 / mass)[:, None, None]
+    while a.count:
+        matmul(incidence, a.x, out=a.vec)
+        _dot(a.vec, a.vec, out=a.length)
+        sqrt(a.length, out=a.length)
+        np.subtract(a.length, a.rest, out=a.density)
+        np.maximum(a.density, 0.0, out=a.density)
+        a.density *= keff
+        a.density /= a.length
+        np.multiply(a.vec, a.density3, out=a.pull)
+        matmul(force_map, a.pull, out=a.forces)
+        if a.ext is not None:
+            a.forces += a.ext
         if kernel.contact is not None:
-            forces += kernel.contact.forces(x[:, :two_r])
-        axes = (x[:, 1:two_r:2] - x[:, 0:two_r:2]) * inv_rod
-        first, second = forces[:, 0:two_r:2], forces[:, 1:two_r:2]
-        push = (0.5 * ((first - second) * axes).sum(axis=-1))[..., None] * axes
-        first -= push
-        second += push
-        worst = (forces * forces).sum(axis=-1).max(axis=1)
-        finished = ~(worst > target_sq)  # NaN counts as finished, sorted out below
+            a.forces += kernel.contact.forces(a.x[:, : a.two_r])
+        if steps == 0:
+            a.mass[:] = _nodal_mass(kernel, a.density, settings.mass_factor)
+            a.step[:, 0, 0] = 0.5 / a.mass
+        np.subtract(a.second, a.first, out=a.axes)
+        a.axes *= inv_rod  # unit axes / √2
+        np.subtract(a.f_first, a.f_second, out=a.push)
+        _dot(a.push, a.axes, out=a.compression)
+        np.multiply(a.axes, a.compression3, out=a.push)
+        a.f_first -= a.push
+        a.f_second += a.push
+        _dot(a.forces, a.forces, out=a.square)
+        a.square.max(axis=1, out=a.worst)
+        np.greater(a.worst, target_sq, out=a.going)  # NaN stops too, sorted out below
+        stalled = None
         if steps % 32 == 31:
-            blown = ~((x * x).sum(axis=(1, 2)) < limit_sq)
-            stalled = ~(worst < 0.5 * best)
-            best = np.where(stalled, best, worst)
-            finished |= blown | (stalled & (batch.iterations[active] + steps > settings.stall_iterations))
-            worst = np.where(blown, np.nan, worst)
+            blown = ~((a.x * a.x).sum(axis=(1, 2)) < limit_sq)
+            stalled = ~(a.worst < 0.5 * a.best) & (batch.iterations[a.active] + steps > settings.stall_iterations)
+            np.copyto(a.best, a.worst, where=a.worst < 0.5 * a.best)
+            a.going &= ~(blown | stalled)
+            a.worst[blown] = np.nan
         if steps >= first_budget:
-            finished |= steps >= budget
-        if finished.any():
-            done_ok = finished & (worst <= target_sq)
-            diverged = finished & ~np.isfinite(worst)
-            batch.iterations[active[finished]] += steps
-            batch.outcome[active[done_ok]] = "ok"
-            batch.outcome[active[diverged]] = "diverged"
-            keep = finished & ~diverged
-            batch.x[active[keep]] = x[keep]
-            stay = ~finished
-            if not stay.any():
+            a.going &= steps < a.budget
+        if not a.going.all():
+            _finish(kernel, batch, a, steps, target_sq, stalled)
+            if not a.count:
                 break
-            active, x, v, rest, budget = active[stay], x[stay], v[stay], rest[stay], budget[stay]
-            kinetic, mass, best, step = kinetic[stay], mass[stay], best[stay], step[stay]
-            forces, axes, density = forces[stay], axes[stay], density[stay]
-        v += step * forces
-        energy = (v * v).sum(axis=(1, 2))
-        peak = energy < kinetic
-        if peak.any():
-            batch.resets[active[peak]] += 1
-            mass[peak] = _nodal_mass(kernel, density[peak], settings.mass_factor)
-            restart = (0.5 / mass[peak])[:, None, None] * forces[peak]  # Eq. 5
-            v[peak] = restart
-            energy[peak] = (restart * restart).sum(axis=(1, 2))
-            step = (1.0 / mass)[:, None, None]
+        np.multiply(a.forces, a.step, out=a.kick)
+        a.v += a.kick
+        _dot(a.v_flat, a.v_flat, out=a.energy)
+        np.less(a.energy, a.kinetic, out=a.peak)
+        if a.peak.any():
+            peak = a.peak.copy()
+            batch.resets[a.active[peak]] += 1
+            a.mass[peak] = _nodal_mass(kernel, a.density[peak], settings.mass_factor)
+            restart = (0.5 / a.mass[peak])[:, None, None] * a.forces[peak]  # Eq. 5
+            a.v[peak] = restart
+            a.energy[peak] = (restart * restart).sum(axis=(1, 2))
+            a.step[:, 0, 0] = 1.0 / a.mass
         elif steps == 0:
-            step = (1.0 / mass)[:, None, None]
-        kinetic = energy
-        x += v
-        x_first, x_second = x[:, 0:two_r:2], x[:, 1:two_r:2]
-        axis = x_second - x_first
-        shift = (0.5 - half_rod / sqrt((axis * axis).sum(axis=-1))[..., None]) * axis
-        x_first += shift
-        x_second -= shift
+            a.step[:, 0, 0] = 1.0 / a.mass
+        a.kinetic[:] = a.energy
+        a.x += a.v
+        np.subtract(a.second, a.first, out=a.axes)
+        _dot(a.axes, a.axes, out=a.rod)
+        sqrt(a.rod, out=a.rod)
+        np.divide(half_rod[:, 0], a.rod, out=a.rod)
+        np.subtract(0.5, a.rod, out=a.rod)
+        a.axes *= a.rod3
+        a.first += a.axes
+        a.second -= a.axes
         steps += 1
 
 
-def solve(
-    kernel: Kernel, actuation: np.ndarray, positions: np.ndarray, settings: RelaxSettings
-) -> Equilibrium:
-    """Relax every shape of the batch; see `onboard.relax.relax`."""
+def _finish(kernel: Kernel, batch: _Batch, a: _Arrays, steps: int, target_sq: float,
+            stalled: np.ndarray | None) -> None:  # fmt: skip
+    """Record the members that stop at this step (`a.going` False) and compact the arrays."""
+    finished = ~a.going
+    done_ok = finished & (a.worst <= target_sq)
+    diverged = finished & ~np.isfinite(a.worst)
+    keep = finished & ~diverged
+    members = a.active[finished]
+    batch.iterations[members] += steps
+    batch.outcome[a.active[done_ok]] = "ok"
+    batch.outcome[a.active[diverged]] = "diverged"
+    if stalled is not None:
+        batch.reason[a.active[finished & stalled]] = "stalled: the residual did not halve in 32 steps"
+    stored = a.active[keep]
+    batch.x[stored] = a.x[keep]
+    evaluation = batch.evaluation
+    evaluation.lengths[stored] = a.length[keep]
+    evaluation.tensions[stored] = a.density[keep] * a.length[keep]
+    evaluation.residual[stored] = a.forces[keep]
+    evaluation.compression[stored] = _SQRT_HALF * a.compression[keep]
+    evaluation.worst[stored] = np.sqrt(a.worst[keep])
+    batch.fresh[stored] = a.x.dtype == np.float64  # float32 states are evaluated again in float64
+    a.keep(a.going)
 
+
+def solve(
+    kernel: Kernel,
+    actuation: np.ndarray,
+    positions: np.ndarray,
+    settings: RelaxSettings,
+    external: np.ndarray | None = None,
+) -> Equilibrium:
+    """Relax every shape of the batch; see `onboard.relax.relax`. `positions` (B, N, 3) and
+    `external` ((N, 3) or (B, N, 3) N, or None) are in the structure's node order."""
     x = np.ascontiguousarray(positions[:, kernel.order], dtype=float)
     ends = x[:, : 2 * kernel.n_rods].reshape(x.shape[0], kernel.n_rods, 2, 3)
     if np.any(np.linalg.norm(ends[:, :, 1] - ends[:, :, 0], axis=-1) < 1e-12):
         raise RelaxInputError("start shape has a rod whose two end nodes coincide")
+    if external is not None:
+        external = np.ascontiguousarray(np.broadcast_to(external, x.shape)[:, kernel.order], dtype=float)
     project_rods(kernel, x)
     slack_length = actuation + kernel.rest
     scale = float(np.max(kernel.rod_lengths)) if kernel.n_rods else 1.0
-    batch = _Batch(x)
-    everyone = np.arange(x.shape[0])
+    batch = _Batch(kernel, x)
     use_newton = settings.polish and kernel.contact is None
-    first_target = max(settings.newton_switch, settings.tol) if use_newton else settings.tol
-    with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is caught and reported as "diverged"
-        _relaxation(kernel, batch, everyone, slack_length, settings, first_target, scale)
+    switch = settings.newton_switch
+    first_target = max(switch, settings.tol) if use_newton else settings.tol
+    chunk = max(1, _DR_ENTRIES // (kernel.incidence.shape[0] + kernel.n_nodes))
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # blow-ups are reported "diverged"
+        for part in range(0, x.shape[0], chunk):
+            members = np.arange(part, min(part + chunk, x.shape[0]))
+            _relaxation(kernel, batch, members, slack_length, settings, first_target, scale, external)
         if use_newton:
-            _polish_with_fallback(kernel, batch, slack_length, settings, scale)
-    return _report(kernel, batch, actuation, slack_length, settings, Equilibrium)
+            _polish_with_fallback(kernel, batch, slack_length, settings, scale, switch, external)
+    return _report(kernel, batch, actuation, slack_length, settings, external)
 
 
 def _polish_with_fallback(
-    kernel: Kernel, batch: _Batch, slack_length: np.ndarray, settings: RelaxSettings, scale: float
+    kernel: Kernel,
+    batch: _Batch,
+    slack_length: np.ndarray,
+    settings: RelaxSettings,
+    scale: float,
+    switch: float,
+    external: np.ndarray | None,
 ) -> None:
     """Newton from the relaxed shapes. A shape Newton cannot finish relaxes ten times closer and
-    tries again (twice); what still fails relaxes all the way to the tolerance."""
-    target = max(settings.newton_switch, settings.tol)
-    for attempt in range(3):
-        ready = np.nonzero(batch.outcome == "ok")[0]
+    tries again (twice); what still fails relaxes all the way to the tolerance, and where that
+    stalls (very soft equilibria converge slowly) Newton gets a last try from the stalled shape."""
+    target = max(switch, settings.tol)
+    for attempt in range(4):
+        if attempt < 3:
+            ready = np.nonzero(batch.outcome == "ok")[0]
+        else:
+            ready = np.nonzero((batch.outcome == "cap") & batch.fresh & (batch.evaluation.worst < switch))[0]
         if not ready.size:
             return
-        x, solved, steps = newton.polish(kernel, batch.x[ready], slack_length[ready], settings.tol,
-                                         settings.newton_steps)  # fmt: skip
-        batch.x[ready[solved]] = x[solved]
+        x, solved, steps, evaluation = newton.polish(
+            kernel, batch.x[ready], slack_length[ready], settings.tol, settings.newton_steps,
+            None if external is None else external[ready])  # fmt: skip
+        batch.x[ready] = x
+        batch.evaluation.put(ready, evaluation)
+        batch.fresh[ready] = True
         batch.iterations[ready] += steps
         batch.outcome[ready[solved]] = "done"
         unsolved = ready[~solved]
-        if not unsolved.size:
+        if not unsolved.size or attempt == 3:
             return
         batch.outcome[unsolved] = "cap"
         target = settings.tol if attempt == 2 else max(settings.tol, target / 10)
-        _relaxation(kernel, batch, unsolved, slack_length, settings, target, scale)
-        if target == settings.tol:
-            return
+        _relaxation(kernel, batch, unsolved, slack_length, settings, target, scale, external)
+
+
+def _rigidity(kernel: Kernel, x: np.ndarray, slack_length: np.ndarray, compression: np.ndarray) -> tuple[
+        np.ndarray, np.ndarray]:  # fmt: skip
+    """(rigid (B,) bool, smallest stiffness (B,) N/m) of converged shapes: exact eigenvalues for
+    small batches of small structures and for every mechanism, else a Cholesky test against the
+    floor, whose rigid shapes report the floor as their certified lower bound."""
+    floor = rigidity.MECHANISM_FRACTION * float(kernel.keff.max())
+    lam = compression / kernel.rod_lengths
+    size = 5 * kernel.n_rods + 3 * (kernel.n_nodes - 2 * kernel.n_rods)
+    exact = x.shape[0] <= EXACT_STIFFNESS_BATCH and size <= EXACT_STIFFNESS_UNKNOWNS
+    rigid = np.zeros(x.shape[0], dtype=bool)
+    stiffness = np.full(x.shape[0], floor)
+    for part in chunks(x.shape[0], size * size):
+        matrix = rigidity.stiffness_matrix(kernel, x[part], slack_length[part], lam[part])
+        if exact:
+            stiffness[part] = np.linalg.eigvalsh(matrix)[:, 0]
+            rigid[part] = stiffness[part] >= floor
+            continue
+        matrix[:, np.arange(size), np.arange(size)] -= floor
+        rigid[part] = ok = rigidity.positive_definite(matrix)
+        if not ok.all():
+            stiffness[part][~ok] = np.linalg.eigvalsh(matrix[~ok])[:, 0] + floor
+    return rigid, stiffness
 
 
 def _report(
@@ -203,61 +329,43 @@ def _report(
     actuation: np.ndarray,
     slack_length: np.ndarray,
     settings: RelaxSettings,
-    result_type: type,
+    external: np.ndarray | None,
 ) -> Equilibrium:
     structure = kernel.structure
     x = batch.x  # rods are exact: every stored shape was projected (start, each step, each Newton trial)
-    state = cable_state(kernel, x, slack_length)
-    axes = rod_axes(kernel, x)
-    residual, compression = out_of_balance(kernel, node_forces(kernel, x, state), axes)
-    worst = np.sqrt(_largest_square(residual))
+    stale = np.nonzero(~batch.fresh)[0]
+    if stale.size:
+        batch.evaluation.put(stale, evaluate(kernel, x[stale], slack_length[stale],
+                                             None if external is None else external[stale]))  # fmt: skip
+    state = batch.evaluation
     ends = x[:, : 2 * kernel.n_rods].reshape(x.shape[0], kernel.n_rods, 2, 3)
     rod_error = np.abs(np.linalg.norm(ends[:, :, 1] - ends[:, :, 0], axis=-1) - kernel.rod_lengths)
     stretch = (state.lengths - actuation) / kernel.springs - structure.rest_length
     taut = np.maximum(stretch, 0.0) * kernel.alive
     energy = 0.5 * (kernel.springs * structure.stiffness * taut**2).sum(axis=1)
-    status = []
     slack = ~(state.tensions > 0).any(axis=1)
-    for b in range(x.shape[0]):
-        if batch.outcome[b] == "diverged":
-            status.append("diverged")
-        elif slack[b]:
-            status.append("slack")
-        elif worst[b] <= settings.tol * (1 + 1e-9):
-            status.append("converged")
-        else:
-            status.append("cap")
+    converged = (batch.outcome != "diverged") & ~slack & (state.worst <= settings.tol * (1 + 1e-9))
+    status = np.where(batch.outcome == "diverged", "diverged",
+                      np.where(slack, "slack", np.where(converged, "converged", "cap"))).astype(object)  # fmt: skip
     stiffness = np.zeros(x.shape[0])
-    if settings.check_rigidity:
-        candidates = np.nonzero([s == "converged" for s in status])[0]
-        if candidates.size:
-            lam = compression[candidates] / kernel.rod_lengths
-            floor = rigidity.MECHANISM_FRACTION * float(kernel.keff.max())
-            args = (kernel, x[candidates], slack_length[candidates], lam)
-            if candidates.size <= EXACT_STIFFNESS_BATCH:
-                stiffness[candidates] = rigidity.smallest_stiffness(*args)
-                rigid = stiffness[candidates] >= floor
-            else:
-                rigid = rigidity.stiffer_than(*args, floor)
-                stiffness[candidates] = floor
-                if not rigid.all():
-                    soft = candidates[~rigid]
-                    stiffness[soft] = rigidity.smallest_stiffness(kernel, x[soft], slack_length[soft],
-                                                                  compression[soft] / kernel.rod_lengths)
-            for b in candidates[~rigid]:
-                status[b] = "mechanism"
-    return result_type(
+    if settings.check_rigidity and converged.any():
+        candidates = np.nonzero(converged)[0]
+        rigid, stiffness[candidates] = _rigidity(kernel, x[candidates], slack_length[candidates],
+                                                 state.compression[candidates])  # fmt: skip
+        status[candidates[~rigid]] = "mechanism"
+    return Equilibrium(
         positions=x[:, kernel.inverse].copy(),
         cable_lengths=state.lengths,
         actuation=actuation,
         tensions=state.tensions,
         spring_stretch=stretch,
-        rod_compression=compression,
-        residual=worst,
+        rod_compression=state.compression,
+        residual=state.worst,
         rod_length_error=rod_error.max(axis=1) if kernel.n_rods else np.zeros(x.shape[0]),
         iterations=batch.iterations,
         ke_resets=batch.resets,
         energy=energy,
-        status=status,
+        status=status.tolist(),
         min_stiffness=stiffness,
+        reason=np.where(status == "cap", batch.reason, "").tolist(),
     )
