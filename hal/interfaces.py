@@ -8,6 +8,27 @@ Lifecycle (as ROS 2 managed nodes): UNCONFIGURED → configure() → INACTIVE �
 → deactivate() → INACTIVE → shutdown() → FINALIZED. Commands are accepted only when ACTIVE.
 `shutdown()` is idempotent and leaves every actuator holding; `install_signal_handlers` makes
 Ctrl-C and SIGTERM do the same.
+
+Host behaviour shared by every wired backend (docs/robot-path.md has the same in prose):
+
+* **Activation.** `activate()` sends HOLD setpoints every `SOLICIT_PERIOD` (a board may answer
+  only SETPOINTs; HOLD moves nothing and feeds its watchdog) until every board has sent feedback
+  and a heartbeat, for at most `ACTIVATION_WAIT` s. A board that reports ESTOP latched refuses
+  activation (an e-stop is cleared deliberately, never on start-up). Latched WATCHDOG,
+  COUNTER_GAP and LIMIT_REFUSED (a board boots with WATCHDOG latched: nobody commanded it) are
+  sent a CLEAR; activation waits until a heartbeat sent after `CLEAR_GRACE` s shows them gone.
+  Then the rate limiter starts from the measured lengths and tracking begins.
+* **Device faults.** Error bits a board reports in a heartbeat (WATCHDOG, ESTOP, OVERCURRENT, …)
+  raise the host fault of that name whenever a heartbeat carries them — except for `CLEAR_GRACE`
+  s after the host sent a CLEAR for that bit (heartbeats already in flight). Link faults:
+  LINK_LOST (port gone, EIO, a bus that cannot be read), WRITE_BLOCKED (a board that stops
+  reading: its port takes no more), BUS_OFF, STALE_FEEDBACK (feedback older than `stale_after`), HEARTBEAT_LOST (no
+  heartbeat for `HEARTBEAT_TIMEOUT`). Never a traceback: transport errors become these faults.
+* **Recovery** (`recover()`, called by the controller every tick): STALE_FEEDBACK,
+  HEARTBEAT_LOST and WRITE_BLOCKED clear once their condition has been absent for
+  `RECOVERY_QUIET` s; then, with the link healthy, a WATCHDOG is cleared on the host and the
+  board (CLEAR) and the rate limiter restarts from the measured lengths. ESTOP, LINK_LOST,
+  BUS_OFF, OVERCURRENT and DEVICE_FAULT are never cleared automatically.
 """
 
 from __future__ import annotations
@@ -15,12 +36,25 @@ from __future__ import annotations
 import abc
 import enum
 import signal
+import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from tensegrity_roll.hal.safety import CommandLimiter, FaultLatch
+from tensegrity_roll.hal.wire.can_protocol import ERRORS
 from tensegrity_roll.onboard.core.errors import TensegrityError
+
+
+ACTIVATION_WAIT = 1.0  # s of wall clock to wait for every board's first feedback and heartbeat
+SOLICIT_PERIOD = 0.02  # s between HOLD setpoints while waiting
+HEARTBEAT_PERIOD = 0.1  # s, the boards' heartbeat period
+HEARTBEAT_TIMEOUT = 3 * HEARTBEAT_PERIOD  # s without a heartbeat: HEARTBEAT_LOST
+CLEAR_GRACE = 1.5 * HEARTBEAT_PERIOD  # s after a CLEAR during which a board's old heartbeats are ignored
+RECOVERY_QUIET = 0.2  # s a clearable fault's condition must be absent before it is cleared
+RECOVERABLE = ("STALE_FEEDBACK", "HEARTBEAT_LOST", "WRITE_BLOCKED")  # cleared when their condition ends
+BOOT_LATCHES = ("WATCHDOG", "COUNTER_GAP", "LIMIT_REFUSED")  # cleared on activation
+DEVICE_BLOCKING = ("WATCHDOG", "ESTOP", "OVERCURRENT")  # device error bits that raise a host fault
 
 
 class Lifecycle(enum.Enum):
@@ -69,7 +103,12 @@ class CommandResult:
 
 
 class Actuators(abc.ABC):
-    """All actuators of a robot. Subclasses implement the `_`-prefixed transport hooks."""
+    """All actuators of a robot. Subclasses implement the `_`-prefixed transport hooks.
+
+    A wired backend reports what it hears through `_heard_feedback(board, now)` and
+    `_heard_heartbeat(board, errors, now)`, and its transport errors through `_link_lost(detail)`
+    and `_write_blocked(detail)`; the checks, activation and recovery above live here.
+    """
 
     def __init__(self, d_min: np.ndarray, d_max: np.ndarray, max_speed: float, stale_after: float,
                  clock: Callable[[], float]) -> None:  # fmt: skip
@@ -78,10 +117,21 @@ class Actuators(abc.ABC):
         self.stale_after = stale_after
         self.clock = clock
         self.state = Lifecycle.UNCONFIGURED
+        self.feedback_time: dict[str, float] = {}  # board -> when its last feedback arrived (clock s)
+        self.heartbeat_time: dict[str, float] = {}  # board -> when its last heartbeat arrived
+        self.device_errors: dict[str, int] = {}  # board -> error bits of its last heartbeat
+        self._grace_until: dict[str, float] = {}  # error name -> until when a board's reports are ignored
+        self._healthy_since: dict[str, float | None] = dict.fromkeys(RECOVERABLE)
+        self._last_write_blocked = -np.inf
 
     @property
     def n_cables(self) -> int:
         return int(self.limiter.d_min.size)
+
+    @property
+    def boards(self) -> list[str]:
+        """Names of the boards this backend expects to hear (empty: no device link)."""
+        return []
 
     # lifecycle -------------------------------------------------------------------------------
     def configure(self) -> None:
@@ -89,12 +139,58 @@ class Actuators(abc.ABC):
         self._open()
         self.state = Lifecycle.INACTIVE
 
-    def activate(self) -> None:
+    def activate(self, wait: Callable[[float], None] = time.sleep) -> None:
+        """Run the activation sequence (module docstring) and start tracking the measured lengths.
+
+        `wait(seconds)` passes time while waiting for the boards: `time.sleep` on the robot, the
+        world's advance on a bench on a simulated clock. HalError names a board that does not answer.
+        """
         self._require(Lifecycle.INACTIVE, "activate")
-        lengths = self._initial_lengths()
-        self.limiter.reset(lengths, self.clock())
+        self._await_boards(wait)
+        self._clear_boot_latches(wait)
+        self.limiter.reset(self._initial_lengths(), self.clock())
         self._enable()
         self.state = Lifecycle.ACTIVE
+
+    def _await_boards(self, wait: Callable[[float], None]) -> None:
+        deadline = time.monotonic() + ACTIVATION_WAIT
+        while True:
+            self._poll()
+            silent = [b for b in self.boards if b not in self.feedback_time or b not in self.heartbeat_time]
+            if "LINK_LOST" in self.faults.active:
+                raise HalError(f"link to the boards lost: {self.faults.active['LINK_LOST']}")
+            if not silent:
+                return
+            if time.monotonic() > deadline:
+                heard = "no feedback" if any(b not in self.feedback_time for b in silent) else "no heartbeat"
+                raise HalError(f"{heard} from {self._describe(silent)} within {ACTIVATION_WAIT} s")
+            self._send_hold()  # a board may answer only SETPOINTs; HOLD moves nothing
+            wait(SOLICIT_PERIOD)
+
+    def _clear_boot_latches(self, wait: Callable[[float], None]) -> None:
+        estopped = [b for b, errors in self.device_errors.items() if errors & ERRORS["ESTOP"]]
+        if estopped:
+            raise HalError(f"{self._describe(estopped)} report(s) ESTOP latched: clear the e-stop deliberately first")
+        mask = sum(ERRORS[name] for name in BOOT_LATCHES)
+        if not any(errors & mask for errors in self.device_errors.values()):
+            return
+        sent = self.clock()
+        for name in BOOT_LATCHES:
+            self._grace_until[name] = sent + CLEAR_GRACE
+        self._send_clear_mask(mask)
+        deadline = time.monotonic() + ACTIVATION_WAIT
+        while True:
+            self._send_hold()
+            wait(SOLICIT_PERIOD)
+            self._poll()
+            late = [b for b in self.boards if self.heartbeat_time.get(b, -np.inf) < sent + CLEAR_GRACE
+                    or self.device_errors.get(b, 0) & mask]  # fmt: skip
+            if not late:
+                break
+            if time.monotonic() > deadline:
+                raise HalError(f"{self._describe(late)} kept WATCHDOG latched after CLEAR within {ACTIVATION_WAIT} s")
+        for name in BOOT_LATCHES:
+            self.faults.clear(name)
 
     def deactivate(self) -> None:
         if self.state is Lifecycle.ACTIVE:
@@ -120,8 +216,11 @@ class Actuators(abc.ABC):
         """Set target lengths (m) for all cables (a sequence) or some (a mapping cable -> m).
 
         Each target is clamped to the cable's [d_min, d_max] and to the rate limit; the values
-        actually sent are returned. Nothing is sent while e-stopped, faulted or not active.
+        actually sent are returned. Nothing is sent while e-stopped, faulted or not active, nor
+        on feedback older than `stale_after` (checked here, at the moment of sending).
         """
+        if self.state is Lifecycle.ACTIVE:
+            self._check_feedback_age(self.clock())
         if self.state is not Lifecycle.ACTIVE or self.faults.blocks_motion:
             return CommandResult(refused=True)
         wanted = dict(targets.items()) if isinstance(targets, Mapping) else dict(enumerate(targets))
@@ -149,17 +248,42 @@ class Actuators(abc.ABC):
         if name == "ESTOP":  # commands stop during an e-stop, so the device watchdog trips with it
             self.faults.clear("WATCHDOG")
         if cleared:
-            self._send_clear(name)
+            mask = ERRORS.get(name, 0) | (ERRORS["WATCHDOG"] if name == "ESTOP" else 0)
+            if mask:
+                for bit_name, bit in ERRORS.items():
+                    if mask & bit:
+                        self._grace_until[bit_name] = self.clock() + CLEAR_GRACE
+                self._send_clear_mask(mask)
             if not self.faults.blocks_motion:
                 self.limiter.reset(np.array([s.length for s in self.read()]), self.clock())
+        return cleared
+
+    def recover(self) -> list[str]:
+        """Clear the faults whose cause has ended (the policy in the module docstring); returns
+        the names cleared. Called by the controller every tick."""
+        now = self.clock()
+        cleared = []
+        for name in RECOVERABLE:
+            since = self._healthy_since[name]
+            if name in self.faults.active and since is not None and now - since >= RECOVERY_QUIET:
+                self.faults.clear(name)
+                cleared.append(name)
+        link_faults = set(RECOVERABLE) | {"LINK_LOST", "BUS_OFF"}
+        if "WATCHDOG" in self.faults.active and not link_faults & set(self.faults.active):
+            self.clear_fault("WATCHDOG")
+            cleared.append("WATCHDOG")
+        elif cleared and not self.faults.blocks_motion:
+            self.limiter.reset(np.array([s.length for s in self.read()]), self.clock())
         return cleared
 
     def read(self) -> list[ActuatorState]:
         """Latest state of every actuator; raises STALE_FEEDBACK when a reading is too old."""
         states = self._read_states()
-        stale = [s.cable for s in states if s.age > self.stale_after]
-        if stale and self.state is Lifecycle.ACTIVE:
-            self.faults.raise_fault("STALE_FEEDBACK", f"no feedback for cables {stale[:6]} in {self.stale_after} s")
+        now = self.clock()
+        if self.state is Lifecycle.ACTIVE:
+            self._check_feedback_age(now, states)
+            self._check_heartbeats(now)
+            self._track_health("WRITE_BLOCKED", now - self._last_write_blocked > RECOVERY_QUIET, now)
         return states
 
     def tensions(self) -> np.ndarray:
@@ -170,7 +294,60 @@ class Actuators(abc.ABC):
         """(C,) m: measured lengths of every cable."""
         return np.array([s.length for s in self.read()])
 
+    # what the backends report ----------------------------------------------------------------
+    def _heard_feedback(self, board: str, now: float) -> None:
+        self.feedback_time[board] = now
+
+    def _heard_heartbeat(self, board: str, errors: int, now: float) -> None:
+        self.heartbeat_time[board] = now
+        self.device_errors[board] = errors
+        for name in DEVICE_BLOCKING:
+            if errors & ERRORS[name] and now >= self._grace_until.get(name, -np.inf):
+                self.faults.raise_fault(name, f"reported by {self._describe([board])}")
+
+    def _link_lost(self, detail: str) -> None:
+        self.faults.raise_fault("LINK_LOST", detail)
+
+    def _write_blocked(self, detail: str) -> None:
+        self._last_write_blocked = self.clock()
+        self.faults.raise_fault("WRITE_BLOCKED", detail)
+
+    # checks ----------------------------------------------------------------------------------
+    def _check_feedback_age(self, now: float, states: list[ActuatorState] | None = None) -> None:
+        if states is None:
+            ages = {b: now - t for b, t in self.feedback_time.items()}
+            stale = [b for b, age in ages.items() if age > self.stale_after]
+            detail = f"no feedback from {self._describe(stale)} in {self.stale_after} s"
+        else:
+            stale = [s.cable for s in states if s.age > self.stale_after]
+            detail = f"no feedback for cables {stale[:6]} in {self.stale_after} s"
+        if stale:
+            self.faults.raise_fault("STALE_FEEDBACK", detail)
+        self._track_health("STALE_FEEDBACK", not stale, now)
+
+    def _check_heartbeats(self, now: float) -> None:
+        silent = [b for b, t in self.heartbeat_time.items() if now - t > HEARTBEAT_TIMEOUT]
+        if silent:
+            oldest = max(now - self.heartbeat_time[b] for b in silent)
+            self.faults.raise_fault("HEARTBEAT_LOST", f"{self._describe(silent)} silent for {oldest:.2f} s")
+        self._track_health("HEARTBEAT_LOST", not silent, now)
+
+    def _track_health(self, name: str, healthy: bool, now: float) -> None:
+        if not healthy:
+            self._healthy_since[name] = None
+        elif self._healthy_since[name] is None:
+            self._healthy_since[name] = now
+
+    def _describe(self, boards: list[str]) -> str:
+        return ", ".join(boards)
+
     # transport hooks -------------------------------------------------------------------------
+    def _poll(self) -> None:  # noqa: B027 - a backend with nothing to drain need not override it
+        """Handle whatever the boards sent (non-blocking)."""
+
+    def _send_clear_mask(self, mask: int) -> None:  # noqa: B027 - no device to clear by default
+        """Send CLEAR with these error bits to every board."""
+
     @abc.abstractmethod
     def _open(self) -> None: ...
 
@@ -193,14 +370,13 @@ class Actuators(abc.ABC):
     def _send_estop(self) -> None: ...
 
     @abc.abstractmethod
-    def _send_clear(self, name: str) -> None: ...
-
-    @abc.abstractmethod
     def _read_states(self) -> list[ActuatorState]: ...
 
 
 class Imu(abc.ABC):
-    """An IMU: timestamped samples since the last call."""
+    """An IMU: timestamped samples since the last call. `fault` names a lost link (None: fine)."""
+
+    fault: str | None = None
 
     @abc.abstractmethod
     def samples(self) -> list[ImuSample]:

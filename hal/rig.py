@@ -90,8 +90,7 @@ def make_rig(kind: str, robot: SimulatedRobot) -> Rig:
         raise HalError(f"unknown HAL {kind!r}: choose one of {', '.join(KINDS)}")
     try:
         rig.actuators.configure()
-        rig.advance(0.02)  # first feedback before activation
-        rig.actuators.activate()
+        rig.actuators.activate(wait=rig.advance)  # the world moves on while the host waits for the boards
     except BaseException:
         rig.close()
         raise

@@ -185,10 +185,9 @@ def test_sigterm_leaves_the_actuators_holding(tmp_path):
 
 @pytest.mark.parametrize("kind", ["can-virtual", "serial-pty"])
 def test_activation_without_feedback_is_refused(kind, twelve_rod, monkeypatch):
-    from tensegrity_roll.hal.backends import can_backend, serial_backend
+    from tensegrity_roll.hal import interfaces
 
-    monkeypatch.setattr(can_backend, "ACTIVATION_WAIT", 0.05)
-    monkeypatch.setattr(serial_backend, "ACTIVATION_WAIT", 0.05)
+    monkeypatch.setattr(interfaces, "ACTIVATION_WAIT", 0.05)
     robot = SimulatedRobot(twelve_rod)
     monkeypatch.setattr("tensegrity_roll.hal.rig.Rig.advance", lambda self, dt: None)  # the devices never publish
     with pytest.raises(HalError, match="no feedback"):

@@ -1,28 +1,27 @@
 """Actuators over CAN (python-can): the host side of `hal.can_protocol`.
 
-One owner per bus: the control loop calls `poll()` (inside `read()`), which drains every frame
+One owner per bus: the control loop calls `_poll()` (inside `read()`), which drains every frame
 waiting on the bus without blocking and keeps the latest per board, with counters; sends happen
 only from the control loop, each with a timeout. Every cycle's command goes to every board (the
 boards' watchdogs need it). Faults raised here: BUS_OFF (send failures or a burst of error
-frames), HEARTBEAT_LOST (no heartbeat from a board for 3 periods), STALE_FEEDBACK, WATCHDOG and
-ESTOP mirrored from the boards' error bits.
+frames), LINK_LOST (a bus that cannot be opened again or read), plus STALE_FEEDBACK,
+HEARTBEAT_LOST, WATCHDOG and ESTOP as in `hal.interfaces`. On a bus that loops frames back to
+their sender (python-can's `udp_multicast`), the host's own SETPOINT, CLEAR and ESTOP frames are
+ignored.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import can
 import numpy as np
 from tensegrity_roll.hal.interfaces import Actuators, ActuatorState, HalError
-from tensegrity_roll.hal.safety import MOTION_BLOCKING
 from tensegrity_roll.hal.wire import can_protocol as proto
 
-HEARTBEAT_PERIOD = 0.1  # s
-ACTIVATION_WAIT = 1.0  # s of wall clock to wait for every board's first feedback before activating
 ERROR_FRAMES_FOR_BUS_OFF = 50  # error frames within one second
+HOST_COMMANDS = (proto.ESTOP, proto.SETPOINT, proto.CLEAR)
 
 
 @dataclass
@@ -35,7 +34,6 @@ class BoardView:
     length_time: float = -np.inf
     previous_time: float = -np.inf
     heartbeat: proto.Heartbeat | None = None
-    heartbeat_time: float = -np.inf
     counters: dict[int, int] = field(default_factory=dict)
 
 
@@ -49,44 +47,55 @@ class LinkStats:
     send_failures: int = 0
 
 
+def board_name(node: int) -> str:
+    return f"board {node}"
+
+
 class CanActuators(Actuators):
-    """Actuators on a CAN bus. `channel`/`interface` name the bus explicitly (no config files)."""
+    """Actuators on a CAN bus. `channel`/`interface` name the bus explicitly (no config files);
+    `bus_options` go to `can.Bus` as they are (e.g. `port` for udp_multicast)."""
 
     def __init__(self, d_min: np.ndarray, d_max: np.ndarray, *, channel: str, interface: str = "virtual",
                  bitrate: int = 1_000_000, newtons_per_amp: float = 20.0, max_speed: float = 0.05,
-                 stale_after: float = 0.06, clock: Callable[[], float],
-                 send_timeout: float = 0.01) -> None:  # fmt: skip
+                 stale_after: float = 0.06, clock: Callable[[], float], send_timeout: float = 0.01,
+                 bus_options: dict | None = None) -> None:  # fmt: skip
         super().__init__(d_min, d_max, max_speed, stale_after, clock)
         self.channel, self.interface, self.bitrate = channel, interface, bitrate
+        self.bus_options = dict(bus_options or {})
         self.newtons_per_amp = newtons_per_amp
         self.send_timeout = send_timeout
-        self.boards = {node: BoardView() for node in range(1, self.n_cables // proto.SLOTS + 2)
-                       if (node - 1) * proto.SLOTS < self.n_cables}  # fmt: skip
+        self.nodes = {node: BoardView() for node in range(1, self.n_cables // proto.SLOTS + 2)
+                      if (node - 1) * proto.SLOTS < self.n_cables}  # fmt: skip
         self.stats = LinkStats()
         self.bus: can.BusABC | None = None
         self._counter = 0
         self._error_times: list[float] = []
 
+    @property
+    def boards(self) -> list[str]:
+        return [board_name(node) for node in self.nodes]
+
+    def _describe(self, boards: list[str]) -> str:
+        nodes = [b.removeprefix("board ") for b in boards]
+        return f"board{'s' if len(nodes) > 1 else ''} {', '.join(nodes)} on {self.interface} {self.channel}"
+
     def _open(self) -> None:
-        self.bus = can.Bus(interface=self.interface, channel=self.channel, bitrate=self.bitrate)
+        try:
+            self.bus = can.Bus(interface=self.interface, channel=self.channel, bitrate=self.bitrate,
+                               **self.bus_options)  # fmt: skip
+        except (can.CanError, OSError, ImportError, RuntimeError, ValueError) as error:
+            raise HalError(f"cannot open CAN bus {self.interface} {self.channel}: {error}") from None
 
     def _close(self) -> None:
         if self.bus is not None:
-            self.bus.shutdown()
+            try:
+                self.bus.shutdown()
+            except (can.CanError, OSError):  # a bus that already failed
+                pass
             self.bus = None
 
     def _initial_lengths(self) -> np.ndarray:
-        """Measured lengths to start the rate limiter from; waits up to ACTIVATION_WAIT s (wall
-        clock) for feedback from every board and refuses to activate without it."""
-        deadline = time.monotonic() + ACTIVATION_WAIT
-        self.poll()
-        while any(b.length_time == -np.inf for b in self.boards.values()) and time.monotonic() < deadline:
-            time.sleep(0.002)
-            self.poll()
-        silent = [node for node, b in self.boards.items() if b.length_time == -np.inf]
-        if silent:
-            raise HalError(f"no feedback from boards {silent} on {self.channel} within {ACTIVATION_WAIT} s")
-        return np.array([self.boards[proto.board_of(c)[0]].lengths[proto.board_of(c)[1]] for c in range(self.n_cables)])
+        return np.array([self.nodes[proto.board_of(c)[0]].lengths[proto.board_of(c)[1]] for c in range(self.n_cables)])
 
     def _enable(self) -> None:
         self._send_targets({})
@@ -96,17 +105,18 @@ class CanActuators(Actuators):
         return self._counter
 
     def _send(self, node: int, command: int, data: bytes) -> None:
-        assert self.bus is not None
+        if self.bus is None:
+            return
         message = can.Message(arbitration_id=proto.arbitration_id(node, command), data=data, is_extended_id=False)
         try:
             self.bus.send(message, timeout=self.send_timeout)
-        except can.CanError as error:
+        except (can.CanError, OSError) as error:
             self.stats.send_failures += 1
             self.faults.raise_fault("BUS_OFF", f"send failed: {error}")
 
     def _send_targets(self, targets: dict[int, float]) -> None:
         counter = self._next()
-        for node in self.boards:
+        for node in self.nodes:
             slots = []
             for slot in range(proto.SLOTS):
                 cable = (node - 1) * proto.SLOTS + slot
@@ -115,34 +125,29 @@ class CanActuators(Actuators):
 
     def _send_hold(self) -> None:
         counter = self._next()
-        for node in self.boards:
+        for node in self.nodes:
             self._send(node, proto.SETPOINT, proto.encode_setpoint(counter, proto.MODE_HOLD, [None] * proto.SLOTS))
 
     def _send_estop(self) -> None:
         self._send(0, proto.ESTOP, proto.encode_estop(self._next()))
 
-    def _send_clear(self, name: str) -> None:
-        mask = proto.ERRORS.get(name, 0)
-        if name == "ESTOP":
-            mask |= proto.ERRORS["WATCHDOG"]
-        if mask:
-            counter = self._next()
-            for node in self.boards:
-                self._send(node, proto.CLEAR, proto.encode_clear(counter, mask))
+    def _send_clear_mask(self, mask: int) -> None:
+        counter = self._next()
+        for node in self.nodes:
+            self._send(node, proto.CLEAR, proto.encode_clear(counter, mask))
 
-    def poll(self) -> int:
-        """Drain the bus (non-blocking); returns the number of frames handled."""
-        if self.bus is None:
-            return 0
-        handled = 0
-        while True:
-            message = self.bus.recv(timeout=0.0)
+    def _poll(self) -> None:
+        """Drain the bus (non-blocking)."""
+        while self.bus is not None:
+            try:
+                message = self.bus.recv(timeout=0.0)
+            except (can.CanError, OSError) as error:
+                self._link_lost(f"reading {self.interface} {self.channel} failed: {error}")
+                self._close()
+                return
             if message is None:
-                break
-            handled += 1
+                return
             self._handle(message)
-        self._check_heartbeats()
-        return handled
 
     def _handle(self, message: can.Message) -> None:
         now = self.clock()
@@ -153,7 +158,9 @@ class CanActuators(Actuators):
                 self.faults.raise_fault("BUS_OFF", f"{len(self._error_times)} error frames in 1 s")
             return
         node, command = proto.split_id(message.arbitration_id)
-        board = self.boards.get(node)
+        if command in HOST_COMMANDS:  # our own frames, looped back
+            return
+        board = self.nodes.get(node)
         if board is None or command not in (proto.FEEDBACK_LENGTH, proto.FEEDBACK_CURRENT, proto.HEARTBEAT):
             self.stats.unknown += 1
             return
@@ -161,11 +168,8 @@ class CanActuators(Actuators):
             if command == proto.HEARTBEAT:
                 beat = proto.decode_heartbeat(bytes(message.data))
                 self._count(board, command, beat.counter)
-                rising = beat.errors & ~(board.heartbeat.errors if board.heartbeat else 0)
-                board.heartbeat, board.heartbeat_time = beat, now
-                for name, bit in proto.ERRORS.items():
-                    if rising & bit and name in MOTION_BLOCKING:
-                        self.faults.raise_fault(name, f"reported by board {node}")
+                board.heartbeat = beat
+                self._heard_heartbeat(board_name(node), beat.errors, now)
                 return
             feedback = proto.decode_feedback(command, bytes(message.data))
         except proto.FrameError:
@@ -175,6 +179,7 @@ class CanActuators(Actuators):
         if command == proto.FEEDBACK_LENGTH:
             board.previous, board.previous_time = board.lengths, board.length_time
             board.lengths, board.length_time = list(feedback.values), now
+            self._heard_feedback(board_name(node), now)
         else:
             board.currents = list(feedback.values)
         self.stats.frames += 1
@@ -185,19 +190,13 @@ class CanActuators(Actuators):
             self.stats.counter_gaps += 1
         board.counters[command] = counter
 
-    def _check_heartbeats(self) -> None:
-        now = self.clock()
-        for node, board in self.boards.items():
-            if board.heartbeat_time > -np.inf and now - board.heartbeat_time > 3 * HEARTBEAT_PERIOD:
-                self.faults.raise_fault("HEARTBEAT_LOST", f"board {node} silent for {now - board.heartbeat_time:.2f} s")
-
     def _read_states(self) -> list[ActuatorState]:
-        self.poll()
+        self._poll()
         now = self.clock()
         states = []
         for cable in range(self.n_cables):
             node, slot = proto.board_of(cable)
-            board = self.boards[node]
+            board = self.nodes[node]
             elapsed = board.length_time - board.previous_time
             velocity = (board.lengths[slot] - board.previous[slot]) / elapsed if 0 < elapsed < 1.0 else 0.0
             current = board.currents[slot]

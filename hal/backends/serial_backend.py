@@ -3,40 +3,48 @@
 Ports are opened from a URL or device path (`serial.serial_for_url`: `loop://` for codec tests,
 a pty's slave path for an emulated device, /dev/ttyACM0 on the robot), non-blocking: `poll()`
 reads what `in_waiting` reports and parses incrementally, so a garbled or partial frame never
-stalls the control loop. Faults as the CAN backend (STALE_FEEDBACK, HEARTBEAT_LOST, WATCHDOG,
-ESTOP mirrored from the board's error bits).
+stalls the control loop. Writes never block either: a frame goes out whole at once on the
+port's non-blocking descriptor or not at all (a partial frame is dropped by the board's framing;
+pyserial's own write timeout raised even after writing everything when the process was
+descheduled). Transport errors are named faults, never exceptions: a port that fails (EIO when
+the device goes away, a closed pty) raises LINK_LOST and is closed; a frame the port cannot take
+(its output queue full: a board that stops reading) raises WRITE_BLOCKED. STALE_FEEDBACK,
+HEARTBEAT_LOST, WATCHDOG and ESTOP as in `hal.interfaces`.
 """
 
 from __future__ import annotations
 
-import time
+import os
 from collections.abc import Callable
 
 import numpy as np
 import serial
 from tensegrity_roll.hal.interfaces import Actuators, ActuatorState, HalError, Imu, ImuSample
-from tensegrity_roll.hal.safety import MOTION_BLOCKING
 from tensegrity_roll.hal.wire import serial_protocol as sp
-from tensegrity_roll.hal.wire.can_protocol import ERRORS, MODE_HOLD, MODE_TRACK
+from tensegrity_roll.hal.wire.can_protocol import MODE_HOLD, MODE_TRACK
 
-HEARTBEAT_PERIOD = 0.1
-ACTIVATION_WAIT = 1.0  # s of wall clock to wait for the first feedback before activating
+BOARD = "the spool board"
 
 
 def open_port(url: str, baudrate: int = 921_600) -> serial.SerialBase:
     try:
-        return serial.serial_for_url(url, baudrate=baudrate, timeout=0, write_timeout=0.05)
-    except (serial.SerialException, ValueError) as error:
+        return serial.serial_for_url(url, baudrate=baudrate, timeout=0, write_timeout=0.005)
+    except (serial.SerialException, OSError, ValueError) as error:
         raise HalError(f"cannot open serial port {url!r}: {error}") from None
 
 
 class _Link:
+    """One serial port: framed reads and writes; `error` names why it failed, `blocked` counts
+    frames the port could not take at once."""
+
     def __init__(self, url: str, baudrate: int) -> None:
         self.url, self.baudrate = url, baudrate
         self.port: serial.SerialBase | None = None
         self.decoder = sp.FrameDecoder()
         self.message_errors = 0
         self.seq_gaps = 0
+        self.blocked = 0
+        self.error: str | None = None
         self._last_seq: int | None = None
         self._seq = 0
 
@@ -45,14 +53,25 @@ class _Link:
 
     def close(self) -> None:
         if self.port is not None:
-            self.port.close()
+            try:
+                self.port.close()
+            except (serial.SerialException, OSError):  # a port that already failed
+                pass
             self.port = None
+
+    def _fail(self, what: str, error: Exception) -> None:
+        self.error = f"{what} {self.url} failed: {error}"
+        self.close()
 
     def messages(self) -> list[sp.Message]:
         if self.port is None:
             return []
-        waiting = self.port.in_waiting
-        data = self.port.read(waiting) if waiting else b""
+        try:
+            waiting = self.port.in_waiting
+            data = self.port.read(waiting) if waiting else b""
+        except (serial.SerialException, OSError) as error:
+            self._fail("reading", error)
+            return []
         out = []
         for payload in self.decoder.feed(data):
             try:
@@ -66,9 +85,23 @@ class _Link:
             out.append(message)
         return out
 
-    def write(self, payload: bytes) -> None:
-        if self.port is not None:
-            self.port.write(sp.encode_frame(payload))
+    def write(self, payload: bytes) -> bool:
+        """Send one frame; False when the port could not take it whole (it stays open) or failed."""
+        if self.port is None:
+            return False
+        frame = sp.encode_frame(payload)
+        fd = getattr(self.port, "fd", None)  # a device or pty (non-blocking); None for loop:// and the like
+        try:
+            written = self.port.write(frame) if fd is None else os.write(fd, frame)
+        except BlockingIOError:
+            written = 0
+        except (serial.SerialException, OSError) as error:
+            self._fail("writing to", error)
+            return False
+        if written is not None and written < len(frame):
+            self.blocked += 1
+            return False
+        return True
 
     def next_seq(self) -> int:
         self._seq = (self._seq + 1) & 0xFF
@@ -89,8 +122,14 @@ class SerialActuators(Actuators):
         self._currents = np.zeros(self.n_cables)
         self._time = -np.inf
         self._previous_time = -np.inf
-        self._heartbeat: dict | None = None
-        self._heartbeat_time = -np.inf
+        self._temperature: float | None = None
+
+    @property
+    def boards(self) -> list[str]:
+        return [BOARD]
+
+    def _describe(self, boards: list[str]) -> str:
+        return f"{', '.join(boards)} on {self.link.url}"
 
     def _open(self) -> None:
         self.link.open()
@@ -99,74 +138,70 @@ class SerialActuators(Actuators):
         self.link.close()
 
     def _initial_lengths(self) -> np.ndarray:
-        """Measured lengths to start the rate limiter from; waits up to ACTIVATION_WAIT s (wall
-        clock) for the first feedback, and refuses to activate without it: starting from a
-        guess would command every actuator toward that guess."""
-        deadline = time.monotonic() + ACTIVATION_WAIT
-        self.poll()
-        while self._time == -np.inf and time.monotonic() < deadline:
-            time.sleep(0.002)
-            self.poll()
-        if self._time == -np.inf:
-            raise HalError(f"no feedback from the spool board on {self.link.url} within {ACTIVATION_WAIT} s")
         return self._lengths.copy()
 
     def _enable(self) -> None:
         self._send_targets({})
 
+    def _write(self, payload: bytes) -> None:
+        if not self.link.write(payload):
+            self._check_link()
+            if self.link.error is None and self.link.port is not None:
+                self._write_blocked(f"{BOARD} on {self.link.url} is not reading ({self.link.blocked} frames not sent)")
+
     def _send_targets(self, targets: dict[int, float]) -> None:
-        self.link.write(sp.encode_setpoints(self.link.next_seq(), MODE_TRACK, self.limiter.last.tolist()))
+        self._write(sp.encode_setpoints(self.link.next_seq(), MODE_TRACK, self.limiter.last.tolist()))
 
     def _send_hold(self) -> None:
-        self.link.write(sp.encode_setpoints(self.link.next_seq(), MODE_HOLD, [None] * self.n_cables))
+        self._write(sp.encode_setpoints(self.link.next_seq(), MODE_HOLD, [None] * self.n_cables))
 
     def _send_estop(self) -> None:
-        self.link.write(sp.encode_estop(self.link.next_seq()))
+        self._write(sp.encode_estop(self.link.next_seq()))
 
-    def _send_clear(self, name: str) -> None:
-        mask = ERRORS.get(name, 0) | (ERRORS["WATCHDOG"] if name == "ESTOP" else 0)
-        if mask:
-            self.link.write(sp.encode_clear(self.link.next_seq(), mask))
+    def _send_clear_mask(self, mask: int) -> None:
+        self._write(sp.encode_clear(self.link.next_seq(), mask))
 
-    def poll(self) -> None:
+    def _check_link(self) -> None:
+        if self.link.error is not None:
+            self._link_lost(self.link.error)
+
+    def _poll(self) -> None:
         now = self.clock()
         for message in self.link.messages():
             if message.kind == sp.FEEDBACK and len(message.body["lengths"]) == self.n_cables:
                 self._previous, self._previous_time = self._lengths, self._time
                 self._lengths, self._time = np.array(message.body["lengths"]), now
                 self._currents = np.array(message.body["currents"])
+                self._heard_feedback(BOARD, now)
             elif message.kind == sp.HEARTBEAT:
-                rising = message.body["errors"] & ~(self._heartbeat["errors"] if self._heartbeat else 0)
-                self._heartbeat, self._heartbeat_time = message.body, now
-                for name, bit in ERRORS.items():
-                    if rising & bit and name in MOTION_BLOCKING:
-                        self.faults.raise_fault(name, "reported by the spool board")
-        if self._heartbeat_time > -np.inf and now - self._heartbeat_time > 3 * HEARTBEAT_PERIOD:
-            self.faults.raise_fault("HEARTBEAT_LOST", f"spool board silent for {now - self._heartbeat_time:.2f} s")
+                self._temperature = float(message.body["temperature"])
+                self._heard_heartbeat(BOARD, message.body["errors"], now)
+        self._check_link()
 
     def _read_states(self) -> list[ActuatorState]:
-        self.poll()
+        self._poll()
         now = self.clock()
         elapsed = self._time - self._previous_time
         velocity = (self._lengths - self._previous) / elapsed if 0 < elapsed < 1.0 else np.zeros(self.n_cables)
-        temperature = float(self._heartbeat["temperature"]) if self._heartbeat else None
         return [ActuatorState(cable=c, length=float(self._lengths[c]), velocity=float(velocity[c]),
                               current=float(self._currents[c]),
                               tension=max(0.0, float(self._currents[c]) * self.newtons_per_amp),
-                              temperature=temperature, age=now - self._time)
+                              temperature=self._temperature, age=now - self._time)
                 for c in range(self.n_cables)]  # fmt: skip
 
 
 class SerialImu(Imu):
-    """An IMU streaming `IMU` messages on a serial link."""
+    """An IMU streaming `IMU` messages on a serial link; a failed port sets `fault`."""
 
     def __init__(self, url: str, baudrate: int = 921_600) -> None:
         self.link = _Link(url, baudrate)
         self.link.open()
 
     def samples(self) -> list[ImuSample]:
-        return [ImuSample(time=m.body["time"], accel=m.body["accel"], gyro=m.body["gyro"])
-                for m in self.link.messages() if m.kind == sp.IMU]  # fmt: skip
+        samples = [ImuSample(time=m.body["time"], accel=m.body["accel"], gyro=m.body["gyro"])
+                   for m in self.link.messages() if m.kind == sp.IMU]  # fmt: skip
+        self.fault = self.link.error
+        return samples
 
     def close(self) -> None:
         self.link.close()
