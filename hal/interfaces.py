@@ -45,7 +45,6 @@ from tensegrity_roll.hal.safety import CommandLimiter, FaultLatch
 from tensegrity_roll.hal.wire.can_protocol import ERRORS
 from tensegrity_roll.onboard.core.errors import TensegrityError
 
-
 ACTIVATION_WAIT = 1.0  # s of wall clock to wait for every board's first feedback and heartbeat
 SOLICIT_PERIOD = 0.02  # s between HOLD setpoints while waiting
 HEARTBEAT_PERIOD = 0.1  # s, the boards' heartbeat period
@@ -220,6 +219,7 @@ class Actuators(abc.ABC):
         on feedback older than `stale_after` (checked here, at the moment of sending).
         """
         if self.state is Lifecycle.ACTIVE:
+            self._poll()
             self._check_feedback_age(self.clock())
         if self.state is not Lifecycle.ACTIVE or self.faults.blocks_motion:
             return CommandResult(refused=True)

@@ -12,6 +12,7 @@ ignored.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -88,10 +89,8 @@ class CanActuators(Actuators):
 
     def _close(self) -> None:
         if self.bus is not None:
-            try:
+            with contextlib.suppress(can.CanError, OSError):  # a bus that already failed
                 self.bus.shutdown()
-            except (can.CanError, OSError):  # a bus that already failed
-                pass
             self.bus = None
 
     def _initial_lengths(self) -> np.ndarray:

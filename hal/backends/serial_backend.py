@@ -14,6 +14,7 @@ HEARTBEAT_LOST, WATCHDOG and ESTOP as in `hal.interfaces`.
 
 from __future__ import annotations
 
+import contextlib
 import os
 from collections.abc import Callable
 
@@ -53,10 +54,8 @@ class _Link:
 
     def close(self) -> None:
         if self.port is not None:
-            try:
+            with contextlib.suppress(serial.SerialException, OSError):  # a port that already failed
                 self.port.close()
-            except (serial.SerialException, OSError):  # a port that already failed
-                pass
             self.port = None
 
     def _fail(self, what: str, error: Exception) -> None:

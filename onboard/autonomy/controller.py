@@ -26,6 +26,7 @@ import numpy as np
 from tensegrity_roll.hal.interfaces import Actuators, Imu
 from tensegrity_roll.onboard.autonomy.break_detector import CableBreakDetector
 from tensegrity_roll.onboard.autonomy.imu_detect import DetectorConfig, TipStrikeDetector
+from tensegrity_roll.onboard.autonomy.link_monitor import LinkMonitor
 from tensegrity_roll.onboard.autonomy.runlog import RunLog
 from tensegrity_roll.onboard.autonomy.stepper import Inputs, State, StepMachine
 from tensegrity_roll.onboard.model.structure import Structure
@@ -73,6 +74,7 @@ class Controller:
         self.structure, self.library, self.actuators, self.imu, self.log = structure, library, actuators, imu, log
         self.config = config or ControllerConfig()
         self.machine = StepMachine()
+        self.link = LinkMonitor(actuators, imu, log)
         self.broken: set[int] = set()
         self.jammed: dict[int, float] = {}
         self.base = start_base
@@ -174,6 +176,10 @@ class Controller:
     def _sense(self, now: float, lengths: np.ndarray, velocity: np.ndarray, tensions: np.ndarray) -> bool:
         """Update failure detection; True when a new failure was flagged."""
         new_failure = False
+        if not self.link.healthy:  # stale or held feedback is no evidence of a jam or a break
+            self._lag_since[:] = np.nan
+            self.breaks.update(now, tensions, self.predicted, masked=True)
+            return False
         if now - self._predicted_at >= self.config.predict_period and self.machine.state in (State.REST,
                                                                                                 State.DEFORM,
                                                                                                 State.RECOVER):
@@ -256,6 +262,7 @@ class Controller:
     # the tick --------------------------------------------------------------------------------
     def tick(self, now: float) -> None:
         states = self.actuators.read()
+        self.link.update(now)
         lengths = np.array([s.length for s in states])
         velocity = np.array([s.velocity for s in states])
         tensions = np.array([s.tension for s in states])
@@ -345,8 +352,13 @@ class Controller:
     def _give_up_on_faults(self, now: float) -> None:
         """An e-stop ends the run; so does a fault that has not cleared within `fault_give_up`."""
         state = self.machine.state
+        fatal = self.link.fatal
         if state is State.ESTOP and self.done is None:
             self.done = "e-stop"
+        elif state is State.FAULT and self.done is None and fatal is not None:
+            self.done = f"fault: {fatal}"
+            detail = f"{fatal} does not clear: {self.actuators.faults.active[fatal]}"
+            self.log.write(now, "fault", name="GAVE_UP", detail=detail)
         elif state is State.FAULT and self.done is None and (
             now - self.machine.entered >= self.config.fault_give_up or self._fault_entries > 3
         ):
@@ -378,6 +390,7 @@ class Controller:
 
     def _command(self, now: float) -> None:
         if self.machine.state in (State.FAULT, State.ESTOP):
+            self.actuators.hold()  # keeps the boards holding (and their watchdogs fed) while the link works
             return
         lengths = self.targets
         if self.machine.state is State.DEFORM and self._ramp is not None:
