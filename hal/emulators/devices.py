@@ -79,10 +79,10 @@ class CanBoardsEmulator:
     """Every actuator board of the robot on one CAN bus."""
 
     def __init__(self, robot: SimulatedRobot, channel: str, interface: str = "virtual",
-                 watchdog_timeout: float = 0.1, seed: int = 0) -> None:  # fmt: skip
+                 watchdog_timeout: float = 0.1, seed: int = 0, bus_options: dict | None = None) -> None:  # fmt: skip
         self.robot = robot
         self.safety = DeviceSafety(robot, watchdog_timeout, last_command=robot.time)
-        self.bus = can.Bus(interface=interface, channel=channel)
+        self.bus = can.Bus(interface=interface, channel=channel, **(bus_options or {}))
         n = robot.structure.n_cables
         self.nodes = list(range(1, (n + cp.SLOTS - 1) // cp.SLOTS + 1))
         self.counter = 0

@@ -37,8 +37,10 @@ class BenchResult:
 
 
 def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
-              progress: Callable[[str], None] | None = None, atlas: list[Path] = ()) -> BenchResult:  # fmt: skip
-    """Run a scene; the JSON-lines log goes to `out`/run-<time>.jsonl."""
+              progress: Callable[[str], None] | None = None, atlas: list[Path] = (),
+              stop: Callable[[], bool] = lambda: False) -> BenchResult:  # fmt: skip
+    """Run a scene; the JSON-lines log goes to `out`/run-<time>.jsonl. `stop()` true (a signal)
+    ends the run at the next tick with outcome "stopped", the summary written as for any ending."""
     began = time.perf_counter()
     structure = scene.structure
     config = SimConfig(accel_noise=scene.accel_noise, gyro_noise=scene.gyro_noise, incline=scene.incline,
@@ -55,7 +57,7 @@ def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
     pending = list(scene.faults)
     reported = 0
     try:
-        while controller.done is None and robot.time < TIME_PER_STEP * steps:
+        while controller.done is None and robot.time < TIME_PER_STEP * steps and not stop():
             ready = controller.machine.state is State.REST
             for fault in [f for f in pending if ready and controller.steps_attempted + 1 >= f.at_step]:
                 pending.remove(fault)
@@ -72,7 +74,7 @@ def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
                 progress(f"step {controller.steps_attempted:2d}: landed on {landing['kind']:13s} {landing['face']} "
                          f"at ({x:+.3f}, {y:+.3f}) m{'  (chained)' if landing['chained'] else ''}")  # fmt: skip
         if controller.done is None:
-            controller.done = "time limit"
+            controller.done = "stopped" if stop() else "time limit"
     finally:
         summary = controller.summary()
         truth = robot.gcom_world()[:2]

@@ -13,7 +13,12 @@ HELP = "bench run: the simulated robot rolls toward a goal (default scene embedd
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scene", help="scene YAML (default: the embedded six-rod scene)")
+    from tensegrity_roll.onboard.app import exit_codes
+
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = exit_codes.table_text()
+    parser.add_argument("--scene", help="scene: a YAML file or a shipped name, e.g. six-rod-cable-break "
+                        "(default: the embedded six-rod scene)")  # fmt: skip
     parser.add_argument("--hal", choices=["sim", "can-virtual", "serial-pty"], default="sim")
     parser.add_argument("--steps", type=int, help="override the scene's number of steps")
     parser.add_argument("--out", default="runs", help="folder for the run log and the path plot (default runs/)")
@@ -27,18 +32,23 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     import numpy as np
+    from tensegrity_roll.onboard.app import exit_codes
     from tensegrity_roll.onboard.app.bench import run_bench
     from tensegrity_roll.onboard.app.cli_args import print_json
+    from tensegrity_roll.onboard.app.named import find
     from tensegrity_roll.onboard.app.scene import load_scene
+    from tensegrity_roll.onboard.app.stop_signals import StopSignals
     from tensegrity_roll.onboard.core.errors import TensegrityError
 
     if args.steps is not None and args.steps < 1:
         raise TensegrityError(f"--steps must be at least 1, got {args.steps}")
-    scene = load_scene(args.scene)
+    scene = load_scene(find("scene", args.scene) if args.scene else None)
     progress = None if args.json else print
     if not args.json:
         print(f"bench: {scene.structure.name} via {args.hal}, goal {scene.goal} m, {args.steps or scene.steps} steps")
-    result = run_bench(scene, args.hal, args.steps, Path(args.out), progress, [Path(p) for p in args.atlas])
+    with StopSignals() as stop:
+        result = run_bench(scene, args.hal, args.steps, Path(args.out), progress, [Path(p) for p in args.atlas],
+                           lambda: stop.requested is not None)  # fmt: skip
     report = {**result.summary, "log": str(result.log), "wall_seconds": result.seconds,
               "refused_commands": result.refused}  # fmt: skip
     if not args.no_plot:
@@ -62,4 +72,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"  final GCoM ({x:+.3f}, {y:+.3f}) m, travelled {report['distance_travelled']:.3f} m, "
               f"{result.simulated:.1f} s simulated in {result.seconds:.2f} s")
         print(f"  log {report['log']}" + (f", path {report['path_png']}" if report.get("path_png") else ""))
-    return 0 if report["steps_completed"] > 0 and report["refused_commands"] == 0 else 1
+    if stop.exit_code is not None:
+        return stop.exit_code
+    if report["steps_completed"] == 0 or report["refused_commands"] > 0:
+        return exit_codes.INCOMPLETE
+    code = exit_codes.for_outcome(report["outcome"])
+    return code if code in (exit_codes.DEVICE_FAULT, exit_codes.ESTOP) else exit_codes.OK

@@ -1,0 +1,173 @@
+"""A device process in real time: a simulated world behind protocol-accurate boards and an IMU.
+
+`DeviceProcess(world, wiring)` builds the devices a run config's bus names — on serial, the
+spool board and the IMU each on a pty whose slave appears at the configured path (a symlink);
+on CAN, every actuator board on the python-can bus (`udp_multicast` between processes, or
+socketcan) and the IMU on a pty — and `run(stop)` serves them at `period` s on the monotonic
+clock: the boards handle what the host sent, the world moves on by the wall time that passed,
+the devices publish feedback, heartbeats and IMU samples. The world's clock is the devices'
+clock, so a board's watchdog trips on real silence.
+
+Fault injection (`Injection`), each once the world has landed `after_landings` times and is at
+rest: the world faults (cable_break, jam, imu_dropout) and the device faults `silence` (the
+boards stop talking for `seconds`), `stop_reading` (the boards stop reading the host; their
+watchdog runs on) and `exit` (the process ends at once, without closing anything).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import time
+import tty
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from tensegrity_roll.hal.emulators.devices import CanBoardsEmulator, SerialBoardEmulator, SerialImuEmulator
+from tensegrity_roll.hal.interfaces import HalError
+from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
+
+WORLD_FAULTS = ("cable_break", "jam", "imu_dropout")
+DEVICE_FAULTS = ("silence", "stop_reading", "exit")
+EXIT_STATUS = 70  # status of an injected device exit
+
+
+@dataclass(frozen=True)
+class Wiring:
+    """Where the devices appear: the bus kind and its ports or channel (a run config's `hal`)."""
+
+    kind: str  # serial | can
+    imu_link: str  # path where the IMU pty's slave appears
+    board_link: str | None = None  # serial: path where the spool board pty's slave appears
+    interface: str = "udp_multicast"  # can
+    channel: str = ""
+    options: dict | None = None
+
+
+@dataclass(frozen=True)
+class Injection:
+    kind: str  # one of WORLD_FAULTS + DEVICE_FAULTS
+    after_landings: int = 0
+    cable: int | None = None
+    seconds: float = 0.5  # s, for imu_dropout and silence
+
+
+class _Pty:
+    """A pty whose slave is reachable at `link` (a symlink replaced atomically, removed on close)."""
+
+    def __init__(self, link: str) -> None:
+        self.master, self.slave = os.openpty()
+        tty.setraw(self.slave)
+        self.path = os.ttyname(self.slave)
+        self.link = Path(link)
+        self.link.parent.mkdir(parents=True, exist_ok=True)
+        if self.link.exists() and not self.link.is_symlink():
+            raise HalError(f"{self.link} exists and is not a symlink: choose another port path")
+        temporary = self.link.with_name(f".{self.link.name}.{os.getpid()}")
+        with contextlib.suppress(FileNotFoundError):
+            temporary.unlink()
+        temporary.symlink_to(self.path)
+        os.replace(temporary, self.link)
+
+    def close(self) -> None:
+        if self.link.is_symlink() and os.readlink(self.link) == self.path:
+            self.link.unlink()
+        for fd in (self.master, self.slave):
+            with contextlib.suppress(OSError):
+                os.close(fd)
+
+
+class DeviceProcess:
+    """See the module docstring."""
+
+    def __init__(self, world: SimulatedRobot, wiring: Wiring, injections: tuple[Injection, ...] = (),
+                 period: float = 0.02, seed: int = 0) -> None:  # fmt: skip
+        self.world, self.wiring, self.period = world, wiring, period
+        self.pending = list(injections)
+        self.ptys: list[_Pty] = []
+        self.reading = True
+        self._silent_until = -1.0
+        try:
+            imu_pty = self._pty(wiring.imu_link)
+            if wiring.kind == "serial":
+                assert wiring.board_link is not None
+                board_pty = self._pty(wiring.board_link)
+                self.boards = [SerialBoardEmulator(world, board_pty.master, seed=seed)]
+            else:
+                self.boards = [CanBoardsEmulator(world, wiring.channel, wiring.interface, seed=seed,
+                                                 bus_options=wiring.options)]  # fmt: skip
+            self.imu = SerialImuEmulator(world, imu_pty.master, seed=seed + 1)
+        except BaseException:
+            self.close()
+            raise
+
+    def _pty(self, link: str) -> _Pty:
+        pty = _Pty(link)
+        self.ptys.append(pty)
+        return pty
+
+    def info(self) -> dict:
+        """What a host connects to (JSON-ready)."""
+        info = {"pid": os.getpid(), "bus": self.wiring.kind, "robot": self.world.structure.name,
+                "imu_port": self.wiring.imu_link, "imu_pty": self.ptys[0].path}  # fmt: skip
+        if self.wiring.kind == "serial":
+            info.update(board_port=self.wiring.board_link, board_pty=self.ptys[1].path)
+        else:
+            info.update(interface=self.wiring.interface, channel=self.wiring.channel, options=self.wiring.options or {},
+                        nodes=self.boards[0].nodes)  # fmt: skip
+        return info
+
+    def run(self, stop: Callable[[], bool], report: Callable[[str], None]) -> None:
+        """Serve the devices until `stop()` is true."""
+        last = due = time.monotonic()
+        while not stop():
+            now = time.monotonic()
+            self.cycle(now - last, report)
+            last = now
+            due = max(due + self.period, time.monotonic())
+            time.sleep(max(0.0, due - time.monotonic()))
+
+    def cycle(self, elapsed: float, report: Callable[[str], None]) -> None:
+        """One cycle: read the host, move the world on by `elapsed` s, publish."""
+        world = self.world
+        for board in self.boards:
+            if self.reading:
+                board.service()
+            else:
+                board.safety.check_watchdog(world.time)
+        if elapsed > 0:
+            world.advance(elapsed)
+        silent = world.time < self._silent_until
+        for board in self.boards:
+            board.silent = silent
+            board.publish()
+        self.imu.publish()
+        self._inject(report)
+
+    def _inject(self, report: Callable[[str], None]) -> None:
+        ready = [i for i in self.pending if self.world.landings >= i.after_landings and self.world.at_rest]
+        for injection in ready:
+            self.pending.remove(injection)
+            cable = "" if injection.cable is None else " {}-{}".format(*self.world.structure.cables[injection.cable])
+            report(f"injected {injection.kind}{cable} at {self.world.time:.3f} s, {self.world.landings} landings")
+            if injection.kind == "cable_break":
+                self.world.break_cable(injection.cable)
+            elif injection.kind == "jam":
+                self.world.jam(injection.cable)
+            elif injection.kind == "imu_dropout":
+                self.world.imu_dropout(injection.seconds)
+            elif injection.kind == "silence":
+                self._silent_until = self.world.time + injection.seconds
+            elif injection.kind == "stop_reading":
+                self.reading = False
+            elif injection.kind == "exit":
+                os._exit(EXIT_STATUS)  # the device vanishes: nothing closed, nothing said
+
+    def close(self) -> None:
+        for board in getattr(self, "boards", []):
+            if isinstance(board, CanBoardsEmulator):
+                board.close()
+        for pty in self.ptys:
+            pty.close()
+        self.ptys.clear()

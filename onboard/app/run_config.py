@@ -1,0 +1,160 @@
+"""Run configs (YAML): the robot, the buses it is wired to, the goal. Shared by `run` and `emulate`.
+
+    robot: six-rod                     # shipped name or robot file
+    library: my-library.yaml           # optional; default the shipped one
+    atlas: [atlas/six-rod.yaml]        # optional failure atlases, looked up before any recompute
+    goal: [3.0, 0.0]                   # m
+    steps: 10
+    start: [0, 4, 8]                   # optional: the base polygon; default identified from the IMU at rest
+    hal:
+      kind: serial                     # serial | can
+      port: /dev/ttyACM0               # serial: the spool board
+      baudrate: 921600
+      interface: socketcan             # can: python-can interface (udp_multicast between processes)
+      channel: can0
+      bitrate: 1000000
+      options: {port: 43113}           # can: more keyword arguments for can.Bus
+      max_speed: 0.05                  # m/s, the host's rate limit per cable
+    imu: {port: /dev/ttyUSB0, baudrate: 921600}   # the IMU's own serial port (on either bus)
+    rate_hz: 50
+    log: runs/                         # folder for the JSON-lines log
+    detector: {tip_tilt_deg: 15}       # optional detector threshold overrides
+    controller: {deform_speed: 0.04}   # optional controller settings (ControllerConfig, SI)
+
+Shipped configs (`onboard/app/configs/`, found by name: `--config six-rod-serial`) run as they
+are against `tensegrity emulate --config` of the same name. Unknown keys are an error naming them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tensegrity_roll.onboard.app.cli_args import read_data_file
+from tensegrity_roll.onboard.app.named import find
+from tensegrity_roll.onboard.autonomy.controller import ControllerConfig
+from tensegrity_roll.onboard.autonomy.imu_detect import DetectorConfig
+from tensegrity_roll.onboard.core.errors import TensegrityError
+from tensegrity_roll.onboard.core.validate import finite_number
+from tensegrity_roll.onboard.model.robot_files import load_robot
+from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics.stability import face_index
+
+KEYS = {"robot", "library", "atlas", "goal", "steps", "start", "hal", "imu", "rate_hz", "log", "detector",
+        "controller", "description"}  # fmt: skip
+HAL_KEYS = {"kind", "port", "baudrate", "interface", "channel", "bitrate", "options", "max_speed"}
+TUNABLE = {f.name for f in dataclasses.fields(ControllerConfig) if f.type in ("float", float)}
+
+
+@dataclass(frozen=True)
+class BusSpec:
+    """Where the actuators and the IMU are wired."""
+
+    kind: str  # serial | can
+    port: str | None = None  # serial: the spool board's port
+    baudrate: int = 921_600
+    interface: str = "socketcan"  # can
+    channel: str = "can0"
+    bitrate: int = 1_000_000
+    options: dict[str, Any] = field(default_factory=dict)
+    max_speed: float = 0.05  # m/s
+    imu_port: str = ""
+    imu_baudrate: int = 921_600
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    structure: Structure
+    bus: BusSpec
+    library: str | None = None
+    atlas: tuple[str, ...] = ()
+    start: int | None = None
+    rate_hz: float = 50.0
+    log: Path = Path("runs")
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    source: str = ""
+
+
+def _mapping(value: Any, where: str) -> dict:
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise TensegrityError(f"run config: {where} must be a mapping")
+    return value
+
+
+def _unknown(data: dict, known: set[str], where: str) -> None:
+    unknown = set(data) - known
+    if unknown:
+        raise TensegrityError(f"run config: unknown {where}key(s) {', '.join(sorted(map(str, unknown)))}")
+
+
+def _integer(value: Any, where: str, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise TensegrityError(f"run config: {where} must be a whole number ≥ {low}, got {value!r}")
+    return value
+
+
+def _bus(hal: dict, imu: dict) -> BusSpec:
+    _unknown(hal, HAL_KEYS, "hal ")
+    _unknown(imu, {"port", "baudrate"}, "imu ")
+    kind = hal.get("kind")
+    if kind not in ("serial", "can"):
+        raise TensegrityError("run config: hal.kind must be 'serial' or 'can'")
+    if kind == "serial" and not hal.get("port"):
+        raise TensegrityError("run config: hal.port (the spool board's serial port) is required for a serial HAL")
+    if not imu.get("port"):
+        raise TensegrityError("run config: imu.port is required: the IMU streams on its own serial port on either bus")
+    max_speed = finite_number(hal.get("max_speed", 0.05), "run config: hal.max_speed", TensegrityError)
+    if not 0 < max_speed <= 1.0:
+        raise TensegrityError(f"run config: hal.max_speed must be in (0, 1] m/s, got {max_speed}")
+    return BusSpec(kind=kind, port=str(hal["port"]) if hal.get("port") else None,
+                   baudrate=_integer(hal.get("baudrate", 921_600), "hal.baudrate", 1),
+                   interface=str(hal.get("interface", "socketcan")), channel=str(hal.get("channel", "can0")),
+                   bitrate=_integer(hal.get("bitrate", 1_000_000), "hal.bitrate", 1),
+                   options=dict(_mapping(hal.get("options"), "hal.options")), max_speed=max_speed,
+                   imu_port=str(imu["port"]),
+                   imu_baudrate=_integer(imu.get("baudrate", 921_600), "imu.baudrate", 1))  # fmt: skip
+
+
+def _controller(data: dict, goal: Any, steps: Any, detector: dict) -> ControllerConfig:
+    _unknown(data, TUNABLE, "controller ")
+    values = {}
+    for key, value in data.items():
+        values[key] = finite_number(value, f"run config: controller.{key}", TensegrityError)
+        if values[key] <= 0:
+            raise TensegrityError(f"run config: controller.{key} must be positive, got {value!r}")
+    if not isinstance(goal, list) or len(goal) != 2:
+        raise TensegrityError("run config: goal must be [x, y] in metres")
+    target = tuple(finite_number(g, f"run config: goal[{i}]", TensegrityError) for i, g in enumerate(goal))
+    return ControllerConfig(goal=target, max_steps=_integer(steps, "steps", 1),  # type: ignore[arg-type]
+                            detector=DetectorConfig.from_dict(detector), **values)  # fmt: skip
+
+
+def load_run_config(text: str) -> RunConfig:
+    """The run config named by `text` (a file, or a shipped config's name)."""
+    path = find("config", text)
+    data = read_data_file(path)
+    if not isinstance(data, dict):
+        raise TensegrityError(f"run config {str(path)!r}: top level must be a mapping")
+    _unknown(data, KEYS, "")
+    structure = load_robot(str(data.get("robot", "six-rod")))
+    start = None
+    if data.get("start") is not None:
+        if not isinstance(data["start"], list):
+            raise TensegrityError("run config: start must be a list of node indices (a base polygon)")
+        start = face_index(structure, data["start"])
+    rate = finite_number(data.get("rate_hz", 50), "run config: rate_hz", TensegrityError)
+    if not 1 <= rate <= 500:
+        raise TensegrityError(f"run config: rate_hz must be in [1, 500], got {rate}")
+    atlas = data.get("atlas") or []
+    if not isinstance(atlas, list):
+        raise TensegrityError("run config: atlas must be a list of library files")
+    controller = _controller(_mapping(data.get("controller"), "controller"), data.get("goal", [3.0, 0.0]),
+                             data.get("steps", 10), _mapping(data.get("detector"), "detector"))  # fmt: skip
+    return RunConfig(structure=structure, bus=_bus(_mapping(data.get("hal"), "hal"), _mapping(data.get("imu"), "imu")),
+                     library=str(data["library"]) if data.get("library") else None,
+                     atlas=tuple(str(a) for a in atlas), start=start, rate_hz=rate,
+                     log=Path(str(data.get("log", "runs"))), controller=controller, source=str(path))  # fmt: skip
