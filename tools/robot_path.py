@@ -1,0 +1,252 @@
+"""The robot path in separate processes: `tensegrity emulate` and `tensegrity run` over a pty or
+udp_multicast, with device faults. The harness of the real-process tests and of the figures.
+
+    python -m tensegrity_roll.tools.robot_path [--json]
+
+runs every scenario (nominal runs of both robots on both buses; the emulator killed, stopped for
+1 s, and a cable broken in it, mid-run) and prints steps, detection latencies and exit statuses.
+Everything is synchronised on events: the emulator's `--info` file, the run's progress lines on
+standard error; latencies are measured on the monotonic clock, which both processes share.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import os
+import queue
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from tensegrity_roll.onboard.app.named import find
+from tensegrity_roll.onboard.autonomy.runlog import read_log
+
+CLI = [sys.executable, "-m", "tensegrity_roll.onboard"]
+SPEED = 0.12  # m/s: actuators and deformation in these runs (the shipped default is slower)
+_COUNTER = itertools.count()
+
+
+def unique_channel() -> tuple[str, int]:
+    """A udp_multicast group and port of this process's own (several suites share the machine)."""
+    n = os.getpid() * 64 + next(_COUNTER)
+    return f"239.{74 + (n >> 16) % 100}.{(n >> 8) & 0xFF}.{n & 0xFF}", 20_000 + n % 40_000
+
+
+def scenario_config(robot: str, bus: str, folder: Path, steps: int, **controller: float) -> Path:
+    """A copy of the shipped `<robot>-<bus>` config with its ports in `folder` (serial) or a
+    channel of its own (CAN), `steps` steps, faster actuators, the log in `folder`."""
+    data = yaml.safe_load(find("config", f"{robot}-{bus}").read_text(encoding="utf-8"))
+    data["steps"] = steps
+    data["log"] = str(folder / "logs")
+    data["imu"]["port"] = str(folder / "imu")
+    data["hal"]["max_speed"] = SPEED
+    data["controller"] = {"deform_speed": SPEED, **controller}
+    if bus == "serial":
+        data["hal"]["port"] = str(folder / "board")
+    else:
+        data["hal"]["channel"], data["hal"]["options"] = unique_channel()[0], {"port": unique_channel()[1]}
+    path = folder / f"{robot}-{bus}.yaml"
+    path.write_text(yaml.safe_dump(data), encoding="utf-8")
+    return path
+
+
+class Child:
+    """A child process whose output lines are read in the background, time-stamped (monotonic)."""
+
+    def __init__(self, args: list[str], stream: str) -> None:
+        self.process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.lines: queue.Queue[tuple[float, str]] = queue.Queue()
+        self.seen: list[tuple[float, str]] = []
+        self.other: list[str] = []
+        watched = self.process.stdout if stream == "stdout" else self.process.stderr
+        unwatched = self.process.stderr if stream == "stdout" else self.process.stdout
+        threading.Thread(target=self._pump, args=(watched, True), daemon=True).start()
+        threading.Thread(target=self._pump, args=(unwatched, False), daemon=True).start()
+
+    def _pump(self, stream, watched: bool) -> None:
+        for line in stream:
+            if watched:
+                self.lines.put((time.monotonic(), line.rstrip("\n")))
+            else:
+                self.other.append(line)
+        if watched:
+            self.lines.put((time.monotonic(), ""))  # end of output
+
+    def wait_for(self, predicate: Callable[[str], bool], timeout: float) -> tuple[float, str]:
+        """(monotonic time, line) of the first line matching; RuntimeError when the output ends or
+        `timeout` s pass first."""
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                at, line = self.lines.get(timeout=max(0.0, deadline - time.monotonic()))
+            except queue.Empty:
+                raise RuntimeError(f"no matching line within {timeout} s; seen: {self.seen[-5:]}") from None
+            self.seen.append((at, line))
+            if predicate(line):
+                return at, line
+            if line == "" and self.process.poll() is not None and self.lines.empty():
+                raise RuntimeError(f"output ended (status {self.process.returncode}); seen: {self.seen[-5:]}")
+
+    def finish(self, timeout: float) -> int:
+        try:
+            return self.process.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait()
+            raise
+
+    def stop(self) -> None:
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+
+
+@dataclass
+class Pair:
+    """An emulator and a run on one config."""
+
+    config: Path
+    emulator: Child
+    run: Child
+    info: dict = field(default_factory=dict)
+
+    def stop(self) -> None:
+        self.run.stop()
+        self.emulator.stop()
+
+    def log(self) -> list[dict]:
+        logs = sorted((self.config.parent / "logs").glob("robot-*.jsonl"))
+        return read_log(logs[-1]) if logs else []
+
+
+def start_pair(config: Path, inject: tuple[str, ...] = (), timeout: float = 60.0) -> Pair:
+    """Start the emulator, wait for its --info file (written when its ports are ready), then the run."""
+    info = config.parent / "emulate-info.json"
+    args = [*CLI, "emulate", "--config", str(config), "--info", str(info), "--actuator-speed", str(SPEED)]
+    for text in inject:
+        args += ["--inject", text]
+    emulator = Child(args, "stdout")
+    try:
+        emulator.wait_for(lambda line: line.startswith("emulate: ready"), timeout)
+        run = Child([*CLI, "run", "--config", str(config)], "stderr")
+    except BaseException:
+        emulator.stop()
+        raise
+    return Pair(config, emulator, run, json.loads(info.read_text(encoding="utf-8")))
+
+
+def summary_of(pair: Pair, timeout: float) -> dict:
+    """The run's JSON summary once it has exited (its status as `status`)."""
+    status = pair.run.finish(timeout)
+    out = "".join(pair.run.other)
+    summary = json.loads(out[out.index("{"):]) if "{" in out else {}
+    return {**summary, "status": status}
+
+
+def hal_faults(events: list[dict], name: str) -> list[dict]:
+    return [e for e in events if e["event"] == "fault" and e.get("source") == "hal" and e["name"] == name]
+
+
+def nominal(folder: Path, robot: str, bus: str, steps: int = 5, timeout: float = 120.0) -> dict:
+    pair = start_pair(scenario_config(robot, bus, folder, steps))
+    try:
+        summary = summary_of(pair, timeout)
+    finally:
+        pair.stop()
+    return {"scenario": f"nominal {robot} {bus}", "steps": summary.get("steps_completed"),
+            "status": summary["status"], "outcome": summary.get("outcome"), "loop": summary.get("loop"),
+            "faults": summary.get("hal_faults_raised")}  # fmt: skip
+
+
+def killed(folder: Path, robot: str, bus: str, timeout: float = 90.0) -> dict:
+    """SIGKILL the emulator after the first landing: the run must end in a named fault."""
+    pair = start_pair(scenario_config(robot, bus, folder, 10))
+    try:
+        pair.run.wait_for(lambda line: "step 1: landed" in line, timeout)
+        pair.emulator.process.kill()
+        killed_at = time.monotonic()
+        fault_at, line = pair.run.wait_for(lambda text: text.startswith("run: fault") and "raised" in text, timeout)
+        summary = summary_of(pair, timeout)
+        exited_at = time.monotonic()
+    finally:
+        pair.stop()
+    return {"scenario": f"emulator killed {robot} {bus}", "fault": line.split()[2], "status": summary["status"],
+            "outcome": summary.get("outcome"), "fault_after_s": round(fault_at - killed_at, 3),
+            "exit_after_s": round(exited_at - killed_at, 3), "traceback": "Traceback" in "".join(pair.run.other)}  # fmt: skip
+
+
+def stalled(folder: Path, robot: str, bus: str, seconds: float = 1.0, timeout: float = 120.0) -> dict:
+    """SIGSTOP the emulator for `seconds` after the first landing, then SIGCONT: STALE_FEEDBACK,
+    hold, recovery, no false jam or break."""
+    pair = start_pair(scenario_config(robot, bus, folder, 3))
+    try:
+        pair.run.wait_for(lambda line: "step 1: landed" in line, timeout)
+        os.kill(pair.emulator.process.pid, signal.SIGSTOP)
+        stopped_at = time.monotonic()
+        pair.run.wait_for(lambda line: "STALE_FEEDBACK raised" in line, timeout)
+        time.sleep(max(0.0, stopped_at + seconds - time.monotonic()))  # the stall itself, not a synchronisation
+        os.kill(pair.emulator.process.pid, signal.SIGCONT)
+        summary = summary_of(pair, timeout)
+    finally:
+        pair.stop()
+    events = pair.log()
+    stale = hal_faults(events, "STALE_FEEDBACK")
+    first = next(e for e in stale if e["change"] == "raised" and e["at"] >= stopped_at)
+    false = [e for e in events if e["event"] == "fault" and e["name"] in ("JAM", "CABLE_BREAK")]
+    return {"scenario": f"emulator stopped {seconds:g} s {robot} {bus}", "stale_after_s": round(first["at"] - stopped_at, 3),
+            "holds_in_fault": summary.get("holds_in_fault"), "false_jam_or_break": len(false),
+            "steps": summary.get("steps_completed"), "status": summary["status"], "outcome": summary.get("outcome")}  # fmt: skip
+
+
+def cable_break(folder: Path, robot: str, bus: str, cable: str, timeout: float = 150.0) -> dict:
+    """Break `cable` in the emulator after the first landing: detected, recomputed, steps go on."""
+    pair = start_pair(scenario_config(robot, bus, folder, 4), inject=(f"cable_break:{cable}@1",))
+    try:
+        injected_at, _ = pair.emulator.wait_for(lambda line: "injected cable_break" in line, timeout)
+        detected_at, _ = pair.run.wait_for(lambda line: "failure cable_break" in line, timeout)
+        summary = summary_of(pair, timeout)
+    finally:
+        pair.stop()
+    events = pair.log()
+    return {"scenario": f"cable {cable} broken {robot} {bus}", "detected_after_s": round(detected_at - injected_at, 3),
+            "broken": summary.get("broken"), "recomputes": len([e for e in events if e["event"] == "recompute"]),
+            "steps": summary.get("steps_completed"), "status": summary["status"], "outcome": summary.get("outcome"),
+            "loop": summary.get("loop")}  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m tensegrity_roll.tools.robot_path", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--folder", default="runs/robot-path", help="work folder (configs, logs)")
+    args = parser.parse_args(argv)
+    root = Path(args.folder)
+    scenarios = [(nominal, robot, bus) for robot in ("six-rod", "twelve-rod") for bus in ("serial", "can")]
+    scenarios += [(killed, "six-rod", bus) for bus in ("serial", "can")]
+    scenarios += [(stalled, "six-rod", bus) for bus in ("serial", "can")]
+    scenarios += [(cable_break, "six-rod", bus, "0-4") for bus in ("serial", "can")]
+    results = []
+    for k, (scenario, *rest) in enumerate(scenarios):
+        folder = root / f"{k:02d}-{scenario.__name__}"
+        folder.mkdir(parents=True, exist_ok=True)
+        results.append(scenario(folder, *rest))
+        if not args.json:
+            print(json.dumps(results[-1]), flush=True)
+    if args.json:
+        print(json.dumps(results, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
