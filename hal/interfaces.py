@@ -41,7 +41,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from tensegrity_roll.hal.safety import CommandLimiter, FaultLatch
+from tensegrity_roll.hal.safety import CommandLimiter, Fault, FaultLatch
 from tensegrity_roll.hal.wire.can_protocol import ERRORS
 from tensegrity_roll.onboard.core.errors import TensegrityError
 
@@ -51,9 +51,9 @@ HEARTBEAT_PERIOD = 0.1  # s, the boards' heartbeat period
 HEARTBEAT_TIMEOUT = 3 * HEARTBEAT_PERIOD  # s without a heartbeat: HEARTBEAT_LOST
 CLEAR_GRACE = 1.5 * HEARTBEAT_PERIOD  # s after a CLEAR during which a board's old heartbeats are ignored
 RECOVERY_QUIET = 0.2  # s a clearable fault's condition must be absent before it is cleared
-RECOVERABLE = ("STALE_FEEDBACK", "HEARTBEAT_LOST", "WRITE_BLOCKED")  # cleared when their condition ends
-BOOT_LATCHES = ("WATCHDOG", "COUNTER_GAP", "LIMIT_REFUSED")  # cleared on activation
-DEVICE_BLOCKING = ("WATCHDOG", "ESTOP", "OVERCURRENT")  # device error bits that raise a host fault
+RECOVERABLE = (Fault.STALE_FEEDBACK, Fault.HEARTBEAT_LOST, Fault.WRITE_BLOCKED)  # cleared when their cause ends
+BOOT_LATCHES = (Fault.WATCHDOG, Fault.COUNTER_GAP, Fault.LIMIT_REFUSED)  # cleared on activation
+DEVICE_BLOCKING = (Fault.WATCHDOG, Fault.ESTOP, Fault.OVERCURRENT)  # device error bits that raise a host fault
 
 
 class Lifecycle(enum.Enum):
@@ -156,8 +156,8 @@ class Actuators(abc.ABC):
         while True:
             self._poll()
             silent = [b for b in self.boards if b not in self.feedback_time or b not in self.heartbeat_time]
-            if "LINK_LOST" in self.faults.active:
-                raise HalError(f"link to the boards lost: {self.faults.active['LINK_LOST']}")
+            if Fault.LINK_LOST in self.faults.active:
+                raise HalError(f"link to the boards lost: {self.faults.active[Fault.LINK_LOST]}")
             if not silent:
                 return
             if time.monotonic() > deadline:
@@ -167,7 +167,7 @@ class Actuators(abc.ABC):
             wait(SOLICIT_PERIOD)
 
     def _clear_boot_latches(self, wait: Callable[[float], None]) -> None:
-        estopped = [b for b, errors in self.device_errors.items() if errors & ERRORS["ESTOP"]]
+        estopped = [b for b, errors in self.device_errors.items() if errors & ERRORS[Fault.ESTOP]]
         if estopped:
             raise HalError(f"{self._describe(estopped)} report(s) ESTOP latched: clear the e-stop deliberately first")
         mask = sum(ERRORS[name] for name in BOOT_LATCHES)
@@ -239,16 +239,16 @@ class Actuators(abc.ABC):
 
     def estop(self) -> None:
         """Latch the e-stop: every actuator stops now, commands are refused until cleared."""
-        self.faults.raise_fault("ESTOP", "e-stop requested")
+        self.faults.raise_fault(Fault.ESTOP, "e-stop requested")
         self._send_estop()
 
     def clear_fault(self, name: str) -> bool:
         """Clear one latched fault (the device side too); True if it was set."""
         cleared = self.faults.clear(name)
-        if name == "ESTOP":  # commands stop during an e-stop, so the device watchdog trips with it
-            self.faults.clear("WATCHDOG")
+        if name == Fault.ESTOP:  # commands stop during an e-stop, so the device watchdog trips with it
+            self.faults.clear(Fault.WATCHDOG)
         if cleared:
-            mask = ERRORS.get(name, 0) | (ERRORS["WATCHDOG"] if name == "ESTOP" else 0)
+            mask = ERRORS.get(name, 0) | (ERRORS[Fault.WATCHDOG] if name == Fault.ESTOP else 0)
             if mask:
                 for bit_name, bit in ERRORS.items():
                     if mask & bit:
@@ -268,10 +268,10 @@ class Actuators(abc.ABC):
             if name in self.faults.active and since is not None and now - since >= RECOVERY_QUIET:
                 self.faults.clear(name)
                 cleared.append(name)
-        link_faults = set(RECOVERABLE) | {"LINK_LOST", "BUS_OFF"}
-        if "WATCHDOG" in self.faults.active and not link_faults & set(self.faults.active):
-            self.clear_fault("WATCHDOG")
-            cleared.append("WATCHDOG")
+        link_faults = {*RECOVERABLE, Fault.LINK_LOST, Fault.BUS_OFF}
+        if Fault.WATCHDOG in self.faults.active and not link_faults & set(self.faults.active):
+            self.clear_fault(Fault.WATCHDOG)
+            cleared.append(Fault.WATCHDOG)
         elif cleared and not self.faults.blocks_motion:
             self.limiter.reset(np.array([s.length for s in self.read()]), self.clock())
         return cleared
@@ -283,7 +283,7 @@ class Actuators(abc.ABC):
         if self.state is Lifecycle.ACTIVE:
             self._check_feedback_age(now, states)
             self._check_heartbeats(now)
-            self._track_health("WRITE_BLOCKED", now - self._last_write_blocked > RECOVERY_QUIET, now)
+            self._track_health(Fault.WRITE_BLOCKED, now - self._last_write_blocked > RECOVERY_QUIET, now)
         return states
 
     def tensions(self) -> np.ndarray:
@@ -306,11 +306,11 @@ class Actuators(abc.ABC):
                 self.faults.raise_fault(name, f"reported by {self._describe([board])}")
 
     def _link_lost(self, detail: str) -> None:
-        self.faults.raise_fault("LINK_LOST", detail)
+        self.faults.raise_fault(Fault.LINK_LOST, detail)
 
     def _write_blocked(self, detail: str) -> None:
         self._last_write_blocked = self.clock()
-        self.faults.raise_fault("WRITE_BLOCKED", detail)
+        self.faults.raise_fault(Fault.WRITE_BLOCKED, detail)
 
     # checks ----------------------------------------------------------------------------------
     def _check_feedback_age(self, now: float, states: list[ActuatorState] | None = None) -> None:
@@ -322,15 +322,15 @@ class Actuators(abc.ABC):
             stale = [s.cable for s in states if s.age > self.stale_after]
             detail = f"no feedback for cables {stale[:6]} in {self.stale_after} s"
         if stale:
-            self.faults.raise_fault("STALE_FEEDBACK", detail)
-        self._track_health("STALE_FEEDBACK", not stale, now)
+            self.faults.raise_fault(Fault.STALE_FEEDBACK, detail)
+        self._track_health(Fault.STALE_FEEDBACK, not stale, now)
 
     def _check_heartbeats(self, now: float) -> None:
         silent = [b for b, t in self.heartbeat_time.items() if now - t > HEARTBEAT_TIMEOUT]
         if silent:
             oldest = max(now - self.heartbeat_time[b] for b in silent)
-            self.faults.raise_fault("HEARTBEAT_LOST", f"{self._describe(silent)} silent for {oldest:.2f} s")
-        self._track_health("HEARTBEAT_LOST", not silent, now)
+            self.faults.raise_fault(Fault.HEARTBEAT_LOST, f"{self._describe(silent)} silent for {oldest:.2f} s")
+        self._track_health(Fault.HEARTBEAT_LOST, not silent, now)
 
     def _track_health(self, name: str, healthy: bool, now: float) -> None:
         if not healthy:

@@ -41,6 +41,7 @@ def unique_channel() -> tuple[str, int]:
 
 
 def scenario_config(robot: str, bus: str, folder: Path, steps: int, **controller: float) -> Path:
+    """`controller` sets numbers of ControllerConfig (e.g. fault_give_up)."""
     """A copy of the shipped `<robot>-<bus>` config with its ports in `folder` (serial) or a
     channel of its own (CAN), `steps` steps, faster actuators, the log in `folder`."""
     data = yaml.safe_load(find("config", f"{robot}-{bus}").read_text(encoding="utf-8"))
@@ -48,7 +49,8 @@ def scenario_config(robot: str, bus: str, folder: Path, steps: int, **controller
     data["log"] = str(folder / "logs")
     data["imu"]["port"] = str(folder / "imu")
     data["hal"]["max_speed"] = SPEED
-    data["controller"] = {"deform_speed": SPEED, **controller}
+    data["command"] = {"deform_speed": SPEED}
+    data["controller"] = controller
     if bus == "serial":
         data["hal"]["port"] = str(folder / "board")
     else:
@@ -184,7 +186,8 @@ def killed(folder: Path, robot: str, bus: str, timeout: float = 90.0) -> dict:
         pair.stop()
     return {"scenario": f"emulator killed {robot} {bus}", "fault": line.split()[2], "status": summary["status"],
             "outcome": summary.get("outcome"), "fault_after_s": round(fault_at - killed_at, 3),
-            "exit_after_s": round(exited_at - killed_at, 3), "traceback": "Traceback" in "".join(pair.run.other)}  # fmt: skip
+            "exit_after_s": round(exited_at - killed_at, 3),
+            "traceback": "Traceback" in "".join(pair.run.other)}  # fmt: skip
 
 
 def stalled(folder: Path, robot: str, bus: str, seconds: float = 1.0, timeout: float = 120.0) -> dict:
@@ -205,9 +208,10 @@ def stalled(folder: Path, robot: str, bus: str, seconds: float = 1.0, timeout: f
     stale = hal_faults(events, "STALE_FEEDBACK")
     first = next(e for e in stale if e["change"] == "raised" and e["at"] >= stopped_at)
     false = [e for e in events if e["event"] == "fault" and e["name"] in ("JAM", "CABLE_BREAK")]
-    return {"scenario": f"emulator stopped {seconds:g} s {robot} {bus}", "stale_after_s": round(first["at"] - stopped_at, 3),
-            "holds_in_fault": summary.get("holds_in_fault"), "false_jam_or_break": len(false),
-            "steps": summary.get("steps_completed"), "status": summary["status"], "outcome": summary.get("outcome")}  # fmt: skip
+    return {"scenario": f"emulator stopped {seconds:g} s {robot} {bus}",
+            "stale_after_s": round(first["at"] - stopped_at, 3), "holds_in_fault": summary.get("holds_in_fault"),
+            "false_jam_or_break": len(false), "steps": summary.get("steps_completed"), "status": summary["status"],
+            "outcome": summary.get("outcome")}  # fmt: skip
 
 
 def cable_break(folder: Path, robot: str, bus: str, cable: str, timeout: float = 150.0) -> dict:
@@ -227,7 +231,8 @@ def cable_break(folder: Path, robot: str, bus: str, cable: str, timeout: float =
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tensegrity_roll.tools.robot_path", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m tensegrity_roll.tools.robot_path",
+                                     description=__doc__.split("\n\n")[0])  # fmt: skip
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--folder", default="runs/robot-path", help="work folder (configs, logs)")
     args = parser.parse_args(argv)

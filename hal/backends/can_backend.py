@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import can
 import numpy as np
 from tensegrity_roll.hal.interfaces import Actuators, ActuatorState, HalError
+from tensegrity_roll.hal.safety import Fault
 from tensegrity_roll.hal.wire import can_protocol as proto
 
 ERROR_FRAMES_FOR_BUS_OFF = 50  # error frames within one second
@@ -111,7 +112,7 @@ class CanActuators(Actuators):
             self.bus.send(message, timeout=self.send_timeout)
         except (can.CanError, OSError) as error:
             self.stats.send_failures += 1
-            self.faults.raise_fault("BUS_OFF", f"send failed: {error}")
+            self.faults.raise_fault(Fault.BUS_OFF, f"send failed: {error}")
 
     def _send_targets(self, targets: dict[int, float]) -> None:
         counter = self._next()
@@ -154,7 +155,7 @@ class CanActuators(Actuators):
             self.stats.error_frames += 1
             self._error_times = [t for t in self._error_times if now - t < 1.0] + [now]
             if len(self._error_times) >= ERROR_FRAMES_FOR_BUS_OFF:
-                self.faults.raise_fault("BUS_OFF", f"{len(self._error_times)} error frames in 1 s")
+                self.faults.raise_fault(Fault.BUS_OFF, f"{len(self._error_times)} error frames in 1 s")
             return
         node, command = proto.split_id(message.arbitration_id)
         if command in HOST_COMMANDS:  # our own frames, looped back

@@ -86,6 +86,8 @@ class RobotRun:
             outcome, code = f"error: {error}", exit_codes.USAGE
             progress(f"error: {error}")
         finally:
+            if controller is not None:
+                controller.close()
             actuators.shutdown()
             imu.close()
         return self._summary(log, controller, actuators, outcome, code), code

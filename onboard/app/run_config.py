@@ -19,7 +19,12 @@
     rate_hz: 50
     log: runs/                         # folder for the JSON-lines log
     detector: {tip_tilt_deg: 15}       # optional detector threshold overrides
-    controller: {deform_speed: 0.04}   # optional controller settings (ControllerConfig, SI)
+    stepper: {deform: 20, rotate: 4}   # optional state timeouts, s (deform rotate strike recover)
+    controller: {fault_give_up: 10}    # optional numbers of ControllerConfig (goal_radius, recompute_budget,
+                                       #   fault_give_up, max_fault_entries), SI
+    command: {deform_speed: 0.04}      # optional numbers of CommandConfig (deform_speed, at_target_tolerance,
+                                       #   deform_settle)
+    monitor: {jam_time: 0.6}           # optional numbers of MonitorConfig (predict_period, jam_time, …)
 
 Shipped configs (`onboard/app/configs/`, found by name: `--config six-rod-serial`) run as they
 are against `tensegrity emulate --config` of the same name. Unknown keys are an error naming them.
@@ -34,8 +39,11 @@ from typing import Any
 
 from tensegrity_roll.onboard.app.cli_args import read_data_file
 from tensegrity_roll.onboard.app.named import find
+from tensegrity_roll.onboard.autonomy.command import CommandConfig
 from tensegrity_roll.onboard.autonomy.controller import ControllerConfig
+from tensegrity_roll.onboard.autonomy.failure_monitor import MonitorConfig
 from tensegrity_roll.onboard.autonomy.imu_detect import DetectorConfig
+from tensegrity_roll.onboard.autonomy.stepper import StepperConfig
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.core.validate import finite_number
 from tensegrity_roll.onboard.model.robot_files import load_robot
@@ -43,9 +51,8 @@ from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics.stability import face_index
 
 KEYS = {"robot", "library", "atlas", "goal", "steps", "start", "hal", "imu", "rate_hz", "log", "detector",
-        "controller", "description"}  # fmt: skip
+        "stepper", "controller", "command", "monitor", "description"}  # fmt: skip
 HAL_KEYS = {"kind", "port", "baudrate", "interface", "channel", "bitrate", "options", "max_speed"}
-TUNABLE = {f.name for f in dataclasses.fields(ControllerConfig) if f.type in ("float", float)}
 
 
 @dataclass(frozen=True)
@@ -119,18 +126,36 @@ def _bus(hal: dict, imu: dict) -> BusSpec:
                    imu_baudrate=_integer(imu.get("baudrate", 921_600), "imu.baudrate", 1))  # fmt: skip
 
 
-def _controller(data: dict, goal: Any, steps: Any, detector: dict) -> ControllerConfig:
-    _unknown(data, TUNABLE, "controller ")
-    values = {}
+def _numbers(cls: type, data: dict, where: str) -> dict[str, float | int]:
+    """The positive numeric fields of dataclass `cls` that `data` sets (ints stay ints; the step
+    count is `steps`, not controller.max_steps)."""
+    fields = {f.name: f.type for f in dataclasses.fields(cls)
+              if f.type in ("float", "int", float, int) and f.name != "max_steps"}  # fmt: skip
+    _unknown(data, set(fields), f"{where} ")
+    values: dict[str, float | int] = {}
     for key, value in data.items():
-        values[key] = finite_number(value, f"run config: controller.{key}", TensegrityError)
+        if fields[key] in ("int", int):
+            values[key] = _integer(value, f"{where}.{key}", 1)
+            continue
+        values[key] = finite_number(value, f"run config: {where}.{key}", TensegrityError)
         if values[key] <= 0:
-            raise TensegrityError(f"run config: controller.{key} must be positive, got {value!r}")
+            raise TensegrityError(f"run config: {where}.{key} must be positive, got {value!r}")
+    return values
+
+
+def _controller(data: dict) -> ControllerConfig:
+    goal = data.get("goal", [3.0, 0.0])
     if not isinstance(goal, list) or len(goal) != 2:
         raise TensegrityError("run config: goal must be [x, y] in metres")
     target = tuple(finite_number(g, f"run config: goal[{i}]", TensegrityError) for i, g in enumerate(goal))
-    return ControllerConfig(goal=target, max_steps=_integer(steps, "steps", 1),  # type: ignore[arg-type]
-                            detector=DetectorConfig.from_dict(detector), **values)  # fmt: skip
+    sections = {key: _mapping(data.get(key), key) for key in ("controller", "command", "monitor", "detector")}
+    return ControllerConfig(goal=target, max_steps=_integer(data.get("steps", 10), "steps", 1),  # type: ignore[arg-type]
+                            detector=DetectorConfig.from_dict(sections["detector"]),
+                            stepper=StepperConfig.from_dict(data.get("stepper")),
+                            command=CommandConfig(**_numbers(CommandConfig, sections["command"], "command")),
+                            monitor=MonitorConfig(**_numbers(MonitorConfig, sections["monitor"], "monitor")),
+                            background=True,  # the robot runs in real time: planning beside the loop
+                            **_numbers(ControllerConfig, sections["controller"], "controller"))  # fmt: skip
 
 
 def load_run_config(text: str) -> RunConfig:
@@ -152,8 +177,7 @@ def load_run_config(text: str) -> RunConfig:
     atlas = data.get("atlas") or []
     if not isinstance(atlas, list):
         raise TensegrityError("run config: atlas must be a list of library files")
-    controller = _controller(_mapping(data.get("controller"), "controller"), data.get("goal", [3.0, 0.0]),
-                             data.get("steps", 10), _mapping(data.get("detector"), "detector"))  # fmt: skip
+    controller = _controller(data)
     return RunConfig(structure=structure, bus=_bus(_mapping(data.get("hal"), "hal"), _mapping(data.get("imu"), "imu")),
                      library=str(data["library"]) if data.get("library") else None,
                      atlas=tuple(str(a) for a in atlas), start=start, rate_hz=rate,
