@@ -223,11 +223,12 @@ def test_run_command_refuses_a_silent_bus_and_bad_configs(tmp_path):
                       f"imu: {{port: 'loop://'}}\nlog: {tmp_path}\n")  # fmt: skip
     process = subprocess.run([*CLI, "run", "--config", str(config)], cwd=ROOT,
                              capture_output=True, text=True, timeout=60)  # fmt: skip
-    assert process.returncode == 2 and "no feedback from boards" in process.stderr and "Traceback" not in process.stderr
+    assert process.returncode == 3 and "no feedback from boards" in process.stderr and "Traceback" not in process.stderr
+    assert json.loads(process.stdout)["outcome"] == "activation failed"  # a device fault: the summary still comes
     config.write_text("robot: six-rod\nhal: {kind: can}\n")
     process = subprocess.run([*CLI, "run", "--config", str(config)], cwd=ROOT,
                              capture_output=True, text=True, timeout=60)  # fmt: skip
-    assert process.returncode == 2 and "'start'" in process.stderr
+    assert process.returncode == 2 and "imu.port" in process.stderr and "Traceback" not in process.stderr
 
 
 def test_a_wrong_base_belief_is_corrected_from_gravity(tmp_path, six_rod):
