@@ -26,8 +26,11 @@ Host behaviour shared by every wired backend (docs/robot-path.md has the same in
   heartbeat for `HEARTBEAT_TIMEOUT`). Never a traceback: transport errors become these faults.
 * **Recovery** (`recover()`, called by the controller every tick): STALE_FEEDBACK,
   HEARTBEAT_LOST and WRITE_BLOCKED clear once their condition has been absent for
-  `RECOVERY_QUIET` s; then, with the link healthy, a WATCHDOG is cleared on the host and the
-  board (CLEAR) and the rate limiter restarts from the measured lengths. ESTOP, LINK_LOST,
+  `RECOVERY_QUIET` s; then, with the link healthy, a WATCHDOG latched for `RECOVERY_QUIET` s (so
+  the controller has seen it and aborted its step) is cleared on the host and the board (CLEAR)
+  and the rate limiter restarts from the measured lengths. A board that latches again (a lost
+  CLEAR, a board that stopped reading) raises it again; the controller ends a run whose FAULT
+  keeps coming back. ESTOP, LINK_LOST,
   BUS_OFF, OVERCURRENT and DEVICE_FAULT are never cleared automatically.
 """
 
@@ -45,7 +48,7 @@ from tensegrity_roll.hal.safety import CommandLimiter, Fault, FaultLatch
 from tensegrity_roll.hal.wire.can_protocol import ERRORS
 from tensegrity_roll.onboard.core.errors import TensegrityError
 
-ACTIVATION_WAIT = 1.0  # s of wall clock to wait for every board's first feedback and heartbeat
+ACTIVATION_WAIT = 2.0  # s of wall clock to wait for every board's first feedback and heartbeat
 SOLICIT_PERIOD = 0.02  # s between HOLD setpoints while waiting
 HEARTBEAT_PERIOD = 0.1  # s, the boards' heartbeat period
 HEARTBEAT_TIMEOUT = 3 * HEARTBEAT_PERIOD  # s without a heartbeat: HEARTBEAT_LOST
@@ -122,6 +125,7 @@ class Actuators(abc.ABC):
         self._grace_until: dict[str, float] = {}  # error name -> until when a board's reports are ignored
         self._healthy_since: dict[str, float | None] = dict.fromkeys(RECOVERABLE)
         self._last_write_blocked = -np.inf
+        self._watchdog_raised = -np.inf  # when a board's WATCHDOG was last latched here
 
     @property
     def n_cables(self) -> int:
@@ -173,21 +177,25 @@ class Actuators(abc.ABC):
         mask = sum(ERRORS[name] for name in BOOT_LATCHES)
         if not any(errors & mask for errors in self.device_errors.values()):
             return
-        sent = self.clock()
-        for name in BOOT_LATCHES:
-            self._grace_until[name] = sent + CLEAR_GRACE
-        self._send_clear_mask(mask)
         deadline = time.monotonic() + ACTIVATION_WAIT
+        sent = -np.inf
         while True:
+            now = self.clock()
+            answered = {b: self.heartbeat_time.get(b, -np.inf) >= sent + CLEAR_GRACE for b in self.boards}
+            latched = [b for b in self.boards if answered[b] and self.device_errors.get(b, 0) & mask]
+            if all(answered.values()) and not latched:
+                break
+            if latched or sent == -np.inf:  # (again: a CLEAR can be lost on a lossy link)
+                sent = now
+                for name in BOOT_LATCHES:
+                    self._grace_until[name] = sent + CLEAR_GRACE
+                self._send_clear_mask(mask)
+            if time.monotonic() > deadline:
+                late = latched or [b for b, ok in answered.items() if not ok]
+                raise HalError(f"{self._describe(late)} kept WATCHDOG latched after CLEAR within {ACTIVATION_WAIT} s")
             self._send_hold()
             wait(SOLICIT_PERIOD)
             self._poll()
-            late = [b for b in self.boards if self.heartbeat_time.get(b, -np.inf) < sent + CLEAR_GRACE
-                    or self.device_errors.get(b, 0) & mask]  # fmt: skip
-            if not late:
-                break
-            if time.monotonic() > deadline:
-                raise HalError(f"{self._describe(late)} kept WATCHDOG latched after CLEAR within {ACTIVATION_WAIT} s")
         for name in BOOT_LATCHES:
             self.faults.clear(name)
 
@@ -269,7 +277,9 @@ class Actuators(abc.ABC):
                 self.faults.clear(name)
                 cleared.append(name)
         link_faults = {*RECOVERABLE, Fault.LINK_LOST, Fault.BUS_OFF}
-        if Fault.WATCHDOG in self.faults.active and not link_faults & set(self.faults.active):
+        latched_for = now - self._watchdog_raised
+        if (Fault.WATCHDOG in self.faults.active and latched_for >= RECOVERY_QUIET
+                and not link_faults & set(self.faults.active)):  # fmt: skip
             self.clear_fault(Fault.WATCHDOG)
             cleared.append(Fault.WATCHDOG)
         elif cleared and not self.faults.blocks_motion:
@@ -302,8 +312,9 @@ class Actuators(abc.ABC):
         self.heartbeat_time[board] = now
         self.device_errors[board] = errors
         for name in DEVICE_BLOCKING:
-            if errors & ERRORS[name] and now >= self._grace_until.get(name, -np.inf):
-                self.faults.raise_fault(name, f"reported by {self._describe([board])}")
+            reported = errors & ERRORS[name] and now >= self._grace_until.get(name, -np.inf)
+            if reported and self.faults.raise_fault(name, f"reported by {self._describe([board])}"):
+                self._watchdog_raised = now if name == Fault.WATCHDOG else self._watchdog_raised
 
     def _link_lost(self, detail: str) -> None:
         self.faults.raise_fault(Fault.LINK_LOST, detail)

@@ -91,6 +91,8 @@ class SimulatedRobot:
         self.broken: set[int] = set()
         self.jammed: set[int] = set()
         self.shape = relax(structure).positions[0]
+        self._shape_version = 0  # counts relaxations: the tip check is skipped while shape and base stay
+        self._no_tip: tuple[int, int] | None = None  # (shape version, base) found stable
         self._relaxed_lengths = self.lengths.copy()
         self.tensions = np.zeros(structure.n_cables)
         self._relax_shape()
@@ -169,6 +171,7 @@ class SimulatedRobot:
                        settings=RelaxSettings(tol=1e-5))  # fmt: skip
         if result.status[0] in ("converged", "cap") and np.all(np.isfinite(result.positions)):
             self.shape = pose.align_shape(result.positions[0], self.shape)  # no rigid drift of the body frame
+            self._shape_version += 1
         self.tensions = np.where([c in self.broken for c in range(self.structure.n_cables)], 0.0, result.tensions[0])
         self._relaxed_lengths = self.lengths.copy()
 
@@ -204,6 +207,8 @@ class SimulatedRobot:
     def _check_tip(self) -> None:
         if self.time - self.last_landing_time < self.config.settle_time:
             return
+        if self._no_tip == (self._shape_version, self.base):  # nothing changed since it was found stable
+            return
         rows = self._base_rows[self.base]
         # flat ground: each edge is judged on its own supporting triangle, as the searches do;
         # on an incline, along the true gravity of the seated pose
@@ -213,6 +218,7 @@ class SimulatedRobot:
         h = np.where(stability.resting(self.structure, self.shape[None], rows).margin[0] >= 0, h, np.inf)
         k = int(np.argmin(h))
         if h[k] >= 0:
+            self._no_tip = (self._shape_version, self.base)
             return
         row = int(rows[k])
         landed = stability.landing(self.structure, self.shape[None], np.array([row]))

@@ -1,6 +1,8 @@
 """The run on the robot: activate the HAL, find the base, tick the controller at a fixed rate.
 
-`RobotRun(config).execute(stop, max_seconds, progress)` returns (summary, exit status). The loop
+`RobotRun(config).execute(stop, max_seconds, progress)` returns (summary, exit status). The base
+is identified and the controller built before the HAL is activated, so the first tick follows the
+activation at once (a board's watchdog wants a command every 100 ms from then on). The loop
 runs on the monotonic clock; a tick that comes late is not made up for (the next one is due a
 period after it), and `loop` in the summary reports the ticks and the longest gap between two
 ticks, s. A stop request (SIGINT/SIGTERM, `stop_signals`) ends the loop at the next tick; every
@@ -48,6 +50,7 @@ class RobotRun:
         self.config, self.clock = config, clock
         self.library = self._library()
         self.loop = LoopStats()
+        self._boot = 0  # fault records of the activation (boot latches cleared) come before this index
 
     def _library(self) -> PolicyLibrary:
         structure = self.config.structure
@@ -66,18 +69,19 @@ class RobotRun:
         outcome, code = "activation failed", exit_codes.DEVICE_FAULT
         try:
             actuators.configure()
-            try:
+            base = config.start if config.start is not None else self._find_base(imu, stop)
+            controller = Controller(structure, self.library, actuators, imu, log, base, config.controller)
+            try:  # last: from here on the boards' watchdogs want a command every tick
                 actuators.activate()
             except HalError as error:
                 log.write(self.clock(), "fault", name="ACTIVATION_FAILED", detail=str(error))
                 progress(f"fault ACTIVATION_FAILED: {error}")
                 return self._summary(log, None, actuators, outcome, code), code
+            self._boot = len(actuators.faults.log)
             progress(f"activated: {len(actuators.boards)} board(s) on {config.bus.kind}")
-            base = config.start if config.start is not None else self._find_base(actuators, imu, stop)
             log.write(self.clock(), "start", robot=structure.name, config=config.source, hal=config.bus.kind,
                       base=list(structure.faces[base].nodes), base_from="config" if config.start is not None
                       else "imu", goal=list(config.controller.goal), steps=config.controller.max_steps)  # fmt: skip
-            controller = Controller(structure, self.library, actuators, imu, log, base, config.controller)
             progress(f"ready: standing on {list(structure.faces[base].nodes)}")
             self._loop(controller, stop, max_seconds, progress)
             outcome = controller.done or ("stopped" if stop.requested else "time limit")
@@ -92,14 +96,13 @@ class RobotRun:
             imu.close()
         return self._summary(log, controller, actuators, outcome, code), code
 
-    def _find_base(self, actuators: Actuators, imu: Imu, stop: StopSignals) -> int:
+    def _find_base(self, imu: Imu, stop: StopSignals) -> int:
+        """The base polygon from the IMU at rest (nothing is commanded yet)."""
         structure = self.config.structure
         shape = relax(structure).positions[0]
         samples: list[ImuSample] = []
         deadline = self.clock() + BASE_DEADLINE
         while self.clock() < deadline and stop.requested is None:
-            actuators.read()
-            actuators.hold()  # keeps the boards' watchdogs fed
             samples += imu.samples()
             if samples and samples[-1].time - samples[0].time >= BASE_WINDOW:
                 face = resting_base(structure, shape, samples)
@@ -115,7 +118,8 @@ class RobotRun:
         period = 1.0 / self.config.rate_hz
         began = previous = self.clock()
         due = began
-        reported = failures = faults = 0
+        reported = failures = 0
+        faults = self._boot
         while controller.done is None and stop.requested is None and self.clock() - began < max_seconds:
             now = self.clock()
             if self.loop.ticks:
@@ -141,9 +145,12 @@ class RobotRun:
     def _summary(self, log: RunLog, controller: Controller | None, actuators: Actuators, outcome: str,
                  code: int) -> dict:  # fmt: skip
         summary = controller.summary() if controller is not None else {}
-        raised = [r.name for r in actuators.faults.log if r.event == "raised"]
+        records = actuators.faults.log
+        raised = [r.name for r in records[self._boot :] if r.event == "raised"]
+        boot = sorted({r.name for r in records[: self._boot] if r.event == "cleared"})
         summary.update(outcome=outcome, exit_code=code, robot=self.config.structure.name, hal=self.config.bus.kind,
-                       loop=self.loop.as_dict(), hal_faults_raised=raised, log=str(log.path))  # fmt: skip
+                       loop=self.loop.as_dict(), hal_faults_raised=raised, boot_latches_cleared=boot,
+                       log=str(log.path))  # fmt: skip
         log.write(self.clock(), "summary", **summary)
         log.close()
         return summary
