@@ -12,12 +12,13 @@ Ctrl-C and SIGTERM do the same.
 Host behaviour shared by every wired backend (docs/robot-path.md has the same in prose):
 
 * **Activation.** `activate()` sends HOLD setpoints every `SOLICIT_PERIOD` (a board may answer
-  only SETPOINTs; HOLD moves nothing and feeds its watchdog) until every board has sent feedback
-  and a heartbeat, for at most `ACTIVATION_WAIT` s. A board that reports ESTOP latched refuses
-  activation (an e-stop is cleared deliberately, never on start-up). Latched WATCHDOG,
+  only SETPOINTs; HOLD moves nothing) until every board has sent feedback and a heartbeat, for
+  at most `ACTIVATION_WAIT` s; a board of another protocol version refuses activation, and so
+  does one that reports ESTOP latched (an e-stop is cleared deliberately, never on start-up). Latched WATCHDOG,
   COUNTER_GAP and LIMIT_REFUSED (a board boots with WATCHDOG latched: nobody commanded it) are
   sent a CLEAR; activation waits until a heartbeat sent after `CLEAR_GRACE` s shows them gone.
-  Then the rate limiter starts from the measured lengths and tracking begins.
+  Then the rate limiter starts from the measured lengths and `_enable()` begins tracking (the
+  backends: HOLD, LIMITS for every slot, the first tracking SETPOINT at the measured lengths).
 * **Device faults.** Error bits a board reports in a heartbeat (WATCHDOG, ESTOP, OVERCURRENT, …)
   raise the host fault of that name whenever a heartbeat carries them — except for `CLEAR_GRACE`
   s after the host sent a CLEAR for that bit (heartbeats already in flight). Link faults:
@@ -44,6 +45,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from tensegrity_roll.hal.calibration import Calibration
 from tensegrity_roll.hal.safety import CommandLimiter, Fault, FaultLatch
 from tensegrity_roll.hal.wire.can_protocol import ERRORS
 from tensegrity_roll.onboard.core.errors import TensegrityError
@@ -122,14 +124,18 @@ class Actuators(abc.ABC):
         self.feedback_time: dict[str, float] = {}  # board -> when its last feedback arrived (clock s)
         self.heartbeat_time: dict[str, float] = {}  # board -> when its last heartbeat arrived
         self.device_errors: dict[str, int] = {}  # board -> error bits of its last heartbeat
+        self.versions: dict[str, int] = {}  # board -> protocol version of its last heartbeat
         self._grace_until: dict[str, float] = {}  # error name -> until when a board's reports are ignored
         self._healthy_since: dict[str, float | None] = dict.fromkeys(RECOVERABLE)
         self._last_write_blocked = -np.inf
         self._watchdog_raised = -np.inf  # when a board's WATCHDOG was last latched here
+        self.calibration = Calibration.identity(self.n_cables)  # applied by the wire backends
 
     @property
     def n_cables(self) -> int:
         return int(self.limiter.d_min.size)
+
+    protocol_version = 0  # what a wired backend speaks (its codec's PROTOCOL_VERSION)
 
     @property
     def boards(self) -> list[str]:
@@ -163,12 +169,16 @@ class Actuators(abc.ABC):
             if Fault.LINK_LOST in self.faults.active:
                 raise HalError(f"link to the boards lost: {self.faults.active[Fault.LINK_LOST]}")
             if not silent:
-                return
+                break
             if time.monotonic() > deadline:
                 heard = "no feedback" if any(b not in self.feedback_time for b in silent) else "no heartbeat"
                 raise HalError(f"{heard} from {self._describe(silent)} within {ACTIVATION_WAIT} s")
             self._send_hold()  # a board may answer only SETPOINTs; HOLD moves nothing
             wait(SOLICIT_PERIOD)
+        for board in self.boards:
+            if self.versions[board] != self.protocol_version:
+                raise HalError(f"{self._describe([board])} speaks protocol version {self.versions[board]}; "
+                               f"this host speaks {self.protocol_version}")  # fmt: skip
 
     def _clear_boot_latches(self, wait: Callable[[float], None]) -> None:
         estopped = [b for b, errors in self.device_errors.items() if errors & ERRORS[Fault.ESTOP]]
@@ -308,9 +318,10 @@ class Actuators(abc.ABC):
     def _heard_feedback(self, board: str, now: float) -> None:
         self.feedback_time[board] = now
 
-    def _heard_heartbeat(self, board: str, errors: int, now: float) -> None:
+    def _heard_heartbeat(self, board: str, errors: int, version: int, now: float) -> None:
         self.heartbeat_time[board] = now
         self.device_errors[board] = errors
+        self.versions[board] = version
         for name in DEVICE_BLOCKING:
             reported = errors & ERRORS[name] and now >= self._grace_until.get(name, -np.inf)
             if reported and self.faults.raise_fault(name, f"reported by {self._describe([board])}"):

@@ -35,6 +35,8 @@ class Fault(str, enum.Enum):
     LINK_LOST = "LINK_LOST"  # the port or bus failed (EIO, device gone, unreadable bus)
     WRITE_BLOCKED = "WRITE_BLOCKED"  # the port takes no more: the board stopped reading
     IMU_LOST = "IMU_LOST"  # the IMU's port failed
+    VERSION = "VERSION"  # a board refused LIMITS of another protocol version
+    MALFORMED = "MALFORMED"  # a board received a frame that did not decode
 
     def __str__(self) -> str:
         return self.value

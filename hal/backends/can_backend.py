@@ -6,8 +6,10 @@ only from the control loop, each with a timeout. Every cycle's command goes to e
 boards' watchdogs need it). Faults raised here: BUS_OFF (send failures or a burst of error
 frames), LINK_LOST (a bus that cannot be opened again or read), plus STALE_FEEDBACK,
 HEARTBEAT_LOST, WATCHDOG and ESTOP as in `hal.interfaces`. On a bus that loops frames back to
-their sender (python-can's `udp_multicast`), the host's own SETPOINT, CLEAR and ESTOP frames are
-ignored.
+their sender (python-can's `udp_multicast`), the host's own SETPOINT, CLEAR, ESTOP and LIMITS
+frames are ignored. Activation as in `hal.interfaces` (protocol version checked), then every
+board gets its limits (LIMITS) before the first SETPOINT; `calibration` is applied at the wire
+(lengths offset, current zero).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from tensegrity_roll.hal.safety import Fault
 from tensegrity_roll.hal.wire import can_protocol as proto
 
 ERROR_FRAMES_FOR_BUS_OFF = 50  # error frames within one second
-HOST_COMMANDS = (proto.ESTOP, proto.SETPOINT, proto.CLEAR)
+HOST_COMMANDS = (proto.ESTOP, proto.SETPOINT, proto.CLEAR, proto.LIMITS)
 
 
 @dataclass
@@ -70,8 +72,10 @@ class CanActuators(Actuators):
                       if (node - 1) * proto.SLOTS < self.n_cables}  # fmt: skip
         self.stats = LinkStats()
         self.bus: can.BusABC | None = None
-        self._counter = 0
+        self._counters: dict[int, int] = {}
         self._error_times: list[float] = []
+
+    protocol_version = proto.PROTOCOL_VERSION
 
     @property
     def boards(self) -> list[str]:
@@ -95,14 +99,30 @@ class CanActuators(Actuators):
             self.bus = None
 
     def _initial_lengths(self) -> np.ndarray:
-        return np.array([self.nodes[proto.board_of(c)[0]].lengths[proto.board_of(c)[1]] for c in range(self.n_cables)])
+        return np.array([self._measured(c) for c in range(self.n_cables)])
+
+    def _measured(self, cable: int) -> float:
+        node, slot = proto.board_of(cable)
+        return self.calibration.from_wire(cable, self.nodes[node].lengths[slot])
 
     def _enable(self) -> None:
+        """HOLD (a board left tracking by another host accepts no LIMITS), LIMITS for every
+        slot, then the first tracking SETPOINT at the measured lengths."""
+        self._send_hold()
+        for node in self.nodes:
+            counter = self._next(proto.LIMITS)
+            for slot in range(proto.SLOTS):
+                cable = (node - 1) * proto.SLOTS + slot
+                if cable < self.n_cables:
+                    low, high = (self.calibration.to_wire(cable, float(v[cable]))
+                                 for v in (self.limiter.d_min, self.limiter.d_max))  # fmt: skip
+                    self._send(node, proto.LIMITS, proto.encode_limits(counter, slot, low, high))
         self._send_targets({})
 
-    def _next(self) -> int:
-        self._counter = (self._counter + 1) & 0xFF
-        return self._counter
+    def _next(self, command: int) -> int:
+        """The rolling counter of one message type (every board sees the same sequence)."""
+        self._counters[command] = (self._counters.get(command, -1) + 1) & 0xFF
+        return self._counters[command]
 
     def _send(self, node: int, command: int, data: bytes) -> None:
         if self.bus is None:
@@ -115,24 +135,25 @@ class CanActuators(Actuators):
             self.faults.raise_fault(Fault.BUS_OFF, f"send failed: {error}")
 
     def _send_targets(self, targets: dict[int, float]) -> None:
-        counter = self._next()
+        counter = self._next(proto.SETPOINT)
         for node in self.nodes:
             slots = []
             for slot in range(proto.SLOTS):
                 cable = (node - 1) * proto.SLOTS + slot
-                slots.append(float(self.limiter.last[cable]) if cable < self.n_cables else None)
+                fitted = cable < self.n_cables
+                slots.append(self.calibration.to_wire(cable, float(self.limiter.last[cable])) if fitted else None)
             self._send(node, proto.SETPOINT, proto.encode_setpoint(counter, proto.MODE_TRACK, slots))
 
     def _send_hold(self) -> None:
-        counter = self._next()
+        counter = self._next(proto.SETPOINT)
         for node in self.nodes:
             self._send(node, proto.SETPOINT, proto.encode_setpoint(counter, proto.MODE_HOLD, [None] * proto.SLOTS))
 
     def _send_estop(self) -> None:
-        self._send(0, proto.ESTOP, proto.encode_estop(self._next()))
+        self._send(0, proto.ESTOP, proto.encode_estop(self._next(proto.ESTOP)))
 
     def _send_clear_mask(self, mask: int) -> None:
-        counter = self._next()
+        counter = self._next(proto.CLEAR)
         for node in self.nodes:
             self._send(node, proto.CLEAR, proto.encode_clear(counter, mask))
 
@@ -169,7 +190,7 @@ class CanActuators(Actuators):
                 beat = proto.decode_heartbeat(bytes(message.data))
                 self._count(board, command, beat.counter)
                 board.heartbeat = beat
-                self._heard_heartbeat(board_name(node), beat.errors, now)
+                self._heard_heartbeat(board_name(node), beat.errors, beat.version, now)
                 return
             feedback = proto.decode_feedback(command, bytes(message.data))
         except proto.FrameError:
@@ -199,9 +220,9 @@ class CanActuators(Actuators):
             board = self.nodes[node]
             elapsed = board.length_time - board.previous_time
             velocity = (board.lengths[slot] - board.previous[slot]) / elapsed if 0 < elapsed < 1.0 else 0.0
-            current = board.currents[slot]
+            current = self.calibration.current(cable, board.currents[slot])
             states.append(ActuatorState(
-                cable=cable, length=board.lengths[slot], velocity=velocity, current=current,
+                cable=cable, length=self._measured(cable), velocity=velocity, current=current,
                 tension=max(0.0, current * self.newtons_per_amp),
                 temperature=float(board.heartbeat.temperature) if board.heartbeat else None,
                 faults=frozenset(board.heartbeat.error_names()) if board.heartbeat else frozenset(),

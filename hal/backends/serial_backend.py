@@ -9,7 +9,8 @@ pyserial's own write timeout raised even after writing everything when the proce
 descheduled). Transport errors are named faults, never exceptions: a port that fails (EIO when
 the device goes away, a closed pty) raises LINK_LOST and is closed; a frame the port cannot take
 (its output queue full: a board that stops reading) raises WRITE_BLOCKED. STALE_FEEDBACK,
-HEARTBEAT_LOST, WATCHDOG and ESTOP as in `hal.interfaces`.
+HEARTBEAT_LOST, WATCHDOG and ESTOP as in `hal.interfaces`; activation as there (protocol
+version checked), then LIMITS before the first SETPOINTS; calibration applied at the wire.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ BOARD = "the spool board"
 
 def open_port(url: str, baudrate: int = 921_600) -> serial.SerialBase:
     try:
-        return serial.serial_for_url(url, baudrate=baudrate, timeout=0, write_timeout=0.005)
+        return serial.serial_for_url(url, baudrate=baudrate, timeout=0, write_timeout=0.05)
     except (serial.SerialException, OSError, ValueError) as error:
         raise HalError(f"cannot open serial port {url!r}: {error}") from None
 
@@ -46,6 +47,8 @@ class _Link:
         self.seq_gaps = 0
         self.blocked = 0
         self.error: str | None = None
+        self.bytes_in = 0  # read from the port so far (a bench rig synchronises on these counts)
+        self.bytes_out = 0  # written to the port so far
         self._last_seq: int | None = None
         self._seq = 0
 
@@ -71,6 +74,7 @@ class _Link:
         except (serial.SerialException, OSError) as error:
             self._fail("reading", error)
             return []
+        self.bytes_in += len(data)
         out = []
         for payload in self.decoder.feed(data):
             try:
@@ -97,7 +101,9 @@ class _Link:
         except (serial.SerialException, OSError) as error:
             self._fail("writing to", error)
             return False
-        if written is not None and written < len(frame):
+        written = len(frame) if written is None else written
+        self.bytes_out += written
+        if written < len(frame):
             self.blocked += 1
             return False
         return True
@@ -123,6 +129,8 @@ class SerialActuators(Actuators):
         self._previous_time = -np.inf
         self._temperature: float | None = None
 
+    protocol_version = sp.PROTOCOL_VERSION
+
     @property
     def boards(self) -> list[str]:
         return [BOARD]
@@ -137,9 +145,17 @@ class SerialActuators(Actuators):
         self.link.close()
 
     def _initial_lengths(self) -> np.ndarray:
-        return self._lengths.copy()
+        return self._true_lengths()
+
+    def _true_lengths(self) -> np.ndarray:
+        return self._lengths + self.calibration.length_offset
 
     def _enable(self) -> None:
+        """HOLD, LIMITS for every spool (on the wire's side of the calibration), first SETPOINTS."""
+        self._send_hold()
+        offset = self.calibration.length_offset
+        limits = list(zip((self.limiter.d_min - offset).tolist(), (self.limiter.d_max - offset).tolist(), strict=True))
+        self._write(sp.encode_limits(self.link.next_seq(), limits))
         self._send_targets({})
 
     def _write(self, payload: bytes) -> None:
@@ -149,7 +165,8 @@ class SerialActuators(Actuators):
                 self._write_blocked(f"{BOARD} on {self.link.url} is not reading ({self.link.blocked} frames not sent)")
 
     def _send_targets(self, targets: dict[int, float]) -> None:
-        self._write(sp.encode_setpoints(self.link.next_seq(), MODE_TRACK, self.limiter.last.tolist()))
+        wire = self.limiter.last - self.calibration.length_offset
+        self._write(sp.encode_setpoints(self.link.next_seq(), MODE_TRACK, wire.tolist()))
 
     def _send_hold(self) -> None:
         self._write(sp.encode_setpoints(self.link.next_seq(), MODE_HOLD, [None] * self.n_cables))
@@ -174,7 +191,7 @@ class SerialActuators(Actuators):
                 self._heard_feedback(BOARD, now)
             elif message.kind == sp.HEARTBEAT:
                 self._temperature = float(message.body["temperature"])
-                self._heard_heartbeat(BOARD, message.body["errors"], now)
+                self._heard_heartbeat(BOARD, message.body["errors"], message.body["version"], now)
         self._check_link()
 
     def _read_states(self) -> list[ActuatorState]:
@@ -182,9 +199,10 @@ class SerialActuators(Actuators):
         now = self.clock()
         elapsed = self._time - self._previous_time
         velocity = (self._lengths - self._previous) / elapsed if 0 < elapsed < 1.0 else np.zeros(self.n_cables)
-        return [ActuatorState(cable=c, length=float(self._lengths[c]), velocity=float(velocity[c]),
-                              current=float(self._currents[c]),
-                              tension=max(0.0, float(self._currents[c]) * self.newtons_per_amp),
+        lengths, currents = self._true_lengths(), self._currents - self.calibration.current_zero
+        return [ActuatorState(cable=c, length=float(lengths[c]), velocity=float(velocity[c]),
+                              current=float(currents[c]),
+                              tension=max(0.0, float(currents[c]) * self.newtons_per_amp),
                               temperature=self._temperature, age=now - self._time)
                 for c in range(self.n_cables)]  # fmt: skip
 

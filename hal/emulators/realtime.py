@@ -132,10 +132,8 @@ class DeviceProcess:
         """One cycle: read the host, move the world on by `elapsed` s, publish."""
         world = self.world
         for board in self.boards:
-            if self.reading:
-                board.service()
-            else:
-                board.safety.check_watchdog(world.time)
+            board.reading = self.reading
+            board.service()
         if elapsed > 0:
             world.advance(elapsed)
         silent = world.time < self._silent_until
