@@ -32,6 +32,9 @@ class Fault(str, enum.Enum):
     DEVICE_FAULT = "DEVICE_FAULT"
     LIMIT_REFUSED = "LIMIT_REFUSED"  # a device refused a setpoint outside its limits
     COUNTER_GAP = "COUNTER_GAP"  # setpoint counter jumped (frames lost)
+    LINK_LOST = "LINK_LOST"  # the port or bus failed (EIO, device gone, unreadable bus)
+    WRITE_BLOCKED = "WRITE_BLOCKED"  # the port takes no more: the board stopped reading
+    IMU_LOST = "IMU_LOST"  # the IMU's port failed
     VERSION = "VERSION"  # a board refused LIMITS of another protocol version
     MALFORMED = "MALFORMED"  # a board received a frame that did not decode
 
@@ -40,7 +43,8 @@ class Fault(str, enum.Enum):
 
 
 MOTION_BLOCKING = frozenset({Fault.ESTOP, Fault.BUS_OFF, Fault.WATCHDOG, Fault.STALE_FEEDBACK, Fault.HEARTBEAT_LOST,
-                             Fault.OVERCURRENT, Fault.DEVICE_FAULT})  # fmt: skip
+                             Fault.OVERCURRENT, Fault.DEVICE_FAULT, Fault.LINK_LOST, Fault.WRITE_BLOCKED,
+                             Fault.IMU_LOST})  # fmt: skip
 
 
 class CommandLimiter:

@@ -7,6 +7,11 @@
 * A **jam**: an actuator more than `jam_gap` m from its command and not moving (|v| < 1 mm/s) for
   `jam_time` s; it is held at the length it stopped at.
 
+Neither is judged while a HAL fault blocks motion (stale feedback, a board holding on its
+watchdog): held or old readings are no evidence of a jam or a break, so the timers restart. The
+prediction runs on a `worker.Worker` (beside the loop on the robot, inline on the bench); the
+detector compares against the latest finished one.
+
 Both are latched: `broken` and `jammed` only grow. `update` returns the new failures as records
 (`kind`, `cable` index, detail) for the controller to log; the model's shape is the controller's.
 """
@@ -19,6 +24,7 @@ import numpy as np
 from tensegrity_roll.onboard.autonomy.break_detector import CableBreakDetector
 from tensegrity_roll.onboard.autonomy.sensing import Reading
 from tensegrity_roll.onboard.autonomy.stepper import MOTION_STATES, State
+from tensegrity_roll.onboard.autonomy.worker import Worker
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
 
@@ -44,8 +50,9 @@ class NewFailure:
 class FailureMonitor:
     """See the module docstring. `broken` (cable indices) and `jammed` (cable → held length, m)."""
 
-    def __init__(self, structure: Structure, config: MonitorConfig) -> None:
+    def __init__(self, structure: Structure, config: MonitorConfig, background: bool = False) -> None:
         self.structure, self.config = structure, config
+        self._predictor = Worker(background, "predictor")
         self.broken: set[int] = set()
         self.jammed: dict[int, float] = {}
         self.breaks = CableBreakDetector(structure.n_cables)
@@ -62,12 +69,16 @@ class FailureMonitor:
         """New failures at this tick (breaks first, then jams). `targets` (C,) m: the lengths last
         commanded; `shape` (N, 3) m: the model shape to start the prediction from; `last_strike`: s."""
         config = self.config
-        if now - self._predicted_at >= config.predict_period and state in MOTION_STATES:
-            result = relax(self.structure, reading.lengths, start=shape, broken=sorted(self.broken),
-                           settings=PREDICT_SETTINGS)  # fmt: skip
-            if result.converged[0]:
-                self.predicted = result.tensions[0]
+        if reading.blocks_motion:
+            self._lag_since[:] = np.nan
+            self.breaks.update(now, reading.tensions, self.predicted, masked=True)
+            return []
+        due = now - self._predicted_at >= config.predict_period and state in MOTION_STATES
+        if due and self._predictor.start(self._predict, reading.lengths.copy(), shape.copy(), sorted(self.broken)):
             self._predicted_at = now
+        done, tensions = self._predictor.take()
+        if done and tensions is not None:
+            self.predicted = tensions
         new = []
         masked = state in (State.ROTATE, State.STRIKE) or now - last_strike < config.mask_after_landing
         predicted = np.where(self.broken_mask(), 0.0, self.predicted)
@@ -83,3 +94,11 @@ class FailureMonitor:
             self.jammed[int(cable)] = float(reading.lengths[cable])
             new.append(NewFailure("jam", int(cable), {"length": float(reading.lengths[cable])}))
         return new
+
+    def _predict(self, lengths: np.ndarray, shape: np.ndarray, broken: list[int]) -> np.ndarray | None:
+        """(C,) N: the model's tensions at `lengths`, None when the relaxation does not converge."""
+        result = relax(self.structure, lengths, start=shape, broken=broken, settings=PREDICT_SETTINGS)
+        return result.tensions[0] if result.converged[0] else None
+
+    def close(self) -> None:
+        self._predictor.close()
