@@ -7,11 +7,21 @@
     master ends.
 `rig.advance(dt)` moves the simulated world on: the devices handle what the host sent, the
 plant moves, the devices publish feedback. Everything runs on the simulated clock.
+
+A pty delivers bytes asynchronously (a kernel worker moves them to the other end), so on a loaded
+machine a frame written in one simulated cycle could arrive cycles later and trip the stale-feedback
+or watchdog checks on time that never passed. The serial rig therefore waits, each cycle, until
+every byte written to either end of each pty is readable at the other (an event polled with a
+generous wall-clock deadline, never a fixed sleep).
 """
 
 from __future__ import annotations
 
+import fcntl
 import os
+import struct
+import termios
+import time
 import tty
 import uuid
 from dataclasses import dataclass, field
@@ -34,14 +44,28 @@ class Rig:
     imu: Imu
     devices: list = field(default_factory=list)
     _fds: list[int] = field(default_factory=list)
+    _ptys: list[tuple] = field(default_factory=list)  # (device, host link, master fd, slave fd)
 
     def advance(self, dt: float) -> None:
+        self._settle(host_to_device=True)
         for device in self.devices:
             if hasattr(device, "service"):
                 device.service()
         self.robot.advance(dt)
         for device in self.devices:
             device.publish()
+        self._settle(host_to_device=False)
+
+    def _settle(self, host_to_device: bool) -> None:
+        """Wait until every byte written to one end of each pty is readable at the other."""
+        deadline = time.monotonic() + SETTLE_DEADLINE
+        for device, link, master, slave in self._ptys:
+            sender, receiver, fd = (link, device, master) if host_to_device else (device, link, slave)
+            while (pending := sender.bytes_out - receiver.bytes_in) > 0 and time.monotonic() < deadline:
+                queued = _readable(fd)
+                if queued >= min(pending, TTY_QUEUE):  # all there (or the queue is full, as a UART's)
+                    break
+                time.sleep(0.0005)
 
     @property
     def refused_commands(self) -> list:
@@ -57,6 +81,15 @@ class Rig:
         for fd in self._fds:
             os.close(fd)
         self._fds.clear()
+
+
+SETTLE_DEADLINE = 5.0  # s of wall clock a cycle waits at most for a pty to deliver
+TTY_QUEUE = 4095  # bytes a tty input queue holds; beyond this the kernel drops
+
+
+def _readable(fd: int) -> int:
+    """Bytes waiting to be read on a tty fd (FIONREAD)."""
+    return struct.unpack("i", fcntl.ioctl(fd, termios.FIONREAD, b"\0\0\0\0"))[0]
 
 
 def _pty() -> tuple[int, int, str]:
@@ -85,7 +118,9 @@ def make_rig(kind: str, robot: SimulatedRobot) -> Rig:
         devices = [SerialBoardEmulator(robot, board_master), SerialImuEmulator(robot, imu_master)]
         actuators = SerialActuators(structure.d_min, structure.d_max, url=board_path, clock=clock)
         fds = [board_master, board_slave, imu_master, imu_slave]
-        rig = Rig(kind, robot, actuators, SerialImu(imu_path), devices, fds)
+        imu = SerialImu(imu_path)
+        ptys = [(devices[0], actuators.link, board_master, board_slave), (devices[1], imu.link, imu_master, imu_slave)]
+        rig = Rig(kind, robot, actuators, imu, devices, fds, ptys)
     else:
         raise HalError(f"unknown HAL {kind!r}: choose one of {', '.join(KINDS)}")
     try:

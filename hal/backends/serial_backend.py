@@ -39,6 +39,8 @@ class _Link:
         self.seq_gaps = 0
         self._last_seq: int | None = None
         self._seq = 0
+        self.bytes_in = 0  # read from the port so far (a bench rig synchronises on these counts)
+        self.bytes_out = 0  # written to the port so far
 
     def open(self) -> None:
         self.port = open_port(self.url, self.baudrate)
@@ -53,6 +55,7 @@ class _Link:
             return []
         waiting = self.port.in_waiting
         data = self.port.read(waiting) if waiting else b""
+        self.bytes_in += len(data)
         out = []
         for payload in self.decoder.feed(data):
             try:
@@ -68,7 +71,7 @@ class _Link:
 
     def write(self, payload: bytes) -> None:
         if self.port is not None:
-            self.port.write(sp.encode_frame(payload))
+            self.bytes_out += self.port.write(sp.encode_frame(payload)) or 0
 
     def next_seq(self) -> int:
         self._seq = (self._seq + 1) & 0xFF

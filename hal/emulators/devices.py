@@ -157,6 +157,8 @@ class _PtyDevice:
         self.corrupt_rate = 0.0
         self.silent = False
         self.seq = 0
+        self.bytes_in = 0  # read from the master fd so far (the rig synchronises on these counts)
+        self.bytes_out = 0  # written to the master fd so far
 
     def receive(self) -> list[sp.Message]:
         messages = []
@@ -167,6 +169,7 @@ class _PtyDevice:
                 break
             if not data:
                 break
+            self.bytes_in += len(data)
             for payload in self.decoder.feed(data):
                 try:
                     messages.append(sp.decode_message(payload))
@@ -181,7 +184,7 @@ class _PtyDevice:
         if self.corrupt_rate and self.rng.random() < self.corrupt_rate:
             frame[self.rng.integers(1, len(frame) - 1)] ^= 0x5A
         with contextlib.suppress(BlockingIOError):  # a full pty drops the frame, as a UART would
-            os.write(self.master, bytes(frame))
+            self.bytes_out += os.write(self.master, bytes(frame))
 
     def next_seq(self) -> int:
         self.seq = (self.seq + 1) & 0xFF
