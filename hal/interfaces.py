@@ -19,7 +19,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from tensegrity_roll.hal.safety import CommandLimiter, FaultLatch
+from tensegrity_roll.hal.safety import CommandError, CommandLimiter, FaultLatch
 from tensegrity_roll.onboard.core.errors import TensegrityError
 
 
@@ -125,12 +125,10 @@ class Actuators(abc.ABC):
         if self.state is not Lifecycle.ACTIVE or self.faults.blocks_motion:
             return CommandResult(refused=True)
         wanted = dict(targets.items()) if isinstance(targets, Mapping) else dict(enumerate(targets))
-        for cable, value in wanted.items():
-            if not 0 <= int(cable) < self.n_cables:
-                raise HalError(f"no cable {cable}: the robot has cables 0..{self.n_cables - 1}")
-            if not np.isfinite(value):
-                raise HalError(f"target for cable {cable} is not finite ({value})")
-        sent, clamped = self.limiter.limit({int(c): float(v) for c, v in wanted.items()}, self.clock())
+        try:
+            sent, clamped = self.limiter.limit(wanted, self.clock())
+        except CommandError as error:
+            raise HalError(str(error)) from None
         self._send_targets(sent)
         return CommandResult(sent=sent, clamped=clamped)
 

@@ -6,9 +6,10 @@ the one spool board and the IMU of `hal.serial_protocol` on the master side of a
 the caller's loop: `service()` handles what the host sent, `publish()` sends feedback, both on the
 simulated clock, so bench runs are deterministic.
 
-Device-side safety, as the firmware would do it: a command outside a slot's [d_min, d_max] is
-refused and logged (`refused`), so a test can assert that none was sent; a board that hears no
-SETPOINT for `watchdog_timeout` holds and latches WATCHDOG until CLEAR; ESTOP latches until CLEAR.
+Device-side safety, as the firmware would do it: a command outside a slot's [d_min, d_max], or
+for a spool the board does not drive, is refused and logged (`refused`), so a test can assert that
+none was sent; a frame with an unknown mode is a decode error; a board that hears no SETPOINT for
+`watchdog_timeout` holds and latches WATCHDOG until CLEAR; ESTOP latches until CLEAR.
 Fault injection: `drop_rate` (frames lost), `error_frame_rate` (CAN error frames), `corrupt_rate`
 (serial bytes flipped), `silence()` (the device stops talking).
 """
@@ -48,7 +49,8 @@ class DeviceSafety:
         structure = self.robot.structure
         good = {}
         for cable, value in targets.items():
-            if not structure.d_min[cable] - 1e-9 <= value <= structure.d_max[cable] + 1e-9:
+            known = 0 <= cable < structure.n_cables  # a frame naming more spools than the board drives
+            if not known or not structure.d_min[cable] - 1e-9 <= value <= structure.d_max[cable] + 1e-9:
                 self.refused.append((now, cable, value))
                 self.errors |= cp.ERRORS["LIMIT_REFUSED"]
             else:

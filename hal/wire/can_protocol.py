@@ -20,6 +20,7 @@ A length of 0xFFFF in a SETPOINT means "no new target for this slot". Error bits
 
 from __future__ import annotations
 
+import math
 import struct
 from dataclasses import dataclass
 
@@ -71,10 +72,21 @@ def board_of(cable: int) -> tuple[int, int]:
 
 
 def to_counts(length: float) -> int:
+    """A length (m) as 10 µm counts; ValueError when it is not finite or does not fit."""
+    if not math.isfinite(length):
+        raise ValueError(f"length {length} m is not finite")
     counts = round(length / LENGTH_LSB)
     if not 0 <= counts < NO_TARGET:
         raise ValueError(f"length {length} m does not fit the protocol's 0..0.65534 m")
     return counts
+
+
+def saturated_count(value: float, lsb: float, low: int, high: int) -> int:
+    """`value` in units of `lsb`, rounded and saturated to [low, high] (a measurement that does
+    not fit reads full scale); ValueError when it is not finite (NaN or inf never go on the wire)."""
+    if not math.isfinite(value):
+        raise ValueError(f"value {value} is not finite")
+    return max(low, min(high, round(value / lsb)))
 
 
 @dataclass(frozen=True)
@@ -118,15 +130,18 @@ def decode_setpoint(data: bytes) -> Setpoint:
 
 
 def encode_feedback_length(counter: int, status: int, lengths: list[float]) -> bytes:
-    return _FEEDBACK_LENGTH.pack(counter & 0xFF, status, *(min(to_counts(max(v, 0.0)), NO_TARGET - 1) for v in lengths))
+    counts = [saturated_count(v, LENGTH_LSB, 0, NO_TARGET - 1) for v in lengths]
+    return _FEEDBACK_LENGTH.pack(counter & 0xFF, status, *counts)
 
 
 def encode_feedback_current(counter: int, status: int, currents: list[float]) -> bytes:
-    counts = [max(-32768, min(32767, round(a / CURRENT_LSB))) for a in currents]
+    counts = [saturated_count(a, CURRENT_LSB, -32768, 32767) for a in currents]
     return _FEEDBACK_CURRENT.pack(counter & 0xFF, status, *counts)
 
 
 def decode_feedback(command: int, data: bytes) -> Feedback:
+    if command not in (FEEDBACK_LENGTH, FEEDBACK_CURRENT):
+        raise FrameError(f"command {command} is not a feedback frame")
     layout, scale = ((_FEEDBACK_LENGTH, LENGTH_LSB) if command == FEEDBACK_LENGTH else (_FEEDBACK_CURRENT, CURRENT_LSB))
     if len(data) != layout.size:
         raise FrameError(f"{COMMAND_NAMES[command]} needs {layout.size} bytes, got {len(data)}")

@@ -1,8 +1,12 @@
 """Serial framing and messages for one board driving many spools, and for a serial IMU.
 
-Frame on the wire: 0x00 ‖ COBS(payload ‖ CRC-16/CCITT-FALSE, big-endian) ‖ 0x00. The leading
-delimiter resynchronises after line noise (without it the first good frame after garbage fuses
-with the garbage and is lost). `FrameDecoder` parses incrementally and counts every error.
+Frame on the wire: 0x00 ‖ COBS(length u16 LE ‖ payload ‖ CRC-16/CCITT-FALSE over length ‖
+payload, big-endian) ‖ 0x00. The leading delimiter resynchronises after line noise (without it the
+first good frame after garbage fuses with the garbage and is lost). The length prefix is part of
+the framing and covered by the CRC: a frame cut short (a flipped bit that turns a COBS code into a
+delimiter, e.g. the final `01` when the CRC's low byte is 0x00) never matches its own length, so
+it is refused whatever the CRC of the shortened bytes. `FrameDecoder` parses incrementally and
+counts every error.
 
 Payload: type u8, sequence u8, body (little-endian):
 
@@ -24,6 +28,7 @@ import struct
 from dataclasses import dataclass, field
 
 import numpy as np
+from tensegrity_roll.hal.wire.can_protocol import LENGTH_LSB, MODE_HOLD, MODE_TRACK, saturated_count, to_counts
 
 SETPOINTS, FEEDBACK, HEARTBEAT, ESTOP, CLEAR, IMU = 0x01, 0x02, 0x03, 0x04, 0x05, 0x10
 MAX_PAYLOAD = 512
@@ -71,7 +76,11 @@ def cobs_decode(data: bytes) -> bytes:
 
 
 def encode_frame(payload: bytes) -> bytes:
-    return b"\x00" + cobs_encode(payload + crc16(payload).to_bytes(2, "big")) + b"\x00"
+    """The frame carrying `payload` (at most MAX_PAYLOAD bytes), delimiters included."""
+    if len(payload) > MAX_PAYLOAD:
+        raise ValueError(f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD}")
+    body = len(payload).to_bytes(2, "little") + payload
+    return b"\x00" + cobs_encode(body + crc16(body).to_bytes(2, "big")) + b"\x00"
 
 
 @dataclass
@@ -106,15 +115,15 @@ class FrameDecoder:
         except ValueError:
             self.framing_errors += 1
             return None
-        if len(decoded) < 4:
+        if len(decoded) < 4 or int.from_bytes(decoded[:2], "little") != len(decoded) - 4:
             self.framing_errors += 1
             return None
-        payload, check = decoded[:-2], int.from_bytes(decoded[-2:], "big")
-        if crc16(payload) != check:
+        body, check = decoded[:-2], int.from_bytes(decoded[-2:], "big")
+        if crc16(body) != check:
             self.crc_errors += 1
             return None
         self.frames += 1
-        return payload
+        return body[2:]
 
     @property
     def errors(self) -> int:
@@ -133,16 +142,7 @@ class Message:
 
 
 def _counts(lengths: list[float | None]) -> list[int]:
-    out = []
-    for v in lengths:
-        if v is None:
-            out.append(0xFFFF)
-        else:
-            counts = round(v / 1e-5)
-            if not 0 <= counts < 0xFFFF:
-                raise ValueError(f"length {v} m does not fit the protocol")
-            out.append(counts)
-    return out
+    return [0xFFFF if v is None else to_counts(v) for v in lengths]
 
 
 def encode_setpoints(seq: int, mode: int, lengths: list[float | None]) -> bytes:
@@ -152,7 +152,7 @@ def encode_setpoints(seq: int, mode: int, lengths: list[float | None]) -> bytes:
 def encode_feedback(seq: int, status: int, lengths: list[float], currents: list[float]) -> bytes:
     values = []
     for length, current in zip(lengths, currents, strict=True):
-        values += [min(max(round(length / 1e-5), 0), 0xFFFE), max(-32768, min(32767, round(current * 1e3)))]
+        values += [saturated_count(length, LENGTH_LSB, 0, 0xFFFE), saturated_count(current, 1e-3, -32768, 32767)]
     return struct.pack(f"<BBBB{'Hh' * len(lengths)}", FEEDBACK, seq & 0xFF, status, len(lengths), *values)
 
 
@@ -170,8 +170,10 @@ def encode_clear(seq: int, mask: int) -> bytes:
 
 
 def encode_imu(seq: int, time_s: float, accel: np.ndarray, gyro: np.ndarray) -> bytes:
-    a = [max(-32768, min(32767, round(v / ACCEL_LSB))) for v in accel]
-    g = [max(-32768, min(32767, round(v / GYRO_LSB))) for v in gyro]
+    a = [saturated_count(v, ACCEL_LSB, -32768, 32767) for v in accel]
+    g = [saturated_count(v, GYRO_LSB, -32768, 32767) for v in gyro]
+    if not math.isfinite(time_s):
+        raise ValueError(f"IMU time {time_s} s is not finite")
     return struct.pack("<BBI6h", IMU, seq & 0xFF, int(time_s * 1e6) & 0xFFFFFFFF, *a, *g)
 
 
@@ -183,6 +185,8 @@ def decode_message(payload: bytes) -> Message:
     try:
         if kind == SETPOINTS:
             mode, n = body[0], body[1]
+            if mode not in (MODE_HOLD, MODE_TRACK):
+                raise MessageError(f"SETPOINTS mode {mode} unknown")
             counts = struct.unpack(f"<{n}H", body[2:])
             return Message(kind, seq, {"mode": mode, "lengths": [None if c == 0xFFFF else c * 1e-5 for c in counts]})
         if kind == FEEDBACK:
