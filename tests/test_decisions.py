@@ -58,6 +58,7 @@ def test_simultaneous_inputs_follow_the_guard_order(state):
 
 @pytest.mark.parametrize(("measured", "predicted", "flagged"), [
     (1.2, 4.0, False),  # above 0.25 × 4 N: a taut cable reading low, not a break
+    (1.0, 4.0, False),  # exactly 0.25 × 4 N is not below it
     (0.9, 4.0, True),  # below 0.25 × 4 N and below the 1.5 N floor
     (1.6, 10.0, False),  # below 0.25 × 10 N but above the floor
     (1.4, 10.0, True),
@@ -102,3 +103,15 @@ def test_greedy_reports_no_goal_when_every_candidate_is_a_mechanism(six_rod, mon
     settings = greedy.GreedySettings(max_evaluations=60)
     result = greedy.greedy_search(six_rod, stability.step_choice(six_rod, "CO"), settings)
     assert not result.feasible and result.status != "found"
+
+
+def test_break_detector_flags_after_exactly_the_debounce_and_clears():
+    detector = CableBreakDetector(2, debounce=0.25)
+    assert detector.update(0.0, np.zeros(2), np.array([5.0, 0.0])) == []
+    assert detector.update(0.125, np.zeros(2), np.array([5.0, 0.0])) == []
+    assert detector.update(0.25, np.zeros(2), np.array([5.0, 0.0])) == [0]  # held for exactly 0.25 s
+    detector.clear(1)  # not flagged: nothing happens
+    assert detector.flagged == [0]
+    detector.clear(0)
+    assert detector.flagged == []
+    assert detector.update(0.375, np.zeros(2), np.array([5.0, 0.0])) == [0]  # still suspect: flagged again
