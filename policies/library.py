@@ -24,6 +24,7 @@ from pathlib import Path
 
 import yaml
 from tensegrity_roll.onboard.core.atomic import write_text_atomic
+from tensegrity_roll.onboard.core.text_files import read_text
 from tensegrity_roll.onboard.core.yaml_text import dump_yaml
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.policies.policy import Policy, PolicyError, policy_from_dict
@@ -103,10 +104,9 @@ class PolicyLibrary:
 def load_library(path: str | Path, structure: Structure) -> PolicyLibrary:
     """Read and validate a library file for `structure`; PolicyError names the problem."""
     file = Path(path)
-    if not file.is_file():
-        raise PolicyError(f"policy library {str(file)!r} does not exist")
+    text = read_text(file, "policy library", PolicyError)
     try:
-        data = yaml.safe_load(file.read_text(encoding="utf-8"))
+        data = yaml.safe_load(text)
     except yaml.YAMLError as error:
         raise PolicyError(f"policy library {str(file)!r} is not valid YAML: {str(error).splitlines()[0]}") from None
     if not isinstance(data, dict):

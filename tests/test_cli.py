@@ -107,7 +107,7 @@ def test_recompute_json_and_cache(tmp_path):
     first = json.loads(tensegrity(*args).stdout)
     for key in ("status", "lengths", "actuated", "heuristic", "evaluations", "seconds", "alternatives"):
         assert key in first
-    assert first["status"] == "found" and [0, 4] not in first["actuated"] and library.exists()
+    assert first["status"] == "found" and "0-4" not in first["actuated"] and library.exists()
     second = json.loads(tensegrity(*args).stdout)
     assert second["status"] == "cached" and second["lengths"] == first["lengths"]
 

@@ -47,7 +47,15 @@ def test_the_cache_is_used_on_the_second_request(tmp_path, six_rod):
     path = tmp_path / "cache.yaml"
     library.save(path)
     reloaded = load_library(path, six_rod)
-    assert reloaded.find("CO", face, (0, 4), failure_key(broken)) is not None
+    assert reloaded.find("OO", face, (0, 4), failure_key(broken)) is not None  # 0-4 broken: the base is open
+
+
+def test_a_closed_base_with_a_broken_edge_is_labelled_as_open(six_rod):
+    face = stability.face_index(six_rod, [0, 4, 8])
+    on_base = recompute(six_rod, None, base=face, edge=(0, 4), broken=[six_rod.cable_index(4, 8)], alternatives=False)
+    elsewhere = recompute(six_rod, None, base=face, edge=(0, 4), broken=[six_rod.cable_index(2, 5)],
+                          alternatives=False)  # fmt: skip
+    assert on_base.policy.step_type == "OO" and elsewhere.policy.step_type == "CO"
 
 
 def test_cache_serves_a_symmetric_failure(six_rod):

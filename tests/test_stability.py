@@ -79,7 +79,7 @@ def test_step_types_select_the_right_edges(six_rod, twelve_rod):
 def test_a_step_that_contradicts_its_type_is_rejected(six_rod):
     closed = next(f for f, face in enumerate(six_rod.faces) if face.kind == "closed")
     a, b = six_rod.faces[closed].nodes[:2]
-    with pytest.raises(ValueError, match="OC goes from a open face"):
+    with pytest.raises(ValueError, match="OC goes from an open face to a closed one; the base [0-9,]+ is closed"):
         stability.step_choice(six_rod, "OC", closed, (a, b))
 
 

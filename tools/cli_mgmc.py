@@ -28,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
-    from tensegrity_roll.onboard.app.cli_args import pairs, print_json
+    from tensegrity_roll.onboard.app.cli_args import cable_names, output_folder, print_json
     from tensegrity_roll.onboard.app.commands.greedy import parse_failures, parse_step, step_fields
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.model.robot_files import load_robot
@@ -39,6 +39,7 @@ def run(args: argparse.Namespace) -> int:
         raise TensegrityError("--generations, --samples and --workers must be at least 1")
     if not args.delta > 0:
         raise TensegrityError(f"--delta must be a positive length in metres, got {args.delta}")
+    plot_folder = output_folder(args.plot, "--plot") if args.plot else None
     structure = load_robot(args.robot)
     choice, _, _ = parse_step(structure, args)
     broken, jammed = parse_failures(structure, args)
@@ -58,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
         "robot": structure.name,
         "step_type": choice.step_type,
         "lengths": result.lengths,
-        "actuated": pairs(structure.cables[moved]) if moved else [],
+        "actuated": cable_names(structure, moved),
         "heuristic": result.heuristic,
         "evaluations": result.evaluations,
         "energy": result.energy,
@@ -67,16 +68,18 @@ def run(args: argparse.Namespace) -> int:
         "settings": {**settings.as_dict(), "workers": args.workers, "init": args.init},
         "history": result.history,
     }
-    if args.plot:
+    if plot_folder is not None:
         from tensegrity_roll.tools.plots import plot_mgmc_history, plot_shape
 
         report["plots"] = [
-            str(plot_mgmc_history(result.history, args.plot, f"{structure.name} {choice.step_type} MGMC")),
-            str(plot_shape(structure, result.positions, result.base, args.plot, f"{structure.name}-best-shape")),
+            str(plot_mgmc_history(result.history, plot_folder, f"{structure.name} {choice.step_type} MGMC")),
+            str(plot_shape(structure, result.positions, result.base, plot_folder, f"{structure.name}-best-shape")),
         ]
     if args.json:
         print_json(report)
     else:
         print(f"{structure.name} {choice.step_type}: h = {result.heuristic:+.4f} m, energy {result.energy:.3f} J, "
               f"{result.evaluations} evaluations in {result.seconds:.2f} s")
+        for png in report.get("plots", []):
+            print(f"  wrote {png}")
     return 0 if result.heuristic <= 0 else 1

@@ -75,17 +75,30 @@ def plot_shape(structure: Structure, positions: np.ndarray, base: int, folder: s
     return _save(plt, figure, Path(folder) / f"{name}.png")
 
 
+EVENT_STYLE = {"cable_break": ("X", "tab:red", "cable break"), "jam": ("s", "tab:orange", "jammed actuator"),
+               "step_failed": ("v", "tab:purple", "failed step")}  # fmt: skip
+
+
 def plot_path(structure: Structure, path: list[list[float]], faces_world: list[np.ndarray], goal: tuple[float, float],
-              file: str | Path, title: str) -> Path:  # fmt: skip
-    """GCoM positions and the landed polygons on the ground (as the paper's Fig. 7)."""
+              file: str | Path, title: str, events: list[dict] = ()) -> Path:  # fmt: skip
+    """GCoM positions and the landed polygons on the ground (as the paper's Fig. 7): the start,
+    each landing numbered, and the faults seen (`events`: kind, label, at = (x, y) m)."""
     plt = _pyplot()
     figure, axes = plt.subplots(figsize=(7, 5))
-    for polygon in faces_world:
+    for k, polygon in enumerate(faces_world):
         closed = np.vstack([polygon, polygon[:1]])
-        axes.fill(closed[:, 0], closed[:, 1], alpha=0.15, color="tab:green")
+        axes.fill(closed[:, 0], closed[:, 1], alpha=0.15, color="tab:green", label="landed polygon" if k == 0 else None)
         axes.plot(closed[:, 0], closed[:, 1], color="tab:green", lw=0.8)
     points = np.array(path)
     axes.plot(points[:, 0], points[:, 1], "o-", color="tab:blue", ms=4, label="GCoM")
+    axes.plot(*points[0], "D", color="k", ms=8, label="start")
+    for k, (x, y) in enumerate(points[1:], start=1):
+        axes.annotate(str(k), (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
+    labelled = set()
+    for event in events:
+        marker, colour, name = EVENT_STYLE.get(event["kind"], ("P", "tab:gray", event["kind"]))
+        axes.plot(*event["at"], marker, color=colour, ms=11, label=None if name in labelled else name)
+        labelled.add(name)
     axes.plot(*goal, "r*", ms=14, label="goal")
     axes.set_aspect("equal")
     axes.set_xlabel("x (m)")

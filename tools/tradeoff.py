@@ -166,26 +166,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("robot", help="shipped robot name or YAML file")
     parser.add_argument("--step", help="step type for the heuristic and the searches (default: the first)")
     parser.add_argument("--out", default="out", help="folder for the table, JSON and plot (default out/)")
-    parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--repeat", type=int, default=3, metavar="N",
+                        help="timed runs per relaxation setting, the median is reported (default 3)")
+    parser.add_argument("--workers", type=int, default=2, metavar="N",
+                        help="processes for the MGMC rows of the search table (default 2)")
     parser.add_argument("--no-search", action="store_true", help="relaxation rows only")
-    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--json", action="store_true", help="print the rows and the recommendation as JSON")
 
 
 def run(args: argparse.Namespace) -> int:
-    from tensegrity_roll.onboard.app.cli_args import print_json
+    from tensegrity_roll.onboard.app.cli_args import output_folder, print_json
     from tensegrity_roll.onboard.core.atomic import write_text_atomic
+    from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.model.robot_files import load_robot
     from tensegrity_roll.tools.benchmark import machine
 
+    if args.repeat < 1 or args.workers < 1:
+        raise TensegrityError(f"--repeat and --workers must be at least 1, got {args.repeat} and {args.workers}")
+    out = output_folder(args.out, "--out")
     structure = load_robot(args.robot)
     step = args.step or structure.step_types[0].name
     rows = _relax_rows(structure, step, args.repeat)
     if not args.no_search:
         rows += _search_rows(structure, step, args.workers)
     advice = recommend(rows)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     table = markdown(f"{structure.name} ({step})", rows, advice, machine())
     write_text_atomic(out / f"tradeoff-{structure.name}.md", table)
     report = json.dumps({"rows": rows, "recommended": advice}, indent=1)

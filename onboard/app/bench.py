@@ -6,9 +6,10 @@ control rate; scene faults are injected into the world when the controller begin
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +35,27 @@ class BenchResult:
     seconds: float  # wall
     simulated: float  # s
     refused: int  # commands the devices refused (must be 0)
+    events: list[dict] = field(default_factory=list)  # faults seen: kind, label, where (x, y m) on the path
+
+
+def claim_log_path(out: Path, stem: str) -> Path:
+    """A new file `out`/`stem`.jsonl (or `stem`-2.jsonl, ...), created exclusively so that two runs
+    started in the same second never share a log."""
+    for k in range(1, 10_000):
+        path = out / (f"{stem}.jsonl" if k == 1 else f"{stem}-{k}.jsonl")
+        try:
+            os.close(os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
+        except FileExistsError:
+            continue
+        return path
+    raise FileExistsError(f"no free log name for {stem} in {out}")
+
+
+def describe_failure(entry: dict) -> str:
+    """One failure the controller recorded, in words: 'cable_break 0-4', 'step_failed (no tip)'."""
+    if entry["kind"] == "step_failed":
+        return f"step {entry['step']} failed ({entry['why']}) over {'-'.join(map(str, entry['axis']))}"
+    return f"{entry['kind']} {entry.get('cable', '')}".rstrip()
 
 
 def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
@@ -44,16 +66,23 @@ def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
     config = SimConfig(accel_noise=scene.accel_noise, gyro_noise=scene.gyro_noise, incline=scene.incline,
                        incline_direction=scene.incline_direction)  # fmt: skip
     robot = SimulatedRobot(structure, scene.start, config)
-    rig = make_rig(hal, robot)
+    libraries = load_libraries(structure, atlas)  # before the rig: a bad library leaves nothing open
     out.mkdir(parents=True, exist_ok=True)
-    log = RunLog(out / f"run-{time.strftime('%Y%m%d-%H%M%S')}-{hal}.jsonl")
     steps = steps or scene.steps
-    controller = Controller(structure, load_libraries(structure, atlas), rig.actuators, rig.imu, log, robot.base,
-                            ControllerConfig(goal=scene.goal, max_steps=steps))  # fmt: skip
+    rig, log = make_rig(hal, robot), None
+    try:
+        log = RunLog(claim_log_path(out, f"run-{time.strftime('%Y%m%d-%H%M%S')}-{hal}"))
+        controller = Controller(structure, libraries, rig.actuators, rig.imu, log, robot.base,
+                                ControllerConfig(goal=scene.goal, max_steps=steps))  # fmt: skip
+    except BaseException:  # nothing is left open when the controller cannot start
+        if log is not None:
+            log.close()
+        rig.close()
+        raise
     log.write(0.0, "start", robot=structure.name, hal=hal, scene=scene.source, goal=list(scene.goal), steps=steps,
               base=list(structure.faces[robot.base].nodes))  # fmt: skip
     pending = list(scene.faults)
-    reported = 0
+    reported, events = 0, []
     try:
         while controller.done is None and robot.time < TIME_PER_STEP * steps:
             ready = controller.machine.state is State.REST
@@ -65,6 +94,10 @@ def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
                           f"{structure.cables[fault.cable][1]}")  # fmt: skip
             rig.advance(CONTROL_PERIOD)
             controller.tick(robot.time)
+            for entry in controller.failures[len(events):]:
+                events.append({"kind": entry["kind"], "label": describe_failure(entry), "at": controller.path[-1]})
+                if progress:
+                    progress(f"step {controller.steps_attempted:2d}: fault: {events[-1]['label']}")
             while progress and reported < len(controller.landings):
                 landing = controller.landings[reported]
                 reported += 1
@@ -86,7 +119,7 @@ def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
         rig.close()
     return BenchResult(summary, log.path, [landing["face"] for landing in controller.landings],
                        [landing["polygon_world"] for landing in controller.landings], controller.path,
-                       time.perf_counter() - began, robot.time, refused)  # fmt: skip
+                       time.perf_counter() - began, robot.time, refused, events)  # fmt: skip
 
 
 def _inject(robot: SimulatedRobot, fault: Fault) -> None:

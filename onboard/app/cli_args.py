@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.core.jsonable import jsonable
+from tensegrity_roll.onboard.core.text_files import read_text
 from tensegrity_roll.onboard.model.structure import Structure
 
 
@@ -29,12 +30,35 @@ def cable_of(structure: Structure, text: str) -> int:
     return structure.cable_index(i, j)
 
 
-def parse_assignment(structure: Structure, text: str) -> tuple[int, float]:
-    """'I-J=METRES' as (cable index, length m)."""
+def cable_name(structure: Structure, cable: int) -> str:
+    """'I-J': the cable's name by its two node indices."""
+    i, j = structure.cables[cable]
+    return f"{int(i)}-{int(j)}"
+
+
+def cable_names(structure: Structure, cables: Iterable[int]) -> list[str]:
+    """['I-J', ...] for cable indices (the form every JSON output and message uses)."""
+    return [cable_name(structure, int(c)) for c in cables]
+
+
+def within_limits(structure: Structure, cable: int, value: float, where: str, allow: bool = False) -> float:
+    """`value` (m), or TensegrityError when it lies outside the cable's [d_min, d_max] and `allow`
+    (`--allow-out-of-limits`, for studies) is not given."""
+    low, high = float(structure.d_min[cable]), float(structure.d_max[cable])
+    if not allow and not low - 1e-12 <= value <= high + 1e-12:
+        raise TensegrityError(f"{where}: {value} m is outside cable {cable_name(structure, cable)}'s limits "
+                              f"[{low}, {high}] m (--allow-out-of-limits accepts it for a study)")  # fmt: skip
+    return value
+
+
+def parse_assignment(structure: Structure, text: str, allow_out_of_limits: bool = False) -> tuple[int, float]:
+    """'I-J=METRES' as (cable index, length m), inside the cable's limits unless allowed."""
     if "=" not in text:
         raise TensegrityError(f"{text!r} is not of the form I-J=METRES")
     name, value = text.split("=", 1)
-    return cable_of(structure, name), parse_metres(value, f"length of cable {name}")
+    cable = cable_of(structure, name)
+    where = f"length of cable {name}"
+    return cable, within_limits(structure, cable, parse_metres(value, where), where, allow_out_of_limits)
 
 
 def parse_metres(text: Any, what: str) -> float:
@@ -48,32 +72,48 @@ def parse_metres(text: Any, what: str) -> float:
     return value
 
 
+def output_folder(path: str | Path, option: str) -> Path:
+    """The folder `path` for an output option (created if missing); TensegrityError when it names
+    a file, or cannot be made."""
+    folder = Path(path)
+    if folder.exists() and not folder.is_dir():
+        raise TensegrityError(f"{option} {str(folder)!r} is a file, not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise TensegrityError(f"{option} {str(folder)!r}: cannot make the folder ({error.strerror or error})") from None
+    return folder
+
+
 def read_data_file(path: str | Path) -> Any:
     """Parse a YAML or JSON file (JSON is YAML); TensegrityError when missing or malformed."""
     import yaml
 
     file = Path(path)
-    if not file.is_file():
-        raise TensegrityError(f"file {str(file)!r} does not exist")
+    text = read_text(file)
     try:
-        return yaml.safe_load(file.read_text(encoding="utf-8"))
+        return yaml.safe_load(text)
     except yaml.YAMLError as error:
         first = str(error).splitlines()[0] if str(error) else "parse error"
         raise TensegrityError(f"file {str(file)!r} is not valid YAML or JSON: {first}") from None
 
 
-def lengths_from_data(structure: Structure, data: Any, where: str) -> np.ndarray:
-    """(C,) m from a list in cable order or a mapping {'I-J': metres} over the neutral."""
+def lengths_from_data(structure: Structure, data: Any, where: str, allow_out_of_limits: bool = False) -> np.ndarray:
+    """(C,) m from a list in cable order or a mapping {'I-J': metres} over the neutral; each
+    inside its cable's limits unless `allow_out_of_limits`."""
     lengths = structure.d_neutral.astype(float).copy()
     if isinstance(data, Mapping):
         for name, value in data.items():
-            lengths[cable_of(structure, str(name))] = parse_metres(value, f"{where}: cable {name}")
+            cable, label = cable_of(structure, str(name)), f"{where}: cable {name}"
+            lengths[cable] = within_limits(structure, cable, parse_metres(value, label), label, allow_out_of_limits)
     elif isinstance(data, list):
         if len(data) != structure.n_cables:
             raise TensegrityError(
                 f"{where}: expected {structure.n_cables} lengths (one per cable), got {len(data)}"
             )
-        lengths = np.array([parse_metres(v, f"{where}[{i}]") for i, v in enumerate(data)])
+        labels = [f"{where}[{i}]" for i in range(len(data))]
+        lengths = np.array([within_limits(structure, i, parse_metres(v, labels[i]), labels[i], allow_out_of_limits)
+                            for i, v in enumerate(data)])  # fmt: skip
     else:
         raise TensegrityError(f"{where}: expected a list of lengths or a mapping 'I-J': metres")
     return lengths

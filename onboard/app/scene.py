@@ -24,13 +24,19 @@ from typing import Any
 
 from tensegrity_roll.onboard.app.cli_args import parse_pair, read_data_file
 from tensegrity_roll.onboard.core.errors import TensegrityError
-from tensegrity_roll.onboard.core.validate import finite_number
+from tensegrity_roll.onboard.core.validate import finite_number, only_known_fields
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics.stability import face_index
 
 DEFAULT_SCENE = Path(__file__).resolve().parent / "scenes" / "default.yaml"
 FAULT_KINDS = ("cable_break", "jam", "imu_dropout")
+SCENE_FIELDS = frozenset({"robot", "start", "goal", "steps", "ground", "imu_noise", "faults", "description"})
+FAULT_FIELDS = {  # what each fault kind may say
+    "cable_break": frozenset({"kind", "at_step", "cable"}),
+    "jam": frozenset({"kind", "at_step", "cable"}),
+    "imu_dropout": frozenset({"kind", "at_step", "duration"}),
+}
 
 
 @dataclass(frozen=True)
@@ -65,9 +71,7 @@ def load_scene(path: str | Path | None = None) -> Scene:
     data = read_data_file(file)
     if not isinstance(data, dict):
         raise TensegrityError(f"scene {str(file)!r}: top level must be a mapping")
-    unknown = set(data) - {"robot", "start", "goal", "steps", "ground", "imu_noise", "faults", "description"}
-    if unknown:
-        raise TensegrityError(f"scene: unknown field(s) {', '.join(sorted(unknown))}")
+    only_known_fields(data, SCENE_FIELDS, "scene")
     structure = load_robot(str(data.get("robot", "six-rod")))
     start = None
     if data.get("start") is not None:
@@ -85,6 +89,7 @@ def load_scene(path: str | Path | None = None) -> Scene:
     if ground != "flat":
         if not isinstance(ground, dict) or "incline_deg" not in ground:
             raise TensegrityError("scene: ground must be 'flat' or {incline_deg: ANGLE, direction_deg: ANGLE}")
+        only_known_fields(ground, frozenset({"incline_deg", "direction_deg"}), "scene: ground")
         incline = math.radians(_number(ground["incline_deg"], "ground.incline_deg"))
         direction = math.radians(_number(ground.get("direction_deg", 0.0), "ground.direction_deg"))
         if not 0 <= incline < math.radians(45):
@@ -92,6 +97,7 @@ def load_scene(path: str | Path | None = None) -> Scene:
     noise = data.get("imu_noise", {}) or {}
     if not isinstance(noise, dict):
         raise TensegrityError("scene: imu_noise must be {accel: m/s², gyro: rad/s}")
+    only_known_fields(noise, frozenset({"accel", "gyro"}), "scene: imu_noise")
     faults = []
     for k, entry in enumerate(data.get("faults", []) or []):
         where = f"faults[{k}]"
@@ -100,11 +106,17 @@ def load_scene(path: str | Path | None = None) -> Scene:
         at_step = entry.get("at_step")
         if isinstance(at_step, bool) or not isinstance(at_step, int) or at_step < 1:
             raise TensegrityError(f"scene: {where}.at_step must be a step number ≥ 1")
+        if at_step > steps:
+            raise TensegrityError(f"scene: {where}.at_step {at_step} is beyond the scene's {steps} steps")
+        only_known_fields(entry, FAULT_FIELDS[entry["kind"]], f"scene: {where} ({entry['kind']})")
         cable = None
         if entry["kind"] != "imu_dropout":
             if "cable" not in entry:
                 raise TensegrityError(f"scene: {where} needs a cable 'I-J'")
-            cable = structure.cable_index(*parse_pair(str(entry["cable"])))
+            try:
+                cable = structure.cable_index(*parse_pair(str(entry["cable"])))
+            except TensegrityError as error:
+                raise TensegrityError(f"scene: {where}.cable: {error}") from None
         faults.append(Fault(entry["kind"], at_step, cable, _number(entry.get("duration", 0.5), f"{where}.duration")))
     return Scene(structure=structure, start=start, goal=(_number(goal[0], "goal[0]"), _number(goal[1], "goal[1]")),
                  steps=steps, incline=incline, incline_direction=direction,

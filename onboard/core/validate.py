@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import difflib
 import math
+from collections.abc import Mapping
 from typing import Any
 
 from tensegrity_roll.onboard.core.errors import TensegrityError
@@ -17,3 +19,13 @@ def finite_number(value: Any, where: str, error: type[TensegrityError] = Tensegr
     if not math.isfinite(number):
         raise error(f"{where}: must be finite")
     return number
+
+
+def only_known_fields(mapping: Mapping[str, Any], allowed: frozenset[str], where: str,
+                      error: type[TensegrityError] = TensegrityError) -> None:  # fmt: skip
+    """`error` naming the first field of `mapping` not in `allowed` (and the likely intended one)."""
+    for key in mapping:
+        if key not in allowed:
+            close = difflib.get_close_matches(str(key), sorted(allowed), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else f" (known: {', '.join(sorted(allowed))})"
+            raise error(f"{where}: unknown field {key!r}{hint}")

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import yaml
+from tensegrity_roll.onboard.core.text_files import read_text
 from tensegrity_roll.onboard.model.structure import Structure, StructureError, structure_from_dict
 
 ROBOTS_DIR = Path(__file__).resolve().parent / "robots"
@@ -32,7 +33,7 @@ def robot_path(name_or_path: str | Path) -> Path:
 
 def robot_text(name_or_path: str | Path) -> str:
     """The YAML text of a robot file (a shipped one to copy, or a user's)."""
-    return robot_path(name_or_path).read_text(encoding="utf-8")
+    return read_text(robot_path(name_or_path), "robot file", StructureError)
 
 
 _CACHE: dict[tuple[str, float], Structure] = {}
@@ -44,7 +45,7 @@ def load_robot(name_or_path: str | Path) -> Structure:
     key = (str(path.resolve()), path.stat().st_mtime)
     if key not in _CACHE:
         try:
-            data = yaml.safe_load(path.read_text(encoding="utf-8"))
+            data = yaml.safe_load(read_text(path, "robot file", StructureError))
         except yaml.YAMLError as error:
             raise StructureError(f"robot file {str(path)!r} is not valid YAML: {error}") from None
         _CACHE[key] = structure_from_dict(data)

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 from tensegrity_roll.onboard.core.errors import TensegrityError
-from tensegrity_roll.onboard.core.validate import finite_number
+from tensegrity_roll.onboard.core.validate import finite_number, only_known_fields
 
 
 class StructureError(TensegrityError):
@@ -141,6 +141,19 @@ class Structure:
         return hashlib.sha256(text).hexdigest()[:16]
 
 
+CABLE_FIELDS = frozenset({"springs", "stiffness", "rest_length", "d_min", "d_max", "d_neutral"})
+FIELDS = {  # the fields each part of a robot file may have; any other is a misspelling
+    "robot file": frozenset({"name", "description", "schema", "nodes", "rods", "cable_defaults", "cables", "faces",
+                             "step_types", "rod_diameter", "rod_contact", "mirror"}),
+    "node": frozenset({"position", "mass", "label"}),
+    "rod": frozenset({"nodes", "length"}),
+    "cable": CABLE_FIELDS | {"nodes"},
+    "cable_defaults": CABLE_FIELDS,
+    "face": frozenset({"nodes", "kind"}),
+    "step type": frozenset({"base", "landing"}),
+}  # fmt: skip
+
+
 def _require(mapping: Mapping[str, Any], key: str, where: str) -> Any:
     if key not in mapping:
         raise StructureError(f"{where}: missing field {key!r}")
@@ -188,6 +201,7 @@ def structure_from_dict(data: Mapping[str, Any]) -> Structure:
     """Build and validate a Structure from a parsed robot file (see docs/robot-file.md)."""
     if not isinstance(data, Mapping):
         raise StructureError("robot file: top level must be a mapping")
+    only_known_fields(data, FIELDS["robot file"], "robot file", StructureError)
     name = str(_require(data, "name", "robot file"))
     nodes_spec = _require(data, "nodes", "robot file")
     if not isinstance(nodes_spec, Sequence) or len(nodes_spec) < 2:
@@ -197,6 +211,7 @@ def structure_from_dict(data: Mapping[str, Any]) -> Structure:
         where = f"nodes[{i}]"
         if not isinstance(node, Mapping):
             raise StructureError(f"{where}: expected a mapping with 'position'")
+        only_known_fields(node, FIELDS["node"], where, StructureError)
         positions.append(_float_array(_require(node, "position", where), f"{where}.position", 3))
         masses.append(float(_float_array(node.get("mass", 0.0), f"{where}.mass")))
         labels.append(str(node.get("label", i)))
@@ -213,6 +228,9 @@ def structure_from_dict(data: Mapping[str, Any]) -> Structure:
     faces = _parse_faces(data.get("faces", []), positions_array, rods, cable_columns["cables"])
     step_types = _parse_step_types(data.get("step_types", {}), faces)
     mirror = _parse_mirror(data.get("mirror"), n_nodes)
+    rod_contact = data.get("rod_contact", False)
+    if not isinstance(rod_contact, bool):
+        raise StructureError(f"rod_contact: expected true or false, got {rod_contact!r}")
     diameter = float(_float_array(data.get("rod_diameter", 0.0), "rod_diameter"))
     if diameter < 0:
         raise StructureError("rod_diameter: must not be negative")
@@ -226,7 +244,7 @@ def structure_from_dict(data: Mapping[str, Any]) -> Structure:
         step_types=step_types,
         node_labels=tuple(labels),
         rod_diameter=diameter,
-        rod_contact=bool(data.get("rod_contact", False)),
+        rod_contact=rod_contact,
         mirror=mirror,
         description=str(data.get("description", "")),
         source=dict(data),
@@ -245,6 +263,7 @@ def _parse_rods(spec: Any, positions: np.ndarray) -> tuple[np.ndarray, np.ndarra
     for r, rod in enumerate(spec):
         where = f"rods[{r}]"
         if isinstance(rod, Mapping):
+            only_known_fields(rod, FIELDS["rod"], where, StructureError)
             pair = _node_pair(_require(rod, "nodes", where), len(positions), f"{where}.nodes")
             given = rod.get("length")
         else:
@@ -277,6 +296,7 @@ def _parse_cables(data: Mapping[str, Any], n_nodes: int, rods: np.ndarray) -> di
     defaults = data.get("cable_defaults", {}) or {}
     if not isinstance(defaults, Mapping):
         raise StructureError("cable_defaults: expected a mapping")
+    only_known_fields(defaults, FIELDS["cable_defaults"], "cable_defaults", StructureError)
     if not isinstance(spec, Sequence) or not spec:
         raise StructureError("cables: expected a non-empty list")
     rod_pairs = {tuple(sorted(map(int, r))) for r in rods}
@@ -285,6 +305,7 @@ def _parse_cables(data: Mapping[str, Any], n_nodes: int, rods: np.ndarray) -> di
     for c, cable in enumerate(spec):
         where = f"cables[{c}]"
         entry = cable if isinstance(cable, Mapping) else {"nodes": cable}
+        only_known_fields(entry, FIELDS["cable"], where, StructureError)
         pair = _node_pair(_require(entry, "nodes", where), n_nodes, f"{where}.nodes")
         key = tuple(sorted(pair))
         if key in seen:
@@ -350,6 +371,7 @@ def _parse_faces(
         where = f"faces[{f}]"
         if not isinstance(face, Mapping):
             raise StructureError(f"{where}: expected a mapping with 'nodes' and 'kind'")
+        only_known_fields(face, FIELDS["face"], where, StructureError)
         nodes = _require(face, "nodes", where)
         kind = str(_require(face, "kind", where))
         if not isinstance(nodes, Sequence) or len(nodes) < 3:
@@ -380,6 +402,7 @@ def _parse_step_types(spec: Any, faces: tuple[Face, ...]) -> tuple[StepType, ...
         where = f"step_types.{name}"
         if not isinstance(entry, Mapping):
             raise StructureError(f"{where}: expected a mapping with 'base' and 'landing'")
+        only_known_fields(entry, FIELDS["step type"], where, StructureError)
         base, landing = str(_require(entry, "base", where)), str(_require(entry, "landing", where))
         for role, kind in (("base", base), ("landing", landing)):
             if kind not in kinds:

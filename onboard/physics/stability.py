@@ -59,7 +59,23 @@ class StepTable:
         for s in range(self.base.size):
             if self.base[s] == base and {int(self.a[s]), int(self.b[s])} == {a, b}:
                 return s
-        raise TensegrityError(f"nodes {a}-{b} are not an edge of face {base}")
+        nodes = self.face_nodes(base)
+        edges = ", ".join(f"{nodes[k]}-{nodes[(k + 1) % len(nodes)]}" for k in range(len(nodes)))
+        raise TensegrityError(f"{a}-{b} is not an edge of the base {format_nodes(nodes)} (its edges: {edges})")
+
+    def face_nodes(self, base: int) -> list[int]:
+        """The nodes of base face `base` in the face's order."""
+        s = int(np.flatnonzero(self.base == base)[0])
+        return [int(n) for n in (self.a[s], self.b[s], self.third[s], self.fourth[s]) if n >= 0]
+
+
+def format_nodes(nodes: list[int] | tuple[int, ...]) -> str:
+    """A polygon named by its nodes, as the command line takes it: 'I,J,K[,L]'."""
+    return ",".join(str(int(n)) for n in nodes)
+
+
+def _article(word: str) -> str:
+    return f"an {word}" if word[:1].lower() in "aeiou" else f"a {word}"
 
 
 @lru_cache(maxsize=32)
@@ -240,8 +256,9 @@ def step_choice(
         row = table.find(base, *edge)
         if kind is not None and (table.base_kind[row] != kind.base or table.neighbour_kind[row] != kind.landing):
             raise TensegrityError(
-                f"{kind.name} goes from a {kind.base} face to a {kind.landing} one; face {base} "
-                f"is {table.base_kind[row]} and edge {edge[0]}-{edge[1]} leads to a {table.neighbour_kind[row]} face"
+                f"{kind.name} goes from {_article(kind.base)} face to {_article(kind.landing)} one; the base "
+                f"{format_nodes(table.face_nodes(base))} is {table.base_kind[row]} and its edge {edge[0]}-{edge[1]} "
+                f"leads to {_article(table.neighbour_kind[row] or 'unbounded')} face"
             )
         landing_kind = kind.landing if kind else table.neighbour_kind[row]
         return StepChoice(np.array([row]), kind.name if kind else None, landing_kind)

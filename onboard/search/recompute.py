@@ -81,12 +81,23 @@ def _policy(structure: Structure, result: GreedyResult, step_type: str, broken: 
     )  # fmt: skip
 
 
-def _step_type_of(structure: Structure, row: int) -> str:
+def _step_type_of(structure: Structure, row: int, broken: Sequence[int] = ()) -> str:
+    """The step type of a step-table row ("" if none), for the damaged structure: a closed base
+    polygon with a broken edge cable is bounded by cables on two sides only, i.e. open."""
     table = stability.step_table(structure)
+    base_kind, landing_kind = table.base_kind[row], table.neighbour_kind[row]
+    if base_kind == "closed" and _has_broken_edge(structure, int(table.base[row]), broken):
+        kinds = [(step.base, step.landing) for step in structure.step_types]
+        base_kind = "open" if ("open", landing_kind) in kinds else base_kind
     for step in structure.step_types:
-        if table.base_kind[row] == step.base and table.neighbour_kind[row] == step.landing:
+        if base_kind == step.base and landing_kind == step.landing:
             return step.name
     return ""
+
+
+def _has_broken_edge(structure: Structure, face: int, broken: Sequence[int]) -> bool:
+    edges = {tuple(sorted(edge)) for edge in structure.faces[face].edges()}
+    return any(tuple(sorted(int(n) for n in structure.cables[c])) in edges for c in broken)
 
 
 def recompute(
@@ -110,7 +121,7 @@ def recompute(
     if reason:
         return Recomputed(NO_PRESTRESS, None, 1, time.perf_counter() - began, reason, neutral_status=neutral_status)
     choice = stability.step_choice(structure, step_type, base, edge)
-    step_name = choice.step_type or _step_type_of(structure, int(choice.rows[0]))
+    step_name = choice.step_type or _step_type_of(structure, int(choice.rows[0]), broken)
     key = failure_key(broken, jammed)
     if library is not None and base is not None:
         cached = library.find(step_name, base, edge, key)  # type: ignore[arg-type]
@@ -153,7 +164,7 @@ def _alternatives(
         return found, spent
     share = GreedySettings(max_evaluations=max(1, max_evaluations // len(rows)), time_budget=budget / len(rows))
     for row in rows:
-        step = _step_type_of(structure, int(row))
+        step = _step_type_of(structure, int(row), broken)
         single = stability.StepChoice(np.array([row]), step, structure.step_type(step).landing)
         attempt = greedy_search(structure, single, share, broken=broken, jammed=jammed, start_shape=start_shape)
         spent += attempt.evaluations

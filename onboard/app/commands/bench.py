@@ -14,7 +14,9 @@ HELP = "bench run: the simulated robot rolls toward a goal (default scene embedd
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scene", help="scene YAML (default: the embedded six-rod scene)")
-    parser.add_argument("--hal", choices=["sim", "can-virtual", "serial-pty"], default="sim")
+    parser.add_argument("--hal", choices=["sim", "can-virtual", "serial-pty"], default="sim",
+                        help="sim: the simulated HAL; can-virtual / serial-pty: the real CAN or serial code "
+                             "against emulated devices (default sim)")
     parser.add_argument("--steps", type=int, help="override the scene's number of steps")
     parser.add_argument("--out", default="runs", help="folder for the run log and the path plot (default runs/)")
     parser.add_argument("--no-plot", action="store_true", help="skip the PNG of the path")
@@ -28,17 +30,18 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
     from tensegrity_roll.onboard.app.bench import run_bench
-    from tensegrity_roll.onboard.app.cli_args import print_json
+    from tensegrity_roll.onboard.app.cli_args import output_folder, print_json
     from tensegrity_roll.onboard.app.scene import load_scene
     from tensegrity_roll.onboard.core.errors import TensegrityError
 
     if args.steps is not None and args.steps < 1:
         raise TensegrityError(f"--steps must be at least 1, got {args.steps}")
+    out = output_folder(args.out, "--out")
     scene = load_scene(args.scene)
     progress = None if args.json else print
     if not args.json:
         print(f"bench: {scene.structure.name} via {args.hal}, goal {scene.goal} m, {args.steps or scene.steps} steps")
-    result = run_bench(scene, args.hal, args.steps, Path(args.out), progress, [Path(p) for p in args.atlas])
+    result = run_bench(scene, args.hal, args.steps, out, progress, [Path(p) for p in args.atlas])
     report = {**result.summary, "log": str(result.log), "wall_seconds": result.seconds,
               "refused_commands": result.refused}  # fmt: skip
     if not args.no_plot:
@@ -47,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
 
             png = result.log.with_suffix(".png")
             plot_path(scene.structure, result.path, [np.array(p) for p in result.polygons], scene.goal, png,
-                      f"{scene.structure.name} bench ({args.hal})")  # fmt: skip
+                      f"{scene.structure.name} bench ({args.hal})", result.events)  # fmt: skip
             report["path_png"] = str(png)
         except TensegrityError as error:
             report["path_png"] = None
@@ -61,5 +64,9 @@ def run(args: argparse.Namespace) -> int:
               f"{report['recomputes']} recomputes")
         print(f"  final GCoM ({x:+.3f}, {y:+.3f}) m, travelled {report['distance_travelled']:.3f} m, "
               f"{result.simulated:.1f} s simulated in {result.seconds:.2f} s")
+        if result.events:
+            print(f"  faults seen: {'; '.join(event['label'] for event in result.events)}")
         print(f"  log {report['log']}" + (f", path {report['path_png']}" if report.get("path_png") else ""))
+        if report.get("plot_note"):
+            print(f"  path PNG skipped: {report['plot_note']}")
     return 0 if report["steps_completed"] > 0 and report["refused_commands"] == 0 else 1

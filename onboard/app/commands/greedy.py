@@ -92,7 +92,7 @@ def step_fields(structure: Structure, base: int, edge: tuple[int, int], landing:
 
 
 def result_report(structure: Structure, result: GreedyResult, step_type: str | None) -> dict:
-    from tensegrity_roll.onboard.app.cli_args import pairs
+    from tensegrity_roll.onboard.app.cli_args import cable_names
 
     return {
         "robot": structure.name,
@@ -100,7 +100,7 @@ def result_report(structure: Structure, result: GreedyResult, step_type: str | N
         "status": result.status,
         "feasible": result.feasible,
         "lengths": result.lengths,
-        "actuated": pairs(structure.cables[result.moved]) if result.moved else [],
+        "actuated": cable_names(structure, result.moved),
         "heuristic": result.heuristic,
         "evaluations": result.evaluations,
         "expansions": result.expansions,
@@ -119,9 +119,16 @@ def print_summary(report: dict) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.app.cli_args import print_json
+    from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.model.robot_files import load_robot
     from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
 
+    if args.budget is not None and not args.budget > 0:
+        raise TensegrityError(f"--budget must be a positive number of seconds, got {args.budget}")
+    if args.levels < 2:
+        raise TensegrityError(f"--levels must be at least 2 (each actuator's two ends), got {args.levels}")
+    if args.max_evaluations < 1:
+        raise TensegrityError(f"--max-evaluations must be at least 1, got {args.max_evaluations}")
     structure = load_robot(args.robot)
     choice, base, edge = parse_step(structure, args)
     broken, jammed = parse_failures(structure, args)

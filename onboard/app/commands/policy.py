@@ -41,7 +41,7 @@ def open_library(library: str, robot: str | None) -> PolicyLibrary:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tensegrity_roll.onboard.app.cli_args import pairs, print_json
+    from tensegrity_roll.onboard.app.cli_args import cable_names, print_json
     from tensegrity_roll.onboard.physics import stability
     from tensegrity_roll.policies.verify import verify_policy
 
@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
                      "found": policy is not None}  # fmt: skip
             if policy is not None:
                 entry["method"] = policy.method
-                entry["actuated"] = pairs(structure.cables[policy.actuated(structure)])
+                entry["actuated"] = cable_names(structure, policy.actuated(structure))
                 if args.action == "check":
                     check = verify_policy(structure, policy)
                     entry.update(ok=check.ok, heuristic=check.heuristic, reason=check.reason)

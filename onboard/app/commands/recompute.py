@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from tensegrity_roll.onboard.app.cli_args import pairs, print_json
+    from tensegrity_roll.onboard.app.cli_args import cable_name, cable_names, print_json
     from tensegrity_roll.onboard.app.commands.greedy import parse_failures, parse_step
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.model.robot_files import load_robot
@@ -48,11 +48,11 @@ def run(args: argparse.Namespace) -> int:
         "robot": structure.name,
         "status": outcome.status,
         "reason": outcome.reason,
-        "broken": pairs(structure.cables[broken]) if broken else [],
-        "jammed": {f"{structure.cables[c][0]}-{structure.cables[c][1]}": v for c, v in jammed.items()},
+        "broken": cable_names(structure, broken),
+        "jammed": {cable_name(structure, c): v for c, v in jammed.items()},
         "neutral_status": outcome.neutral_status,
         "lengths": list(policy.lengths) if policy else None,
-        "actuated": pairs(structure.cables[policy.actuated(structure)]) if policy else [],
+        "actuated": cable_names(structure, policy.actuated(structure)) if policy else [],
         "heuristic": policy.heuristic if policy else None,
         "energy": policy.energy if policy else None,
         "step_type": policy.step_type if policy else args.step,

@@ -16,6 +16,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="remove a broken cable (repeatable)")
     parser.add_argument("--jammed", action="append", default=[], metavar="I-J=METRES",
                         help="a jammed actuator stuck at a length (repeatable)")
+    parser.add_argument("--allow-out-of-limits", action="store_true",
+                        help="accept lengths outside the cables' [d_min, d_max] (a study; never sent to a robot)")
     parser.add_argument("--tol", type=float, default=1e-6, metavar="NEWTONS",
                         help="largest out-of-balance node force (default 1e-6 N)")
     parser.add_argument("--rod-contact", choices=["on", "off"], help="model rod-rod contact (default: robot file)")
@@ -26,7 +28,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
     from tensegrity_roll.onboard.app.cli_args import (
+        cable_names,
         cable_of,
         lengths_from_data,
         parse_assignment,
@@ -40,11 +44,11 @@ def run(args: argparse.Namespace) -> int:
     structure = load_robot(args.robot)
     lengths = structure.d_neutral.astype(float).copy()
     if args.lengths:
-        lengths = lengths_from_data(structure, read_data_file(args.lengths), args.lengths)
+        lengths = lengths_from_data(structure, read_data_file(args.lengths), args.lengths, args.allow_out_of_limits)
     for text in args.set:
-        cable, value = parse_assignment(structure, text)
+        cable, value = parse_assignment(structure, text, args.allow_out_of_limits)
         lengths[cable] = value
-    jammed = dict(parse_assignment(structure, text) for text in args.jammed)
+    jammed = dict(parse_assignment(structure, text, args.allow_out_of_limits) for text in args.jammed)
     broken = [cable_of(structure, text) for text in args.broken]
     if not args.tol > 0:
         raise TensegrityError(f"--tol must be a positive number of newtons, got {args.tol}")
@@ -64,8 +68,8 @@ def run(args: argparse.Namespace) -> int:
         "converged": bool(shape.converged[0]),
         "status": shape.status[0],
         **{name: getattr(shape, name)[0] for name in fields},
-        "broken": [[int(a), int(b)] for a, b in structure.cables[broken]],
-        "slack": [[int(a), int(b)] for a, b in structure.cables[(shape.tensions[0] <= 0)]],
+        "broken": cable_names(structure, broken),
+        "slack": cable_names(structure, np.nonzero(shape.tensions[0] <= 0)[0]),
     }
     if args.json:
         print_json(report)
