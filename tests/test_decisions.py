@@ -17,7 +17,7 @@ from test_stability import prism
 # every state's own transitions, highest priority first (the specification, written out by hand)
 OWN = {
     State.REST: [("tipping", State.ROTATE), ("step_requested", State.DEFORM)],
-    State.DEFORM: [("tipping", State.ROTATE), ("strike", State.STRIKE)],
+    State.DEFORM: [("tipping", State.ROTATE), ("strike", State.STRIKE), ("settled", State.RECOVER)],
     State.ROTATE: [("strike", State.STRIKE), ("landed", State.RECOVER)],
     State.STRIKE: [("landed", State.RECOVER)],
     State.RECOVER: [("tipping", State.ROTATE), ("at_targets+at_rest", State.REST)],

@@ -59,6 +59,19 @@ def test_limiter_refuses_a_time_that_is_not_a_finite_number(now):
     assert sent[0] == pytest.approx(0.25 + 0.05 * 0.02)
 
 
+def test_requests_inside_the_limits_and_the_rate_are_sent_unchanged():
+    lim = limiter()
+    lim.reset(np.full(3, 0.25), 0.0)
+    sent, changed = lim.limit({0: 0.2505, 1: 0.2495, 2: 0.25}, 0.02)
+    assert sent == {0: 0.2505, 1: 0.2495, 2: 0.25} and changed == []
+
+
+def test_a_limiter_never_reset_does_not_move_on_its_first_command():
+    lim = limiter()
+    sent, changed = lim.limit({0: 0.30}, 5.0)
+    assert sent == {0: 0.25} and changed == [0]
+
+
 def test_a_long_gap_does_not_allow_a_jump_across_the_range():
     lim = limiter()
     lim.reset(np.full(3, 0.20), 0.0)
@@ -79,7 +92,8 @@ def test_limits_off_the_grid_are_quantised_inward_and_the_wire_stays_inside(d_mi
     lim.reset(np.array([request]), 0.0)
     sent, _ = lim.limit({0: request}, 1.0)
     on_wire = cp.to_counts(sent[0]) * cp.LENGTH_LSB
-    assert d_min - 1e-12 <= on_wire <= d_max + 1e-12
+    tolerance = 1e-11  # m: limits within 1e-6 counts of the grid count as on it (the devices allow 1e-9 m)
+    assert d_min - tolerance <= on_wire <= d_max + tolerance
 
 
 def test_the_reported_example_d_max_0_299996_goes_out_as_0_29999():
