@@ -70,7 +70,7 @@ class Rig:
     @property
     def refused_commands(self) -> list:
         """Commands a device refused as outside its limits (empty in a correct run)."""
-        return [r for d in self.devices if hasattr(d, "safety") for r in d.safety.refused]
+        return [r for d in self.devices if hasattr(d, "refused") for r in d.refused]
 
     def close(self) -> None:
         self.actuators.shutdown()

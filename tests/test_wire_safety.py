@@ -182,10 +182,10 @@ def test_serial_setpoints_with_an_unknown_mode_are_refused():
 def test_serial_board_refuses_more_lengths_than_it_has_spools(twelve_rod):
     rig = make_rig("serial-pty", SimulatedRobot(twelve_rod))
     try:
-        n = twelve_rod.n_cables
-        rig.actuators.link.write(sp.encode_setpoints(200, cp.MODE_TRACK, [0.12] * (n + 2)))
+        n, board = twelve_rod.n_cables, rig.devices[0].board
+        malformed = board.malformed_count
+        rig.actuators.link.write(sp.encode_setpoints(rig.actuators.link.next_seq(), cp.MODE_TRACK, [0.09] * (n + 2)))
         rig.advance(0.02)
-        board = rig.devices[0]
-        assert sorted(cable for _, cable, _ in board.safety.refused) == [n, n + 1]
+        assert board.malformed_count == malformed + 1 and not np.any(np.isclose(rig.robot.targets, 0.09))
     finally:
         rig.close()
