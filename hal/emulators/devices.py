@@ -10,7 +10,10 @@ Each board is a `BoardLogic` (hal/emulators/board.py): the state machine of docs
 boot in IDLE, limits from LIMITS, watchdog, e-stop, latched error bits; targets it refused as
 outside its limits are logged (`refused`), so a test can assert that none was sent. Feedback and
 heartbeats are unsolicited, in every state. Fault injection: `drop_rate` (frames lost),
-`error_frame_rate` (CAN error frames), `corrupt_rate` (serial bytes flipped), `silence()` (the device stops talking).
+`error_frame_rate` (CAN error frames), `corrupt_rate` (serial bytes flipped), `silent` (the
+device stops talking), `reading = False` (it stops reading the host; its watchdog runs on).
+Frames that boards send are ignored when they come back (python-can's udp_multicast loops a
+sender's frames back to it).
 """
 
 from __future__ import annotations
@@ -28,15 +31,17 @@ from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
 
 HEARTBEAT_PERIOD = 0.1  # s
 TEMPERATURE = 36  # °C reported by every emulated board
+BOARD_SENT = (cp.FEEDBACK_LENGTH, cp.FEEDBACK_CURRENT, cp.HEARTBEAT)
 
 
 class CanBoardsEmulator:
     """Every actuator board of the robot on one CAN bus, one `BoardLogic` per node."""
 
     def __init__(self, robot: SimulatedRobot, channel: str, interface: str = "virtual",
-                 watchdog_timeout: float = 0.1, seed: int = 0, version: int = cp.PROTOCOL_VERSION) -> None:  # fmt: skip
+                 watchdog_timeout: float = 0.1, seed: int = 0, version: int = cp.PROTOCOL_VERSION,
+                 bus_options: dict | None = None) -> None:  # fmt: skip
         self.robot = robot
-        self.bus = can.Bus(interface=interface, channel=channel)
+        self.bus = can.Bus(interface=interface, channel=channel, **(bus_options or {}))
         n = robot.structure.n_cables
         self.nodes = list(range(1, (n + cp.SLOTS - 1) // cp.SLOTS + 1))
         self.boards = {node: BoardLogic(robot, [c for c in range((node - 1) * cp.SLOTS, node * cp.SLOTS) if c < n],
@@ -47,6 +52,7 @@ class CanBoardsEmulator:
         self.drop_rate = 0.0
         self.error_frame_rate = 0.0
         self.silent = False
+        self.reading = True
         self.rng = np.random.default_rng(seed)
         self.decode_errors = 0
         self.frames_in = 0
@@ -58,11 +64,13 @@ class CanBoardsEmulator:
 
     def service(self) -> None:
         now = self.robot.time
-        while (message := self.bus.recv(timeout=0.0)) is not None:
+        while self.reading and (message := self.bus.recv(timeout=0.0)) is not None:
             self.frames_in += 1
             if message.is_error_frame or message.is_extended_id or message.is_remote_frame:
                 continue  # not protocol frames
             node, command = cp.split_id(message.arbitration_id)
+            if command in BOARD_SENT:
+                continue  # a board's own frame, looped back
             targets = list(self.boards.values()) if node == 0 else [self.boards[node]] if node in self.boards else []
             if command == cp.SETPOINT and node == 0:
                 targets = []  # setpoints are per board
@@ -183,6 +191,7 @@ class SerialBoardEmulator(_PtyDevice):
         self.board = BoardLogic(robot, list(range(robot.structure.n_cables)), watchdog_timeout, version,
                                 last_setpoint=robot.time)  # fmt: skip
         self.last_heartbeat = -np.inf
+        self.reading = True
 
     @property
     def refused(self) -> list[tuple[float, int, float]]:
@@ -191,7 +200,7 @@ class SerialBoardEmulator(_PtyDevice):
     def service(self) -> None:
         now = self.robot.time
         board, n = self.board, len(self.board.cables)
-        for message in self.receive():
+        for message in self.receive() if self.reading else []:
             board.count(message.seq)  # one sequence for every message the host sends
             if message.kind == sp.SETPOINTS and len(message.body["lengths"]) == n:
                 board.setpoint(now, None, message.body["mode"], message.body["lengths"])

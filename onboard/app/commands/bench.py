@@ -13,7 +13,12 @@ HELP = "bench run: the simulated robot rolls toward a goal (default scene embedd
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scene", help="scene YAML (default: the embedded six-rod scene)")
+    from tensegrity_roll.onboard.app import exit_codes
+
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = exit_codes.table_text()
+    parser.add_argument("--scene", help="scene: a YAML file or a shipped name, e.g. six-rod-cable-break "
+                        "(default: the embedded six-rod scene)")  # fmt: skip
     parser.add_argument("--hal", choices=["sim", "can-virtual", "serial-pty"], default="sim",
                         help="sim: the simulated HAL; can-virtual / serial-pty: the real CAN or serial code "
                              "against emulated devices (default sim)")
@@ -29,19 +34,24 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     import numpy as np
+    from tensegrity_roll.onboard.app import exit_codes
     from tensegrity_roll.onboard.app.bench import run_bench
     from tensegrity_roll.onboard.app.cli_args import output_folder, print_json
+    from tensegrity_roll.onboard.app.named import find
     from tensegrity_roll.onboard.app.scene import load_scene
+    from tensegrity_roll.onboard.app.stop_signals import StopSignals
     from tensegrity_roll.onboard.core.errors import TensegrityError
 
     if args.steps is not None and args.steps < 1:
         raise TensegrityError(f"--steps must be at least 1, got {args.steps}")
     out = output_folder(args.out, "--out")
-    scene = load_scene(args.scene)
+    scene = load_scene(find("scene", args.scene) if args.scene else None)
     progress = None if args.json else print
     if not args.json:
         print(f"bench: {scene.structure.name} via {args.hal}, goal {scene.goal} m, {args.steps or scene.steps} steps")
-    result = run_bench(scene, args.hal, args.steps, out, progress, [Path(p) for p in args.atlas])
+    with StopSignals() as stop:
+        result = run_bench(scene, args.hal, args.steps, out, progress, [Path(p) for p in args.atlas],
+                           lambda: stop.requested is not None)  # fmt: skip
     report = {**result.summary, "log": str(result.log), "wall_seconds": result.seconds,
               "refused_commands": result.refused}  # fmt: skip
     if not args.no_plot:
@@ -69,4 +79,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"  log {report['log']}" + (f", path {report['path_png']}" if report.get("path_png") else ""))
         if report.get("plot_note"):
             print(f"  path PNG skipped: {report['plot_note']}")
-    return 0 if report["steps_completed"] > 0 and report["refused_commands"] == 0 else 1
+    if stop.exit_code is not None:
+        return stop.exit_code
+    if report["steps_completed"] == 0 or report["refused_commands"] > 0:
+        return exit_codes.INCOMPLETE
+    code = exit_codes.for_outcome(report["outcome"])
+    return code if code in (exit_codes.DEVICE_FAULT, exit_codes.ESTOP) else exit_codes.OK
