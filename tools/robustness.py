@@ -11,12 +11,15 @@ controller's `deform_speed`; the IMU detector (`onboard.autonomy.imu_detect`) wa
 the command returns to the neutral at the chosen moment (`--release`): `tip` (the detector's tip),
 `strike` (its strike, as the controller does), `settle` (once the robot has settled on a new face),
 each falling back to the later ones' conditions and to the controller's timeouts. The outcome is
-judged from the world's ground truth once the robot rests at the neutral:
+judged from the world's ground truth (the face it rests on) once, at least 1 s after the release,
+the robot is at rest — by the world's node speeds, or by the IMU detector, as the controller would
+judge it before planning its next step (a twelve-rod rocking slowly across its quadrilateral counts
+as resting on it):
 
 * success — it rests on the policy's planned landing face;
 * over-roll — it touched the planned face with every node (it got there) and rolled on;
 * wrong edge — it tipped elsewhere without reaching the planned face;
-* no tip — it is still on its base; unsettled — still moving at the horizon.
+* no tip — it is still on its base; unsettled — still moving 14 s after the command began.
 
 Per policy: the rate of each, and the smallest deformation fraction among the successes. A table,
 a PNG (--out), progress on a terminal (stderr); trials run on local processes (--workers) or a
@@ -123,12 +126,16 @@ def execute(structure: Structure, policy: Policy, trial: Draw, release: str = "s
     events: dict[str, float] = {}
     released_at = None
     reached = False
+    peak = 0.0  # m/s², largest specific force the IMU read after the tip
     while world.time < HORIZON:
         now = world.time
         if released_at is None:
             world.set_targets(dict(enumerate(start + min(1.0, now / ramp if ramp > 0 else 1.0) * (final - start))))
         world.advance(CONTROL_PERIOD)
-        seen = detector.update([_sample(s) for s in world.take_imu()], world.time)
+        samples = [_sample(s) for s in world.take_imu()]
+        if "tip" in events and samples:
+            peak = max(peak, max(float(np.linalg.norm(s.accel)) for s in samples))
+        seen = detector.update(samples, world.time)
         for name, flag in (("tip", seen.tipping), ("strike", seen.strike), ("settle", seen.landed_face is not None)):
             if flag and name not in events:
                 events[name] = world.time
@@ -136,10 +143,10 @@ def execute(structure: Structure, policy: Policy, trial: Draw, release: str = "s
         if released_at is None and _release_now(release, events, world.time, ramp, settings):
             released_at = world.time
             world.set_targets(dict(enumerate(structure.d_neutral)))
-        if released_at is not None and world.time - released_at >= AFTER_RELEASE and world.at_rest:
+        if released_at is not None and world.time - released_at >= AFTER_RELEASE and (world.at_rest or seen.at_rest):
             break
     face = world.resting_face()
-    if not world.at_rest:
+    if not (world.at_rest or seen.at_rest):
         outcome = "unsettled"
     elif face == policy.landing:
         outcome = "success"
@@ -148,7 +155,8 @@ def execute(structure: Structure, policy: Policy, trial: Draw, release: str = "s
     else:
         outcome = "over_roll" if reached else "wrong_edge"
     return {"outcome": outcome, "face": face, "reached_planned": reached, "released_at": released_at,
-            "events": events, "simulated": world.time, "fraction": trial.fraction}  # fmt: skip
+            "events": events, "simulated": world.time, "fraction": trial.fraction,
+            "peak_accel": peak}  # fmt: skip
 
 
 def _sample(reading: tuple) -> object:
