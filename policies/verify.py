@@ -8,7 +8,9 @@ import numpy as np
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
+from tensegrity_roll.onboard.physics.robust import ModelError, robust_heuristic
 from tensegrity_roll.policies.policy import Policy
+from tensegrity_roll.policies.symmetry import symmetry_group
 
 
 @dataclass(frozen=True)
@@ -42,3 +44,18 @@ def verify_policy(structure: Structure, policy: Policy, tol: float = 1e-6) -> Po
     else:
         reason = ""
     return PolicyCheck(ok=not reason, heuristic=h, landing=landed, status=result.status[0], reason=reason)
+
+
+def robust_policy_h(structure: Structure, policy: Policy, error: ModelError | None = None,
+                    images: bool = False) -> float:  # fmt: skip
+    """m: the policy's robust h (`onboard.physics.robust`, default model errors) over its own step;
+    with `images`, the worst over its images under every symmetry (each meets other draws)."""
+    images = images and not (policy.broken or policy.jammed)  # failures map with the policy: its own image
+    mapped = [policy.mapped(structure, element) for element in symmetry_group(structure)] if images else [policy]
+    nominal = relax(structure, np.array([p.lengths for p in mapped]), broken=sorted(policy.broken),
+                    jammed=dict(policy.jammed), settings=RelaxSettings(tol=1e-6, check_rigidity=False))  # fmt: skip
+    table = stability.step_table(structure)
+    rows = np.array([table.find(p.base, *p.axis) for p in mapped])
+    choice = stability.StepChoice(rows, policy.step_type, structure.step_type(policy.step_type).landing)
+    return float(robust_heuristic(structure, nominal, choice, error or ModelError(), broken=sorted(policy.broken),
+                                  jammed=dict(policy.jammed)).robust.max())  # fmt: skip

@@ -97,7 +97,7 @@ def test_policy_check_and_expand():
     process = tensegrity("policy", "check", "six-rod", "--step", "OC")
     assert "24/24 steps verified" in process.stdout
     data = json.loads(tensegrity("policy", "expand", "twelve-rod", "--json").stdout)
-    assert len(data["steps"]) == 48 and all(s["found"] for s in data["steps"])
+    assert len(data["steps"]) == 72 and all(s["found"] for s in data["steps"])
 
 
 def test_recompute_json_and_cache(tmp_path):

@@ -45,6 +45,8 @@ TARGETS = {  # figure: (limit, unit, which issue asks)
     "reference_over_single": (3.0, "x (min)", "#7"),
     "reference_over_batch": (20.0, "x (min)", "#7"),
     "atlas_lookup_ms": (1.0, "ms", "#8"),
+    "robust_recompute_ms": (200.0, "ms", "#13"),
+    "twelve_robust_recompute_ms": (800.0, "ms", "#13"),
 }
 MINIMUMS = {"decoder_frames_per_s", "reference_over_single", "reference_over_batch"}
 
@@ -244,6 +246,28 @@ def atlas_build_figures() -> dict:
     return figures
 
 
+def robust_figures(repeat: int) -> dict:
+    """The onboard recompute with the robust objective (the controller's setting), the cases of
+    `recompute_ms` and `twelve_recompute_ms`."""
+    from tensegrity_roll.onboard.model.robot_files import load_robot
+    from tensegrity_roll.onboard.physics import stability
+    from tensegrity_roll.onboard.physics.robust import ModelError
+    from tensegrity_roll.onboard.search.recompute import recompute
+
+    six, twelve = load_robot("six-rod"), load_robot("twelve-rod")
+    error = ModelError()
+    face = stability.face_index(six, [0, 4, 8])
+    perpendicular = stability.face_index(twelve, [1, 3, 5, 7])
+    return {
+        "robust_recompute_ms": 1e3 * median_time(
+            lambda: recompute(six, None, base=face, edge=(0, 4), broken=[six.cable_index(0, 8)], robust=error),
+            repeat),
+        "twelve_robust_recompute_ms": 1e3 * median_time(
+            lambda: recompute(twelve, None, base=perpendicular, edge=(1, 7), broken=[twelve.cable_index(0, 2)],
+                              robust=error), repeat),
+    }  # fmt: skip
+
+
 def machine() -> str:
     return (f"{platform.machine()}, {os.cpu_count()} cores, {platform.processor() or 'cpu'}, "
             f"Python {platform.python_version()}, numpy {np.__version__}")
@@ -254,7 +278,7 @@ def collect(repeat: int, parts: list[str]) -> dict:
     steps = {"relax": lambda: relaxation_figures(repeat), "search": lambda: search_figures(max(3, repeat // 3)),
              "hal": lambda: hal_figures(repeat), "controller": lambda: controller_figures(repeat),
              "process": process_figures, "atlas": lambda: atlas_figures(repeat),
-             "atlas-build": atlas_build_figures}  # fmt: skip
+             "atlas-build": atlas_build_figures, "robust": lambda: robust_figures(max(3, repeat // 3))}  # fmt: skip
     for part in parts:
         figures.update(steps[part]())
     return figures
@@ -272,12 +296,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--repeat", type=int, default=15, help="runs per figure (median)")
     parser.add_argument("--only", action="append",
-                        choices=["relax", "search", "hal", "controller", "process", "atlas", "atlas-build"],
+                        choices=["relax", "search", "hal", "controller", "process", "atlas", "atlas-build",
+                                 "robust"],
                         help="measure only these groups (repeatable)")
 
 
 def run(args: argparse.Namespace) -> int:
-    parts = args.only or ["relax", "search", "hal", "controller", "process", "atlas", "atlas-build"]
+    parts = args.only or ["relax", "search", "hal", "controller", "process", "atlas", "atlas-build", "robust"]
     figures = collect(args.repeat, parts)
     met = verdicts(figures)
     if args.json:

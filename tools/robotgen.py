@@ -222,7 +222,8 @@ def twelve_rod(
         {"springs": springs, "stiffness": stiffness, "rest_length": rest_length,
          "d_min": d_min, "d_max": d_max, "d_neutral": d_neutral},
         {"PD": {"base": "perpendicular", "landing": "diagonal"},
-         "DP": {"base": "diagonal", "landing": "perpendicular"}},
+         "DP": {"base": "diagonal", "landing": "perpendicular"},
+         "TD": {"base": "triangle", "landing": "diagonal"}},  # the way out of a triangle
         extra={"rod_diameter": 0.0127, "rod_contact": False,
                "mirror": mirror_permutation(positions, axis=1)},
     )  # fmt: skip

@@ -43,7 +43,7 @@ def open_library(library: str, robot: str | None) -> PolicyLibrary:
 def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.app.cli_args import pairs, print_json
     from tensegrity_roll.onboard.physics import stability
-    from tensegrity_roll.policies.verify import verify_policy
+    from tensegrity_roll.policies.verify import robust_policy_h, verify_policy
 
     library = open_library(args.library, args.robot)
     structure = library.structure
@@ -75,20 +75,24 @@ def run(args: argparse.Namespace) -> int:
                 entry["actuated"] = pairs(structure.cables[policy.actuated(structure)])
                 if args.action == "check":
                     check = verify_policy(structure, policy)
-                    entry.update(ok=check.ok, heuristic=check.heuristic, reason=check.reason)
+                    entry.update(ok=check.ok, heuristic=check.heuristic, reason=check.reason,
+                                 robust_heuristic=robust_policy_h(structure, policy))  # fmt: skip
                     failed += not check.ok
             else:
                 failed += args.action == "check"
             expanded.append(entry)
     if args.json:
-        print_json({"robot": structure.name, "steps": expanded, "failed": failed})
+        print_json({"robot": structure.name, "steps": expanded, "failed": failed,
+                    "robust": sum(e.get("robust_heuristic", 1.0) <= 0 for e in expanded)})  # fmt: skip
     else:
         for entry in expanded:
             state = ("ok" if entry.get("ok") else f"FAIL {entry.get('reason', 'no policy')}") \
                 if args.action == "check" else ("" if entry["found"] else "no policy")
             h = f" h {entry['heuristic']:+.4f} m" if "heuristic" in entry else ""
+            h += f" (robust {entry['robust_heuristic']:+.4f} m)" if "robust_heuristic" in entry else ""
             print(f"{entry['step_type']} base {entry['base']} axis {entry['axis']}:{h} "
                   f"{len(entry.get('actuated', []))} actuated {state}")
         if args.action == "check":
-            print(f"{len(expanded) - failed}/{len(expanded)} steps verified")
+            robust = sum(e.get("robust_heuristic", 1.0) <= 0 for e in expanded)
+            print(f"{len(expanded) - failed}/{len(expanded)} steps verified, {robust} of them robust (robust h ≤ 0)")
     return 1 if failed else 0

@@ -217,6 +217,9 @@ step_types:
   DP:
     base: diagonal
     landing: perpendicular
+  TD:
+    base: triangle
+    landing: diagonal
 rod_diameter: 0.0127
 rod_contact: false
 mirror: [6, 7, 4, 5, 2, 3, 0, 1, 9, 8, 11, 10, 13, 12, 15, 14, 18, 19, 16, 17, 22, 23, 20, 21]
