@@ -16,6 +16,16 @@ its own module of this folder:
 
 The controller itself only wires the stages, applies each state's entry actions (`_enter`),
 keeps the records (landings, failures, path) and logs every event to a JSON-lines `RunLog`.
+
+Failed steps (`step_guard`): a step whose tip does not complete — no tip at the policy, a tip
+that times out without a strike, a ROTATE ↔ RECOVER cycle without a new landing, or any step
+back at rest on its base without a new landing (a step a new failure interrupts is replanned,
+not counted) — is logged as STEP_FAILED and counted. Its edge is replanned with
+a larger margin (robust onboard recompute), then given up for another edge; the same policy is
+never commanded on the same base more than twice in a row. A cycle is cut (TIP_CYCLE: hold the
+neutral in RECOVER, tipping ignored until REST); after `StepGuard.cycle_faults` cuts the run ends
+in FAULT. After a failed step the robot first waits `rest_check` s at rest with the break and
+jam detectors running before it plans again.
 """
 
 from __future__ import annotations
@@ -31,10 +41,15 @@ from tensegrity_roll.onboard.autonomy.odometry import Odometry
 from tensegrity_roll.onboard.autonomy.planner import EdgeKey, Planner, PlanRequest, PlanResult, StepPlan, edge_key
 from tensegrity_roll.onboard.autonomy.runlog import RunLog
 from tensegrity_roll.onboard.autonomy.sensing import Reading, read
+from tensegrity_roll.onboard.autonomy.step_guard import OTHER_EDGE, StepGuard
 from tensegrity_roll.onboard.autonomy.stepper import STEP_FAILED, Inputs, State, StepMachine, StepperConfig
 from tensegrity_roll.onboard.model.structure import Structure
-from tensegrity_roll.onboard.physics.relax import relax
+from tensegrity_roll.onboard.physics import pose
+from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
+from tensegrity_roll.onboard.physics.robust import ModelError
 from tensegrity_roll.policies.library import FailureKey, PolicyLibrary, failure_key
+
+STEP_SHAPE = RelaxSettings(tol=1e-4, check_rigidity=False)  # the policy's shape, for the landing normals
 
 
 @dataclass(frozen=True)
@@ -43,6 +58,9 @@ class ControllerConfig:
     goal_radius: float = 0.25  # m: close enough
     max_steps: int = 10
     recompute_budget: float = 2.0  # s per onboard recompute
+    margin: float = 0.0  # m: the onboard recompute's goal is h ≤ −margin (robust h when `robust`)
+    robust: bool = True  # onboard recompute with the robust objective (onboard/physics/robust.py)
+    rest_check: float = 0.6  # s at rest, detectors running, after a failed step before the next plan
     fault_give_up: float = 10.0  # s in FAULT before the run ends, reported
     max_fault_entries: int = 3  # FAULT entered more often than this: the run ends
     detector: DetectorConfig = field(default_factory=DetectorConfig)
@@ -64,7 +82,14 @@ class Controller:
         self.odometry = Odometry(structure, relax(structure).positions[0], start_base, start_position)
         self.detector = TipStrikeDetector(structure, start_base, config.detector)
         self.detector.set_shape(self.odometry.shape)
-        self.planner = Planner(structure, library, config.goal, config.recompute_budget)
+        self.planner = Planner(structure, library, config.goal, config.recompute_budget, config.margin,
+                               ModelError() if config.robust else None)  # fmt: skip
+        self.guard = StepGuard()
+        self._step: StepPlan | None = None  # the step in progress (kept through RECOVER)
+        self._step_failed_already = False
+        self._check_at_rest = False
+        self._hold_until = -np.inf  # s: no plan before (the rest check after a failed step)
+        self._ignore_tipping = False  # a cut cycle: tipping is ignored until REST
         self.commander = Commander(self._neutral(), config.command)
         self.plan: StepPlan | None = None
         self.failed_edges: set[EdgeKey] = set()
@@ -133,7 +158,7 @@ class Controller:
             fault=reading.fault,
             cable_failure=new_failure,
             step_requested=self.plan is not None and self.done is None,
-            tipping=detected.tipping,
+            tipping=detected.tipping and not self._ignore_tipping,
             strike=detected.strike,
             landed=detected.landed_face is not None,
             at_rest=detected.at_rest,
@@ -174,7 +199,7 @@ class Controller:
             self.done = "steps done"
         elif np.linalg.norm(self.odometry.gcom()[:2] - np.array(self.config.goal)) < self.config.goal_radius:
             self.done = "goal reached"
-        elif detected.at_rest:
+        elif detected.at_rest and now >= self._hold_until:
             self.planner.request(self._plan_request())
         result = self.planner.poll()
         if result is not None:
@@ -183,7 +208,8 @@ class Controller:
     def _plan_request(self) -> PlanRequest:
         return PlanRequest(base=self.base, world=self.odometry.world(), gcom=self.odometry.gcom(),
                            shape=self.odometry.shape.copy(), broken=frozenset(self.broken),
-                           jammed=tuple(sorted(self.jammed.items())), skip=frozenset(self.failed_edges))  # fmt: skip
+                           jammed=tuple(sorted(self.jammed.items())), skip=frozenset(self.failed_edges),
+                           margins=tuple(self.guard.margins.items()), blocked=self.guard.blocked())  # fmt: skip
 
     def _take_plan(self, now: float, result: PlanResult) -> None:
         for record in result.recomputes:
@@ -191,6 +217,8 @@ class Controller:
             self.recomputes += 1
             self.log.write(now, "recompute", status=outcome.status, step_type=record.step_type,
                            base=self._face(record.base), axis=list(record.axis), evaluations=outcome.evaluations,
+                           heuristic=outcome.policy.heuristic if outcome.policy else None,
+                           robust_heuristic=outcome.policy.robust_heuristic if outcome.policy else None,
                            seconds=outcome.seconds, reason=outcome.reason, broken=sorted(self.broken),
                            jammed=self.jammed)  # fmt: skip
         self.failed_edges.update(result.infeasible)
@@ -204,7 +232,9 @@ class Controller:
     def _landed(self, now: float, face: int) -> None:
         self.odometry.land(face)
         self.detector.reset_base(face)
-        expected = self.plan.policy.landing if self.plan else -1
+        self.guard.landed_elsewhere()
+        step = self._step or self.plan
+        expected = step.policy.landing if step else -1
         chained = self._landed_this_step
         if not chained:
             self.steps_completed += 1
@@ -235,9 +265,15 @@ class Controller:
         self.log.write(now, "transition", **{"from": source.value, "to": target.value, "reason": reason})
         if target is State.DEFORM and self.plan is not None:
             self._begin_step(now, self.plan)
+        elif target is State.ROTATE and source is State.RECOVER and self.guard.tipped_again():
+            self._cut_cycle(now)
         elif target is State.RECOVER:
-            if source is State.DEFORM and self.plan is not None and reason in STEP_FAILED:
+            if source is State.DEFORM and reason in STEP_FAILED:
                 self._step_failed(now, "no tip")
+            elif reason == "cable failure":
+                self._step = None  # interrupted by a failure, not failed: replanned for it
+            elif source in (State.ROTATE, State.STRIKE) and reason.startswith("timeout") and not self._landed_this_step:
+                self._step_failed(now, f"the tip did not complete ({reason})")
             self.plan = None
             self.commander.hold(self._neutral())
             self.log.write(now, "command", state="RECOVER", lengths="neutral")
@@ -248,21 +284,62 @@ class Controller:
         elif target is State.FAULT:
             self._fault_entries += 1
         elif target is State.REST:
+            if self._step is not None and not self._landed_this_step:
+                self._step_failed(now, "back at rest on its base without a new landing")
+            self._step = None
             self._relax_neutral()
+            self.detector.set_step_shape(None)
+            self._ignore_tipping = False
+            if self._check_at_rest:  # the break and jam detectors look at the robot lying still first
+                self._check_at_rest = False
+                self._hold_until = now + self.config.rest_check
+                self.log.write(now, "rest_check", seconds=self.config.rest_check)
+
+    def _cut_cycle(self, now: float) -> None:
+        """A ROTATE ↔ RECOVER cycle without a new landing: the step failed; hold the neutral in
+        RECOVER with tipping ignored until REST, or end in FAULT after too many cycles."""
+        self.log.write(now, "fault", name="TIP_CYCLE", detail="tipping again without a new landing",
+                       base=self._face(self.base), cycles_cut=self.guard.cycles_cut)  # fmt: skip
+        self._step_failed(now, "tip cycle")
+        self._ignore_tipping = True
+        self.commander.hold(self._neutral())
+        if self.guard.give_up:
+            self.machine.state, self.machine.entered = State.FAULT, now
+            self.done = f"tip cycles: {self.guard.cycles_cut} cut without a new landing"
+            self.log.write(now, "fault", name="GAVE_UP", detail=self.done)
+        else:
+            self.machine.state, self.machine.entered = State.RECOVER, now
+        self.log.write(now, "transition", **{"from": "ROTATE", "to": self.machine.state.value,
+                                              "reason": "tip cycle cut"})  # fmt: skip
 
     def _begin_step(self, now: float, plan: StepPlan) -> None:
         self.steps_attempted += 1
         self._landed_this_step = False
+        self._step, self._step_failed_already = plan, False
+        self.guard.commanded(plan.base, plan.policy.lengths)
+        held = relax(self.structure, with_jams(plan.policy.lengths, self.jammed), start=self.odometry.shape,
+                     broken=sorted(self.broken), settings=STEP_SHAPE)  # fmt: skip
+        self.detector.set_step_shape(pose.align_shape(held.positions[0], self.odometry.shape))
         self.commander.begin_step(now, with_jams(plan.policy.lengths, self.jammed))
         self.log.write(now, "command", step=self.steps_attempted, step_type=plan.step_type, base=self._face(plan.base),
                        axis=list(plan.axis), method=plan.policy.method, heuristic=plan.policy.heuristic,
+                       robust_heuristic=plan.policy.robust_heuristic,
                        actuated=len(plan.policy.actuated(self.structure)))  # fmt: skip
 
     def _step_failed(self, now: float, why: str) -> None:
-        assert self.plan is not None
-        self.failed_edges.add(edge_key(self.plan.base, self.plan.axis, self.failure))
+        """Count the step in progress as failed (once), mark its edge, check at rest before replanning."""
+        step = self._step
+        if step is None or self._step_failed_already:
+            return
+        self._step_failed_already = True
+        key = edge_key(step.base, step.axis, self.failure)
+        then = self.guard.failed(key, max(self.guard.margin_for(key), self.config.margin))
+        if then == OTHER_EDGE:
+            self.failed_edges.add(key)
+        self._check_at_rest = True
         entry = {"kind": "step_failed", "why": why, "step": self.steps_attempted, "time": now,
-                 "base": self._face(self.plan.base), "axis": list(self.plan.axis)}  # fmt: skip
+                 "base": self._face(step.base), "axis": list(step.axis), "next": then,
+                 "margin": self.guard.margin_for(key)}  # fmt: skip
         self.failures.append(entry)
         self.log.write(now, "fault", name="STEP_FAILED", **entry)
 
@@ -285,6 +362,9 @@ class Controller:
             "steps_completed": self.steps_completed,
             "landings": len(self.landings),
             "failures_detected": len(self.failures),
+            "failed_steps": self.guard.failed_steps,
+            "unplanned_landings": sum(not entry["as_expected"] for entry in self.landings),
+            "tip_cycles_cut": self.guard.cycles_cut,
             "failures": self.failures,
             "recomputes": self.recomputes,
             "final_position": self.odometry.gcom()[:2].tolist(),

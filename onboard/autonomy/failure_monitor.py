@@ -3,7 +3,9 @@
 * A **break**: the model predicts the tension of every cable for the measured lengths (a relaxation
   every `predict_period` s, in the states where the robot stands still: `MOTION_STATES`); the
   `CableBreakDetector` flags a cable whose measured tension stays near zero while the model says
-  it is taut. Masked while rotating or striking and for `mask_after_landing` s after a strike.
+  it is taut. Masked while rotating or striking and for `mask_after_landing` s after a strike,
+  and after each new break until the model has predicted again with the new broken set (a
+  cable that goes slack because the load moved onto others is not a break).
 * A **jam**: an actuator more than `jam_gap` m from its command and not moving (|v| < 1 mm/s) for
   `jam_time` s; it is held at the length it stopped at.
 
@@ -51,6 +53,7 @@ class FailureMonitor:
         self.breaks = CableBreakDetector(structure.n_cables)
         self.predicted = np.zeros(structure.n_cables)  # N, the model's tensions at the last prediction
         self._predicted_at = -np.inf
+        self._prediction_current = True  # the last prediction used today's broken set
         self._lag_since = np.full(structure.n_cables, np.nan)
 
     def broken_mask(self) -> np.ndarray:
@@ -67,15 +70,19 @@ class FailureMonitor:
                            settings=PREDICT_SETTINGS)  # fmt: skip
             if result.converged[0]:
                 self.predicted = result.tensions[0]
+                self._prediction_current = True
             self._predicted_at = now
         new = []
         masked = state in (State.ROTATE, State.STRIKE) or now - last_strike < config.mask_after_landing
+        masked |= not self._prediction_current
         predicted = np.where(self.broken_mask(), 0.0, self.predicted)
         for cable in self.breaks.update(now, reading.tensions, predicted, masked):
             if cable not in self.broken:
                 self.broken.add(cable)
                 new.append(NewFailure("cable_break", cable, {"measured": float(reading.tensions[cable]),
                                                              "predicted": float(self.predicted[cable])}))  # fmt: skip
+        if new:  # predict again with the new broken set before any other cable is judged
+            self._prediction_current, self._predicted_at = False, -np.inf
         lagging = (np.abs(targets - reading.lengths) > config.jam_gap) & (np.abs(reading.velocity) < config.still_speed)
         lagging &= np.array([c not in self.broken and c not in self.jammed for c in range(self.structure.n_cables)])
         self._lag_since = np.where(lagging, np.where(np.isnan(self._lag_since), now, self._lag_since), np.nan)

@@ -4,11 +4,14 @@ Gravity (a unit "down" vector in the body frame) is propagated with the gyro and
 the accelerometer only when quasi-static (| |a| − g | < `static_accel` and |ω| < `static_gyro`),
 with gain `gain` s⁻¹ — a complementary filter. From it and the current shape's face normals:
 
-* tilt: angle between gravity and the current base polygon's outward normal;
+* tilt: angle between gravity and the current base polygon's outward normal (during a step, the
+  nearer of the neutral shape's and the policy shape's);
 * tipping: |ω| above `tip_gyro` or tilt above `tip_tilt`, held for `tip_debounce`;
 * strike: |a| above `strike_accel` (rising edge), then a `strike_refractory` dead time;
 * landed: at rest for `landed_rest` with gravity within `landed_angle` of some face's normal,
-  which is then the new base polygon;
+  which is then the new base polygon (the old base only if the tilt reached `tip_tilt`
+  meanwhile) — the normals of the shape the robot has now, or during a step of the policy's
+  shape too (`set_step_shape`: it lands deformed);
 * at rest: | |a| − g | < `rest_accel` and |ω| < `rest_gyro` for `rest_time`, both low-passed
   with time constant `rest_filter` so that sensor noise does not restart the timer.
 
@@ -43,7 +46,7 @@ class DetectorConfig:
     strike_accel: float = 2.5 * GRAVITY
     strike_refractory: float = 0.25
     landed_angle: float = math.radians(12)
-    landed_rest: float = 0.4
+    landed_rest: float = 0.08  # s: with the 0.05 s rest filter, a landing is recognised ~0.25 s after the impact
     rest_filter: float = 0.05  # s
     stale_after: float = 0.05  # s without a sample: the IMU is stale
 
@@ -83,6 +86,8 @@ class TipStrikeDetector:
     def __post_init__(self) -> None:
         self.down: np.ndarray | None = None  # from the first sample's accelerometer unless aligned
         self.normals = np.zeros((len(self.structure.faces), 3))
+        self.step_normals: np.ndarray | None = None  # (F, 3) of the policy's shape during a step
+        self.peak_tilt = 0.0  # rad, the largest tilt from the base since a landing was armed
         self.last_time: float | None = None
         self.tip_since: float | None = None
         self.rest_since: float | None = None
@@ -97,8 +102,23 @@ class TipStrikeDetector:
         """Face normals (body frame) of the shape the robot has now (N, 3)."""
         self.normals = np.array([pose.face_down(self.structure, shape, f) for f in range(len(self.structure.faces))])
 
+    def set_step_shape(self, shape: np.ndarray | None) -> None:
+        """The policy's shape (N, 3) for the step in progress, body frame; None after it."""
+        self.step_normals = None if shape is None else np.array(
+            [pose.face_down(self.structure, shape, f) for f in range(len(self.structure.faces))])  # fmt: skip
+
+    def _nearest_face(self) -> tuple[int, float]:
+        """(face, cosine) of the face whose normal (either shape's) is closest to gravity."""
+        assert self.down is not None
+        cosine = self.normals @ self.down
+        if self.step_normals is not None:
+            cosine = np.maximum(cosine, self.step_normals @ self.down)
+        face = int(np.argmax(cosine))
+        return face, float(cosine[face])
+
     def reset_base(self, base: int) -> None:
         self.base = base
+        self.peak_tilt = 0.0
         self.armed_landing = False
         self.tipping = False
         self.tip_since = None
@@ -127,6 +147,7 @@ class TipStrikeDetector:
                 self.down = self.down + min(1.0, c.gain * dt) * (-accel / magnitude - self.down)
             self.down /= np.linalg.norm(self.down)
             tilt = self._tilt()
+            self.peak_tilt = max(self.peak_tilt, tilt) if self.armed_landing else 0.0
             moving = rate > c.tip_gyro or tilt > c.tip_tilt
             if moving:
                 self.tip_since = sample.time if self.tip_since is None else self.tip_since
@@ -145,11 +166,14 @@ class TipStrikeDetector:
             resting = self.accel_error < c.rest_accel and self.rate_filtered < c.rest_gyro
             self.rest_since = (self.rest_since if self.rest_since is not None else sample.time) if resting else None
             if self.armed_landing and self.rest_since is not None and sample.time - self.rest_since >= c.landed_rest:
-                face = int(np.argmax(self.normals @ self.down))
-                if math.acos(min(1.0, float(self.normals[face] @ self.down))) < c.landed_angle:
+                face, cosine = self._nearest_face()
+                # back on the base only after it really left it (not the slow start of a tip)
+                left = face != self.base or self.peak_tilt >= c.tip_tilt
+                if math.acos(min(1.0, cosine)) < c.landed_angle and left:
                     landed = face
                     self.armed_landing = False
                     self.tipping = False
+                    self.peak_tilt = 0.0
         at_rest = self.rest_since is not None and self.last_time is not None and (
             self.last_time - self.rest_since >= c.rest_time
         )
@@ -160,11 +184,16 @@ class TipStrikeDetector:
         """The face whose normal the gravity estimate matches within `landed_angle`, if any."""
         if self.down is None:
             return None
-        face = int(np.argmax(self.normals @ self.down))
-        close = math.acos(min(1.0, float(self.normals[face] @ self.down))) < self.config.landed_angle
+        face, cosine = self._nearest_face()
+        close = math.acos(min(1.0, cosine)) < self.config.landed_angle
         return face if close else None
 
     def _tilt(self) -> float:
+        """rad from the base's normal: the nearer of the shape's and, during a step, the policy's
+        (a deformed robot lying still on its base is not tilted)."""
         if self.down is None:
             return 0.0
-        return math.acos(max(-1.0, min(1.0, float(self.normals[self.base] @ self.down))))
+        cosine = float(self.normals[self.base] @ self.down)
+        if self.step_normals is not None:
+            cosine = max(cosine, float(self.step_normals[self.base] @ self.down))
+        return math.acos(max(-1.0, min(1.0, cosine)))

@@ -11,8 +11,12 @@ live state. Candidates are the rotation edges of the base polygon, best toward t
 (cosine of the direction base centroid → edge midpoint against the direction to the goal, minus
 0.5 per later step type of the robot: OO costs more than CO). For each, the library answers
 through symmetry; when it has no policy for the failure set, the onboard recompute searches one
-within `recompute_budget` s. An edge without a policy is reported back in `infeasible` so that
-it is not tried again for this failure set.
+within `recompute_budget` s (with the robust objective and `margin` when the planner has them).
+An edge without a policy is reported back in `infeasible` so that it is not tried again for this
+failure set. An edge whose step failed before (`PlanRequest.margins`) is replanned by the
+recompute with the larger margin it asks for, bypassing the library and its cache; a policy the
+step guard blocks (`PlanRequest.blocked`: already commanded twice in a row on this base) is not
+returned again.
 """
 
 from __future__ import annotations
@@ -20,8 +24,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from tensegrity_roll.onboard.autonomy.step_guard import StepGuard
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics.robust import ModelError
 from tensegrity_roll.onboard.search.recompute import CACHED, FOUND, Recomputed, recompute
 from tensegrity_roll.policies.library import FailureKey, PolicyLibrary, failure_key
 from tensegrity_roll.policies.policy import Policy
@@ -53,6 +59,8 @@ class PlanRequest:
     broken: frozenset[int]
     jammed: tuple[tuple[int, float], ...]  # (cable, held length m), sorted
     skip: frozenset[EdgeKey]  # edges known to fail for this failure set
+    margins: tuple[tuple[EdgeKey, float], ...] = ()  # failed edges: the margin (m) a replan must keep
+    blocked: frozenset[tuple[int, tuple[int, ...]]] = frozenset()  # (base, policy identity) not to repeat
 
     @property
     def failure(self) -> FailureKey:
@@ -82,10 +90,11 @@ class Planner:
     """See the module docstring. Runs the search synchronously inside `request`."""
 
     def __init__(self, structure: Structure, library: PolicyLibrary, goal: tuple[float, float],
-                 recompute_budget: float) -> None:  # fmt: skip
+                 recompute_budget: float, margin: float = 0.0, robust: ModelError | None = None) -> None:  # fmt: skip
         self.structure, self.library = structure, library
         self.goal = np.array([*goal, 0.0])
         self.recompute_budget = recompute_budget
+        self.margin, self.robust = margin, robust
         self._result: PlanResult | None = None
 
     def request(self, request: PlanRequest) -> None:
@@ -138,11 +147,18 @@ class Planner:
 
     def _policy_for(self, request: PlanRequest, step_type: str, axis: tuple[int, int],
                     result: PlanResult) -> Policy | None:  # fmt: skip
-        policy = self.library.find(step_type, request.base, axis, request.failure)
-        if policy is not None:
+        replan = dict(request.margins).get(edge_key(request.base, axis, request.failure))
+        policy = None if replan is not None else self.library.find(step_type, request.base, axis, request.failure)
+        if policy is not None and self._allowed(request, policy):
             return policy
-        outcome = recompute(self.structure, self.library, step_type=step_type, base=request.base, edge=axis,
-                            broken=sorted(request.broken), jammed=dict(request.jammed),
-                            budget=self.recompute_budget, alternatives=False, start_shape=request.shape)  # fmt: skip
+        outcome = recompute(self.structure, None if replan is not None else self.library, step_type=step_type,
+                            base=request.base, edge=axis, broken=sorted(request.broken), jammed=dict(request.jammed),
+                            budget=self.recompute_budget, alternatives=False, start_shape=request.shape,
+                            margin=max(self.margin, replan or 0.0), robust=self.robust)  # fmt: skip
         result.recomputes.append(RecomputeRecord(step_type, request.base, axis, outcome))
-        return outcome.policy if outcome.status in (FOUND, CACHED) else None
+        policy = outcome.policy if outcome.status in (FOUND, CACHED) else None
+        return policy if policy is not None and self._allowed(request, policy) else None
+
+    @staticmethod
+    def _allowed(request: PlanRequest, policy: Policy) -> bool:
+        return (request.base, StepGuard.identity(policy.lengths)) not in request.blocked

@@ -41,9 +41,14 @@ class StepGuard:
 
     def allowed(self, base: int, lengths: tuple[float, ...] | list[float]) -> bool:
         """False when this policy was already commanded on this base `max_repeats` times in a row."""
-        key = (base, self.identity(lengths))
+        return (base, self.identity(lengths)) not in self.blocked()
+
+    def blocked(self) -> frozenset[tuple[int, tuple[int, ...]]]:
+        """(base, policy identity) pairs `allowed` refuses now (for the planner's request)."""
         recent = self._history[-self.max_repeats:]
-        return not (len(recent) == self.max_repeats and all(entry == key for entry in recent))
+        if len(recent) == self.max_repeats and all(entry == recent[0] for entry in recent):
+            return frozenset({recent[0]})
+        return frozenset()
 
     def commanded(self, base: int, lengths: tuple[float, ...] | list[float]) -> None:
         self._history.append((base, self.identity(lengths)))
