@@ -81,6 +81,9 @@ def test_a_policy_that_does_not_tip_fails_the_step_through_the_machine(tmp_path,
     events = read_log(tmp_path / "log.jsonl")
     no_tip = [e for e in events if e["event"] == "transition" and e["reason"] == NO_TIP]
     failed = [e for e in events if e["event"] == "fault" and e["name"] == "STEP_FAILED"]
-    assert len(no_tip) == 2 and len(failed) == 2 and controller.steps_completed == 0
-    assert failed[0]["axis"] != failed[1]["axis"]  # the failed edge is not planned again
-    assert robot.landings == 0 and np.allclose(robot.lengths, six_rod.d_neutral, atol=2e-3)
+    assert no_tip and len(failed) == len(no_tip) and failed[0]["next"] == "replan with a larger margin"
+    # the failed edge is replanned by the onboard recompute with a larger margin, not retried as it was
+    commands = [e for e in events if e["event"] == "command" and "step" in e]
+    assert commands[1]["method"] == "recompute" and set(commands[1]["axis"]) == set(failed[0]["axis"])
+    assert controller.steps_completed == 1 and robot.landings == 1
+    assert np.allclose(robot.lengths, six_rod.d_neutral, atol=2e-3)
