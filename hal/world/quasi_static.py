@@ -20,9 +20,11 @@ or an incline (`incline` rad about the horizontal axis at `incline_direction` ra
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from tensegrity_roll.hal.world.plant import ImuReading, ground_normal, project_to_ground
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import pose, stability
 from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
@@ -68,13 +70,13 @@ class Tip:
     start_translation: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
-def _rotation_vector(turn: np.ndarray) -> np.ndarray:
+def rotation_vector(turn: np.ndarray) -> np.ndarray:
     """Axis × angle (rad) of a rotation matrix."""
-    angle = float(np.arccos(np.clip((np.trace(turn) - 1) / 2, -1.0, 1.0)))
+    angle = math.acos(min(1.0, max(-1.0, (turn[0, 0] + turn[1, 1] + turn[2, 2] - 1) / 2)))
     if angle < 1e-12:
         return np.zeros(3)
     axis = np.array([turn[2, 1] - turn[1, 2], turn[0, 2] - turn[2, 0], turn[1, 0] - turn[0, 1]])
-    return angle * axis / max(np.linalg.norm(axis), 1e-300)
+    return angle * axis / max(math.sqrt(axis @ axis), 1e-300)
 
 
 class SimulatedRobot:
@@ -91,6 +93,8 @@ class SimulatedRobot:
         self.broken: set[int] = set()
         self.jammed: set[int] = set()
         self.shape = relax(structure).positions[0]
+        self._shape_version = 0  # counts relaxations: the tip check is skipped while shape and base stay
+        self._no_tip: tuple[int, int] | None = None  # (shape version, base) found stable
         self._relaxed_lengths = self.lengths.copy()
         self.tensions = np.zeros(structure.n_cables)
         self._relax_shape()
@@ -117,11 +121,7 @@ class SimulatedRobot:
     @property
     def ground_normal(self) -> np.ndarray:
         """World up-normal of the ground plane."""
-        c = self.config
-        if c.incline == 0:
-            return np.array([0.0, 0.0, 1.0])
-        tilt = np.array([np.cos(c.incline_direction), np.sin(c.incline_direction), 0.0])
-        return -np.sin(c.incline) * tilt + np.cos(c.incline) * np.array([0.0, 0.0, 1.0])
+        return ground_normal(self.config.incline, self.config.incline_direction)
 
     def world_positions(self) -> np.ndarray:
         """(N, 3) m: node positions in the world frame."""
@@ -130,9 +130,7 @@ class SimulatedRobot:
     def gcom_world(self) -> np.ndarray:
         """(3,) m: the centre of mass projected along gravity onto the ground plane."""
         com = stability.centre_of_mass(self.structure, self.world_positions()[None])[0]
-        normal = self.ground_normal
-        point = self.translation_ground_point()
-        return com - ((com - point) @ normal / normal[2]) * np.array([0.0, 0.0, 1.0])
+        return project_to_ground(com, self.ground_normal, self.translation_ground_point())
 
     def translation_ground_point(self) -> np.ndarray:
         return self.world_positions()[list(self.structure.faces[self.base].nodes)].mean(axis=0)
@@ -169,6 +167,7 @@ class SimulatedRobot:
                        settings=RelaxSettings(tol=1e-5))  # fmt: skip
         if result.status[0] in ("converged", "cap") and np.all(np.isfinite(result.positions)):
             self.shape = pose.align_shape(result.positions[0], self.shape)  # no rigid drift of the body frame
+            self._shape_version += 1
         self.tensions = np.where([c in self.broken for c in range(self.structure.n_cables)], 0.0, result.tensions[0])
         self._relaxed_lengths = self.lengths.copy()
 
@@ -190,7 +189,7 @@ class SimulatedRobot:
                 before = self.rotation.copy()
                 self._relax_shape()
                 self._seat()
-                self._settling_rate = _rotation_vector(self.rotation @ before.T) / dt  # the gyro sees it
+                self._settling_rate = rotation_vector(self.rotation @ before.T) / dt  # the gyro sees it
             self._check_tip()
         else:
             self._advance_tip(dt)
@@ -204,6 +203,8 @@ class SimulatedRobot:
     def _check_tip(self) -> None:
         if self.time - self.last_landing_time < self.config.settle_time:
             return
+        if self._no_tip == (self._shape_version, self.base):  # nothing changed since it was found stable
+            return
         rows = self._base_rows[self.base]
         # flat ground: each edge is judged on its own supporting triangle, as the searches do;
         # on an incline, along the true gravity of the seated pose
@@ -213,6 +214,7 @@ class SimulatedRobot:
         h = np.where(stability.resting(self.structure, self.shape[None], rows).margin[0] >= 0, h, np.inf)
         k = int(np.argmin(h))
         if h[k] >= 0:
+            self._no_tip = (self._shape_version, self.base)
             return
         row = int(rows[k])
         landed = stability.landing(self.structure, self.shape[None], np.array([row]))
@@ -249,7 +251,7 @@ class SimulatedRobot:
             before = self.rotation.copy()
             self._relax_shape()
             self._seat()
-            self._settling_rate = _rotation_vector(self.rotation @ before.T) / dt  # the gyro sees it
+            self._settling_rate = rotation_vector(self.rotation @ before.T) / dt  # the gyro sees it
             self.history.append({"time": self.time, "base": self.base, "gcom": self.gcom_world()[:2].tolist()})
 
     # sensors ---------------------------------------------------------------------------------
@@ -272,7 +274,7 @@ class SimulatedRobot:
             gyro = gyro + np.array(c.gyro_bias) + self.rng.normal(0, c.gyro_noise * noise_scale, 3)
             self._imu_buffer.append((t, accel, gyro))
 
-    def take_imu(self) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    def take_imu(self) -> list[ImuReading]:
         """IMU samples (time s, accel m/s², gyro rad/s in the body frame) since the last call."""
         samples, self._imu_buffer = self._imu_buffer, []
         return samples

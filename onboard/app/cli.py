@@ -21,8 +21,10 @@ COMMANDS = {
     "recompute": "tensegrity_roll.onboard.app.commands.recompute",
     "bench": "tensegrity_roll.onboard.app.commands.bench",
     "run": "tensegrity_roll.onboard.app.commands.run",
+    "emulate": "tensegrity_roll.onboard.app.commands.emulate",
     "benchmark": "tensegrity_roll.tools.benchmark",
     "tradeoff": "tensegrity_roll.tools.tradeoff",
+    "robustness": "tensegrity_roll.tools.robustness",
 }
 
 

@@ -3,6 +3,8 @@
 Each `tick(now)` (at the control rate, 50 Hz by default) runs the stages in this order, each in
 its own module of this folder:
 
+0. **link** (`link_monitor`): the HAL's fault recovery policy, every HAL fault logged when raised
+   or cleared, and the faults that end a run at once;
 1. **read** (`sensing`): one `Reading` of the HAL — actuator feedback, latched faults, IMU samples;
 2. **failure monitor** (`failure_monitor`): broken cables and jammed actuators;
 3. **detector** (`imu_detect`): tip, strike, landing, at rest; a landing moves the odometry
@@ -10,7 +12,8 @@ its own module of this folder:
 4. **machine tick** (`stepper`): the phase REST → DEFORM → ROTATE → STRIKE → RECOVER (+ FAULT,
    ESTOP), every change through its table, from the `Inputs` the stages above set;
 5. **planner** (`planner`): at rest, the next step — request a plan, poll for the result (before
-   the machine tick, which starts the step once a plan is there);
+   the machine tick, which starts the step once a plan is there); with `background` (the robot)
+   the search runs on a worker thread, so the loop keeps its rate while it recomputes;
 6. **command** (`command`): the phase's lengths — neutral, or a ramp to the policy — every tick,
    so the boards' watchdogs stay fed.
 
@@ -37,6 +40,7 @@ from tensegrity_roll.hal.interfaces import Actuators, Imu
 from tensegrity_roll.onboard.autonomy.command import CommandConfig, Commander, with_jams
 from tensegrity_roll.onboard.autonomy.failure_monitor import FailureMonitor, MonitorConfig, NewFailure
 from tensegrity_roll.onboard.autonomy.imu_detect import DetectorConfig, DetectorOutput, TipStrikeDetector
+from tensegrity_roll.onboard.autonomy.link_monitor import LinkMonitor
 from tensegrity_roll.onboard.autonomy.odometry import Odometry
 from tensegrity_roll.onboard.autonomy.planner import EdgeKey, Planner, PlanRequest, PlanResult, StepPlan, edge_key
 from tensegrity_roll.onboard.autonomy.runlog import RunLog
@@ -62,7 +66,8 @@ class ControllerConfig:
     robust: bool = True  # onboard recompute with the robust objective (onboard/physics/robust.py)
     rest_check: float = 0.6  # s at rest, detectors running, after a failed step before the next plan
     fault_give_up: float = 10.0  # s in FAULT before the run ends, reported
-    max_fault_entries: int = 3  # FAULT entered more often than this: the run ends
+    max_fault_entries: int = 3  # FAULT entered more often than this without a landing between: the run ends
+    background: bool = False  # plan and predict on worker threads (real time); inline on a simulated clock
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     stepper: StepperConfig = field(default_factory=StepperConfig)
     monitor: MonitorConfig = field(default_factory=MonitorConfig)
@@ -78,12 +83,13 @@ class Controller:
         self.structure, self.actuators, self.imu, self.log = structure, actuators, imu, log
         self.config = config = config or ControllerConfig()
         self.machine = StepMachine(timeouts=config.stepper.timeouts())
-        self.monitor = FailureMonitor(structure, config.monitor)
+        self.monitor = FailureMonitor(structure, config.monitor, config.background)
+        self.link = LinkMonitor(actuators, imu, log)
         self.odometry = Odometry(structure, relax(structure).positions[0], start_base, start_position)
         self.detector = TipStrikeDetector(structure, start_base, config.detector)
         self.detector.set_shape(self.odometry.shape)
-        self.planner = Planner(structure, library, config.goal, config.recompute_budget, config.margin,
-                               ModelError() if config.robust else None)  # fmt: skip
+        self.planner = Planner(structure, library, config.goal, config.recompute_budget, config.background,
+                               config.margin, ModelError() if config.robust else None)  # fmt: skip
         self.guard = StepGuard()
         self._step: StepPlan | None = None  # the step in progress (kept through RECOVER)
         self._step_failed_already = False
@@ -133,6 +139,7 @@ class Controller:
     # the tick --------------------------------------------------------------------------------
     def tick(self, now: float) -> None:
         """One control cycle at time `now` (s, the HAL's clock); see the module docstring."""
+        self.link.update(now)  # the HAL's recovery policy, its faults logged
         reading = read(self.actuators, self.imu)
         if self.machine.state is State.REST:
             self._confirm_base(now)  # before the tilt is judged against a base that is not the one
@@ -239,6 +246,7 @@ class Controller:
         if not chained:
             self.steps_completed += 1
             self._landed_this_step = True
+            self._fault_entries = 0  # a step made: the link works
         gcom = self.odometry.gcom()[:2].tolist()
         entry = {"face": self._face(face), "kind": self.structure.faces[face].kind,
                  "expected": self._face(expected) if expected >= 0 else None,
@@ -344,10 +352,15 @@ class Controller:
         self.log.write(now, "fault", name="STEP_FAILED", **entry)
 
     def _give_up_on_faults(self, now: float) -> None:
-        """An e-stop ends the run; so does a fault that has not cleared within `fault_give_up`."""
+        """An e-stop ends the run; so does a fault that never clears (at once), one that has not
+        cleared within `fault_give_up`, or FAULT entered too often without a landing between."""
         state, config = self.machine.state, self.config
+        fatal = self.link.fatal
         if state is State.ESTOP and self.done is None:
             self.done = "e-stop"
+        elif state is State.FAULT and self.done is None and fatal is not None:
+            self.done = f"fault: {fatal}"
+            self.log.write(now, "fault", name="GAVE_UP", detail=f"{fatal}: {self.actuators.faults.active[fatal]}")
         elif state is State.FAULT and self.done is None and (
             now - self.machine.entered >= config.fault_give_up or self._fault_entries > config.max_fault_entries
         ):
@@ -372,4 +385,10 @@ class Controller:
             "outcome": self.done or self.machine.state.value,
             "broken": [self._name(c) for c in sorted(self.broken)],
             "jammed": {self._name(c): v for c, v in self.jammed.items()},
+            "holds_in_fault": self.commander.holds_in_fault,
         }
+
+    def close(self) -> None:
+        """Stop the worker threads (a search or prediction still running finishes unseen)."""
+        self.planner.close()
+        self.monitor.close()
