@@ -14,7 +14,9 @@ HELP = "bench run: the simulated robot rolls toward a goal (default scene embedd
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scene", help="scene YAML (default: the embedded six-rod scene)")
-    parser.add_argument("--hal", choices=["sim", "can-virtual", "serial-pty"], default="sim")
+    from tensegrity_roll.hal.rig import KINDS
+
+    parser.add_argument("--hal", choices=KINDS, default="sim", help="bench setup (hal.rig): " + ", ".join(KINDS))
     parser.add_argument("--steps", type=int, help="override the scene's number of steps")
     parser.add_argument("--out", default="runs", help="folder for the run log and the path plot (default runs/)")
     parser.add_argument("--no-plot", action="store_true", help="skip the PNG of the path")

@@ -1,5 +1,7 @@
 """`tensegrity run --config FILE`: drive the real robot (HAL chosen in the config: CAN or serial).
 
+`hal:` and `imu:` are the backend registry's mappings (`hal.backends.registry`).
+
 Config (YAML)::
 
     robot: six-rod
@@ -9,7 +11,7 @@ Config (YAML)::
     steps: 10
     start: [0, 4, 8]                            # the base polygon it stands on
     hal:
-      kind: can                                 # can | serial
+      kind: can                                 # can | serial (hal.backends.registry)
       interface: socketcan                      # python-can interface (can)
       channel: can0
       bitrate: 1000000
@@ -40,8 +42,7 @@ def run(args: argparse.Namespace) -> int:
     import time
     from pathlib import Path
 
-    from tensegrity_roll.hal.backends.can_backend import CanActuators
-    from tensegrity_roll.hal.backends.serial_backend import SerialActuators, SerialImu
+    from tensegrity_roll.hal.backends.registry import actuators_from_config, imu_from_config
     from tensegrity_roll.hal.interfaces import install_signal_handlers
     from tensegrity_roll.onboard.app.cli_args import print_json, read_data_file
     from tensegrity_roll.onboard.autonomy.controller import Controller, ControllerConfig
@@ -61,8 +62,6 @@ def run(args: argparse.Namespace) -> int:
     for atlas in config.get("atlas", []) or []:  # failure atlases: looked up before any onboard recompute
         for policy in load_library(atlas, structure).policies:
             library.add(policy)
-    hal_spec = config.get("hal") or {}
-    imu_spec = config.get("imu") or {}
     if "start" not in config:
         raise TensegrityError("run config: 'start' (the base polygon the robot stands on) is required")
     start = face_index(structure, config["start"])
@@ -70,20 +69,8 @@ def run(args: argparse.Namespace) -> int:
     if not 1 <= rate <= 500:
         raise TensegrityError(f"run config: rate_hz must be in [1, 500], got {rate}")
     clock = time.monotonic
-    kind = hal_spec.get("kind")
-    if kind == "can":
-        actuators = CanActuators(structure.d_min, structure.d_max, channel=str(hal_spec.get("channel", "can0")),
-                                 interface=str(hal_spec.get("interface", "socketcan")),
-                                 bitrate=int(hal_spec.get("bitrate", 1_000_000)), clock=clock)  # fmt: skip
-    elif kind == "serial":
-        if "port" not in hal_spec:
-            raise TensegrityError("run config: hal.port is required for a serial HAL")
-        actuators = SerialActuators(structure.d_min, structure.d_max, url=str(hal_spec["port"]), clock=clock)
-    else:
-        raise TensegrityError("run config: hal.kind must be 'can' or 'serial'")
-    if "port" not in imu_spec:
-        raise TensegrityError("run config: imu.port is required")
-    imu = SerialImu(str(imu_spec["port"]), int(imu_spec.get("baudrate", 921_600)))
+    actuators = actuators_from_config(config.get("hal"), structure, clock, where="run config: hal")
+    imu = imu_from_config(config.get("imu"), where="run config: imu")
     install_signal_handlers(actuators)
     log = RunLog(Path(config.get("log", "runs")) / f"robot-{time.strftime('%Y%m%d-%H%M%S')}.jsonl")
     try:
