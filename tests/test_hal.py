@@ -169,8 +169,8 @@ def test_sigterm_leaves_the_actuators_holding(tmp_path):
         rig = make_rig("sim", SimulatedRobot(load_robot("six-rod")))
         install_signal_handlers(rig.actuators)
         rig.actuators.command({{0: 0.2}})
-        print("ready", flush=True)
-        try:
+        try:  # the signal may land while "ready" is still being written
+            print("ready", flush=True)
             time.sleep(30)
         finally:
             print("state", rig.actuators.state.value, "holding", bool((rig.robot.targets == rig.robot.lengths).all()),
