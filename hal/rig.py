@@ -156,8 +156,7 @@ def make_rig(kind: str, robot: SimulatedRobot) -> Rig:
     rig = Rig(kind, robot, actuators, imu, setup.devices, setup.fds, ptys)
     try:
         rig.actuators.configure()
-        rig.advance(0.02)  # first feedback before activation
-        rig.actuators.activate()
+        rig.actuators.activate(wait=rig.advance)  # the world moves on while the host waits for the boards
     except BaseException:
         rig.close()
         raise

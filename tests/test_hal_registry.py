@@ -20,8 +20,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_options_get_their_defaults_and_types():
-    backend, options = parse({"kind": "can", "bitrate": "500000"}, ACTUATORS, "hal")
-    assert backend.kind == "can" and options == {"interface": "socketcan", "channel": "can0", "bitrate": 500_000}
+    backend, options = parse({"kind": "can", "bitrate": 500_000}, ACTUATORS, "hal")
+    assert backend.kind == "can" and options == {"interface": "socketcan", "channel": "can0", "bitrate": 500_000,
+                                                 "options": {}, "max_speed": 0.05}  # fmt: skip
     _, options = parse({"port": "/dev/ttyUSB0", "kind": "serial"}, IMUS, "imu")
     assert options == {"port": "/dev/ttyUSB0", "baudrate": 921_600}
     _, options = parse({"port": "loop://"}, IMUS, "imu", default_kind="serial")
@@ -29,10 +30,12 @@ def test_options_get_their_defaults_and_types():
 
 
 @pytest.mark.parametrize("spec, words", [
-    ({"kind": "sim"}, "hal.kind must be 'can' or 'serial', got 'sim'"),  # no plant outside the bench
-    ({}, "hal.kind must be 'can' or 'serial'"),
+    ({"kind": "sim"}, "hal.kind must be 'serial' or 'can', got 'sim'"),  # no plant outside the bench
+    ({}, "hal.kind must be 'serial' or 'can'"),
     ({"kind": "serial"}, "hal.port is required for a serial HAL"),
-    ({"kind": "can", "bitrate": "fast"}, "hal.bitrate must be int, got 'fast'"),
+    ({"kind": "can", "bitrate": "fast"}, "hal.bitrate must be a whole number ≥ 1, got 'fast'"),
+    ({"kind": "serial", "port": "/dev/x", "max_speed": 3}, r"hal.max_speed must be in \(0, 1\] m/s"),
+    ({"kind": "can", "options": [1]}, "hal.options must be a mapping"),
     ({"kind": "can", "colour": "red"}, "hal: unknown key 'colour'"),
     ("can", "hal must be a mapping"),
 ])  # fmt: skip
@@ -60,5 +63,5 @@ def test_run_reports_a_bad_hal_option_in_one_line(tmp_path):
     config.write_text(f"robot: six-rod\nstart: [0, 4, 8]\nhal: {{kind: can, bitrate: fast}}\nlog: {tmp_path}\n")
     process = subprocess.run([sys.executable, "-m", "tensegrity_roll.onboard", "run", "--config", str(config)],
                              cwd=ROOT, capture_output=True, text=True, timeout=60)  # fmt: skip
-    assert process.returncode == 2 and "run config: hal.bitrate must be int" in process.stderr
+    assert process.returncode == 2 and "run config: hal.bitrate must be a whole number" in process.stderr
     assert "Traceback" not in process.stderr

@@ -9,9 +9,9 @@ a mapping with `kind` and the backend's options — the run config's `hal:` and 
 
 | kind | actuators | IMU | options |
 |---|---|---|---|
-| `can` | `CanActuators` (python-can) | — | interface, channel, bitrate |
-| `serial` | `SerialActuators` (pyserial) | `SerialImu` | port (required), baudrate |
-| `sim` | `SimActuators` on a simulated robot | `SimImu` | — (needs the plant) |
+| `serial` | `SerialActuators` (pyserial) | `SerialImu` | port (required), baudrate, max_speed |
+| `can` | `CanActuators` (python-can) | — | interface, channel, bitrate, options, max_speed |
+| `sim` | `SimActuators` on a simulated robot | `SimImu` | max_speed (needs the plant) |
 
 As python-can's own interface table, a backend's module is imported only when it is built, so
 reading this table costs nothing. `hal.rig` builds the bench setups (`sim`, `can-virtual`,
@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from tensegrity_roll.onboard.core.errors import TensegrityError
+from tensegrity_roll.onboard.core.validate import finite_number
 
 if TYPE_CHECKING:
     from tensegrity_roll.hal.interfaces import Actuators, Imu
@@ -37,10 +38,35 @@ REQUIRED = object()  # an option's default when the config must give it
 Clock = Callable[[], float]  # s
 
 
+def text(value: Any, where: str) -> str:
+    if not isinstance(value, str | int) or isinstance(value, bool) or value == "":
+        raise TensegrityError(f"{where} must be a name or path, got {value!r}")
+    return str(value)
+
+
+def whole(value: Any, where: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise TensegrityError(f"{where} must be a whole number ≥ 1, got {value!r}")
+    return value
+
+
+def speed(value: Any, where: str) -> float:
+    number = finite_number(value, where, TensegrityError)
+    if not 0 < number <= 1.0:
+        raise TensegrityError(f"{where} must be in (0, 1] m/s, got {number}")
+    return number
+
+
+def mapping(value: Any, where: str) -> dict:
+    if not isinstance(value, Mapping):
+        raise TensegrityError(f"{where} must be a mapping, got {value!r}")
+    return dict(value)
+
+
 @dataclass(frozen=True)
 class Option:
     name: str
-    type: type  # str | int | float: the config value is converted to it
+    convert: Callable[[Any, str], Any]  # (config value, where) -> value, or TensegrityError naming `where`
     default: Any  # or REQUIRED
     help: str
 
@@ -60,20 +86,21 @@ def _open_can(structure: Structure, options: dict, clock: Clock, plant: Simulate
     from tensegrity_roll.hal.backends.can_backend import CanActuators
 
     return CanActuators(structure.d_min, structure.d_max, channel=options["channel"], interface=options["interface"],
-                        bitrate=options["bitrate"], clock=clock)  # fmt: skip
+                        bitrate=options["bitrate"], max_speed=options["max_speed"], clock=clock,
+                        bus_options=options["options"])  # fmt: skip
 
 
 def _open_serial(structure: Structure, options: dict, clock: Clock, plant: SimulatedRobot | None) -> Actuators:
     from tensegrity_roll.hal.backends.serial_backend import SerialActuators
 
     return SerialActuators(structure.d_min, structure.d_max, url=options["port"], baudrate=options["baudrate"],
-                           clock=clock)  # fmt: skip
+                           max_speed=options["max_speed"], clock=clock)  # fmt: skip
 
 
 def _open_sim(structure: Structure, options: dict, clock: Clock, plant: SimulatedRobot | None) -> Actuators:
     from tensegrity_roll.hal.backends.sim_hal import SimActuators
 
-    return SimActuators(plant, clock=clock)
+    return SimActuators(plant, max_speed=options["max_speed"], clock=clock)
 
 
 def _open_serial_imu(options: dict, plant: SimulatedRobot | None) -> Imu:
@@ -88,16 +115,19 @@ def _open_sim_imu(options: dict, plant: SimulatedRobot | None) -> Imu:
     return SimImu(plant)
 
 
-PORT = Option("port", str, REQUIRED, "serial device path or pyserial URL (a pty's slave path for an emulator)")
-BAUDRATE = Option("baudrate", int, 921_600, "bit/s")
+PORT = Option("port", text, REQUIRED, "serial device path or pyserial URL (a pty's slave path for an emulator)")
+BAUDRATE = Option("baudrate", whole, 921_600, "bit/s")
+MAX_SPEED = Option("max_speed", speed, 0.05, "m/s, the host's rate limit per cable")
 ACTUATORS: dict[str, Backend] = {
+    "serial": Backend("serial", "one spool board on a serial port", (PORT, BAUDRATE, MAX_SPEED), _open_serial),
     "can": Backend("can", "CAN bus through python-can", (
-        Option("interface", str, "socketcan", "python-can interface (socketcan, virtual, udp_multicast, ...)"),
-        Option("channel", str, "can0", "python-can channel"),
-        Option("bitrate", int, 1_000_000, "bit/s"),
+        Option("interface", text, "socketcan", "python-can interface (socketcan, virtual, udp_multicast, ...)"),
+        Option("channel", text, "can0", "python-can channel"),
+        Option("bitrate", whole, 1_000_000, "bit/s"),
+        Option("options", mapping, {}, "more keyword arguments for can.Bus (e.g. port for udp_multicast)"),
+        MAX_SPEED,
     ), _open_can),
-    "serial": Backend("serial", "one spool board on a serial port", (PORT, BAUDRATE), _open_serial),
-    "sim": Backend("sim", "straight on the simulated robot", (), _open_sim, needs_plant=True),
+    "sim": Backend("sim", "straight on the simulated robot", (MAX_SPEED,), _open_sim, needs_plant=True),
 }  # fmt: skip
 IMUS: dict[str, Backend] = {
     "serial": Backend("serial", "IMU on a serial port", (PORT, BAUDRATE), _open_serial_imu),
@@ -131,10 +161,7 @@ def parse(spec: Any, table: Mapping[str, Backend], where: str, default_kind: str
         value = spec.get(option.name, option.default)
         if value is REQUIRED:
             raise TensegrityError(f"{where}.{option.name} is required for a {kind} HAL")
-        try:
-            options[option.name] = option.type(value)
-        except (TypeError, ValueError):
-            raise TensegrityError(f"{where}.{option.name} must be {option.type.__name__}, got {value!r}") from None
+        options[option.name] = option.convert(value, f"{where}.{option.name}")
     return backend, options
 
 

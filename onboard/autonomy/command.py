@@ -7,8 +7,9 @@
 * **At targets**: every cable not broken within `at_target_tolerance` m of its target.
   **Settled**: in DEFORM, at targets for `deform_settle` s — the policy did not tip the robot
   (the stepper's `Inputs.settled`).
-* `send` commands every cable that is not broken, every tick (so the boards' watchdogs stay fed),
-  except in FAULT and ESTOP, where nothing is sent.
+* `send` commands every cable that is not broken, every tick (so the boards' watchdogs stay fed);
+  in FAULT and ESTOP it sends HOLD instead (every actuator stops where it is) while the link
+  works, counted in `holds_in_fault`.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ class Commander:
         self.targets = np.array(neutral, dtype=float)
         self._ramp: tuple[float, np.ndarray, np.ndarray] | None = None  # (start time s, from, to)
         self._at_targets_since: float | None = None
+        self.holds_in_fault = 0
 
     def begin_step(self, now: float, lengths: np.ndarray) -> None:
         """Ramp from the current targets to a policy's `lengths` (C,) m, starting `now`."""
@@ -69,8 +71,10 @@ class Commander:
         return now - self._at_targets_since >= self.config.deform_settle
 
     def send(self, now: float, state: State, actuators: Actuators, broken: set[int]) -> None:
-        """Command the phase's lengths (the ramp's point in DEFORM); nothing in FAULT or ESTOP."""
+        """Command the phase's lengths (the ramp's point in DEFORM); HOLD in FAULT or ESTOP."""
         if state in (State.FAULT, State.ESTOP):
+            actuators.hold()
+            self.holds_in_fault += 1
             return
         lengths = self.targets
         if state is State.DEFORM and self._ramp is not None:
