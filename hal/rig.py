@@ -34,7 +34,7 @@ from tensegrity_roll.hal.backends.registry import actuators_from_config, imu_fro
 
 if TYPE_CHECKING:
     from tensegrity_roll.hal.interfaces import Actuators, Imu
-    from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
+    from tensegrity_roll.hal.world.plant import Plant
 
 
 @dataclass
@@ -48,11 +48,11 @@ class Setup:
     ptys: list[tuple] = field(default_factory=list)  # (device, "actuators" | "imu", master fd, slave fd)
 
 
-def _sim(robot: SimulatedRobot) -> Setup:
+def _sim(robot: Plant) -> Setup:
     return Setup({"kind": "sim"}, {"kind": "sim"})
 
 
-def _can_virtual(robot: SimulatedRobot) -> Setup:
+def _can_virtual(robot: Plant) -> Setup:
     from tensegrity_roll.hal.emulators.devices import CanBoardsEmulator
 
     channel = f"tensegrity-{uuid.uuid4().hex[:8]}"
@@ -60,7 +60,7 @@ def _can_virtual(robot: SimulatedRobot) -> Setup:
                  [CanBoardsEmulator(robot, channel)])  # fmt: skip
 
 
-def _serial_pty(robot: SimulatedRobot) -> Setup:
+def _serial_pty(robot: Plant) -> Setup:
     from tensegrity_roll.hal.emulators.devices import SerialBoardEmulator, SerialImuEmulator
 
     board_master, board_slave, board_path = _pty()
@@ -71,7 +71,7 @@ def _serial_pty(robot: SimulatedRobot) -> Setup:
                  [(board, "actuators", board_master, board_slave), (imu, "imu", imu_master, imu_slave)])  # fmt: skip
 
 
-SETUPS: dict[str, Callable[[SimulatedRobot], Setup]] = {"sim": _sim, "can-virtual": _can_virtual,
+SETUPS: dict[str, Callable[[Plant], Setup]] = {"sim": _sim, "can-virtual": _can_virtual,
                                                         "serial-pty": _serial_pty}  # fmt: skip
 KINDS = tuple(SETUPS)
 
@@ -79,7 +79,7 @@ KINDS = tuple(SETUPS)
 @dataclass
 class Rig:
     kind: str
-    robot: SimulatedRobot
+    robot: Plant
     actuators: Actuators
     imu: Imu
     devices: list = field(default_factory=list)
@@ -138,7 +138,7 @@ def _pty() -> tuple[int, int, str]:
     return master, slave, os.ttyname(slave)
 
 
-def make_rig(kind: str, robot: SimulatedRobot) -> Rig:
+def make_rig(kind: str, robot: Plant) -> Rig:
     """Build and activate a rig of `kind` around `robot`; see the module docstring."""
     from tensegrity_roll.hal.interfaces import HalError
 

@@ -31,7 +31,7 @@ from tensegrity_roll.onboard.core.validate import finite_number
 
 if TYPE_CHECKING:
     from tensegrity_roll.hal.interfaces import Actuators, Imu
-    from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
+    from tensegrity_roll.hal.world.plant import Plant
     from tensegrity_roll.onboard.model.structure import Structure
 
 REQUIRED = object()  # an option's default when the config must give it
@@ -82,7 +82,7 @@ class Backend:
     needs_plant: bool = False  # builds on a simulated robot (bench only)
 
 
-def _open_can(structure: Structure, options: dict, clock: Clock, plant: SimulatedRobot | None) -> Actuators:
+def _open_can(structure: Structure, options: dict, clock: Clock, plant: Plant | None) -> Actuators:
     from tensegrity_roll.hal.backends.can_backend import CanActuators
 
     return CanActuators(structure.d_min, structure.d_max, channel=options["channel"], interface=options["interface"],
@@ -90,26 +90,26 @@ def _open_can(structure: Structure, options: dict, clock: Clock, plant: Simulate
                         bus_options=options["options"])  # fmt: skip
 
 
-def _open_serial(structure: Structure, options: dict, clock: Clock, plant: SimulatedRobot | None) -> Actuators:
+def _open_serial(structure: Structure, options: dict, clock: Clock, plant: Plant | None) -> Actuators:
     from tensegrity_roll.hal.backends.serial_backend import SerialActuators
 
     return SerialActuators(structure.d_min, structure.d_max, url=options["port"], baudrate=options["baudrate"],
                            max_speed=options["max_speed"], clock=clock)  # fmt: skip
 
 
-def _open_sim(structure: Structure, options: dict, clock: Clock, plant: SimulatedRobot | None) -> Actuators:
+def _open_sim(structure: Structure, options: dict, clock: Clock, plant: Plant | None) -> Actuators:
     from tensegrity_roll.hal.backends.sim_hal import SimActuators
 
     return SimActuators(plant, max_speed=options["max_speed"], clock=clock)
 
 
-def _open_serial_imu(options: dict, plant: SimulatedRobot | None) -> Imu:
+def _open_serial_imu(options: dict, plant: Plant | None) -> Imu:
     from tensegrity_roll.hal.backends.serial_backend import SerialImu
 
     return SerialImu(options["port"], options["baudrate"])
 
 
-def _open_sim_imu(options: dict, plant: SimulatedRobot | None) -> Imu:
+def _open_sim_imu(options: dict, plant: Plant | None) -> Imu:
     from tensegrity_roll.hal.backends.sim_hal import SimImu
 
     return SimImu(plant)
@@ -166,13 +166,13 @@ def parse(spec: Any, table: Mapping[str, Backend], where: str, default_kind: str
 
 
 def actuators_from_config(spec: Any, structure: Structure, clock: Clock,
-                          plant: SimulatedRobot | None = None, where: str = "hal") -> Actuators:  # fmt: skip
+                          plant: Plant | None = None, where: str = "hal") -> Actuators:  # fmt: skip
     """Unconfigured `Actuators` of the backend `spec` names (see the module docstring)."""
     backend, options = parse(spec, ACTUATORS, where, plant=plant is not None)
     return backend.open(structure, options, clock, plant)
 
 
-def imu_from_config(spec: Any, plant: SimulatedRobot | None = None, where: str = "imu") -> Imu:
+def imu_from_config(spec: Any, plant: Plant | None = None, where: str = "imu") -> Imu:
     """The `Imu` of the backend `spec` names (kind defaults to serial; opened at once)."""
     backend, options = parse(spec, IMUS, where, default_kind="serial", plant=plant is not None)
     return backend.open(options, plant)

@@ -24,6 +24,7 @@ COMMANDS = {
     "emulate": "tensegrity_roll.onboard.app.commands.emulate",
     "benchmark": "tensegrity_roll.tools.benchmark",
     "tradeoff": "tensegrity_roll.tools.tradeoff",
+    "robustness": "tensegrity_roll.tools.robustness",
 }
 
 

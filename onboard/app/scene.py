@@ -5,6 +5,7 @@
     goal: [3.0, 0.0]             # m
     steps: 10
     ground: flat                 # or {incline_deg: 5, direction_deg: 0}
+    world: quasi-static          # or dynamic (MuJoCo; needs the `dynamic` extra)
     imu_noise: {accel: 0.05, gyro: 0.005}
     faults:
       - {kind: cable_break, cable: "0-4", at_step: 3}
@@ -22,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from tensegrity_roll.hal.world.factory import WORLDS
 from tensegrity_roll.onboard.app.cli_args import parse_pair, read_data_file
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.core.validate import finite_number, only_known_fields
@@ -31,7 +33,8 @@ from tensegrity_roll.onboard.physics.stability import face_index
 
 DEFAULT_SCENE = Path(__file__).resolve().parent / "scenes" / "default.yaml"
 FAULT_KINDS = ("cable_break", "jam", "imu_dropout")
-SCENE_FIELDS = frozenset({"robot", "start", "goal", "steps", "ground", "imu_noise", "faults", "description"})
+SCENE_FIELDS = frozenset({"robot", "start", "goal", "steps", "ground", "imu_noise", "faults", "description",
+                          "world"})
 FAULT_FIELDS = {  # what each fault kind may say
     "cable_break": frozenset({"kind", "at_step", "cable"}),
     "jam": frozenset({"kind", "at_step", "cable"}),
@@ -59,6 +62,7 @@ class Scene:
     gyro_noise: float = 0.005
     faults: tuple[Fault, ...] = field(default_factory=tuple)
     source: str = ""
+    world: str = "quasi-static"
 
 
 def _number(value: Any, where: str) -> float:
@@ -94,6 +98,9 @@ def load_scene(path: str | Path | None = None) -> Scene:
         direction = math.radians(_number(ground.get("direction_deg", 0.0), "ground.direction_deg"))
         if not 0 <= incline < math.radians(45):
             raise TensegrityError("scene: ground.incline_deg must be in [0, 45)")
+    world = data.get("world", "quasi-static")
+    if world not in WORLDS:
+        raise TensegrityError(f"scene: world must be one of {', '.join(WORLDS)}, got {world!r}")
     noise = data.get("imu_noise", {}) or {}
     if not isinstance(noise, dict):
         raise TensegrityError("scene: imu_noise must be {accel: m/s², gyro: rad/s}")
@@ -122,4 +129,4 @@ def load_scene(path: str | Path | None = None) -> Scene:
                  steps=steps, incline=incline, incline_direction=direction,
                  accel_noise=_number(noise.get("accel", 0.05), "imu_noise.accel"),
                  gyro_noise=_number(noise.get("gyro", 0.005), "imu_noise.gyro"), faults=tuple(faults),
-                 source=str(file))  # fmt: skip
+                 source=str(file), world=world)  # fmt: skip
