@@ -6,7 +6,7 @@
     goal: [3.0, 0.0]                   # m
     steps: 10
     start: [0, 4, 8]                   # optional: the base polygon; default identified from the IMU at rest
-    hal:
+    hal:                               # a backend of hal.backends.registry
       kind: serial                     # serial | can
       port: /dev/ttyACM0               # serial: the spool board
       baudrate: 921600
@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from tensegrity_roll.hal.backends.registry import ACTUATORS, IMUS, parse
 from tensegrity_roll.onboard.app.cli_args import read_data_file
 from tensegrity_roll.onboard.app.named import find
 from tensegrity_roll.onboard.autonomy.command import CommandConfig
@@ -52,23 +53,55 @@ from tensegrity_roll.onboard.physics.stability import face_index
 
 KEYS = {"robot", "library", "atlas", "goal", "steps", "start", "hal", "imu", "rate_hz", "log", "detector",
         "stepper", "controller", "command", "monitor", "description"}  # fmt: skip
-HAL_KEYS = {"kind", "port", "baudrate", "interface", "channel", "bitrate", "options", "max_speed"}
 
 
 @dataclass(frozen=True)
 class BusSpec:
-    """Where the actuators and the IMU are wired."""
+    """Where the actuators and the IMU are wired: the `hal:` and `imu:` sections as the backend
+    registry parsed them (`hal.backends.registry`: defaults filled, values checked)."""
 
-    kind: str  # serial | can
-    port: str | None = None  # serial: the spool board's port
-    baudrate: int = 921_600
-    interface: str = "socketcan"  # can
-    channel: str = "can0"
-    bitrate: int = 1_000_000
-    options: dict[str, Any] = field(default_factory=dict)
-    max_speed: float = 0.05  # m/s
-    imu_port: str = ""
-    imu_baudrate: int = 921_600
+    hal: dict[str, Any]  # kind and the options of that backend
+    imu: dict[str, Any]
+
+    @property
+    def kind(self) -> str:  # serial | can
+        return self.hal["kind"]
+
+    @property
+    def port(self) -> str | None:  # serial: the spool board's port
+        return self.hal.get("port")
+
+    @property
+    def baudrate(self) -> int:
+        return self.hal.get("baudrate", 921_600)
+
+    @property
+    def interface(self) -> str:  # can
+        return self.hal.get("interface", "socketcan")
+
+    @property
+    def channel(self) -> str:
+        return self.hal.get("channel", "can0")
+
+    @property
+    def bitrate(self) -> int:
+        return self.hal.get("bitrate", 1_000_000)
+
+    @property
+    def options(self) -> dict[str, Any]:  # can: more keyword arguments for can.Bus
+        return self.hal.get("options", {})
+
+    @property
+    def max_speed(self) -> float:  # m/s
+        return self.hal["max_speed"]
+
+    @property
+    def imu_port(self) -> str:
+        return self.imu["port"]
+
+    @property
+    def imu_baudrate(self) -> int:
+        return self.imu["baudrate"]
 
 
 @dataclass(frozen=True)
@@ -104,26 +137,10 @@ def _integer(value: Any, where: str, low: int) -> int:
     return value
 
 
-def _bus(hal: dict, imu: dict) -> BusSpec:
-    _unknown(hal, HAL_KEYS, "hal ")
-    _unknown(imu, {"port", "baudrate"}, "imu ")
-    kind = hal.get("kind")
-    if kind not in ("serial", "can"):
-        raise TensegrityError("run config: hal.kind must be 'serial' or 'can'")
-    if kind == "serial" and not hal.get("port"):
-        raise TensegrityError("run config: hal.port (the spool board's serial port) is required for a serial HAL")
-    if not imu.get("port"):
-        raise TensegrityError("run config: imu.port is required: the IMU streams on its own serial port on either bus")
-    max_speed = finite_number(hal.get("max_speed", 0.05), "run config: hal.max_speed", TensegrityError)
-    if not 0 < max_speed <= 1.0:
-        raise TensegrityError(f"run config: hal.max_speed must be in (0, 1] m/s, got {max_speed}")
-    return BusSpec(kind=kind, port=str(hal["port"]) if hal.get("port") else None,
-                   baudrate=_integer(hal.get("baudrate", 921_600), "hal.baudrate", 1),
-                   interface=str(hal.get("interface", "socketcan")), channel=str(hal.get("channel", "can0")),
-                   bitrate=_integer(hal.get("bitrate", 1_000_000), "hal.bitrate", 1),
-                   options=dict(_mapping(hal.get("options"), "hal.options")), max_speed=max_speed,
-                   imu_port=str(imu["port"]),
-                   imu_baudrate=_integer(imu.get("baudrate", 921_600), "imu.baudrate", 1))  # fmt: skip
+def _bus(hal: Any, imu: Any) -> BusSpec:
+    actuators, hal_options = parse(hal, ACTUATORS, "run config: hal")
+    sensor, imu_options = parse(imu, IMUS, "run config: imu", default_kind="serial")
+    return BusSpec({"kind": actuators.kind, **hal_options}, {"kind": sensor.kind, **imu_options})
 
 
 def _numbers(cls: type, data: dict, where: str) -> dict[str, float | int]:
@@ -178,7 +195,7 @@ def load_run_config(text: str) -> RunConfig:
     if not isinstance(atlas, list):
         raise TensegrityError("run config: atlas must be a list of library files")
     controller = _controller(data)
-    return RunConfig(structure=structure, bus=_bus(_mapping(data.get("hal"), "hal"), _mapping(data.get("imu"), "imu")),
+    return RunConfig(structure=structure, bus=_bus(data.get("hal"), data.get("imu")),
                      library=str(data["library"]) if data.get("library") else None,
                      atlas=tuple(str(a) for a in atlas), start=start, rate_hz=rate,
                      log=Path(str(data.get("log", "runs"))), controller=controller, source=str(path))  # fmt: skip
