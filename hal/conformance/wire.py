@@ -89,7 +89,8 @@ class BoardWire(abc.ABC):
 
 
 class CanBoardWire(BoardWire):
-    """Board `node` on a python-can bus."""
+    """Board `node` on a python-can bus. Wires made by `for_nodes` share the bus: whichever
+    polls routes every frame to the wire of its node (`peers`)."""
 
     slots = cp.SLOTS
 
@@ -98,6 +99,17 @@ class CanBoardWire(BoardWire):
         self.bus, self.node, self.slots = bus, node, slots
         self.counters: dict[int, int] = {}
         self.heard.lengths, self.heard.currents = [0.0] * cp.SLOTS, [0.0] * cp.SLOTS
+        self.peers: dict[int, CanBoardWire] = {node: self}
+        self.strangers: dict[int, int] = {}  # frames from nodes without a wire
+
+    @classmethod
+    def for_nodes(cls, bus: can.BusABC, nodes: list[int], clock) -> list[CanBoardWire]:
+        wires = [cls(bus, node, clock) for node in nodes]
+        peers = {wire.node: wire for wire in wires}
+        for wire in wires:
+            wire.peers = peers
+            wire.strangers = wires[0].strangers
+        return wires
 
     def _next(self, command: int, skip: int = 0) -> int:
         self.counters[command] = (self.counters.get(command, -1) + 1 + skip) & 0xFF
@@ -134,14 +146,16 @@ class CanBoardWire(BoardWire):
         self._send(self.node, frame[0], frame[1:])
 
     def poll(self) -> None:
-        heard = self.heard
         while (message := self.bus.recv(timeout=0.0)) is not None:
             if message.is_error_frame:
                 continue
             node, command = cp.split_id(message.arbitration_id)
-            if node != self.node:
+            if command not in (cp.HEARTBEAT, cp.FEEDBACK_LENGTH, cp.FEEDBACK_CURRENT):
+                continue  # host frames (a bus that loops them back)
+            if node not in self.peers:
+                self.strangers[node] = self.strangers.get(node, 0) + 1
                 continue
-            now = self.clock()
+            heard, now = self.peers[node].heard, self.clock()
             try:
                 if command == cp.HEARTBEAT:
                     beat = cp.decode_heartbeat(bytes(message.data))

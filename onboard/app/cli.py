@@ -21,6 +21,7 @@ COMMANDS = {
     "recompute": "tensegrity_roll.onboard.app.commands.recompute",
     "bench": "tensegrity_roll.onboard.app.commands.bench",
     "run": "tensegrity_roll.onboard.app.commands.run",
+    "hw": "tensegrity_roll.onboard.app.commands.hw",
     "benchmark": "tensegrity_roll.tools.benchmark",
     "tradeoff": "tensegrity_roll.tools.tradeoff",
 }

@@ -17,6 +17,7 @@ Config (YAML)::
     imu: {port: /dev/ttyUSB0, baudrate: 921600}
     rate_hz: 50
     log: runs/                                  # JSON-lines log folder
+    calibration: calibration.yaml               # optional, beside the config (tensegrity hw calibrate)
     detector: {tip_tilt_deg: 15}                # optional threshold overrides
     stepper: {deform: 20, rotate: 4}            # optional state timeouts, s (deform rotate strike recover)
 
@@ -42,6 +43,7 @@ def run(args: argparse.Namespace) -> int:
 
     from tensegrity_roll.hal.backends.can_backend import CanActuators
     from tensegrity_roll.hal.backends.serial_backend import SerialActuators, SerialImu
+    from tensegrity_roll.hal.calibration import load_calibration
     from tensegrity_roll.hal.interfaces import install_signal_handlers
     from tensegrity_roll.onboard.app.cli_args import print_json, read_data_file
     from tensegrity_roll.onboard.autonomy.controller import Controller, ControllerConfig
@@ -84,6 +86,9 @@ def run(args: argparse.Namespace) -> int:
     if "port" not in imu_spec:
         raise TensegrityError("run config: imu.port is required")
     imu = SerialImu(str(imu_spec["port"]), int(imu_spec.get("baudrate", 921_600)))
+    if config.get("calibration"):  # per-cable length offsets and tension zeros (`tensegrity hw calibrate`)
+        calibration = Path(args.config).resolve().parent / str(config["calibration"])
+        actuators.calibration = load_calibration(calibration, structure.name, structure.n_cables)
     install_signal_handlers(actuators)
     log = RunLog(Path(config.get("log", "runs")) / f"robot-{time.strftime('%Y%m%d-%H%M%S')}.jsonl")
     try:

@@ -1,0 +1,107 @@
+"""`hw jog` and `hw calibrate`: through the HAL (activation, limits, rate limit, calibration applied).
+
+Both activate the actuators (version check, LIMITS, first SETPOINT at the measured lengths) and
+shut them down holding. Lengths in m, currents in A, times in s.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+from tensegrity_roll.hal.calibration import Calibration, load_calibration, parse_calibration, save_calibration
+from tensegrity_roll.hal.interfaces import Actuators
+from tensegrity_roll.onboard.app.hw.setup import HwSetup, open_actuators
+from tensegrity_roll.onboard.core.errors import TensegrityError
+
+PERIOD = 0.02  # s
+REACHED = 2e-4  # m
+
+
+def _active(setup: HwSetup, calibration: Calibration | None = None) -> Actuators:
+    """Configured and active actuators, with `calibration` instead of the config's if given."""
+    actuators = open_actuators(setup, calibrated=calibration is None)
+    if calibration is not None:
+        actuators.calibration = calibration
+    try:
+        actuators.configure()
+        actuators.activate()
+    except BaseException:
+        actuators.shutdown()
+        raise
+    return actuators
+
+
+def _tick(next_tick: float) -> float:
+    next_tick += PERIOD
+    time.sleep(max(0.0, next_tick - time.monotonic()))
+    return next_tick
+
+
+def jog(setup: HwSetup, cable: int, metres: float, absolute: bool, timeout: float) -> dict:
+    """Move one cable by `metres` (or to `metres` with `absolute`), rate-limited, within its limits."""
+    if not math.isfinite(metres):
+        raise TensegrityError(f"jog: {metres} is not a finite length")
+    structure = setup.structure
+    actuators = _active(setup)
+    try:
+        start = float(actuators.lengths()[cable])
+        requested = metres if absolute else start + metres
+        goal = min(max(requested, float(structure.d_min[cable])), float(structure.d_max[cable]))
+        began = next_tick = time.monotonic()
+        length, reached = start, False
+        while time.monotonic() - began < timeout:
+            if actuators.command({cable: goal}).refused:
+                break
+            length = float(actuators.read()[cable].length)
+            if abs(length - goal) < REACHED:
+                reached = True
+                break
+            next_tick = _tick(next_tick)
+        faults = sorted(actuators.faults.active)
+    finally:
+        actuators.shutdown()
+    a, b = structure.cables[cable]
+    return {"cable": cable, "name": f"{a}-{b}", "start_m": round(start, 5), "requested_m": round(requested, 5),
+            "goal_m": round(goal, 5), "clamped_to_limits": abs(goal - requested) > 1e-12,
+            "final_m": round(length, 5), "reached": reached, "seconds": round(time.monotonic() - began, 3),
+            "faults": faults}  # fmt: skip
+
+
+def calibrate(setup: HwSetup, out: str | None, references: dict[int, float], zero_tension: bool,
+              seconds: float) -> dict:  # fmt: skip
+    """Average `seconds` of feedback; set length offsets so that each referenced cable reads its
+    measured length (m), and, with `zero_tension`, every current zero to the mean current (cables
+    unloaded). Writes the calibration file atomically and returns what changed."""
+    structure = setup.structure
+    if not references and not zero_tension:
+        raise TensegrityError("calibrate: give --length CABLE=METRES and/or --zero-tension")
+    path = Path(out or setup.calibration or "calibration.yaml")
+    old = (load_calibration(path, structure.name, structure.n_cables) if path.is_file()
+           else Calibration.identity(structure.n_cables))  # fmt: skip
+    actuators = _active(setup, old)  # measured in the file's own terms
+    lengths, currents = [], []
+    try:
+        next_tick = began = time.monotonic()
+        while time.monotonic() - began < seconds or not lengths:
+            states = actuators.read()
+            lengths.append([s.length for s in states])
+            currents.append([s.current for s in states])
+            next_tick = _tick(next_tick)
+    finally:
+        actuators.shutdown()
+    measured, current = np.mean(lengths, axis=0), np.mean(currents, axis=0)
+    new = Calibration(old.length_offset.copy(), old.current_zero.copy())
+    changes = []
+    for cable, reference in sorted(references.items()):
+        new.length_offset[cable] = old.length_offset[cable] + reference - measured[cable]
+        changes.append({"cable": cable, "length_offset_m": [round(float(old.length_offset[cable]), 6),
+                                                            round(float(new.length_offset[cable]), 6)]})  # fmt: skip
+    if zero_tension:
+        new.current_zero = old.current_zero + current
+        changes.append({"cable": "all", "current_zero_a": [round(float(v), 4) for v in new.current_zero]})
+    parse_calibration(new.to_dict(structure.name), structure.name, structure.n_cables, f"calibration {path}")
+    save_calibration(path, new, structure.name)
+    return {"file": str(path), "samples": len(lengths), "changes": changes}

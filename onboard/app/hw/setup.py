@@ -1,0 +1,152 @@
+"""What `tensegrity hw` talks to: the robot, its bus and its calibration, from a run config and/or flags.
+
+`--config FILE` (a run config: `robot`, `hal`, `calibration`) gives the defaults; `--robot`,
+`--hal`, `--interface`, `--channel`, `--bitrate`, `--port` override them. Wire-level verbs (scan,
+hold, clear-faults) open the bus itself and speak documented messages; jog and calibrate open
+the HAL (`Actuators`: limits, rate limit, calibration applied).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from tensegrity_roll.hal.calibration import load_calibration
+from tensegrity_roll.hal.conformance.wire import BoardWire, CanBoardWire, SerialBoardWire
+from tensegrity_roll.hal.interfaces import Actuators, HalError
+from tensegrity_roll.hal.wire import can_protocol as cp
+from tensegrity_roll.onboard.app.cli_args import cable_of, parse_metres, read_data_file
+from tensegrity_roll.onboard.core.errors import TensegrityError
+from tensegrity_roll.onboard.model.robot_files import load_robot
+from tensegrity_roll.onboard.model.structure import Structure
+
+HAL_FLAGS = ("interface", "channel", "bitrate", "port")
+
+
+def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", help="run config YAML (robot, hal, calibration)")
+    parser.add_argument("--robot", help="robot name or file (default: the config's, else six-rod)")
+    parser.add_argument("--hal", choices=["can", "serial"], help="bus kind (default: the config's)")
+    parser.add_argument("--interface", help="python-can interface (socketcan, udp_multicast, virtual, ...)")
+    parser.add_argument("--channel", help="python-can channel (can0, a multicast group, ...)")
+    parser.add_argument("--bitrate", type=int, help="CAN bit/s")
+    parser.add_argument("--port", help="serial port or pyserial URL of the spool board")
+    parser.add_argument("--json", action="store_true", help="print JSON")
+
+
+@dataclass
+class HwSetup:
+    structure: Structure
+    hal: dict  # the registry's mapping: kind and options
+    calibration: str | None  # path of the calibration file the config names
+    config_dir: Path
+
+    @property
+    def kind(self) -> str:
+        return self.hal["kind"]
+
+    def nodes(self) -> list[int]:
+        """CAN nodes of the robot's boards."""
+        return sorted({cp.board_of(c)[0] for c in range(self.structure.n_cables)})
+
+
+def setup_from_args(args: argparse.Namespace) -> HwSetup:
+    config = {}
+    config_dir = Path.cwd()
+    if args.config:
+        config = read_data_file(args.config)
+        if not isinstance(config, dict):
+            raise TensegrityError("run config: top level must be a mapping")
+        config_dir = Path(args.config).resolve().parent
+    structure = load_robot(str(args.robot or config.get("robot", "six-rod")))
+    hal = dict(config.get("hal") or {})
+    if args.hal:
+        hal = {"kind": args.hal} if hal.get("kind") != args.hal else hal
+    for flag in HAL_FLAGS:
+        if getattr(args, flag) is not None:
+            hal[flag] = getattr(args, flag)
+    if hal.get("kind") not in ("can", "serial"):
+        raise TensegrityError("name the bus: --hal can|serial, or a run config with hal.kind")
+    calibration = config.get("calibration")
+    return HwSetup(structure, hal, str(config_dir / calibration) if calibration else None, config_dir)
+
+
+def open_wires(setup: HwSetup) -> list[BoardWire]:
+    """One wire per board of the robot (CAN: sharing one bus; serial: the spool board)."""
+    hal = setup.hal
+    if setup.kind == "can":
+        import can
+
+        interface, channel = str(hal.get("interface", "socketcan")), str(hal.get("channel", "can0"))
+        try:
+            bus = can.Bus(interface=interface, channel=channel, bitrate=int(hal.get("bitrate", 1_000_000)))
+        except (can.CanError, OSError, ValueError, ImportError) as error:
+            raise HalError(f"cannot open CAN bus {interface} {channel}: {error}") from None
+        return CanBoardWire.for_nodes(bus, setup.nodes(), time.monotonic)
+    from tensegrity_roll.hal.backends.serial_backend import open_port
+
+    if "port" not in hal:
+        raise TensegrityError("a serial bus needs --port (or hal.port in the run config)")
+    return [SerialBoardWire(open_port(str(hal["port"]), int(hal.get("baudrate", 921_600))),
+                            setup.structure.n_cables, time.monotonic)]  # fmt: skip
+
+
+def close_wires(wires: list[BoardWire]) -> None:
+    if wires and isinstance(wires[0], CanBoardWire):
+        wires[0].bus.shutdown()
+    else:
+        for wire in wires:
+            wire.close()
+
+
+def listen(wires: list[BoardWire], seconds: float) -> None:
+    """Poll every wire for `seconds` of wall clock."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        for wire in wires:
+            wire.poll()
+        time.sleep(0.002)
+
+
+def open_actuators(setup: HwSetup, calibrated: bool = True) -> Actuators:
+    """The HAL for the setup (unconfigured), with the config's calibration applied if `calibrated`."""
+    structure, hal = setup.structure, setup.hal
+    if setup.kind == "can":
+        from tensegrity_roll.hal.backends.can_backend import CanActuators
+
+        actuators = CanActuators(structure.d_min, structure.d_max, channel=str(hal.get("channel", "can0")),
+                                 interface=str(hal.get("interface", "socketcan")),
+                                 bitrate=int(hal.get("bitrate", 1_000_000)), clock=time.monotonic)  # fmt: skip
+    else:
+        from tensegrity_roll.hal.backends.serial_backend import SerialActuators
+
+        if "port" not in hal:
+            raise TensegrityError("a serial bus needs --port (or hal.port in the run config)")
+        actuators = SerialActuators(structure.d_min, structure.d_max, url=str(hal["port"]), clock=time.monotonic)
+    if calibrated and setup.calibration:
+        actuators.calibration = load_calibration(setup.calibration, structure.name, structure.n_cables)
+    return actuators
+
+
+def cable_arg(structure: Structure, text: str) -> int:
+    """A cable given as its index or as I-J."""
+    if text.isdigit():
+        if int(text) >= structure.n_cables:
+            raise TensegrityError(f"no cable {text}: {structure.name} has cables 0..{structure.n_cables - 1}")
+        return int(text)
+    return cable_of(structure, text)
+
+
+def reference_arg(structure: Structure, text: str) -> tuple[int, float]:
+    """CABLE=METRES (a measured true length)."""
+    if "=" not in text:
+        raise TensegrityError(f"{text!r} is not of the form CABLE=METRES")
+    name, value = text.split("=", 1)
+    return cable_arg(structure, name), parse_metres(value, f"length of cable {name}")
+
+
+def lines(report: dict) -> str:
+    """A flat report as `key: value` lines."""
+    return "\n".join(f"{key}: {value}" for key, value in report.items())

@@ -1,0 +1,128 @@
+"""`tensegrity hw`: scan, hold, clear-faults, jog, calibrate against emulated CAN boards running in
+real time on a thread (python-can's virtual bus), conformance against the in-process emulators."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+import uuid
+
+import numpy as np
+import pytest
+import yaml
+from tensegrity_roll.hal.calibration import load_calibration
+from tensegrity_roll.hal.emulators.devices import CanBoardsEmulator
+from tensegrity_roll.hal.wire import can_protocol as cp
+from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
+from tensegrity_roll.onboard.app.cli import main
+
+
+class LiveBoards:
+    """Emulated boards stepped in real time on a thread (a generous watchdog: a loaded machine
+    may stall the thread)."""
+
+    def __init__(self, structure) -> None:
+        self.robot = SimulatedRobot(structure)
+        self.channel = f"hw-{uuid.uuid4().hex[:8]}"
+        self.emulator = CanBoardsEmulator(self.robot, self.channel, watchdog_timeout=2.0)
+        self.stop = threading.Event()
+        self.lock = threading.Lock()
+        self.thread = threading.Thread(target=self._loop, daemon=True)
+        self.thread.start()
+
+    def _loop(self) -> None:
+        last = time.monotonic()
+        while not self.stop.is_set():
+            now = time.monotonic()
+            with self.lock:
+                self.emulator.service()
+                self.robot.advance(min(now - last, 0.05))
+                self.emulator.publish()
+            last = now
+            time.sleep(0.02)
+
+    def close(self) -> None:
+        self.stop.set()
+        self.thread.join(5)
+        self.emulator.close()
+
+
+@pytest.fixture
+def boards(six_rod):
+    live = LiveBoards(six_rod)
+    yield live
+    live.close()
+
+
+def hw(capsys, boards, *words):
+    code = main(["hw", *words, "--hal", "can", "--interface", "virtual", "--channel", boards.channel, "--json"])
+    return code, json.loads(capsys.readouterr().out)
+
+
+def test_scan_sees_every_board_with_its_version_and_state(capsys, boards):
+    code, report = hw(capsys, boards, "scan", "--seconds", "0.5")
+    assert code == 0 and [b["board"] for b in report["boards"]] == list(range(1, 9))
+    assert all(b["present"] and b["version"] == cp.PROTOCOL_VERSION and b["state"] == "idle" for b in report["boards"])
+    assert all(b["heartbeat_hz"] > 0 and b["feedback_age_s"] < 0.5 for b in report["boards"])
+
+
+def test_clear_faults_clears_a_latched_estop_and_hold_holds(capsys, boards):
+    with boards.lock:
+        for board in boards.emulator.boards.values():
+            board.estop()
+    code, report = hw(capsys, boards, "clear-faults")
+    assert code == 0 and all(b["errors_before"] == ["ESTOP"] and b["errors"] == [] for b in report["boards"])
+    assert all(b["state"] == "holding" for b in report["boards"])
+    code, report = hw(capsys, boards, "hold")
+    assert code == 0 and {b["state"] for b in report["boards"]} == {"holding"}
+
+
+def test_jog_moves_one_cable_within_its_limits(capsys, boards, six_rod):
+    cable = six_rod.cable_index(0, 4)
+    before = boards.robot.lengths.copy()
+    code, report = hw(capsys, boards, "jog", "0-4", "-0.004")
+    assert code == 0 and report["reached"] and report["cable"] == cable
+    assert abs(boards.robot.lengths[cable] - (before[cable] - 0.004)) < 3e-4
+    others = np.delete(np.arange(six_rod.n_cables), cable)
+    assert np.allclose(boards.robot.lengths[others], before[others], atol=1e-6)
+    code, report = hw(capsys, boards, "jog", "0-4", "0.5")  # far past d_max: clamped
+    assert report["clamped_to_limits"] and report["goal_m"] == pytest.approx(six_rod.d_max[cable])
+    assert boards.emulator.refused == []  # nothing outside the limits went on the wire
+
+
+def test_calibration_is_written_and_applied_by_the_hal(capsys, boards, six_rod, tmp_path):
+    config = tmp_path / "robot.yaml"
+    config.write_text(yaml.safe_dump({"robot": "six-rod", "calibration": "cal.yaml",
+                                      "hal": {"kind": "can", "interface": "virtual", "channel": boards.channel}}))
+    cable = six_rod.cable_index(0, 4)
+    truth = float(boards.robot.lengths[cable]) + 0.003  # the ruler says 3 mm longer than the board
+    code = main(["hw", "calibrate", "--config", str(config), "--length", f"0-4={truth}", "--zero-tension",
+                 "--seconds", "0.2", "--json"])  # fmt: skip
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    report = json.loads(captured.out)
+    assert code == 0 and report["file"] == str(tmp_path / "cal.yaml")
+    calibration = load_calibration(tmp_path / "cal.yaml", "six-rod", six_rod.n_cables)
+    assert calibration.length_offset[cable] == pytest.approx(0.003, abs=2e-5)
+    assert np.count_nonzero(calibration.length_offset) == 1 and np.any(calibration.current_zero != 0)
+    code = main(["hw", "scan", "--config", str(config), "--seconds", "0.2", "--json"])
+    capsys.readouterr()
+    code = main(["hw", "jog", "--config", str(config), "0-4", str(truth - 0.006), "--absolute", "--json"])
+    report = json.loads(capsys.readouterr().out)
+    assert code == 0 and report["start_m"] == pytest.approx(truth, abs=2e-4)  # the HAL reads through the offset
+    assert boards.robot.lengths[cable] == pytest.approx(truth - 0.006 - 0.003, abs=3e-4)  # the wire is offset back
+
+
+def test_bad_input_is_one_line_and_status_2(capsys):
+    assert main(["hw", "jog", "0-1", "0.01", "--hal", "can", "--interface", "virtual", "--channel", "x"]) == 2
+    assert "no cable joins nodes 0 and 1" in capsys.readouterr().err
+    assert main(["hw", "scan"]) == 2
+    assert "--hal can|serial" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("bus", ["can", "serial"])
+def test_conformance_command_on_the_emulators(capsys, bus):
+    assert main(["hw", "conformance", "--emulated", "--hal", bus]) == 0
+    out = capsys.readouterr().out
+    assert out.count("  pass  ") == 7 and "all checks passed" in out
