@@ -1,10 +1,11 @@
 """Planner: which step to take next from the current base, and the policy for it.
 
 The controller asks at rest: `planner.request(PlanRequest(...))`, then `planner.poll()` each tick
-until it returns a `PlanResult` (today the search runs inside `request`, so the first poll has
-it; a background worker can run it instead without changing the controller: `request` hands the
-snapshot over, `poll` returns None until the worker is done). `cancel()` drops a request whose
-premise changed (a new failure).
+until it returns a `PlanResult`. With `background=True` (the robot, in real time) the search runs
+on a worker thread (`worker.Worker`), so a recompute's seconds never stop the fixed-rate loop:
+`request` hands the snapshot over (and is ignored while a search is pending), `poll` returns None
+until it is done. Inline otherwise (the bench on a simulated clock: the first poll has it).
+`cancel()` drops a request whose premise changed (a new failure).
 
 A request is a snapshot (arrays copied, sets frozen), so the search never reads the controller's
 live state. Candidates are the rotation edges of the base polygon, best toward the goal first
@@ -20,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from tensegrity_roll.onboard.autonomy.worker import Worker
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.search.recompute import CACHED, FOUND, Recomputed, recompute
@@ -79,27 +81,30 @@ class PlanResult:
 
 
 class Planner:
-    """See the module docstring. Runs the search synchronously inside `request`."""
+    """See the module docstring."""
 
     def __init__(self, structure: Structure, library: PolicyLibrary, goal: tuple[float, float],
-                 recompute_budget: float) -> None:  # fmt: skip
+                 recompute_budget: float, background: bool = False) -> None:  # fmt: skip
         self.structure, self.library = structure, library
         self.goal = np.array([*goal, 0.0])
         self.recompute_budget = recompute_budget
-        self._result: PlanResult | None = None
+        self._worker = Worker(background, "planner")
 
     def request(self, request: PlanRequest) -> None:
-        """Start planning for `request` (replaces any result not yet polled)."""
-        self._result = self.plan(request)
+        """Start planning for `request`, unless a search is already pending."""
+        self._worker.start(self.plan, request)
 
     def poll(self) -> PlanResult | None:
-        """The result of the last request, once (None while there is none)."""
-        result, self._result = self._result, None
-        return result
+        """The result of the pending request, once it is there (None until then)."""
+        done, result = self._worker.take()
+        return result if done else None
 
     def cancel(self) -> None:
-        """Forget the last request: its result will not be returned."""
-        self._result = None
+        """Forget the pending request: its result will not be returned."""
+        self._worker.drop()
+
+    def close(self) -> None:
+        self._worker.close()
 
     def plan(self, request: PlanRequest) -> PlanResult:
         """The best candidate edge with a policy; see the module docstring."""
