@@ -185,4 +185,9 @@ def load_run_config(text: str) -> RunConfig:
                      library=str(data["library"]) if data.get("library") else None,
                      atlas=tuple(str(a) for a in atlas), start=start, rate_hz=rate,
                      log=Path(str(data.get("log", "runs"))), controller=controller, source=str(path),
-                     calibration=Path(path).parent / str(data["calibration"]) if data.get("calibration") else None)  # fmt: skip
+                     calibration=_beside(path, data.get("calibration")))  # fmt: skip
+
+
+def _beside(config: Path | str, name: Any) -> Path | None:
+    """A file the config names, relative to the config's folder (None when not named)."""
+    return Path(config).parent / str(name) if name else None
