@@ -50,18 +50,18 @@ class Target:
         self.closers.clear()
 
 
-def open_target(bus: str, structure: Structure, *, node: int = 1, interface: str = "virtual",
-                channel: str | None = None, port: str | None = None, emulated: bool = False,
-                emulator_version: int | None = None) -> Target:  # fmt: skip
-    """A board to check: CAN `node` on (interface, channel), the serial board on `port`, or an emulated one."""
+def open_target(bus: str, structure: Structure, *, node: int = 1, options: dict | None = None,
+                emulated: bool = False, emulator_version: int | None = None) -> Target:  # fmt: skip
+    """A board to check: CAN `node` or the serial board, on the bus `options` describe (the backend
+    registry's: interface, channel, bitrate, options; port, baudrate), or an emulated one."""
     if bus == "can":
-        return _can_target(structure, node, interface, channel, emulated, emulator_version)
+        return _can_target(structure, node, options or {}, emulated, emulator_version)
     if bus == "serial":
-        return _serial_target(structure, port, emulated, emulator_version)
+        return _serial_target(structure, options or {}, emulated, emulator_version)
     raise HalError(f"unknown bus {bus!r}: choose can or serial")
 
 
-def _can_target(structure: Structure, node: int, interface: str, channel: str | None, emulated: bool,
+def _can_target(structure: Structure, node: int, options: dict, emulated: bool,
                 emulator_version: int | None) -> Target:  # fmt: skip
     if emulated:
         robot = SimulatedRobot(structure)
@@ -73,17 +73,17 @@ def _can_target(structure: Structure, node: int, interface: str, channel: str | 
         rig = Rig("conformance", robot, None, None, [emulator])  # type: ignore[arg-type]
         return Target(wire, EmulatedPacer(rig, wire), f"emulated CAN board {node} ({structure.name})",
                       [emulator.close, bus.shutdown])  # fmt: skip
-    if channel is None:
-        raise HalError("a CAN target needs --channel")
+    interface, channel = options.get("interface", "socketcan"), options.get("channel", "can0")
     try:
-        bus = can.Bus(interface=interface, channel=channel)
-    except (can.CanError, OSError, ValueError, ImportError) as error:
+        bus = can.Bus(interface=interface, channel=channel, bitrate=options.get("bitrate", 1_000_000),
+                      **options.get("options", {}))  # fmt: skip
+    except (can.CanError, OSError, ValueError, ImportError, RuntimeError) as error:
         raise HalError(f"cannot open CAN {interface}:{channel}: {error}") from None
     wire = CanBoardWire(bus, node, _monotonic)
     return Target(wire, WallPacer(wire), f"CAN board {node} on {interface}:{channel}", [bus.shutdown])
 
 
-def _serial_target(structure: Structure, port: str | None, emulated: bool, emulator_version: int | None) -> Target:
+def _serial_target(structure: Structure, options: dict, emulated: bool, emulator_version: int | None) -> Target:
     n = structure.n_cables
     if emulated:
         robot = SimulatedRobot(structure)
@@ -94,9 +94,10 @@ def _serial_target(structure: Structure, port: str | None, emulated: bool, emula
         rig = Rig("conformance", robot, None, None, [board], [master, slave], [(board, wire, master, slave)])  # type: ignore[arg-type]
         return Target(wire, EmulatedPacer(rig, wire), f"emulated serial board ({structure.name}, {n} spools)",
                       [lambda: _close_fds(rig), wire.close])  # fmt: skip
+    port = options.get("port")
     if port is None:
         raise HalError("a serial target needs --port")
-    wire = SerialBoardWire(open_port(port), n, _monotonic)
+    wire = SerialBoardWire(open_port(port, options.get("baudrate", 921_600)), n, _monotonic)
     return Target(wire, WallPacer(wire), f"serial board on {port} ({n} spools)", [wire.close])
 
 

@@ -6,7 +6,7 @@ import argparse
 
 from tensegrity_roll.hal.conformance.suite import run_suite
 from tensegrity_roll.hal.conformance.targets import open_target
-from tensegrity_roll.onboard.app.hw.setup import setup_from_args
+from tensegrity_roll.onboard.app.hw.setup import bus_options, setup_from_args
 
 
 def conformance(args: argparse.Namespace) -> dict:
@@ -14,9 +14,8 @@ def conformance(args: argparse.Namespace) -> dict:
     if args.emulated and not args.hal and not args.config:
         args.hal = "can"
     setup = setup_from_args(args)
-    hal = setup.hal
-    target = open_target(setup.kind, setup.structure, node=args.node, interface=str(hal.get("interface", "socketcan")),
-                         channel=hal.get("channel"), port=hal.get("port"), emulated=args.emulated)  # fmt: skip
+    options = {} if args.emulated else bus_options(setup)
+    target = open_target(setup.kind, setup.structure, node=args.node, options=options, emulated=args.emulated)
     try:
         results = run_suite(target.wire, target.pacer, args.step)
     finally:

@@ -13,6 +13,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from tensegrity_roll.hal.backends.registry import ACTUATORS, actuators_from_config, parse
 from tensegrity_roll.hal.calibration import load_calibration
 from tensegrity_roll.hal.conformance.wire import BoardWire, CanBoardWire, SerialBoardWire
 from tensegrity_roll.hal.interfaces import Actuators, HalError
@@ -73,24 +74,27 @@ def setup_from_args(args: argparse.Namespace) -> HwSetup:
     return HwSetup(structure, hal, str(config_dir / calibration) if calibration else None, config_dir)
 
 
+def bus_options(setup: HwSetup) -> dict:
+    """The hal mapping's options, checked and with defaults (the backend registry's)."""
+    return parse(setup.hal, ACTUATORS, "hal")[1]
+
+
 def open_wires(setup: HwSetup) -> list[BoardWire]:
     """One wire per board of the robot (CAN: sharing one bus; serial: the spool board)."""
-    hal = setup.hal
+    options = bus_options(setup)
     if setup.kind == "can":
         import can
 
-        interface, channel = str(hal.get("interface", "socketcan")), str(hal.get("channel", "can0"))
+        interface, channel = options["interface"], options["channel"]
         try:
-            bus = can.Bus(interface=interface, channel=channel, bitrate=int(hal.get("bitrate", 1_000_000)))
-        except (can.CanError, OSError, ValueError, ImportError) as error:
+            bus = can.Bus(interface=interface, channel=channel, bitrate=options["bitrate"], **options["options"])
+        except (can.CanError, OSError, ValueError, ImportError, RuntimeError) as error:
             raise HalError(f"cannot open CAN bus {interface} {channel}: {error}") from None
         return CanBoardWire.for_nodes(bus, setup.nodes(), time.monotonic)
     from tensegrity_roll.hal.backends.serial_backend import open_port
 
-    if "port" not in hal:
-        raise TensegrityError("a serial bus needs --port (or hal.port in the run config)")
-    return [SerialBoardWire(open_port(str(hal["port"]), int(hal.get("baudrate", 921_600))),
-                            setup.structure.n_cables, time.monotonic)]  # fmt: skip
+    return [SerialBoardWire(open_port(options["port"], options["baudrate"]), setup.structure.n_cables,
+                            time.monotonic)]  # fmt: skip
 
 
 def close_wires(wires: list[BoardWire]) -> None:
@@ -111,20 +115,10 @@ def listen(wires: list[BoardWire], seconds: float) -> None:
 
 
 def open_actuators(setup: HwSetup, calibrated: bool = True) -> Actuators:
-    """The HAL for the setup (unconfigured), with the config's calibration applied if `calibrated`."""
-    structure, hal = setup.structure, setup.hal
-    if setup.kind == "can":
-        from tensegrity_roll.hal.backends.can_backend import CanActuators
-
-        actuators = CanActuators(structure.d_min, structure.d_max, channel=str(hal.get("channel", "can0")),
-                                 interface=str(hal.get("interface", "socketcan")),
-                                 bitrate=int(hal.get("bitrate", 1_000_000)), clock=time.monotonic)  # fmt: skip
-    else:
-        from tensegrity_roll.hal.backends.serial_backend import SerialActuators
-
-        if "port" not in hal:
-            raise TensegrityError("a serial bus needs --port (or hal.port in the run config)")
-        actuators = SerialActuators(structure.d_min, structure.d_max, url=str(hal["port"]), clock=time.monotonic)
+    """The HAL for the setup (unconfigured, from the backend registry), with the config's
+    calibration applied if `calibrated`."""
+    structure = setup.structure
+    actuators = actuators_from_config(setup.hal, structure, time.monotonic)
     if calibrated and setup.calibration:
         actuators.calibration = load_calibration(setup.calibration, structure.name, structure.n_cables)
     return actuators
