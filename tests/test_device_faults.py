@@ -6,7 +6,6 @@ from __future__ import annotations
 import os
 import uuid
 
-import numpy as np
 import pytest
 from tensegrity_roll.hal.backends.can_backend import CanActuators
 from tensegrity_roll.hal.emulators.devices import CanBoardsEmulator
@@ -33,7 +32,8 @@ def test_a_pty_that_goes_away_is_link_lost_not_a_traceback(six_rod):
     try:
         os.close(rig._fds.pop(0))  # the board's end of its pty: the device is gone
         rig.actuators.read()
-        assert Fault.LINK_LOST in rig.actuators.faults.active and "Input/output error" in str(rig.actuators.faults.active)
+        active = rig.actuators.faults.active
+        assert Fault.LINK_LOST in active and "Input/output error" in active[Fault.LINK_LOST]
         rig.actuators.hold()  # nothing raised on a dead link
         assert rig.actuators.command(six_rod.d_neutral).refused
     finally:
@@ -101,7 +101,7 @@ def test_activation_refuses_an_estopped_board(six_rod):
     emulator, actuators, advance = can_pair(robot)
     try:
         emulator.boards[2].estop()
-        with pytest.raises(HalError, match="board 2 .*ESTOP latched"):
+        with pytest.raises(HalError, match=r"board 2 .*ESTOP latched"):
             actuators.activate(wait=advance)
     finally:
         actuators.shutdown()

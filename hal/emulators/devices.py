@@ -167,14 +167,19 @@ class _PtyDevice:
                     self.decoder.framing_errors += 1
         return messages
 
-    def send(self, payload: bytes) -> None:
-        if self.silent:
+    def send(self, *payloads: bytes) -> None:
+        """Frame the payloads and write them in one go (one write per sample costs ~1 ms on a
+        loaded machine, 200 times a second for the IMU)."""
+        if self.silent or not payloads:
             return
-        frame = bytearray(sp.encode_frame(payload))
-        if self.corrupt_rate and self.rng.random() < self.corrupt_rate:
-            frame[self.rng.integers(1, len(frame) - 1)] ^= 0x5A
-        with contextlib.suppress(BlockingIOError):  # a full pty drops the frame, as a UART would
-            self.bytes_out += os.write(self.master, bytes(frame))
+        data = bytearray()
+        for payload in payloads:
+            frame = bytearray(sp.encode_frame(payload))
+            if self.corrupt_rate and self.rng.random() < self.corrupt_rate:
+                frame[self.rng.integers(1, len(frame) - 1)] ^= 0x5A
+            data += frame
+        with contextlib.suppress(BlockingIOError):  # a full pty drops the frames, as a UART would
+            self.bytes_out += os.write(self.master, bytes(data))
 
     def next_seq(self) -> int:
         self.seq = (self.seq + 1) & 0xFF
@@ -242,5 +247,4 @@ class SerialImuEmulator(_PtyDevice):
         self.robot = robot
 
     def publish(self) -> None:
-        for t, accel, gyro in self.robot.take_imu():
-            self.send(sp.encode_imu(self.next_seq(), t, accel, gyro))
+        self.send(*(sp.encode_imu(self.next_seq(), t, accel, gyro) for t, accel, gyro in self.robot.take_imu()))

@@ -88,6 +88,8 @@ class DeviceProcess:
         self.ptys: list[_Pty] = []
         self.reading = True
         self._silent_until = -1.0
+        self.cycles = 0
+        self.max_gap = 0.0  # s between the starts of two cycles
         try:
             imu_pty = self._pty(wiring.imu_link)
             if wiring.kind == "serial":
@@ -124,6 +126,8 @@ class DeviceProcess:
         while not stop():
             now = time.monotonic()
             self.cycle(now - last, report)
+            self.cycles += 1
+            self.max_gap = max(self.max_gap, now - last)
             last = now
             due = max(due + self.period, time.monotonic())
             time.sleep(max(0.0, due - time.monotonic()))

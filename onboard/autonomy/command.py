@@ -53,6 +53,12 @@ class Commander:
         self._ramp = (now, self.targets.copy(), final)
         self.targets = final
 
+    def resume(self, now: float, lengths: np.ndarray) -> None:
+        """Go on with the step's ramp from the measured `lengths` (C,) m, where a stall held the
+        actuators: a straight line from there to the policy, starting `now`."""
+        self._at_targets_since = None
+        self._ramp = (now, np.array(lengths, dtype=float), self.targets.copy())
+
     def hold(self, lengths: np.ndarray) -> None:
         """New targets (C,) m at once (the neutral at a strike and in recovery)."""
         self.targets = np.array(lengths, dtype=float)

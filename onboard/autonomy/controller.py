@@ -48,7 +48,8 @@ class ControllerConfig:
     max_steps: int = 10
     recompute_budget: float = 2.0  # s per onboard recompute
     fault_give_up: float = 10.0  # s in FAULT before the run ends, reported
-    max_fault_entries: int = 3  # FAULT entered more often than this without a landing between: the run ends
+    max_fault_entries: int = 10  # FAULT entered more often than this without a landing between: the run ends
+    resume_within: float = 1.0  # s: a fault that clears this soon after interrupting DEFORM resumes the step
     background: bool = False  # plan and predict on worker threads (real time); inline on a simulated clock
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     stepper: StepperConfig = field(default_factory=StepperConfig)
@@ -77,6 +78,8 @@ class Controller:
         self._last_strike = -np.inf
         self._landed_this_step = False
         self._fault_entries = 0
+        self._fault_from: State | None = None  # the state FAULT was entered from
+        self._lengths = np.array(structure.d_neutral, dtype=float)  # m, measured at the last tick
         self.steps_attempted = 0
         self.steps_completed = 0
         self.landings: list[dict] = []
@@ -116,6 +119,7 @@ class Controller:
         """One control cycle at time `now` (s, the HAL's clock); see the module docstring."""
         self.link.update(now)  # the HAL's recovery policy, its faults logged
         reading = read(self.actuators, self.imu)
+        self._lengths = reading.lengths
         if self.machine.state is State.REST:
             self._confirm_base(now)  # before the tilt is judged against a base that is not the one
         detected = self.detector.update(reading.imu, now)
@@ -147,6 +151,7 @@ class Controller:
             at_targets=at_targets,
             settled=self.commander.settled(now, self.machine.state, at_targets),
             fault_cleared=not reading.blocks_motion,
+            resume=self._resumable(now),
             estop_cleared=not reading.estop,
         )
 
@@ -241,7 +246,9 @@ class Controller:
     # machine: entry actions ------------------------------------------------------------------
     def _enter(self, now: float, source: State, target: State, reason: str) -> None:
         self.log.write(now, "transition", **{"from": source.value, "to": target.value, "reason": reason})
-        if target is State.DEFORM and self.plan is not None:
+        if target is State.DEFORM and source is State.FAULT:
+            self.commander.resume(now, self._lengths)
+        elif target is State.DEFORM and self.plan is not None:
             self._begin_step(now, self.plan)
         elif target is State.RECOVER:
             if source is State.DEFORM and self.plan is not None and reason in STEP_FAILED:
@@ -255,6 +262,7 @@ class Controller:
             self.actuators.estop()
         elif target is State.FAULT:
             self._fault_entries += 1
+            self._fault_from = source
         elif target is State.REST:
             self._relax_neutral()
 
@@ -273,6 +281,12 @@ class Controller:
                  "base": self._face(self.plan.base), "axis": list(self.plan.axis)}  # fmt: skip
         self.failures.append(entry)
         self.log.write(now, "fault", name="STEP_FAILED", **entry)
+
+    def _resumable(self, now: float) -> bool:
+        """In FAULT: a stall that interrupted DEFORM and cleared within `resume_within` s — the
+        boards held the shape, so the step goes on from where they held it."""
+        return (self.machine.state is State.FAULT and self._fault_from is State.DEFORM and self.plan is not None
+                and now - self.machine.entered <= self.config.resume_within)  # fmt: skip
 
     def _give_up_on_faults(self, now: float) -> None:
         """An e-stop ends the run; so does a fault that never clears (at once), one that has not

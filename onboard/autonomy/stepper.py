@@ -41,6 +41,7 @@ class Inputs:
     at_targets: bool = False  # actuators reached their commanded lengths
     settled: bool = False  # DEFORM: at the policy's lengths for the settle time and no tip
     fault_cleared: bool = False
+    resume: bool = False  # FAULT: a short stall interrupted DEFORM; its step may go on
     estop_cleared: bool = False
 
 
@@ -68,6 +69,7 @@ TABLE: tuple[Transition, ...] = (
     Transition(State.STRIKE, State.RECOVER, "landed", lambda i: i.landed),
     Transition(State.RECOVER, State.ROTATE, "tipping detected (chained step)", lambda i: i.tipping),
     Transition(State.RECOVER, State.REST, "recovered to neutral", lambda i: i.at_targets and i.at_rest),
+    Transition(State.FAULT, State.DEFORM, "fault cleared: step resumed", lambda i: i.fault_cleared and i.resume),
     Transition(State.FAULT, State.RECOVER, "fault cleared", lambda i: i.fault_cleared),
     Transition(State.ESTOP, State.FAULT, "e-stop cleared", lambda i: i.estop_cleared),
 )

@@ -120,5 +120,6 @@ def run(args: argparse.Namespace) -> int:
             devices.run(lambda: stop.requested is not None or world.time - began > args.max_seconds, report)
         finally:
             devices.close()
-    print(f"emulate: stopped after {world.time:.1f} s, {world.landings} landings", flush=True)
+    print(f"emulate: stopped after {world.time:.1f} s, {world.landings} landings, {devices.cycles} cycles, "
+          f"longest gap between cycles {devices.max_gap:.3f} s", flush=True)
     return 0
