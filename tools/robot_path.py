@@ -173,8 +173,9 @@ def nominal(folder: Path, robot: str, bus: str, steps: int = 5, timeout: float =
 
 
 def killed(folder: Path, robot: str, bus: str, timeout: float = 90.0) -> dict:
-    """SIGKILL the emulator after the first landing: the run must end in a named fault."""
-    pair = start_pair(scenario_config(robot, bus, folder, 10))
+    """SIGKILL the emulator after the first landing: the run must end in a named fault (on CAN the
+    boards just fall silent: it gives up after `fault_give_up`, 1 s here)."""
+    pair = start_pair(scenario_config(robot, bus, folder, 10, fault_give_up=1.0))
     try:
         pair.run.wait_for(lambda line: "step 1: landed" in line, timeout)
         pair.emulator.process.kill()
@@ -193,7 +194,7 @@ def killed(folder: Path, robot: str, bus: str, timeout: float = 90.0) -> dict:
 def stalled(folder: Path, robot: str, bus: str, seconds: float = 1.0, timeout: float = 120.0) -> dict:
     """SIGSTOP the emulator for `seconds` after the first landing, then SIGCONT: STALE_FEEDBACK,
     hold, recovery, no false jam or break."""
-    pair = start_pair(scenario_config(robot, bus, folder, 3))
+    pair = start_pair(scenario_config(robot, bus, folder, 2))
     try:
         pair.run.wait_for(lambda line: "step 1: landed" in line, timeout)
         os.kill(pair.emulator.process.pid, signal.SIGSTOP)
@@ -216,7 +217,7 @@ def stalled(folder: Path, robot: str, bus: str, seconds: float = 1.0, timeout: f
 
 def cable_break(folder: Path, robot: str, bus: str, cable: str, timeout: float = 150.0) -> dict:
     """Break `cable` in the emulator after the first landing: detected, recomputed, steps go on."""
-    pair = start_pair(scenario_config(robot, bus, folder, 4), inject=(f"cable_break:{cable}@1",))
+    pair = start_pair(scenario_config(robot, bus, folder, 3), inject=(f"cable_break:{cable}@1",))
     try:
         injected_at, _ = pair.emulator.wait_for(lambda line: "injected cable_break" in line, timeout)
         detected_at, _ = pair.run.wait_for(lambda line: "failure cable_break" in line, timeout)

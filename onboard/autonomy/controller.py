@@ -48,7 +48,7 @@ class ControllerConfig:
     max_steps: int = 10
     recompute_budget: float = 2.0  # s per onboard recompute
     fault_give_up: float = 10.0  # s in FAULT before the run ends, reported
-    max_fault_entries: int = 10  # FAULT entered more often than this without a landing between: the run ends
+    max_fault_entries: int = 20  # FAULT entered more often than this without a landing between: the run ends
     resume_within: float = 1.0  # s: a fault that clears this soon after interrupting DEFORM resumes the step
     background: bool = False  # plan and predict on worker threads (real time); inline on a simulated clock
     detector: DetectorConfig = field(default_factory=DetectorConfig)

@@ -1,0 +1,82 @@
+"""The robot path in separate processes: `tensegrity emulate` and `tensegrity run` over a pty and
+over udp_multicast (each test on a channel of its own), device faults mid-run, exit statuses.
+
+Synchronised on events only: the emulator's --info file, the run's progress lines, process exits.
+Latencies are measured (tools/robot_path.py prints them) but not asserted: the machine is shared.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+
+import pytest
+from tensegrity_roll.onboard.app import exit_codes
+from tensegrity_roll.onboard.app.named import find, shipped
+from tensegrity_roll.onboard.app.run_config import load_run_config
+from tensegrity_roll.onboard.core.errors import TensegrityError
+from tensegrity_roll.tools import robot_path
+
+CLI = [sys.executable, "-m", "tensegrity_roll.onboard"]
+
+
+def test_shipped_run_configs_and_scenes_are_found_by_name():
+    assert {"six-rod-serial", "six-rod-can", "twelve-rod-serial", "twelve-rod-can"} <= set(shipped("config"))
+    for name in shipped("config"):
+        config = load_run_config(name)
+        assert config.start is None and config.bus.imu_port  # the base comes from the IMU at rest
+        assert config.structure.name == name.rsplit("-", 1)[0] and config.bus.kind == name.rsplit("-", 1)[1]
+    assert find("scene", "six-rod-cable-break").name == "six-rod-cable-break.yaml"
+    with pytest.raises(TensegrityError, match=r"shipped: .*six-rod-serial"):
+        find("config", "no-such-robot")
+
+
+def test_run_help_prints_the_exit_status_table():
+    out = subprocess.run([*CLI, "run", "--help"], capture_output=True, text=True, timeout=60).stdout
+    for code, _meaning in exit_codes.TABLE:
+        assert f"  {code:3d}  " in out
+
+
+@pytest.mark.parametrize("robot, bus", [("six-rod", "serial"), ("twelve-rod", "can")])
+def test_emulate_and_run_roll_as_two_processes(tmp_path, robot, bus):
+    result = robot_path.nominal(tmp_path, robot, bus, steps=5)
+    assert result["status"] == exit_codes.OK and result["outcome"] == "steps done", result
+    assert result["steps"] >= 5, result
+
+
+@pytest.mark.parametrize("bus, faults", [("serial", {"LINK_LOST", "IMU_LOST"}),  # the ports answer EIO
+                                         ("can", {"IMU_LOST", "STALE_FEEDBACK", "HEARTBEAT_LOST"})])  # fmt: skip
+def test_a_killed_emulator_ends_the_run_in_a_named_fault(tmp_path, bus, faults):
+    result = robot_path.killed(tmp_path, "six-rod", bus)
+    assert result["fault"] in faults and result["status"] == exit_codes.DEVICE_FAULT
+    assert result["outcome"].startswith("fault") and not result["traceback"]
+
+
+def test_a_stopped_emulator_is_stale_feedback_held_then_the_run_goes_on(tmp_path):
+    result = robot_path.stalled(tmp_path, "six-rod", "serial", seconds=1.0)
+    assert result["stale_after_s"] > 0 and result["holds_in_fault"] > 0
+    assert result["false_jam_or_break"] == 0
+    assert result["status"] == exit_codes.OK and result["steps"] >= 2
+
+
+def test_a_cable_broken_in_the_emulator_is_detected_and_the_run_replans(tmp_path):
+    result = robot_path.cable_break(tmp_path, "six-rod", "can", "0-4")
+    assert result["broken"] == ["0-4"] and result["recomputes"] >= 1
+    assert result["status"] == exit_codes.OK and result["steps"] >= 2
+
+
+def test_bench_ends_on_sigterm_with_its_summary(tmp_path):
+    process = subprocess.Popen([*CLI, "bench", "--steps", "10", "--out", str(tmp_path), "--no-plot"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        assert process.stdout.readline().startswith("bench:")
+        assert process.stdout.readline().startswith("step")  # rolling
+        process.send_signal(signal.SIGTERM)
+        out, err = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    assert process.returncode == exit_codes.SIGTERM and "done (stopped)" in out and "Traceback" not in err
+    log = next(tmp_path.glob("run-*.jsonl")).read_text().splitlines()
+    assert json.loads(log[-1])["event"] == "summary"
