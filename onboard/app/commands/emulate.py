@@ -27,7 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "(a YAML file or a shipped name; default six-rod-serial)")  # fmt: skip
     parser.add_argument("--scene", help="scene for the world: start, ground, IMU noise, faults (file or shipped name)")
     parser.add_argument("--world", choices=["quasi-static", "dynamic"], help="the simulated world (default: the "
-                        "scene's `world`, else quasi-static)")  # fmt: skip
+                        "scene's `world`)")  # fmt: skip
     parser.add_argument("--inject", action="append", default=[], metavar="KIND[:ARG]@LANDINGS",
                         help="inject a fault after this many landings (see above); repeatable")
     parser.add_argument("--info", help="write the ports / channel to this JSON file when ready")
@@ -63,17 +63,20 @@ def parse_injection(text: str, structure) -> object:
 
 
 def _world(name: str, scene, structure, actuator_speed: float, seed: int):
-    """The simulated world `name` as the scene describes it (defaults without a scene)."""
-    from tensegrity_roll.hal.world.quasi_static import SimConfig, SimulatedRobot
+    """The simulated world `name` (`hal.world.factory`) as the scene describes it (defaults without
+    a scene). The dynamic world needs the `dynamic` extra (mujoco): without it, one clear line."""
+    from tensegrity_roll.hal.world.factory import make_world
+    from tensegrity_roll.hal.world.quasi_static import SimConfig
     from tensegrity_roll.onboard.core.errors import TensegrityError
 
-    if name != "quasi-static":
-        raise TensegrityError("the dynamic world is not available in this build: use --world quasi-static")
     values = {"actuator_speed": actuator_speed, "seed": seed}
     if scene is not None:
         values.update(accel_noise=scene.accel_noise, gyro_noise=scene.gyro_noise, incline=scene.incline,
                       incline_direction=scene.incline_direction)  # fmt: skip
-    return SimulatedRobot(structure, scene.start if scene is not None else None, SimConfig(**values))
+    try:
+        return make_world(name, structure, scene.start if scene is not None else None, SimConfig(**values))
+    except ImportError as error:
+        raise TensegrityError(f"the {name} world is not available: {error} (install the `dynamic` extra)") from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -100,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
     injections = [parse_injection(text, structure) for text in args.inject]
     if scene is not None:
         injections += [Injection(f.kind, f.at_step - 1, f.cable, f.duration) for f in scene.faults]
-    world = _world(args.world or getattr(scene, "world", None) or "quasi-static", scene, structure,
+    world = _world(args.world or (scene.world if scene is not None else "quasi-static"), scene, structure,
                    args.actuator_speed, args.seed)  # fmt: skip
     bus = config.bus
     wiring = Wiring(kind=bus.kind, imu_link=bus.imu_port, board_link=bus.port, interface=bus.interface,
