@@ -54,6 +54,19 @@ def test_a_killed_emulator_ends_the_run_in_a_named_fault(tmp_path, bus, faults):
     assert result["outcome"].startswith("fault") and not result["traceback"]
 
 
+def test_sigterm_ends_a_run_with_its_summary(tmp_path):
+    result = robot_path.terminated(tmp_path, "six-rod", "serial")
+    assert result["status"] == exit_codes.SIGTERM and result["outcome"] == "stopped" and not result["traceback"]
+
+
+def test_emulate_refuses_bad_input_in_one_line(tmp_path):
+    for flags, words in ((["--inject", "cable_break:0-4"], "LANDINGS"), (["--inject", "melt@1"], "kind must be"),
+                         (["--config", "no-such-config"], "shipped:")):  # fmt: skip
+        process = subprocess.run([*CLI, "emulate", *flags], capture_output=True, text=True, timeout=60, cwd=tmp_path)
+        assert process.returncode == exit_codes.USAGE and words in process.stderr
+        assert "Traceback" not in process.stderr and len(process.stderr.strip().splitlines()) == 1
+
+
 def test_a_stopped_emulator_is_stale_feedback_held_then_the_run_goes_on(tmp_path):
     result = robot_path.stalled(tmp_path, "six-rod", "serial", seconds=1.0)
     assert result["stale_after_s"] > 0 and result["holds_in_fault"] > 0

@@ -191,6 +191,21 @@ def killed(folder: Path, robot: str, bus: str, timeout: float = 90.0) -> dict:
             "traceback": "Traceback" in "".join(pair.run.other)}  # fmt: skip
 
 
+def terminated(folder: Path, robot: str, bus: str, timeout: float = 60.0) -> dict:
+    """SIGTERM the run once it is ready: it ends at the next tick with its summary."""
+    pair = start_pair(scenario_config(robot, bus, folder, 10))
+    try:
+        pair.run.wait_for(lambda line: line.startswith("run: ready"), timeout)
+        pair.run.process.send_signal(signal.SIGTERM)
+        signalled_at = time.monotonic()
+        summary = summary_of(pair, timeout)
+        exited_at = time.monotonic()
+    finally:
+        pair.stop()
+    return {"scenario": f"run terminated {robot} {bus}", "status": summary["status"], "outcome": summary.get("outcome"),
+            "exit_after_s": round(exited_at - signalled_at, 3), "traceback": "Traceback" in "".join(pair.run.other)}
+
+
 def stalled(folder: Path, robot: str, bus: str, seconds: float = 1.0, timeout: float = 120.0) -> dict:
     """SIGSTOP the emulator for `seconds` after the first landing, then SIGCONT: STALE_FEEDBACK,
     hold, recovery, no false jam or break."""
@@ -241,6 +256,7 @@ def main(argv: list[str] | None = None) -> int:
     scenarios = [(nominal, robot, bus) for robot in ("six-rod", "twelve-rod") for bus in ("serial", "can")]
     scenarios += [(killed, "six-rod", bus) for bus in ("serial", "can")]
     scenarios += [(stalled, "six-rod", bus) for bus in ("serial", "can")]
+    scenarios += [(terminated, "six-rod", "serial")]
     scenarios += [(cable_break, "six-rod", bus, "0-4") for bus in ("serial", "can")]
     results = []
     for k, (scenario, *rest) in enumerate(scenarios):
