@@ -15,6 +15,7 @@ HELP = "bench run: the simulated robot rolls toward a goal (default scene embedd
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from tensegrity_roll.hal.rig import KINDS
     from tensegrity_roll.hal.world.factory import WORLDS
     from tensegrity_roll.onboard.app import exit_codes
 
@@ -22,9 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.epilog = exit_codes.table_text()
     parser.add_argument("--scene", help="scene: a YAML file or a shipped name, e.g. six-rod-cable-break "
                         "(default: the embedded six-rod scene)")  # fmt: skip
-    parser.add_argument("--hal", choices=["sim", "can-virtual", "serial-pty"], default="sim",
+    parser.add_argument("--hal", choices=KINDS, default="sim",
                         help="sim: the simulated HAL; can-virtual / serial-pty: the real CAN or serial code "
-                             "against emulated devices (default sim)")
+                             "against emulated devices (hal.rig; default sim)")
     parser.add_argument("--world", choices=WORLDS,
                         help="simulated world (default: the scene's, else quasi-static)")
     parser.add_argument("--steps", type=int, help="override the scene's number of steps")
