@@ -15,6 +15,7 @@ board gets its limits (LIMITS) before the first SETPOINT; `calibration` is appli
 from __future__ import annotations
 
 import contextlib
+import socket
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -25,6 +26,7 @@ from tensegrity_roll.hal.safety import Fault
 from tensegrity_roll.hal.wire import can_protocol as proto
 
 ERROR_FRAMES_FOR_BUS_OFF = 50  # error frames within one second
+RECEIVE_QUEUE = 2 << 20  # bytes of kernel receive buffer for a bus on a socket (udp_multicast)
 HOST_COMMANDS = (proto.ESTOP, proto.SETPOINT, proto.CLEAR, proto.LIMITS)
 
 
@@ -49,6 +51,17 @@ class LinkStats:
     counter_gaps: int = 0
     error_frames: int = 0
     send_failures: int = 0
+
+
+def widen_receive_queue(bus: can.BusABC) -> None:
+    """Give a bus on a UDP socket (python-can's udp_multicast) a receive buffer of `RECEIVE_QUEUE`
+    bytes. The kernel's default (~208 KiB, charged ~0.8 KiB per datagram) holds ~250 frames: the
+    twelve-rod's boards send ~3 200 frames/s, so a process descheduled for ~80 ms lost frames
+    (stale feedback, lost CLEARs). Other interfaces are left as they are."""
+    udp = getattr(getattr(bus, "_multicast", None), "_socket", None)
+    if isinstance(udp, socket.socket):
+        with contextlib.suppress(OSError):  # capped by net.core.rmem_max; the default is no worse
+            udp.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_QUEUE)
 
 
 def board_name(node: int) -> str:
@@ -91,6 +104,7 @@ class CanActuators(Actuators):
                                **self.bus_options)  # fmt: skip
         except (can.CanError, OSError, ImportError, RuntimeError, ValueError) as error:
             raise HalError(f"cannot open CAN bus {self.interface} {self.channel}: {error}") from None
+        widen_receive_queue(self.bus)
 
     def _close(self) -> None:
         if self.bus is not None:

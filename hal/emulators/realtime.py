@@ -24,6 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from tensegrity_roll.hal.backends.can_backend import widen_receive_queue
 from tensegrity_roll.hal.emulators.devices import CanBoardsEmulator, SerialBoardEmulator, SerialImuEmulator
 from tensegrity_roll.hal.interfaces import HalError
 from tensegrity_roll.hal.world.plant import Plant
@@ -99,6 +100,7 @@ class DeviceProcess:
             else:
                 self.boards = [CanBoardsEmulator(world, wiring.channel, wiring.interface, seed=seed,
                                                  bus_options=wiring.options)]  # fmt: skip
+                widen_receive_queue(self.boards[0].bus)
             self.imu = SerialImuEmulator(world, imu_pty.master, seed=seed + 1)
         except BaseException:
             self.close()
