@@ -273,6 +273,8 @@ def check_estop(s: Session) -> CheckResult:
     s.track(start)
     r.expect(s.run(1.0, lambda: s.heard.status == cp.STATE_TRACKING) is not None, "then a SETPOINT resumes TRACKING")
     s.hold_and_clear()
+    s.wire.send_clear(E["ESTOP"], broadcast=True)  # the ESTOP stopped every board on the bus: release them all
+    s.run(2 * PERIOD)
     return r
 
 

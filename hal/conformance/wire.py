@@ -71,7 +71,8 @@ class BoardWire(abc.ABC):
     def send_estop(self) -> None: ...
 
     @abc.abstractmethod
-    def send_clear(self, mask: int = 0xFFFF) -> None: ...
+    def send_clear(self, mask: int = 0xFFFF, broadcast: bool = False) -> None:
+        """CLEAR `mask` to this board, or to every board (CAN node 0) with `broadcast`."""
 
     @abc.abstractmethod
     def malformed_frames(self) -> dict[str, bytes]:
@@ -131,8 +132,8 @@ class CanBoardWire(BoardWire):
     def send_estop(self) -> None:
         self._send(0, cp.ESTOP, cp.encode_estop(self._next(cp.ESTOP)))
 
-    def send_clear(self, mask: int = 0xFFFF) -> None:
-        self._send(self.node, cp.CLEAR, cp.encode_clear(self._next(cp.CLEAR), mask))
+    def send_clear(self, mask: int = 0xFFFF, broadcast: bool = False) -> None:
+        self._send(0 if broadcast else self.node, cp.CLEAR, cp.encode_clear(self._next(cp.CLEAR), mask))
 
     def malformed_frames(self) -> dict[str, bytes]:
         good = cp.encode_setpoint(self._next(cp.SETPOINT), cp.MODE_TRACK, [None] * cp.SLOTS)
@@ -200,8 +201,8 @@ class SerialBoardWire(BoardWire):
     def send_estop(self) -> None:
         self._write(sp.encode_estop(self._next()))
 
-    def send_clear(self, mask: int = 0xFFFF) -> None:
-        self._write(sp.encode_clear(self._next(), mask))
+    def send_clear(self, mask: int = 0xFFFF, broadcast: bool = False) -> None:
+        self._write(sp.encode_clear(self._next(), mask))  # one board on the link: always everyone
 
     def malformed_frames(self) -> dict[str, bytes]:
         lengths = [None] * self.slots

@@ -119,8 +119,10 @@ class BoardLogic:
         return limit is not None and limit[0] - _TOLERANCE <= value <= limit[1] + _TOLERANCE
 
     def count(self, counter: int) -> None:
-        """A rolling counter received: a jump (not last + 1 mod 256) latches COUNTER_GAP."""
-        if self.last_counter is not None and counter != (self.last_counter + 1) & 0xFF:
+        """A rolling counter received: a jump (not last + 1 mod 256) while TRACKING latches
+        COUNTER_GAP (elsewhere nothing moves, and a new host starts its counters afresh)."""
+        gap = self.last_counter is not None and counter != (self.last_counter + 1) & 0xFF
+        if gap and self.state == cp.STATE_TRACKING:
             self.errors |= cp.ERRORS["COUNTER_GAP"]
         self.last_counter = counter
 

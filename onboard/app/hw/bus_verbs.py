@@ -20,6 +20,7 @@ def board_report(wire: BoardWire, seconds: float) -> dict:
     feedback = heard.stream("FEEDBACK_LENGTH" if isinstance(wire, CanBoardWire) else "FEEDBACK")
     beat = heard.heartbeat or {}
     recent = [t for t in beats.times if now - t <= seconds]
+    rate = (len(recent) - 1) / (recent[-1] - recent[0]) if len(recent) > 1 and recent[-1] > recent[0] else 0.0
     return {
         "board": wire.node if isinstance(wire, CanBoardWire) else "serial",
         "present": beats.frames > 0 or feedback.frames > 0,
@@ -29,7 +30,7 @@ def board_report(wire: BoardWire, seconds: float) -> dict:
         "limited_slots": beat.get("limited"),
         "refused": beat.get("refused"),
         "temperature_c": beat.get("temperature"),
-        "heartbeat_hz": round(len(recent) / seconds, 1),
+        "heartbeat_hz": round(rate, 1),
         "feedback_age_s": round(now - feedback.times[-1], 3) if feedback.times else None,
         "counter_gaps": beats.gaps + feedback.gaps,
         "lengths_m": [round(v, 5) for v in heard.lengths] if feedback.frames else None,

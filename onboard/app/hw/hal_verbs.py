@@ -84,6 +84,7 @@ def calibrate(setup: HwSetup, out: str | None, references: dict[int, float], zer
     actuators = _active(setup, old)  # measured in the file's own terms
     lengths, currents = [], []
     try:
+        actuators.hold()  # nothing moves while measuring (and HOLDING needs no SETPOINTs)
         next_tick = began = time.monotonic()
         while time.monotonic() - began < seconds or not lengths:
             states = actuators.read()

@@ -19,6 +19,7 @@ from tensegrity_roll.hal.conformance.wire import BoardWire, CanBoardWire, Serial
 from tensegrity_roll.hal.interfaces import Actuators, HalError
 from tensegrity_roll.hal.wire import can_protocol as cp
 from tensegrity_roll.onboard.app.cli_args import cable_of, parse_metres, read_data_file
+from tensegrity_roll.onboard.app.named import find
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
@@ -27,7 +28,7 @@ HAL_FLAGS = ("interface", "channel", "bitrate", "port")
 
 
 def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", help="run config YAML (robot, hal, calibration)")
+    parser.add_argument("--config", help="run config: a YAML file or a shipped name (robot, hal, calibration)")
     parser.add_argument("--robot", help="robot name or file (default: the config's, else six-rod)")
     parser.add_argument("--hal", choices=["can", "serial"], help="bus kind (default: the config's)")
     parser.add_argument("--interface", help="python-can interface (socketcan, udp_multicast, virtual, ...)")
@@ -57,10 +58,11 @@ def setup_from_args(args: argparse.Namespace) -> HwSetup:
     config = {}
     config_dir = Path.cwd()
     if args.config:
-        config = read_data_file(args.config)
+        path = find("config", args.config)  # a file or a shipped config's name
+        config = read_data_file(path)
         if not isinstance(config, dict):
             raise TensegrityError("run config: top level must be a mapping")
-        config_dir = Path(args.config).resolve().parent
+        config_dir = path.resolve().parent
     structure = load_robot(str(args.robot or config.get("robot", "six-rod")))
     hal = dict(config.get("hal") or {})
     if args.hal:
