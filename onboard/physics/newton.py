@@ -23,7 +23,7 @@ from tensegrity_roll.onboard.physics.mechanics import (
     evaluate,
     project_rods,
 )
-from tensegrity_roll.onboard.physics.rod_coordinates import RodFrame
+from tensegrity_roll.onboard.physics.rod_coordinates import RodFrame, body_of_nodes
 
 
 def _block_index(rows: np.ndarray, cols: np.ndarray, n: int) -> np.ndarray:
@@ -65,6 +65,53 @@ def lagrangian_hessian(
     flat[:, rod_diagonal.ravel()] -= np.concatenate([identity, identity], axis=1)
     flat[:, rod_off.ravel()] = np.concatenate([identity, identity], axis=1)
     return flat.reshape(batch, 3 * n, 3 * n)
+
+
+@lru_cache(maxsize=64)
+def _reduced_assembly(kernel: Kernel) -> tuple[np.ndarray, np.ndarray]:
+    """Flat indices into a (m × m) rod-coordinate matrix (m = 5 × bodies) of the four 5 × 5 blocks
+    of every cable — (i, i), (j, j), (i, j), (j, i) of its end bodies — shape (4C × 25,), and of
+    the two rotation coordinates of every rod on the diagonal, (2R,)."""
+    body = body_of_nodes(kernel.n_nodes, kernel.n_rods)
+    size = 5 * (kernel.n_rods + kernel.n_nodes - 2 * kernel.n_rods)
+    first, second = body[kernel.ci], body[kernel.cj]
+    rows, cols = np.concatenate([first, second, first, second]), np.concatenate([first, second, second, first])
+    row, col = np.divmod(np.arange(25), 5)
+    blocks = (5 * rows[:, None] + row) * size + 5 * cols[:, None] + col
+    turn = 5 * np.arange(kernel.n_rods)[:, None] + np.array([3, 4])
+    return blocks.ravel().astype(np.intp), (turn * (size + 1)).ravel().astype(np.intp)
+
+
+def reduced_hessian(
+    kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray
+) -> np.ndarray:
+    """(B, m, m) N/m: Tᵀ H T, the Hessian of the Lagrangian in rod coordinates (`frame`), assembled
+    from the cables' 5 × 5 blocks directly (no 3N × 3N matrix). Per cable with unit vector u,
+    tension T, length L, taut stiffness k: K_c = (k − T/L) u uᵀ + (T/L) I between its end nodes
+    with maps Q_i, Q_j gives Q_iᵀ K_c Q_i, Q_jᵀ K_c Q_j, −Q_iᵀ K_c Q_j, −Q_jᵀ K_c Q_i; each rod's
+    geometric term −λ ∇²g is −2λ on its two rotation coordinates."""
+    batch, size = x.shape[0], frame.size
+    state = cable_state(kernel, x, slack_length)
+    unit = state.vectors / state.lengths[..., None]
+    axial = (kernel.keff * (state.tensions > 0) - state.density)[..., None, None]
+    first, second = frame.maps[:, kernel.ci], frame.maps[:, kernel.cj]  # (B, C, 3, 5)
+    u_first = np.matmul(unit[:, :, None, :], first)  # (B, C, 1, 5): uᵀ Q
+    u_second = np.matmul(unit[:, :, None, :], second)
+    density = state.density[..., None, None]
+    blocks = np.empty((batch, 4, state.density.shape[1], 5, 5))
+    for slot, (left, right, u_left, u_right) in enumerate(((first, first, u_first, u_first),
+                                                           (second, second, u_second, u_second),
+                                                           (first, second, u_first, u_second))):  # fmt: skip
+        np.multiply(axial * u_left.transpose(0, 1, 3, 2), u_right, out=blocks[:, slot])
+        blocks[:, slot] += density * np.matmul(left.transpose(0, 1, 3, 2), right)
+    np.negative(blocks[:, 2], out=blocks[:, 2])
+    blocks[:, 3] = blocks[:, 2].transpose(0, 1, 3, 2)  # (j, i) = (i, j)ᵀ
+    cable_blocks, turn = _reduced_assembly(kernel)
+    offsets = (np.arange(batch) * size * size)[:, None]
+    matrix = np.bincount((offsets + cable_blocks).ravel(), weights=blocks.ravel(), minlength=batch * size * size)
+    matrix = matrix.reshape(batch, size * size)
+    matrix[:, turn] -= 2.0 * np.repeat(lam, 2, axis=1)
+    return matrix.reshape(batch, size, size)
 
 
 def constraint_jacobian(kernel: Kernel, x: np.ndarray) -> np.ndarray:
@@ -110,6 +157,9 @@ def polish(
             np.concatenate([p[2] for p in parts]), Evaluation.joined([p[3] for p in parts]))  # fmt: skip
 
 
+_DAMPING = (1e-9, 1e3)  # Newton's damping: start (× the largest cable stiffness), growth after a failed step
+
+
 def _polish(
     kernel: Kernel,
     x: np.ndarray,
@@ -123,9 +173,12 @@ def _polish(
     Each step solves (Tᵀ H T + εI) ξ = Tᵀ f (5 unknowns per rod, `onboard.physics.rod_coordinates`)
     with H the Hessian of the Lagrangian at the least-squares rod compressions and f the node
     forces, moves the nodes by T ξ and projects onto exact rod lengths; the step is halved up to
-    three times until the 2-norm of the residual falls, and a shape that does not improve is handed
-    back. Returns the new positions (rods exact), a (B,) bool of shapes that reached tol, the
-    number of Newton steps each took, and the evaluation at the returned positions.
+    three times until the 2-norm of the residual falls. Where no fraction improves (very soft
+    modes make the Newton step overshoot) the shape's damping ε grows a thousandfold and the step
+    is tried again (Levenberg–Marquardt); after a success it shrinks back. A shape whose damping
+    passes the largest cable stiffness is handed back. Returns the new positions (rods exact), a
+    (B,) bool of shapes that reached tol, the number of Newton steps each took, and the evaluation
+    at the returned positions.
     """
     x = x.copy()
     batch = x.shape[0]
@@ -133,15 +186,16 @@ def _polish(
     solved = current.worst <= tol
     failed = np.zeros(batch, dtype=bool)
     steps = np.zeros(batch, dtype=np.int64)
-    regular = 1e-9 * float(kernel.keff.max())
+    stiffest = float(kernel.keff.max())
+    damping = np.full(batch, _DAMPING[0] * stiffest)
     for _ in range(max_steps):
         work = np.nonzero(~solved & ~failed)[0]
         if not work.size:
             break
         xw, sw, now = x[work], slack_length[work], current.take(work)
         frame = RodFrame.at(xw, kernel.n_rods)
-        matrix = frame.reduce_matrix(lagrangian_hessian(kernel, xw, sw, now.compression / kernel.rod_lengths))
-        matrix[:, np.arange(frame.size), np.arange(frame.size)] += regular
+        matrix = reduced_hessian(kernel, frame, xw, sw, now.compression / kernel.rod_lengths)
+        matrix[:, np.arange(frame.size), np.arange(frame.size)] += damping[work, None]
         delta = frame.expand(np.nan_to_num(_solve(matrix, frame.reduce(now.residual)), nan=0.0))
         before = np.sqrt(np.einsum("bnk,bnk->b", now.residual, now.residual))
         pending = np.ones(work.size, dtype=bool)
@@ -159,6 +213,8 @@ def _polish(
             current.put(take, after, better)
             pending[rows[better]] = False
         steps[work] += 1
-        failed[work[pending]] = True
+        damping[work] = np.where(pending, damping[work] * _DAMPING[1], np.maximum(damping[work] / _DAMPING[1],
+                                                                                  _DAMPING[0] * stiffest))  # fmt: skip
+        failed |= damping > stiffest
         solved |= current.worst <= tol
     return x, solved, steps, current

@@ -17,8 +17,10 @@ from tensegrity_roll.onboard.physics.mechanics import Evaluation, Kernel, chunks
 
 EXACT_STIFFNESS_BATCH = 8  # batches up to this size get the exact smallest stiffness …
 EXACT_STIFFNESS_UNKNOWNS = 64  # … when the structure has at most this many rod coordinates
+NEAR_MECHANISM = 1e-3  # a stalled shape whose softest mode is below this fraction of the stiffest cable
 _DIVERGED_SIZE = 1e3  # a node farther than this many structure diameters from the start: diverged
 _SQRT_HALF = float(np.sqrt(0.5))
+_STALL_WINDOW = 32  # steps: past the stall guard's start, a residual that does not halve in this many stops
 _DR_ENTRIES = 1 << 16  # (cables + nodes) × shapes per relaxation chunk: keeps the arrays in cache
 
 if hasattr(np, "vecdot"):  # numpy ≥ 2: a ufunc, a third of einsum's call cost on small arrays
@@ -167,7 +169,7 @@ def _relaxation(
         a.square.max(axis=1, out=a.worst)
         np.greater(a.worst, target_sq, out=a.going)  # NaN stops too, sorted out below
         stalled = None
-        if steps % 32 == 31:
+        if steps % _STALL_WINDOW == _STALL_WINDOW - 1:
             blown = ~((a.x * a.x).sum(axis=(1, 2)) < limit_sq)
             stalled = ~(a.worst < 0.5 * a.best) & (batch.iterations[a.active] + steps > settings.stall_iterations)
             np.copyto(a.best, a.worst, where=a.worst < 0.5 * a.best)
@@ -306,7 +308,7 @@ def _rigidity(kernel: Kernel, x: np.ndarray, slack_length: np.ndarray, compressi
     floor, whose rigid shapes report the floor as their certified lower bound."""
     floor = rigidity.MECHANISM_FRACTION * float(kernel.keff.max())
     lam = compression / kernel.rod_lengths
-    size = 5 * kernel.n_rods + 3 * (kernel.n_nodes - 2 * kernel.n_rods)
+    size = 5 * (kernel.n_nodes - kernel.n_rods)  # rod coordinates: 5 per rod and per free node
     exact = x.shape[0] <= EXACT_STIFFNESS_BATCH and size <= EXACT_STIFFNESS_UNKNOWNS
     rigid = np.zeros(x.shape[0], dtype=bool)
     stiffness = np.full(x.shape[0], floor)
@@ -353,6 +355,16 @@ def _report(
         rigid, stiffness[candidates] = _rigidity(kernel, x[candidates], slack_length[candidates],
                                                  state.compression[candidates])  # fmt: skip
         status[candidates[~rigid]] = "mechanism"
+    reason = np.where(status == "cap", batch.reason, "")
+    soft = np.nonzero((status == "cap") & (batch.reason != "iteration cap") & (state.worst < settings.newton_switch))[0]
+    if soft.size and kernel.n_rods:
+        stiffness[soft] = rigidity.smallest_stiffness(kernel, x[soft], slack_length[soft],
+                                                      state.compression[soft] / kernel.rod_lengths)  # fmt: skip
+        relative = stiffness[soft] / float(kernel.keff.max())
+        for b, fraction in zip(soft, relative, strict=True):
+            if fraction < NEAR_MECHANISM:
+                reason[b] = (f"stalled at {state.worst[b]:.1e} N on a mode of {stiffness[b]:.1e} N/m ({fraction:.0e} "
+                             "of the stiffest cable): a near-mechanism, too soft to converge")  # fmt: skip
     return Equilibrium(
         positions=x[:, kernel.inverse].copy(),
         cable_lengths=state.lengths,
@@ -367,5 +379,5 @@ def _report(
         energy=energy,
         status=status.tolist(),
         min_stiffness=stiffness,
-        reason=np.where(status == "cap", batch.reason, "").tolist(),
+        reason=reason.tolist(),
     )

@@ -14,7 +14,7 @@ import contextlib
 
 import numpy as np
 from tensegrity_roll.onboard.physics.mechanics import Kernel
-from tensegrity_roll.onboard.physics.newton import lagrangian_hessian
+from tensegrity_roll.onboard.physics.newton import reduced_hessian
 from tensegrity_roll.onboard.physics.rod_coordinates import RodFrame
 
 MECHANISM_FRACTION = 1e-7  # a mode softer than this fraction of the largest cable stiffness
@@ -35,15 +35,18 @@ def rigid_motion_basis(x: np.ndarray) -> np.ndarray:
 
 
 def stiffness_matrix(kernel: Kernel, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray) -> np.ndarray:
-    """(B, m, m) N/m: Tᵀ H T + α GᵀG-term in rod coordinates (m = 5R + 3F), G the rigid motions.
+    """(B, m, m) N/m: Tᵀ H T + α G Gᵀ in rod coordinates (`rod_coordinates`), G the rigid motions.
 
     Rigid motions are null vectors of Tᵀ H T at an equilibrium, so adding α G Gᵀ (α = 1e3 × the
     largest cable stiffness) lifts exactly them; the other eigenvalues are the stiffnesses beyond
     rigid motion. `lam` (B, R) is the rod compression divided by the rod length (N/m)."""
     frame = RodFrame.at(x, kernel.n_rods)
-    matrix = frame.reduce_matrix(lagrangian_hessian(kernel, x, slack_length, lam))
+    alpha = 1e3 * float(kernel.keff.max())
+    matrix = reduced_hessian(kernel, frame, x, slack_length, lam)
     rigid = frame.reduce(rigid_motion_basis(x))
-    return matrix + 1e3 * float(kernel.keff.max()) * (rigid @ rigid.transpose(0, 2, 1))
+    matrix += alpha * (rigid @ rigid.transpose(0, 2, 1))
+    matrix[:, frame.padding, frame.padding] += alpha  # free nodes' unused coordinates
+    return matrix
 
 
 def smallest_stiffness(

@@ -5,9 +5,10 @@ rotation w (2) about two unit vectors U = (u1, u2) normal to e: its ends move by
 δx_a = (t − U w)/√2 and δx_b = (t + U w)/√2. This map T from rod coordinates to node displacements
 has orthonormal columns and spans every motion that keeps the rod lengths to first order, so
 Tᵀ f is the out-of-balance force left after the best rod compressions (same 2-norm) and Tᵀ H T
-has the eigenvalues of the stiffness H on the constraint manifold. Nodes on no rod keep their three
-coordinates. A reduced vector is laid out [rod 0 (t, w), rod 1 (t, w), …, free nodes (3 each)]:
-5R + 3F unknowns instead of the 3N + R of the constrained (KKT) form.
+has the eigenvalues of the stiffness H on the constraint manifold. Nodes on no rod are bodies of
+their own with three coordinates, padded to five (the two padding coordinates belong to no motion;
+`RodFrame.padding` lists them). A reduced vector is laid out [body 0 (5), body 1 (5), …], rods
+first: 5 unknowns per rod instead of the 3N + R of the constrained (KKT) form.
 """
 
 from __future__ import annotations
@@ -19,62 +20,82 @@ import numpy as np
 _SQRT_HALF = float(np.sqrt(0.5))
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b over the last axis (3); np.cross costs ten times more on small arrays."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    a0, a1, a2, b0, b1, b2 = a[..., 0], a[..., 1], a[..., 2], b[..., 0], b[..., 1], b[..., 2]
+    np.subtract(a1 * b2, a2 * b1, out=out[..., 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[..., 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[..., 2])
+    return out
+
+
 def _normals(axes: np.ndarray) -> np.ndarray:
     """(B, R, 3, 2): two unit vectors normal to each unit rod axis (B, R, 3) and to each other."""
     helper = np.zeros_like(axes)
     np.put_along_axis(helper, np.argmin(np.abs(axes), axis=-1)[..., None], 1.0, axis=-1)
-    first = np.cross(axes, helper)
-    first /= np.linalg.norm(first, axis=-1, keepdims=True)
-    return np.stack([first, np.cross(axes, first)], axis=-1)
+    out = np.empty((*axes.shape, 2))
+    first = _cross(axes, helper)
+    first /= np.sqrt(np.einsum("...k,...k->...", first, first))[..., None]
+    out[..., 0] = first
+    out[..., 1] = _cross(axes, first)
+    return out
+
+
+def body_of_nodes(n_nodes: int, n_rods: int) -> np.ndarray:
+    """(N,) the body of each internal node: rod r for nodes 2r, 2r+1, then one per free node."""
+    return np.concatenate([np.arange(2 * n_rods) // 2, n_rods + np.arange(n_nodes - 2 * n_rods)])
 
 
 @dataclass(frozen=True)
 class RodFrame:
-    """The rod-coordinate map T at a batch of shapes: the rods' normal vectors and the sizes."""
+    """The rod-coordinate map T at a batch of shapes, as one 3 × 5 map per node."""
 
-    normals: np.ndarray  # (B, R, 3, 2)
-    n_free: int  # nodes on no rod
+    maps: np.ndarray  # (B, N, 3, 5): a node's displacement per coordinate of its body
+    n_rods: int
 
     @classmethod
     def at(cls, x: np.ndarray, n_rods: int) -> RodFrame:
         """The frame at shapes x (B, N, 3) m whose first 2R nodes are the rod ends."""
-        axes = x[:, 1 : 2 * n_rods : 2] - x[:, 0 : 2 * n_rods : 2]
-        axes = axes / np.linalg.norm(axes, axis=-1, keepdims=True)
-        return cls(_normals(axes), x.shape[1] - 2 * n_rods)
+        batch, n_nodes, two_r = x.shape[0], x.shape[1], 2 * n_rods
+        maps = np.zeros((batch, n_nodes, 3, 5))
+        diagonal = np.arange(3)
+        maps[:, :two_r, diagonal, diagonal] = _SQRT_HALF
+        maps[:, two_r:, diagonal, diagonal] = 1.0
+        if n_rods:
+            axes = x[:, 1:two_r:2] - x[:, 0:two_r:2]
+            axes /= np.sqrt(np.einsum("brk,brk->br", axes, axes))[..., None]
+            turn = _SQRT_HALF * _normals(axes)
+            maps[:, 0:two_r:2, :, 3:] = -turn
+            maps[:, 1:two_r:2, :, 3:] = turn
+        return cls(maps, n_rods)
+
+    @property
+    def n_bodies(self) -> int:
+        return self.n_rods + self.maps.shape[1] - 2 * self.n_rods
 
     @property
     def size(self) -> int:
-        """Unknowns per shape: 5R + 3F."""
-        return 5 * self.normals.shape[1] + 3 * self.n_free
+        """Unknowns per shape: 5 per body."""
+        return 5 * self.n_bodies
 
-    def take(self, index: np.ndarray) -> RodFrame:
-        return RodFrame(self.normals[index], self.n_free)
+    @property
+    def padding(self) -> np.ndarray:
+        """Indices of the two unused coordinates of every free node's body."""
+        free = 5 * np.arange(self.n_rods, self.n_bodies)
+        return np.concatenate([free + 3, free + 4])
 
     def reduce(self, f: np.ndarray) -> np.ndarray:
-        """Tᵀ f: node vectors (B, N, 3, *K) to reduced vectors (B, 5R + 3F, *K)."""
-        batch, n_rods, extra = f.shape[0], self.normals.shape[1], f.shape[3:]
-        first, second = f[:, 0 : 2 * n_rods : 2], f[:, 1 : 2 * n_rods : 2]
-        rods = np.empty((batch, n_rods, 5, *extra))
-        np.multiply(first + second, _SQRT_HALF, out=rods[:, :, :3])
-        rods[:, :, 3:] = np.einsum("brkj,brk...->brj...", self.normals, second - first) * _SQRT_HALF
-        rods = rods.reshape(batch, 5 * n_rods, *extra)
-        if not self.n_free:
-            return rods
-        return np.concatenate([rods, f[:, 2 * n_rods :].reshape(batch, 3 * self.n_free, *extra)], axis=1)
+        """Tᵀ f: node vectors (B, N, 3, *K) to reduced vectors (B, 5 × bodies, *K)."""
+        batch, n_nodes, two_r, extra = f.shape[0], f.shape[1], 2 * self.n_rods, f.shape[3:]
+        per_node = np.matmul(self.maps.transpose(0, 1, 3, 2), f.reshape(batch, n_nodes, 3, -1))
+        rods = per_node[:, :two_r].reshape(batch, self.n_rods, 2, 5, -1).sum(axis=2)
+        if n_nodes > two_r:
+            rods = np.concatenate([rods, per_node[:, two_r:]], axis=1)
+        return rods.reshape(batch, self.size, *extra)
 
     def expand(self, xi: np.ndarray) -> np.ndarray:
-        """T ξ: reduced vectors (B, 5R + 3F) to node displacements (B, N, 3)."""
-        batch, n_rods = xi.shape[0], self.normals.shape[1]
-        rods = xi[:, : 5 * n_rods].reshape(batch, n_rods, 5)
-        turn = np.einsum("brkj,brj->brk", self.normals, rods[:, :, 3:])
-        out = np.empty((batch, 2 * n_rods + self.n_free, 3))
-        np.multiply(rods[:, :, :3] - turn, _SQRT_HALF, out=out[:, 0 : 2 * n_rods : 2])
-        np.multiply(rods[:, :, :3] + turn, _SQRT_HALF, out=out[:, 1 : 2 * n_rods : 2])
-        out[:, 2 * n_rods :] = xi[:, 5 * n_rods :].reshape(batch, self.n_free, 3)
-        return out
-
-    def reduce_matrix(self, matrix: np.ndarray) -> np.ndarray:
-        """Tᵀ M T for symmetric node matrices M (B, 3N, 3N): (B, 5R + 3F, 5R + 3F)."""
-        batch, size = matrix.shape[0], matrix.shape[1]
-        rows = self.reduce(matrix.reshape(batch, size // 3, 3, size))  # (B, m, 3N) = Tᵀ M
-        return self.reduce(rows.transpose(0, 2, 1).reshape(batch, size // 3, 3, -1))  # Tᵀ (Tᵀ M)ᵀ
+        """T ξ: reduced vectors (B, 5 × bodies) to node displacements (B, N, 3)."""
+        bodies = xi.reshape(xi.shape[0], self.n_bodies, 5)
+        per_node = bodies[:, body_of_nodes(self.maps.shape[1], self.n_rods)]
+        return np.matmul(self.maps, per_node[..., None])[..., 0]
