@@ -13,8 +13,15 @@ HELP = "bench run: the simulated robot rolls toward a goal (default scene embedd
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scene", help="scene YAML (default: the embedded six-rod scene)")
-    parser.add_argument("--hal", choices=["sim", "can-virtual", "serial-pty"], default="sim")
+    from tensegrity_roll.onboard.app import exit_codes
+
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = exit_codes.table_text()
+    parser.add_argument("--scene", help="scene: a YAML file or a shipped name, e.g. six-rod-cable-break "
+                        "(default: the embedded six-rod scene)")  # fmt: skip
+    parser.add_argument("--hal", choices=["sim", "can-virtual", "serial-pty"], default="sim",
+                        help="sim: the simulated HAL; can-virtual / serial-pty: the real CAN or serial code "
+                             "against emulated devices (default sim)")
     parser.add_argument("--steps", type=int, help="override the scene's number of steps")
     parser.add_argument("--out", default="runs", help="folder for the run log and the path plot (default runs/)")
     parser.add_argument("--no-plot", action="store_true", help="skip the PNG of the path")
@@ -27,18 +34,24 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     import numpy as np
+    from tensegrity_roll.onboard.app import exit_codes
     from tensegrity_roll.onboard.app.bench import run_bench
-    from tensegrity_roll.onboard.app.cli_args import print_json
+    from tensegrity_roll.onboard.app.cli_args import output_folder, print_json
+    from tensegrity_roll.onboard.app.named import find
     from tensegrity_roll.onboard.app.scene import load_scene
+    from tensegrity_roll.onboard.app.stop_signals import StopSignals
     from tensegrity_roll.onboard.core.errors import TensegrityError
 
     if args.steps is not None and args.steps < 1:
         raise TensegrityError(f"--steps must be at least 1, got {args.steps}")
-    scene = load_scene(args.scene)
+    out = output_folder(args.out, "--out")
+    scene = load_scene(find("scene", args.scene) if args.scene else None)
     progress = None if args.json else print
     if not args.json:
         print(f"bench: {scene.structure.name} via {args.hal}, goal {scene.goal} m, {args.steps or scene.steps} steps")
-    result = run_bench(scene, args.hal, args.steps, Path(args.out), progress, [Path(p) for p in args.atlas])
+    with StopSignals() as stop:
+        result = run_bench(scene, args.hal, args.steps, out, progress, [Path(p) for p in args.atlas],
+                           lambda: stop.requested is not None)  # fmt: skip
     report = {**result.summary, "log": str(result.log), "wall_seconds": result.seconds,
               "refused_commands": result.refused}  # fmt: skip
     if not args.no_plot:
@@ -47,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
 
             png = result.log.with_suffix(".png")
             plot_path(scene.structure, result.path, [np.array(p) for p in result.polygons], scene.goal, png,
-                      f"{scene.structure.name} bench ({args.hal})")  # fmt: skip
+                      f"{scene.structure.name} bench ({args.hal})", result.events)  # fmt: skip
             report["path_png"] = str(png)
         except TensegrityError as error:
             report["path_png"] = None
@@ -61,5 +74,14 @@ def run(args: argparse.Namespace) -> int:
               f"{report['recomputes']} recomputes")
         print(f"  final GCoM ({x:+.3f}, {y:+.3f}) m, travelled {report['distance_travelled']:.3f} m, "
               f"{result.simulated:.1f} s simulated in {result.seconds:.2f} s")
+        if result.events:
+            print(f"  faults seen: {'; '.join(event['label'] for event in result.events)}")
         print(f"  log {report['log']}" + (f", path {report['path_png']}" if report.get("path_png") else ""))
-    return 0 if report["steps_completed"] > 0 and report["refused_commands"] == 0 else 1
+        if report.get("plot_note"):
+            print(f"  path PNG skipped: {report['plot_note']}")
+    if stop.exit_code is not None:
+        return stop.exit_code
+    if report["steps_completed"] == 0 or report["refused_commands"] > 0:
+        return exit_codes.INCOMPLETE
+    code = exit_codes.for_outcome(report["outcome"])
+    return code if code in (exit_codes.DEVICE_FAULT, exit_codes.ESTOP) else exit_codes.OK
