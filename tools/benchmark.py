@@ -26,11 +26,19 @@ ROOT = Path(__file__).resolve().parent.parent
 
 TARGETS = {  # figure: (limit, unit, which issue asks)
     "relax_single_ms": (2.0, "ms", "#2"),
+    "relax_single_over_numpy": (0.2, "x", "#16"),
+    "relax_batch_over_numpy": (0.03, "x per shape", "#16"),
+    "twelve_relax_single_over_numpy": (0.2, "x", "#16 (in proportion)"),
+    "twelve_relax_batch_over_numpy": (0.03, "x per shape", "#16 (in proportion)"),
+    "sphere60_relax_single_ms": (8.0, "ms", "#16"),
+    "sphere30_batch1000_over_batch100": (1.0, "x", "#16 (per shape)"),
+    "sphere60_batch1000_over_batch100": (1.0, "x", "#16 (per shape)"),
+    "help_s": (0.12, "s", "#16"),
     "relax_batch_ms_per_shape": (0.3, "ms", "#2"),
     "twelve_relax_single_ms": (6.0, "ms", "#2 (3x six-rod)"),
     "twelve_relax_batch_ms_per_shape": (0.9, "ms", "#2 (3x six-rod)"),
     "import_s": (0.3, "s", "#2"),
-    "greedy_co_ms": (50.0, "ms", "#3"),
+    "greedy_co_ms": (12.0, "ms", "#16 (#3: 50)"),
     "greedy_pd_ms": (200.0, "ms", "#3"),
     "greedy_dp_ms": (200.0, "ms", "#3"),
     "mgmc_co_s": (10.0, "s", "#3 (2 workers)"),
@@ -41,7 +49,7 @@ TARGETS = {  # figure: (limit, unit, which issue asks)
     "can_missed_cycles_50hz": (0.0, "cycles", "#5"),
     "tick_ms": (1.0, "ms", "#6"),
     "bench_wall_s": (10.0, "s", "#6"),
-    "rss_mb": (60.0, "MB", "#7"),
+    "rss_mb": (52.0, "MB", "#16 (#7: 60)"),
     "reference_over_single": (3.0, "x (min)", "#7"),
     "reference_over_batch": (20.0, "x (min)", "#7"),
     "atlas_lookup_ms": (1.0, "ms", "#8"),
@@ -59,6 +67,19 @@ def median_time(work: Callable[[], object], repeat: int) -> float:
     return statistics.median(times)
 
 
+def interleaved_medians(works: dict[str, Callable[[], object]], repeat: int) -> dict[str, float]:
+    """Median seconds of each work, run in turn (one warm-up each, then `repeat` rounds of all), so
+    that every figure whose ratio is taken saw the same load on a shared machine."""
+    times: dict[str, list[float]] = {name: [] for name in works}
+    for round_ in range(repeat + 1):
+        for name, work in works.items():
+            began = time.perf_counter()
+            work()
+            if round_:
+                times[name].append(time.perf_counter() - began)
+    return {name: statistics.median(values) for name, values in times.items()}
+
+
 def _deformed(structure, count: int, seed: int = 0) -> np.ndarray:
     rng = np.random.default_rng(seed)
     lengths = np.tile(structure.d_neutral, (count, 1))
@@ -70,9 +91,12 @@ def _deformed(structure, count: int, seed: int = 0) -> np.ndarray:
 
 
 def relaxation_figures(repeat: int) -> dict:
+    """Six- and twelve-rod: single and batch-of-24 relaxations beside the plain numpy and the plain
+    Python reference (`tools.reference_relax`) of the same method, all in this run; the cost of a
+    call that does no iteration."""
     from tensegrity_roll.onboard.model.robot_files import load_robot
-    from tensegrity_roll.onboard.physics.relax import relax
-    from tensegrity_roll.tools.reference_relax import reference_relax
+    from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
+    from tensegrity_roll.tools.reference_relax import numpy_reference_relax, reference_relax
 
     figures = {}
     for prefix, name in (("", "six-rod"), ("twelve_", "twelve-rod")):
@@ -80,18 +104,63 @@ def relaxation_figures(repeat: int) -> dict:
         neutral = relax(structure).positions[0]
         batch = _deformed(structure, 24)
         single = batch[0]
-        figures[f"{prefix}relax_single_ms"] = 1e3 * median_time(
-            lambda s=structure, d=single, x=neutral: relax(s, d, start=x), repeat)  # fmt: skip
-        figures[f"{prefix}relax_batch_ms_per_shape"] = 1e3 / 24 * median_time(
-            lambda s=structure, d=batch, x=neutral: relax(s, d, start=x), repeat)  # fmt: skip
-        result = relax(structure, batch, start=neutral)
-        figures[f"{prefix}relax_iterations_mean"] = float(result.iterations.mean())
         plain_d, plain_x = single.tolist(), neutral.tolist()
-        reference = median_time(lambda s=structure, d=plain_d, x=plain_x: reference_relax(s, d, x),
-                                max(1, repeat // 3))  # fmt: skip
-        figures[f"{prefix}reference_single_ms"] = 1e3 * reference
+        seconds = interleaved_medians({
+            "single": lambda s=structure, d=single, x=neutral: relax(s, d, start=x),
+            "batch": lambda s=structure, d=batch, x=neutral: relax(s, d, start=x),
+            "numpy": lambda s=structure, d=single, x=neutral: numpy_reference_relax(s, d, x),
+            "python": lambda s=structure, d=plain_d, x=plain_x: reference_relax(s, d, x)}, repeat)  # fmt: skip
+        figures[f"{prefix}relax_single_ms"] = 1e3 * seconds["single"]
+        figures[f"{prefix}relax_batch_ms_per_shape"] = 1e3 / 24 * seconds["batch"]
+        figures[f"{prefix}relax_iterations_mean"] = float(relax(structure, batch, start=neutral).iterations.mean())
+        figures[f"{prefix}reference_single_ms"] = 1e3 * seconds["python"]
+        figures[f"{prefix}numpy_reference_single_ms"] = 1e3 * seconds["numpy"]
+        figures[f"{prefix}relax_single_over_numpy"] = seconds["single"] / seconds["numpy"]
+        figures[f"{prefix}relax_batch_over_numpy"] = seconds["batch"] / 24 / seconds["numpy"]
+    six = load_robot("six-rod")
+    at_rest = relax(six).positions[0]
+    figures["relax_call_overhead_ms"] = 1e3 * median_time(
+        lambda: relax(six, start=at_rest, settings=RelaxSettings(tol=1e3)), repeat)  # fmt: skip
     figures["reference_over_single"] = figures["reference_single_ms"] / figures["relax_single_ms"]
     figures["reference_over_batch"] = figures["reference_single_ms"] / figures["relax_batch_ms_per_shape"]
+    return figures
+
+
+def sphere_figures(repeat: int) -> dict:
+    """Generated spheres of 30 and 60 rods (`tools.robotgen.sphere`): ms per shape for batches of
+    1, 24, 100 and 1000 random actuations (six cables each, uniform in range) from the neutral
+    shape, the plain numpy reference on one shape, and batch 1000 per shape over batch 100."""
+    from tensegrity_roll.onboard.model.structure import structure_from_dict
+    from tensegrity_roll.onboard.physics.relax import relax
+    from tensegrity_roll.tools.reference_relax import numpy_reference_relax
+    from tensegrity_roll.tools.robotgen import sphere
+
+    figures = {}
+    for rods in (30, 60):
+        structure = structure_from_dict(sphere(rods))
+        neutral = relax(structure).positions[0]
+        rng = np.random.default_rng(rods)
+        lengths = np.tile(structure.d_neutral, (1000, 1))
+        for row in lengths:
+            chosen = rng.choice(structure.n_cables, 6, replace=False)
+            row[chosen] = rng.uniform(structure.d_min[chosen], structure.d_max[chosen])
+        prefix = f"sphere{rods}_"
+        seconds = interleaved_medians({
+            "single": lambda s=structure, d=lengths[0], x=neutral: relax(s, d, start=x),
+            "numpy": lambda s=structure, d=lengths[0], x=neutral: numpy_reference_relax(s, d, x)},
+            max(1, repeat // 3))  # fmt: skip
+        figures[f"{prefix}relax_single_ms"] = 1e3 * seconds["single"]
+        figures[f"{prefix}numpy_reference_single_ms"] = 1e3 * seconds["numpy"]
+        figures[f"{prefix}relax_single_over_numpy"] = seconds["single"] / seconds["numpy"]
+        batches = interleaved_medians(
+            {f"batch{size}": lambda s=structure, d=lengths[:size], x=neutral: relax(s, d, start=x)
+             for size in (24, 100, 1000)}, 1 if rods > 30 else 2)  # fmt: skip
+        for name, seconds_per_batch in batches.items():
+            figures[f"{prefix}relax_{name}_ms_per_shape"] = 1e3 / int(name[5:]) * seconds_per_batch
+        result = relax(structure, lengths[:100], start=neutral)
+        figures[f"{prefix}converged_of_100"] = float(np.sum(result.converged))
+        figures[f"{prefix}batch1000_over_batch100"] = (figures[f"{prefix}relax_batch1000_ms_per_shape"]
+                                                       / figures[f"{prefix}relax_batch100_ms_per_shape"])  # fmt: skip
     return figures
 
 
@@ -198,12 +267,27 @@ def _tick_times() -> list[float]:
     return times
 
 
-def process_figures() -> dict:
-    code = "import time; t = time.perf_counter(); import onboard.relax, onboard.greedy; print(time.perf_counter() - t)"
-    imports = []
-    for _ in range(5):
+def _fresh_seconds(code: str, runs: int = 5) -> float:
+    """Median seconds that `code` prints (a perf_counter difference), each run in a fresh process."""
+    times = []
+    for _ in range(runs):
         out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
-        imports.append(float(out.stdout))
+        times.append(float(out.stdout))
+    return statistics.median(times)
+
+
+def process_figures() -> dict:
+    """Fresh processes: import times of the onboard entry points, `tensegrity --help`, and the
+    resident memory of the default bench run."""
+    imports = {"import_s": "tensegrity_roll.onboard.physics.relax, tensegrity_roll.onboard.search.greedy",
+               "import_relax_s": "tensegrity_roll.onboard.physics.relax",
+               "import_greedy_s": "tensegrity_roll.onboard.search.greedy",
+               "import_cli_s": "tensegrity_roll.onboard.app.cli"}  # fmt: skip
+    figures = {name: _fresh_seconds(f"import time; t = time.perf_counter(); import {modules}; "
+                                    "print(time.perf_counter() - t)") for name, modules in imports.items()}  # fmt: skip
+    script = Path(sys.executable).with_name("tensegrity")
+    command = [str(script)] if script.exists() else [sys.executable, "-m", "tensegrity_roll.onboard"]
+    figures["help_s"] = median_time(lambda: subprocess.run([*command, "--help"], capture_output=True, check=True), 5)
     # a fresh parent whose only child is the bench run, so no earlier child's peak counts
     folder = str(Path(os.environ.get("TMPDIR", "/tmp")) / "tensegrity-benchmark")
     probe = ("import resource, subprocess, sys; "
@@ -211,7 +295,8 @@ def process_figures() -> dict:
              f"'--no-plot', '--json', '--out', {folder!r}], capture_output=True, check=True); "
              "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
     out = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True, text=True, check=True)
-    return {"import_s": statistics.median(imports), "rss_mb": float(out.stdout) / 1024.0}
+    figures["rss_mb"] = float(out.stdout) / 1024.0
+    return figures
 
 
 def atlas_figures(repeat: int) -> dict:
@@ -251,7 +336,8 @@ def machine() -> str:
 
 def collect(repeat: int, parts: list[str]) -> dict:
     figures: dict[str, float] = {}
-    steps = {"relax": lambda: relaxation_figures(repeat), "search": lambda: search_figures(max(3, repeat // 3)),
+    steps = {"relax": lambda: relaxation_figures(repeat), "spheres": lambda: sphere_figures(repeat),
+             "search": lambda: search_figures(max(3, repeat // 3)),
              "hal": lambda: hal_figures(repeat), "controller": lambda: controller_figures(repeat),
              "process": process_figures, "atlas": lambda: atlas_figures(repeat),
              "atlas-build": atlas_build_figures}  # fmt: skip
@@ -272,12 +358,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--repeat", type=int, default=15, help="runs per figure (median)")
     parser.add_argument("--only", action="append",
-                        choices=["relax", "search", "hal", "controller", "process", "atlas", "atlas-build"],
+                        choices=["relax", "spheres", "search", "hal", "controller", "process", "atlas", "atlas-build"],
                         help="measure only these groups (repeatable)")
 
 
 def run(args: argparse.Namespace) -> int:
-    parts = args.only or ["relax", "search", "hal", "controller", "process", "atlas", "atlas-build"]
+    parts = args.only or ["relax", "spheres", "search", "hal", "controller", "process", "atlas", "atlas-build"]
     figures = collect(args.repeat, parts)
     met = verdicts(figures)
     if args.json:

@@ -82,11 +82,28 @@ def _reduced_assembly(kernel: Kernel) -> tuple[np.ndarray, np.ndarray]:
     return blocks.ravel().astype(np.intp), (turn * (size + 1)).ravel().astype(np.intp)
 
 
+_PROJECTED_SIZE = 96  # up to this many node coordinates (3N), Tᵀ H T is projected from the full H
+
+
 def reduced_hessian(
     kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray
 ) -> np.ndarray:
-    """(B, m, m) N/m: Tᵀ H T, the Hessian of the Lagrangian in rod coordinates (`frame`), assembled
-    from the cables' 5 × 5 blocks directly (no 3N × 3N matrix). Per cable with unit vector u,
+    """(B, m, m) N/m: Tᵀ H T, the Hessian of the Lagrangian in rod coordinates (`frame`).
+
+    Small structures (six- and twelve-rod) project the full matrix (`lagrangian_hessian`, a few
+    numpy calls); larger ones assemble the cables' 5 × 5 blocks directly (`_cable_block_hessian`),
+    whose cost grows with the cables rather than with N²."""
+    batch, size = x.shape[0], 3 * kernel.n_nodes
+    if size > _PROJECTED_SIZE:
+        return _cable_block_hessian(kernel, frame, x, slack_length, lam)
+    rows = frame.reduce(lagrangian_hessian(kernel, x, slack_length, lam).reshape(batch, kernel.n_nodes, 3, size))
+    return frame.reduce(rows.transpose(0, 2, 1).reshape(batch, kernel.n_nodes, 3, frame.size))
+
+
+def _cable_block_hessian(
+    kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray
+) -> np.ndarray:
+    """Tᵀ H T assembled from the cables' 5 × 5 blocks directly (no 3N × 3N matrix). Per cable with unit vector u,
     tension T, length L, taut stiffness k: K_c = (k − T/L) u uᵀ + (T/L) I between its end nodes
     with maps Q_i, Q_j gives Q_iᵀ K_c Q_i, Q_jᵀ K_c Q_j, −Q_iᵀ K_c Q_j, −Q_jᵀ K_c Q_i; each rod's
     geometric term −λ ∇²g is −2λ on its two rotation coordinates."""
@@ -127,11 +144,12 @@ def constraint_jacobian(kernel: Kernel, x: np.ndarray) -> np.ndarray:
 
 
 def _solve(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """Solutions (B, m) of matrix (B, m, m) · ξ = rhs (B, m); NaN rows where a matrix is singular."""
+    """Solutions (B, m) of matrix (B, m, m) · ξ = rhs (B, m); zero rows (no step) where a matrix is
+    singular."""
     try:
         return np.linalg.solve(matrix, rhs[..., None])[..., 0]
     except np.linalg.LinAlgError:
-        out = np.full(rhs.shape, np.nan)
+        out = np.zeros(rhs.shape)
         for b in range(matrix.shape[0]):
             with contextlib.suppress(np.linalg.LinAlgError):
                 out[b] = np.linalg.solve(matrix[b], rhs[b])
@@ -196,7 +214,7 @@ def _polish(
         frame = RodFrame.at(xw, kernel.n_rods)
         matrix = reduced_hessian(kernel, frame, xw, sw, now.compression / kernel.rod_lengths)
         matrix[:, np.arange(frame.size), np.arange(frame.size)] += damping[work, None]
-        delta = frame.expand(np.nan_to_num(_solve(matrix, frame.reduce(now.residual)), nan=0.0))
+        delta = frame.expand(_solve(matrix, frame.reduce(now.residual)))
         before = np.sqrt(np.einsum("bnk,bnk->b", now.residual, now.residual))
         pending = np.ones(work.size, dtype=bool)
         for fraction in (1.0, 0.5, 0.25, 0.125):

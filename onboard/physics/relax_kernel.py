@@ -34,11 +34,16 @@ else:  # pragma: no cover - numpy 1.x
 @lru_cache(maxsize=128)
 def _constants(kernel: Kernel, dtype: str) -> tuple[np.ndarray, ...]:
     """The kernel's arrays the relaxation loop uses, in its precision (cached per kernel):
-    k_eff (C,), force map (N, C), incidence (C, N), 1/(√2 L) (R, 1), L/2 (R, 1)."""
+    k_eff (C,), force map (N, C), incidence (C, N), rod incidence (R, N) (−1 at a rod's first end,
+    +1 at its second) and its transpose, 1/(√2 L) (R, 1), L/2 (R,). Rod ends are gathered and
+    scattered by matrix products: strided views of every other node cost three times more."""
     kind = np.dtype(dtype)
+    rods = np.zeros((kernel.n_rods, kernel.n_nodes))
+    rods[np.arange(kernel.n_rods), 2 * np.arange(kernel.n_rods)] = -1.0
+    rods[np.arange(kernel.n_rods), 2 * np.arange(kernel.n_rods) + 1] = 1.0
     return (kernel.keff.astype(kind), kernel.force_map.astype(kind), kernel.incidence.astype(kind),
-            (_SQRT_HALF / kernel.rod_lengths).astype(kind)[:, None],
-            (0.5 * kernel.rod_lengths).astype(kind)[:, None])  # fmt: skip
+            rods.astype(kind), rods.T.astype(kind).copy(), (_SQRT_HALF / kernel.rod_lengths).astype(kind)[:, None],
+            (0.5 * kernel.rod_lengths).astype(kind))  # fmt: skip
 
 
 def _nodal_mass(kernel: Kernel, density: np.ndarray, factor: float) -> np.ndarray:
@@ -68,7 +73,8 @@ class _Arrays:
     """The relaxation loop's arrays for up to `size` shapes, allocated once; the loop works on
     views of the first `count` rows, made again only when finished shapes leave (compaction)."""
 
-    STATE = ("x", "v", "rest", "ext", "kinetic", "mass", "step", "best", "budget", "active", "forces", "density")
+    STATE = ("x", "v", "rest", "ext", "kinetic", "mass", "step", "best", "budget", "active", "forces", "density",
+             "live")
 
     def __init__(self, kernel: Kernel, x: np.ndarray, rest: np.ndarray, ext: np.ndarray | None,
                  budget: np.ndarray, active: np.ndarray) -> None:  # fmt: skip
@@ -84,23 +90,24 @@ class _Arrays:
             "push": np.empty((count, n_rods, 3), dtype), "compression": np.empty((count, n_rods), dtype),
             "rod": np.empty((count, n_rods), dtype), "square": np.empty((count, n_nodes), dtype),
             "worst": np.empty(count), "going": np.empty(count, dtype=bool), "energy": np.empty(count),
-            "peak": np.empty(count, dtype=bool), "push_scale": np.empty(count, dtype),
+            "peak": np.empty(count, dtype=bool), "live": np.ones(count, dtype=bool),
         }  # fmt: skip
-        self.two_r = 2 * n_rods
         self.count = count
         self.view()
 
     def view(self) -> None:
         """Set the attributes to views of the first `count` rows."""
-        n, two_r = self.count, self.two_r
+        n = self.count
         for name, array in self.full.items():
             setattr(self, name, None if array is None else array[:n])
-        self.density3 = self.density[..., None]
-        self.compression3 = self.compression[..., None]
-        self.rod3 = self.rod[..., None]
-        self.first, self.second = self.x[:, 0:two_r:2], self.x[:, 1:two_r:2]
-        self.f_first, self.f_second = self.forces[:, 0:two_r:2], self.forces[:, 1:two_r:2]
-        self.v_flat = self.v.reshape(n, 3 * self.v.shape[1])
+
+    def views(self) -> tuple:
+        """The loop's views, in the order `_relaxation` binds them."""
+        flat = self.v.reshape(self.count, 3 * self.v.shape[1])
+        return (self.x, self.v, self.rest, self.ext, self.vec, self.pull, self.length, self.density,
+                self.density[..., None], self.forces, self.kick, self.axes, self.push, self.compression,
+                self.compression[..., None], self.rod, self.rod[..., None], self.square, self.worst, self.going,
+                self.energy, self.peak, self.kinetic, self.step, flat)  # fmt: skip
 
     def keep(self, stay: np.ndarray) -> None:
         """Compact: only the shapes marked in `stay` (count,) remain, in order."""
@@ -132,105 +139,116 @@ def _relaxation(
     checked every 32 steps.
     """
     dtype = np.dtype(settings.dtype)
-    keff, force_map, incidence, inv_rod, half_rod = _constants(kernel, settings.dtype)
+    keff, force_map, incidence, rod_ends, rod_sides, inv_rod, half_rod = _constants(kernel, settings.dtype)
     a = _Arrays(kernel, batch.x[members].astype(dtype), slack_length[members].astype(dtype),
                 None if external is None else external[members].astype(dtype),
                 settings.max_iterations - batch.iterations[members], members.copy())  # fmt: skip
-    matmul, sqrt = np.matmul, np.sqrt
+    matmul, sqrt, subtract, multiply, dot = np.matmul, np.sqrt, np.subtract, np.multiply, _dot
     target_sq = target * target
     limit_sq = (_DIVERGED_SIZE * scale) ** 2 * a.x.shape[1]
     first_budget = int(a.budget.min()) if a.count else 0
-    steps = 0
+    contact, two_r = kernel.contact, 2 * kernel.n_rods
+    steps, rebind = 0, True
     while a.count:
-        matmul(incidence, a.x, out=a.vec)
-        _dot(a.vec, a.vec, out=a.length)
-        sqrt(a.length, out=a.length)
-        np.subtract(a.length, a.rest, out=a.density)
-        np.maximum(a.density, 0.0, out=a.density)
-        a.density *= keff
-        a.density /= a.length
-        np.multiply(a.vec, a.density3, out=a.pull)
-        matmul(force_map, a.pull, out=a.forces)
-        if a.ext is not None:
-            a.forces += a.ext
-        if kernel.contact is not None:
-            a.forces += kernel.contact.forces(a.x[:, : a.two_r])
+        if rebind:  # drop the finished members, then bind the current rows' views to locals
+            if not a.live.all():
+                a.keep(a.live.copy())
+            (x, v, rest, ext, vec, pull, length, density, density3, forces, kick, axes, push, compression, compression3,
+             rod, rod3, square, worst, going, energy, peak, kinetic, step, v_flat) = a.views()  # fmt: skip
+            count, rebind = a.count, False
+        matmul(incidence, x, out=vec)
+        dot(vec, vec, out=length)
+        sqrt(length, out=length)
+        subtract(length, rest, out=density)
+        np.maximum(density, 0.0, out=density)
+        density *= keff
+        density /= length
+        multiply(vec, density3, out=pull)
+        matmul(force_map, pull, out=forces)
+        if ext is not None:
+            forces += ext
+        if contact is not None:
+            forces[:, :two_r] += contact.forces(x[:, :two_r])
         if steps == 0:
-            a.mass[:] = _nodal_mass(kernel, a.density, settings.mass_factor)
-            a.step[:, 0, 0] = 0.5 / a.mass
-        np.subtract(a.second, a.first, out=a.axes)
-        a.axes *= inv_rod  # unit axes / √2
-        np.subtract(a.f_first, a.f_second, out=a.push)
-        _dot(a.push, a.axes, out=a.compression)
-        np.multiply(a.axes, a.compression3, out=a.push)
-        a.f_first -= a.push
-        a.f_second += a.push
-        _dot(a.forces, a.forces, out=a.square)
-        a.square.max(axis=1, out=a.worst)
-        np.greater(a.worst, target_sq, out=a.going)  # NaN stops too, sorted out below
+            a.mass[:] = _nodal_mass(kernel, density, settings.mass_factor)
+            step[:, 0, 0] = 0.5 / a.mass
+        matmul(rod_ends, x, out=axes)  # second end − first end
+        axes *= inv_rod  # unit axes / √2
+        matmul(rod_ends, forces, out=push)
+        dot(push, axes, out=compression)  # −(f_a − f_b)·e/√2
+        multiply(axes, compression3, out=push)
+        forces -= matmul(rod_sides, push, out=kick)  # f_a −= μe, f_b += μe: the best rod compression μ
+        dot(forces, forces, out=square)
+        square.max(axis=1, out=worst)
+        np.greater(worst, target_sq, out=going)  # NaN stops too, sorted out below
         stalled = None
         if steps % _STALL_WINDOW == _STALL_WINDOW - 1:
-            blown = ~((a.x * a.x).sum(axis=(1, 2)) < limit_sq)
-            stalled = ~(a.worst < 0.5 * a.best) & (batch.iterations[a.active] + steps > settings.stall_iterations)
-            np.copyto(a.best, a.worst, where=a.worst < 0.5 * a.best)
-            a.going &= ~(blown | stalled)
-            a.worst[blown] = np.nan
+            blown = ~((x * x).sum(axis=(1, 2)) < limit_sq)
+            stalled = ~(worst < 0.5 * a.best) & (batch.iterations[a.active] + steps > settings.stall_iterations)
+            np.copyto(a.best, worst, where=worst < 0.5 * a.best)
+            going &= ~(blown | stalled)
+            worst[blown] = np.nan
         if steps >= first_budget:
-            a.going &= steps < a.budget
-        if not a.going.all():
-            _finish(kernel, batch, a, steps, target_sq, stalled)
-            if not a.count:
-                break
-        np.multiply(a.forces, a.step, out=a.kick)
-        a.v += a.kick
-        _dot(a.v_flat, a.v_flat, out=a.energy)
-        np.less(a.energy, a.kinetic, out=a.peak)
-        if a.peak.any():
-            peak = a.peak.copy()
-            batch.resets[a.active[peak]] += 1
-            a.mass[peak] = _nodal_mass(kernel, a.density[peak], settings.mass_factor)
-            restart = (0.5 / a.mass[peak])[:, None, None] * a.forces[peak]  # Eq. 5
-            a.v[peak] = restart
-            a.energy[peak] = (restart * restart).sum(axis=(1, 2))
-            a.step[:, 0, 0] = 1.0 / a.mass
+            going &= steps < a.budget
+        if not going.all():  # members stop now (recorded and frozen), or wait frozen for a compaction
+            newly = a.live & ~going
+            if newly.any():
+                _finish(batch, a, newly, steps, target_sq, stalled)
+            live = int(a.live.sum())
+            if not live:
+                return
+            rebind = 4 * live <= 3 * count
+        multiply(forces, step, out=kick)
+        v += kick
+        dot(v_flat, v_flat, out=energy)
+        np.less(energy, kinetic, out=peak)
+        if peak.any():
+            hit = peak.copy()
+            batch.resets[a.active[hit]] += 1
+            a.mass[hit] = _nodal_mass(kernel, density[hit], settings.mass_factor)
+            restart = (0.5 / a.mass[hit])[:, None, None] * forces[hit]  # Eq. 5
+            v[hit] = restart
+            energy[hit] = (restart * restart).sum(axis=(1, 2))
+            np.divide(a.live, a.mass, out=step[:, 0, 0])  # frozen members keep a zero step
         elif steps == 0:
-            a.step[:, 0, 0] = 1.0 / a.mass
-        a.kinetic[:] = a.energy
-        a.x += a.v
-        np.subtract(a.second, a.first, out=a.axes)
-        _dot(a.axes, a.axes, out=a.rod)
-        sqrt(a.rod, out=a.rod)
-        np.divide(half_rod[:, 0], a.rod, out=a.rod)
-        np.subtract(0.5, a.rod, out=a.rod)
-        a.axes *= a.rod3
-        a.first += a.axes
-        a.second -= a.axes
+            np.divide(a.live, a.mass, out=step[:, 0, 0])
+        kinetic[:] = energy
+        x += v
+        matmul(rod_ends, x, out=axes)
+        dot(axes, axes, out=rod)
+        sqrt(rod, out=rod)
+        np.divide(half_rod, rod, out=rod)
+        subtract(0.5, rod, out=rod)
+        axes *= rod3
+        x -= matmul(rod_sides, axes, out=kick)  # both ends move along the rod to its exact length
         steps += 1
 
 
-def _finish(kernel: Kernel, batch: _Batch, a: _Arrays, steps: int, target_sq: float,
+def _finish(batch: _Batch, a: _Arrays, newly: np.ndarray, steps: int, target_sq: float,
             stalled: np.ndarray | None) -> None:  # fmt: skip
-    """Record the members that stop at this step (`a.going` False) and compact the arrays."""
-    finished = ~a.going
-    done_ok = finished & (a.worst <= target_sq)
-    diverged = finished & ~np.isfinite(a.worst)
-    keep = finished & ~diverged
-    members = a.active[finished]
-    batch.iterations[members] += steps
+    """Record the members that stop at this step (`newly`) and freeze them (zero velocity and
+    step) until the next compaction drops them."""
+    done_ok = newly & (a.worst <= target_sq)
+    diverged = newly & ~np.isfinite(a.worst)
+    keep = newly & ~diverged
+    batch.iterations[a.active[newly]] += steps
     batch.outcome[a.active[done_ok]] = "ok"
     batch.outcome[a.active[diverged]] = "diverged"
     if stalled is not None:
-        batch.reason[a.active[finished & stalled]] = "stalled: the residual did not halve in 32 steps"
+        batch.reason[a.active[newly & stalled]] = f"stalled: the residual did not halve in {_STALL_WINDOW} steps"
     stored = a.active[keep]
     batch.x[stored] = a.x[keep]
     evaluation = batch.evaluation
     evaluation.lengths[stored] = a.length[keep]
     evaluation.tensions[stored] = a.density[keep] * a.length[keep]
     evaluation.residual[stored] = a.forces[keep]
-    evaluation.compression[stored] = _SQRT_HALF * a.compression[keep]
+    evaluation.compression[stored] = -_SQRT_HALF * a.compression[keep]  # the loop keeps −√2 × compression
     evaluation.worst[stored] = np.sqrt(a.worst[keep])
     batch.fresh[stored] = a.x.dtype == np.float64  # float32 states are evaluated again in float64
-    a.keep(a.going)
+    a.live &= ~newly
+    a.v[newly] = 0.0
+    a.step[newly] = 0.0
+    a.kinetic[newly] = 0.0
 
 
 def solve(

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 _SQRT_HALF = float(np.sqrt(0.5))
+_EYE = np.eye(3)
+_TRANSLATION = np.concatenate([np.eye(3), np.zeros((3, 2))], axis=1)  # (3, 5): a node's share of its body's translation
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -32,8 +34,7 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _normals(axes: np.ndarray) -> np.ndarray:
     """(B, R, 3, 2): two unit vectors normal to each unit rod axis (B, R, 3) and to each other."""
-    helper = np.zeros_like(axes)
-    np.put_along_axis(helper, np.argmin(np.abs(axes), axis=-1)[..., None], 1.0, axis=-1)
+    helper = _EYE[np.argmin(np.abs(axes), axis=-1)]  # the coordinate axis least along the rod
     out = np.empty((*axes.shape, 2))
     first = _cross(axes, helper)
     first /= np.sqrt(np.einsum("...k,...k->...", first, first))[..., None]
@@ -58,15 +59,15 @@ class RodFrame:
     def at(cls, x: np.ndarray, n_rods: int) -> RodFrame:
         """The frame at shapes x (B, N, 3) m whose first 2R nodes are the rod ends."""
         batch, n_nodes, two_r = x.shape[0], x.shape[1], 2 * n_rods
-        maps = np.zeros((batch, n_nodes, 3, 5))
-        diagonal = np.arange(3)
-        maps[:, :two_r, diagonal, diagonal] = _SQRT_HALF
-        maps[:, two_r:, diagonal, diagonal] = 1.0
+        maps = np.empty((batch, n_nodes, 3, 5))
+        maps[:, :two_r] = _SQRT_HALF * _TRANSLATION
+        maps[:, two_r:] = _TRANSLATION
         if n_rods:
             axes = x[:, 1:two_r:2] - x[:, 0:two_r:2]
             axes /= np.sqrt(np.einsum("brk,brk->br", axes, axes))[..., None]
-            turn = _SQRT_HALF * _normals(axes)
-            maps[:, 0:two_r:2, :, 3:] = -turn
+            turn = _normals(axes)
+            turn *= _SQRT_HALF
+            np.negative(turn, out=maps[:, 0:two_r:2, :, 3:])
             maps[:, 1:two_r:2, :, 3:] = turn
         return cls(maps, n_rods)
 
