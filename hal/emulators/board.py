@@ -2,7 +2,7 @@
 
 Transport-free: the CAN and serial emulators decode frames and call `setpoint`, `limits`,
 `estop`, `clear`, `malformed` and `tick`; they read `state`, `errors`, `refused_count` and
-`limited` into FEEDBACK and HEARTBEAT. The plant is a `SimulatedRobot`; the board drives the
+`limited` into FEEDBACK and HEARTBEAT. The plant is a simulated world (`hal.world.plant.Plant`); the board drives the
 cables listed in `cables` (slot i → cable `cables[i]`).
 
 States: IDLE at boot (actuators hold where they are, no limits, watchdog disarmed), TRACKING
@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from tensegrity_roll.hal.wire import can_protocol as cp
-from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
+from tensegrity_roll.hal.world.plant import Plant
 
 _TOLERANCE = 1e-9  # m: a target on the limit's 10 µm grid point is inside
 
@@ -25,7 +25,7 @@ _TOLERANCE = 1e-9  # m: a target on the limit's 10 µm grid point is inside
 class BoardLogic:
     """The state machine of one board driving `cables` of `robot`; times in s, lengths in m."""
 
-    robot: SimulatedRobot
+    robot: Plant
     cables: list[int]
     watchdog_timeout: float = 0.1
     version: int = cp.PROTOCOL_VERSION

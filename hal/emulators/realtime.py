@@ -26,7 +26,7 @@ from pathlib import Path
 
 from tensegrity_roll.hal.emulators.devices import CanBoardsEmulator, SerialBoardEmulator, SerialImuEmulator
 from tensegrity_roll.hal.interfaces import HalError
-from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
+from tensegrity_roll.hal.world.plant import Plant
 
 WORLD_FAULTS = ("cable_break", "jam", "imu_dropout")
 DEVICE_FAULTS = ("silence", "stop_reading", "exit")
@@ -81,7 +81,7 @@ class _Pty:
 class DeviceProcess:
     """See the module docstring."""
 
-    def __init__(self, world: SimulatedRobot, wiring: Wiring, injections: tuple[Injection, ...] = (),
+    def __init__(self, world: Plant, wiring: Wiring, injections: tuple[Injection, ...] = (),
                  period: float = 0.02, seed: int = 0) -> None:  # fmt: skip
         self.world, self.wiring, self.period = world, wiring, period
         self.pending = list(injections)
