@@ -106,3 +106,48 @@ def plot_path(structure: Structure, path: list[list[float]], faces_world: list[n
     axes.set_title(title)
     axes.legend()
     return _save(plt, figure, Path(file))
+
+
+def plot_step(structure: Structure, positions: np.ndarray, tensions: np.ndarray, actuated: list[int], row: int,
+              file: str | Path, title: str) -> Path:  # fmt: skip
+    """A shape in 3D on the ground plane of step-table row `row`: rods, cables coloured by tension
+    (N), actuated cables drawn thick, the base polygon, the centre of mass and its ground projection
+    (GCoM), and the rotation edge."""
+    plt = _pyplot()
+    from matplotlib import cm, colors
+
+    table = stability.step_table(structure)
+    frame = stability.support(structure, positions[None], np.array([row]))
+    down, axis = frame.down[0, 0], frame.axis[0, 0]
+    basis = np.stack([axis, np.cross(down, axis), -down], axis=1)
+    x = (positions - frame.origin[0, 0]) @ basis
+    com = (stability.centre_of_mass(structure, positions[None])[0] - frame.origin[0, 0]) @ basis
+    scale = colors.Normalize(vmin=0.0, vmax=max(float(np.max(tensions)), 1e-9))
+    figure = plt.figure(figsize=(7, 6))
+    axes = figure.add_subplot(projection="3d")
+    for i, j in structure.rods:
+        axes.plot(*x[[i, j]].T, color="k", lw=3)
+    moved = set(actuated)
+    for c, (i, j) in enumerate(structure.cables):
+        style = {"lw": 3.0, "ls": "-"} if c in moved else {"lw": 1.0, "ls": "-" if tensions[c] > 0 else ":"}
+        axes.plot(*x[[i, j]].T, color=cm.viridis(scale(tensions[c])), **style)
+    base = structure.faces[int(table.base[row])].nodes
+    polygon = x[[*base, base[0]]]
+    axes.plot(*polygon.T, color="tab:green", lw=2, label="base polygon")
+    edge = x[[int(table.a[row]), int(table.b[row])]]
+    axes.plot(*edge.T, color="tab:red", lw=4, label="rotation edge")
+    axes.scatter(*com, color="tab:blue", marker="*", s=90, label="centre of mass")
+    axes.scatter(com[0], com[1], 0.0, color="tab:blue", marker="x", s=70, label="GCoM")
+    axes.plot([com[0], com[0]], [com[1], com[1]], [com[2], 0.0], color="tab:blue", lw=0.8, ls="--")
+    if moved:
+        middles = np.array([x[list(structure.cables[c])].mean(axis=0) for c in sorted(moved)])
+        axes.scatter(*middles.T, facecolors="white", edgecolors="k", marker="o", s=40, depthshade=False,
+                     label="actuated cable (thick, ○ at its middle)")  # fmt: skip
+    figure.colorbar(cm.ScalarMappable(norm=scale, cmap="viridis"), ax=axes, shrink=0.6, label="cable tension (N)")
+    axes.set_box_aspect((1, 1, 1))
+    axes.set_xlabel("along the edge (m)")
+    axes.set_ylabel("into the base (m)")
+    axes.set_zlabel("up (m)")
+    axes.set_title(title)
+    axes.legend(loc="upper left", fontsize=8)
+    return _save(plt, figure, Path(file))

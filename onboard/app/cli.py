@@ -16,6 +16,7 @@ COMMANDS = {
     "robot": "tensegrity_roll.onboard.app.commands.robot",
     "relax": "tensegrity_roll.onboard.app.commands.relax",
     "greedy": "tensegrity_roll.onboard.app.commands.greedy",
+    "evaluate": "tensegrity_roll.onboard.app.commands.evaluate",
     "mgmc": "tensegrity_roll.tools.cli_mgmc",
     "policy": "tensegrity_roll.onboard.app.commands.policy",
     "recompute": "tensegrity_roll.onboard.app.commands.recompute",
@@ -31,6 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tensegrity", description="Rolling spherical tensegrity robots: shapes, policies, hardware."
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, module_name in COMMANDS.items():
         module = importlib.import_module(module_name)
@@ -38,6 +40,16 @@ def build_parser() -> argparse.ArgumentParser:
         module.add_arguments(command)
         command.set_defaults(handler=module.run)
     return parser
+
+
+def package_version() -> str:
+    """The installed distribution's version (the pyproject's, for an editable install)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("tensegrity-roll")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -19,7 +19,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("library", help="library YAML file, or a robot name for its shipped library")
     parser.add_argument("--robot", help="robot name or file (default: the one the library names)")
     parser.add_argument("--step", help="only this step type")
-    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--json", action="store_true", help="print the policies (or the checked steps) as JSON")
+    parser.add_argument("--png", metavar="FILE",
+                        help="show: draw one policy's shape in 3D on its base (needs matplotlib)")
+    parser.add_argument("--index", type=int, metavar="K",
+                        help="show --png: the policy [K] of the listing (default: the first listed)")
 
 
 def open_library(library: str, robot: str | None) -> PolicyLibrary:
@@ -40,6 +44,31 @@ def open_library(library: str, robot: str | None) -> PolicyLibrary:
     return load_library(path, load_robot(robot or str(data["robot"])))
 
 
+def draw_policy(library: PolicyLibrary, rows: list[dict], index: int | None, file: str) -> str:
+    """Draw policy [index] (or the first of `rows`) relaxed, on its base, to `file` (PNG)."""
+    from tensegrity_roll.onboard.core.errors import TensegrityError
+    from tensegrity_roll.onboard.physics import stability
+    from tensegrity_roll.onboard.physics.relax import relax
+    from tensegrity_roll.tools.plots import plot_step
+
+    listed = [row["index"] for row in rows]
+    if not listed:
+        raise TensegrityError("--png: no policy to draw (none listed)")
+    chosen = listed[0] if index is None else index
+    if chosen not in listed:
+        raise TensegrityError(f"--index {index}: not a listed policy (listed: {', '.join(map(str, listed))})")
+    structure, policy = library.structure, library.policies[chosen]
+    broken = sorted(policy.broken)
+    neutral = relax(structure, structure.d_neutral, broken=broken)
+    shape = relax(structure, list(policy.lengths), start=neutral.positions[0], broken=broken,
+                  jammed=dict(policy.jammed))  # fmt: skip
+    row = stability.step_table(structure).find(policy.base, *policy.axis)
+    title = (f"{structure.name} [{chosen}] {policy.step_type} {policy.method}: base "
+             f"{stability.format_nodes(structure.faces[policy.base].nodes)}, axis {policy.axis[0]}-{policy.axis[1]}")
+    return str(plot_step(structure, shape.positions[0], shape.tensions[0], policy.actuated(structure), row, file,
+                         title))  # fmt: skip
+
+
 def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.app.cli_args import cable_names, print_json
     from tensegrity_roll.onboard.physics import stability
@@ -51,8 +80,10 @@ def run(args: argparse.Namespace) -> int:
     if args.action == "show":
         rows = [{"index": k, **p.to_dict(structure)} for k, p in enumerate(library.policies)
                 if p.step_type in steps]  # fmt: skip
+        png = draw_policy(library, rows, args.index, args.png) if args.png else None
         if args.json:
-            print_json({"robot": structure.name, "robot_hash": library.robot_hash, "policies": rows})
+            print_json({"robot": structure.name, "robot_hash": library.robot_hash, "policies": rows,
+                        **({"png": png} if png else {})})  # fmt: skip
         else:
             print(f"{structure.name} ({library.robot_hash}): {len(rows)} policies")
             for row in rows:
@@ -60,6 +91,8 @@ def run(args: argparse.Namespace) -> int:
                 print(f"  [{row['index']}] {row['step_type']} {row['method']:9s} base {row['base']} axis {row['axis']} "
                       f"h {row['heuristic']:+.4f} m, energy {row['energy']:.3f} J, "
                       f"{len(row['actuated'])} actuated{failures}")
+            if png:
+                print(f"wrote {png}")
         return 0
     table = stability.step_table(structure)
     expanded, failed = [], 0
