@@ -1,4 +1,4 @@
-"""`tensegrity benchmark [--json] [--repeat N]`: the speed figures every issue names, measured here.
+"""`tensegrity benchmark [--json] [--repeat N]`: the package's speed figures, each with its target.
 
 Each figure is the median of `repeat` runs (after one warm-up), printed with the machine. Beside the
 relaxation figures stands the same work by `tools.reference_relax` (plain per-element loops), so
@@ -199,7 +199,8 @@ def _tick_times() -> list[float]:
 
 
 def process_figures() -> dict:
-    code = "import time; t = time.perf_counter(); import onboard.relax, onboard.greedy; print(time.perf_counter() - t)"
+    code = ("import time; t = time.perf_counter(); import tensegrity_roll.onboard.physics.relax, "
+            "tensegrity_roll.onboard.search.greedy; print(time.perf_counter() - t)")
     imports = []
     for _ in range(5):
         out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
@@ -249,13 +250,16 @@ def machine() -> str:
             f"Python {platform.python_version()}, numpy {np.__version__}")
 
 
-def collect(repeat: int, parts: list[str]) -> dict:
+def collect(repeat: int, parts: list[str], progress: Callable[[str], None] | None = None) -> dict:
+    """Every figure of the groups `parts`; `progress(text)` hears of each group as it starts."""
     figures: dict[str, float] = {}
     steps = {"relax": lambda: relaxation_figures(repeat), "search": lambda: search_figures(max(3, repeat // 3)),
              "hal": lambda: hal_figures(repeat), "controller": lambda: controller_figures(repeat),
              "process": process_figures, "atlas": lambda: atlas_figures(repeat),
              "atlas-build": atlas_build_figures}  # fmt: skip
-    for part in parts:
+    for k, part in enumerate(parts, start=1):
+        if progress:
+            progress(f"benchmark: measuring {part} ({k}/{len(parts)})")
         figures.update(steps[part]())
     return figures
 
@@ -269,7 +273,7 @@ def verdicts(figures: dict) -> dict:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--json", action="store_true", help="print figures, targets and verdicts as JSON")
     parser.add_argument("--repeat", type=int, default=15, help="runs per figure (median)")
     parser.add_argument("--only", action="append",
                         choices=["relax", "search", "hal", "controller", "process", "atlas", "atlas-build"],
@@ -278,7 +282,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     parts = args.only or ["relax", "search", "hal", "controller", "process", "atlas", "atlas-build"]
-    figures = collect(args.repeat, parts)
+    if args.repeat < 1:
+        from tensegrity_roll.onboard.core.errors import TensegrityError
+
+        raise TensegrityError(f"--repeat must be at least 1, got {args.repeat}")
+    on_terminal = sys.stderr.isatty()  # progress for a person watching; logs and pipes stay clean
+    figures = collect(args.repeat, parts, (lambda text: print(text, file=sys.stderr, flush=True)) if on_terminal
+                      else None)  # fmt: skip
     met = verdicts(figures)
     if args.json:
         json.dump({"machine": machine(), "figures": figures, "targets": {k: v[0] for k, v in TARGETS.items()},

@@ -12,10 +12,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     add_step_arguments(parser)
     add_robust_arguments(parser)
-    parser.add_argument("--generations", type=int, default=30)
-    parser.add_argument("--samples", type=int, default=500)
+    parser.add_argument("--generations", type=int, default=30, metavar="G",
+                        help="generations; each samples around the best so far (default 30, the paper's)")
+    parser.add_argument("--samples", type=int, default=500, metavar="S",
+                        help="actuation samples relaxed per generation (default 500, the paper's)")
     parser.add_argument("--delta", type=float, default=0.01, metavar="METRES", help="neighbourhood half-width δd")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0, help="random seed: the same seed gives the same result")
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     parser.add_argument("--plot", metavar="DIR", help="write history and best-shape PNGs here (needs matplotlib)")
     parser.add_argument("--init", choices=["uniform", "greedy"], default="uniform",

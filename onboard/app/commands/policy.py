@@ -15,7 +15,9 @@ HELP = "show, expand (through symmetry) or check a policy library"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("action", choices=["show", "expand", "check"])
+    parser.add_argument("action", choices=["show", "expand", "check"],
+                        help="show: list the policies; expand: every base and direction through symmetry; "
+                             "check: relax and verify each of those")
     parser.add_argument("library", help="library YAML file, or a robot name for its shipped library")
     parser.add_argument("--robot", help="robot name or file (default: the one the library names)")
     parser.add_argument("--step", help="only this step type")

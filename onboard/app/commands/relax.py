@@ -23,7 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rod-contact", choices=["on", "off"], help="model rod-rod contact (default: robot file)")
     parser.add_argument("--no-polish", action="store_true", help="plain dynamic relaxation, no Newton polish")
     parser.add_argument("--float32", action="store_true", help="relax in single precision")
-    parser.add_argument("--max-iterations", type=int, default=20_000)
+    parser.add_argument("--max-iterations", type=int, default=20_000, metavar="N",
+                        help="dynamic-relaxation iteration cap; reaching it reports status cap (default 20000)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
