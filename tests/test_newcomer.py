@@ -1,0 +1,283 @@
+"""What a newcomer and a fuzzer hit: one-line errors (status 2) instead of tracebacks, input that
+must not pass silently, messages in the user's terms, the small tools and outputs they asked for."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import numpy as np
+import pytest
+import yaml
+from tensegrity_roll.onboard.app import bench as bench_module
+from tensegrity_roll.onboard.app.cli import build_parser, main
+from tensegrity_roll.onboard.core import atomic
+from tensegrity_roll.onboard.model.robot_files import robot_text
+from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.policies.library import load_shipped_library
+from tensegrity_roll.tools import plots
+
+BINARY = b"\x89PNG\r\n\x1a\n\xff\xfe\x00binary"
+
+
+def cli(capsys, *args: str) -> tuple[int, str, str]:
+    code = main(list(args))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def one_line_error(capsys, *args: str) -> str:
+    code, _, err = cli(capsys, *args)
+    assert code == 2 and err.count("\n") == 1 and err.startswith("tensegrity: error: "), err
+    assert "Traceback" not in err
+    return err
+
+
+# tracebacks that became one line --------------------------------------------------------------
+@pytest.mark.parametrize("role", ["robot", "lengths", "scene", "library"])
+def test_binary_input_files_are_one_line_errors(capsys, tmp_path, role):
+    bad = tmp_path / "bad.yaml"
+    bad.write_bytes(BINARY)
+    args = {"robot": ["relax", str(bad)], "lengths": ["relax", "six-rod", "--lengths", str(bad)],
+            "scene": ["bench", "--scene", str(bad), "--out", str(tmp_path)],
+            "library": ["policy", "show", str(bad)]}[role]  # fmt: skip
+    assert "is not UTF-8 text" in one_line_error(capsys, *args)
+
+
+def test_a_directory_is_named_a_directory(capsys, tmp_path):
+    assert "is a directory, not a file" in one_line_error(capsys, "relax", "six-rod", "--lengths", str(tmp_path))
+
+
+@pytest.mark.parametrize("args", [
+    ["bench", "--out", "{file}"],
+    ["mgmc", "six-rod", "--step", "CO", "--generations", "1", "--samples", "2", "--plot", "{file}"],
+    ["tradeoff", "six-rod", "--out", "{file}", "--no-search"],
+])  # fmt: skip
+def test_an_output_folder_that_is_a_file_is_a_one_line_error(capsys, tmp_path, args):
+    file = tmp_path / "taken"
+    file.write_text("x")
+    assert "is a file, not a folder" in one_line_error(capsys, *[a.format(file=file) for a in args])
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["tradeoff", "six-rod", "--repeat", "0", "--no-search"], "--repeat and --workers must be at least 1"),
+    (["greedy", "six-rod", "--step", "CO", "--budget", "0"], "--budget must be a positive"),
+    (["greedy", "six-rod", "--step", "CO", "--budget", "-1"], "--budget must be a positive"),
+    (["greedy", "six-rod", "--step", "CO", "--levels", "1"], "--levels must be at least 2"),
+    (["benchmark", "--repeat", "0"], "--repeat must be at least 1"),
+])  # fmt: skip
+def test_bad_numbers_are_one_line_errors(capsys, tmp_path, args, message):
+    assert message in one_line_error(capsys, *args, *(["--out", str(tmp_path)] if args[0] == "tradeoff" else []))
+
+
+# silently accepted before -----------------------------------------------------------------------
+@pytest.mark.parametrize("args", [["--set", "0-4=5.0"], ["--jammed", "0-4=9"], ["--set", "0-4=0.19"]])
+def test_lengths_outside_the_limits_are_refused_unless_allowed(capsys, args):
+    assert "outside cable 0-4's limits [0.2, 0.3] m" in one_line_error(capsys, "relax", "six-rod", *args)
+    code, out, _ = cli(capsys, "relax", "six-rod", *args, "--allow-out-of-limits", "--json")
+    assert code in (0, 1) and json.loads(out)["robot"] == "six-rod"
+
+
+def test_a_lengths_file_outside_the_limits_is_refused(capsys, tmp_path):
+    lengths = tmp_path / "lengths.yaml"
+    lengths.write_text("0-4: 0.35\n")
+    assert "outside cable 0-4's limits" in one_line_error(capsys, "relax", "six-rod", "--lengths", str(lengths))
+    lengths.write_text(yaml.safe_dump([0.3] * 23 + [0.1]))
+    assert "[23]: 0.1 m is outside" in one_line_error(capsys, "relax", "six-rod", "--lengths", str(lengths))
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda d: d.update(rod_contct=True), "robot file: unknown field 'rod_contct' (did you mean 'rod_contact'?)"),
+    (lambda d: d["cable_defaults"].update(stiffnes=d["cable_defaults"].pop("stiffness")),
+     "cable_defaults: unknown field 'stiffnes' (did you mean 'stiffness'?)"),
+    (lambda d: d["nodes"][0].update(mas=1.0), "nodes[0]: unknown field 'mas'"),
+    (lambda d: d["faces"][0].update(knd="closed"), "faces[0]: unknown field 'knd'"),
+    (lambda d: d.update(rod_contact="yes"), "rod_contact: expected true or false"),
+])  # fmt: skip
+def test_robot_files_refuse_unknown_fields(capsys, tmp_path, edit, message):
+    data = yaml.safe_load(robot_text("six-rod"))
+    edit(data)
+    robot = tmp_path / "robot.yaml"
+    robot.write_text(yaml.safe_dump(data, sort_keys=False))
+    assert message in one_line_error(capsys, "robot", str(robot), "--json")
+
+
+@pytest.mark.parametrize(("faults", "message"), [
+    ([{"kind": "cable_break", "cable": "0-4", "at_step": 4}], "faults[0].at_step 4 is beyond the scene's 3 steps"),
+    ([{"kind": "jam", "cable": "0-10", "at_step": 1, "duration": 1.0}], "faults[0] (jam): unknown field 'duration'"),
+    ([{"kind": "imu_dropout", "at_step": 1, "cable": "0-4"}], "faults[0] (imu_dropout): unknown field 'cable'"),
+    ([{"kind": "cable_break", "cable": "0-1", "at_step": 1}], "scene: faults[0].cable: no cable joins nodes 0 and 1"),
+])  # fmt: skip
+def test_scene_faults_are_checked_and_errors_say_they_come_from_the_scene(capsys, tmp_path, faults, message):
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(yaml.safe_dump({"robot": "six-rod", "steps": 3, "faults": faults}))
+    assert message in one_line_error(capsys, "bench", "--scene", str(scene), "--out", str(tmp_path))
+
+
+# messages in the user's terms -------------------------------------------------------------------
+def test_an_axis_off_the_base_names_the_base_by_its_nodes(capsys):
+    err = one_line_error(capsys, "greedy", "six-rod", "--base", "0,4,8", "--axis", "1-7")
+    assert "1-7 is not an edge of the base 0,4,8 (its edges: 0-4, 4-8, 8-0)" in err and "face" not in err
+
+
+def test_a_step_of_the_wrong_kind_reads_as_english(capsys):
+    err = one_line_error(capsys, "greedy", "six-rod", "--step", "OC", "--base", "0,4,8", "--axis", "0-4")
+    assert "OC goes from an open face to a closed one; the base 0,4,8 is closed" in err and "a open" not in err
+
+
+# newcomer friction ------------------------------------------------------------------------------
+def test_version(capsys):
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0 and capsys.readouterr().out.startswith("tensegrity 0.")
+
+
+def test_every_option_of_every_command_is_described():
+    def undescribed(parser: argparse.ArgumentParser, name: str):
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for sub_name, sub in action.choices.items():
+                    yield from undescribed(sub, f"{name} {sub_name}")
+            elif not action.help and not isinstance(action, argparse._HelpAction):
+                yield f"{name} {'/'.join(action.option_strings) or action.dest}"
+
+    assert list(undescribed(build_parser(), "tensegrity")) == []
+
+
+def test_recompute_json_names_cables_i_j(capsys):
+    code, out, _ = cli(capsys, "recompute", "six-rod", "--broken", "0-8", "--base", "0,4,8", "--axis", "0-4",
+                       "--json")  # fmt: skip
+    report = json.loads(out)
+    assert report["broken"] == ["0-8"] and all(isinstance(c, str) and "-" in c for c in report["actuated"])
+    assert report["step_type"] == "OO"  # 0-8 is an edge of the closed base 0,4,8: with it broken the base is open
+    assert code == 0
+
+
+def test_mgmc_plot_says_which_files_it_wrote(capsys, tmp_path):
+    code, out, _ = cli(capsys, "mgmc", "six-rod", "--step", "CO", "--generations", "1", "--samples", "4",
+                       "--plot", str(tmp_path / "plots"))  # fmt: skip
+    written = [line.split("wrote ", 1)[1] for line in out.splitlines() if "wrote " in line]
+    assert code in (0, 1) and len(written) == 2 and all(os.path.isfile(path) for path in written)
+
+
+def test_benchmark_reports_progress_per_group():
+    from tensegrity_roll.tools.benchmark import collect
+
+    heard = []
+    figures = collect(1, ["atlas"], heard.append)
+    assert heard == ["benchmark: measuring atlas (1/1)"] and "atlas_lookup_ms" in figures
+
+
+def test_atomic_writer_respects_the_umask_keeps_modes_and_clears_stale_temporaries(tmp_path):
+    target = tmp_path / "cache.yaml"
+    previous = os.umask(0o027)
+    try:
+        atomic.write_text_atomic(target, "a")
+    finally:
+        os.umask(previous)
+    assert target.stat().st_mode & 0o777 == 0o640
+    target.chmod(0o604)
+    stale, fresh = tmp_path / ".cache.yaml.old.tmp", tmp_path / ".cache.yaml.busy.tmp"
+    stale.write_text("left by a killed writer")
+    fresh.write_text("a concurrent writer's")
+    old = time.time() - 2 * atomic.STALE_AFTER
+    os.utime(stale, (old, old))
+    atomic.write_text_atomic(target, "b")
+    assert target.read_text() == "b" and target.stat().st_mode & 0o777 == 0o604
+    assert not stale.exists() and fresh.exists()
+
+
+def test_two_runs_in_the_same_second_get_two_logs(tmp_path):
+    first = bench_module.claim_log_path(tmp_path, "run-20250101-000000-sim")
+    second = bench_module.claim_log_path(tmp_path, "run-20250101-000000-sim")
+    assert first != second and first.exists() and second.exists()
+
+
+def test_no_rig_is_opened_when_a_library_fails_to_load(capsys, tmp_path, monkeypatch):
+    opened = []
+    monkeypatch.setattr(bench_module, "make_rig", lambda *a: opened.append(a))
+    bad = tmp_path / "atlas.yaml"
+    bad.write_text("robot: six-rod\nschema_version: 1\n")
+    one_line_error(capsys, "bench", "--atlas", str(bad), "--out", str(tmp_path))
+    assert opened == []
+
+
+def test_the_rig_is_closed_when_the_controller_cannot_start(tmp_path, monkeypatch):
+    from tensegrity_roll.hal.rig import make_rig
+    from tensegrity_roll.onboard.app.scene import load_scene
+
+    made = []
+    monkeypatch.setattr(bench_module, "make_rig", lambda *a: made.append(make_rig(*a)) or made[-1])
+
+    def failing(*args, **kwargs):
+        raise RuntimeError("controller failed")
+
+    monkeypatch.setattr(bench_module, "Controller", failing)
+    with pytest.raises(RuntimeError):
+        bench_module.run_bench(load_scene(None), "sim", 1, tmp_path)
+    assert made and made[0].actuators.state.value == "finalized"
+
+
+def test_bench_text_names_its_faults_and_a_skipped_png(capsys, tmp_path, monkeypatch):
+    def no_matplotlib():
+        raise plots.TensegrityError("plots need matplotlib: pip install 'tensegrity-roll[tools]'")
+
+    monkeypatch.setattr(plots, "_pyplot", no_matplotlib)
+    code, out, _ = cli(capsys, "bench", "--scene", "onboard/app/scenes/six-rod-jam.yaml", "--steps", "2",
+                       "--out", str(tmp_path))  # fmt: skip
+    assert "fault: jam 0-10" in out and "faults seen: jam 0-10" in out
+    assert "path PNG skipped: plots need matplotlib" in out and code == 0
+
+
+def test_the_path_plot_marks_start_steps_faults_and_polygons(six_rod, tmp_path, monkeypatch):
+    captured = {}
+    monkeypatch.setattr(plots, "_save", lambda plt, figure, path: captured.setdefault("figure", figure) and path)
+    square = np.array([[0.0, 0.0], [0.2, 0.0], [0.1, 0.2]])
+    events = [{"kind": "cable_break", "label": "cable_break 0-4", "at": [0.1, 0.0]},
+              {"kind": "step_failed", "label": "step 2 failed", "at": [0.2, 0.1]}]  # fmt: skip
+    plots.plot_path(six_rod, [[0, 0], [0.1, 0.0], [0.2, 0.1]], [square, square + 0.1], (1.0, 0.0),
+                    tmp_path / "path.png", "test", events)  # fmt: skip
+    axes = captured["figure"].axes[0]
+    labels = [text.get_text() for text in axes.get_legend().get_texts()]
+    assert {"landed polygon", "GCoM", "start", "cable break", "failed step", "goal"} <= set(labels)
+    assert [t.get_text() for t in axes.texts] == ["1", "2"]  # the landings, numbered
+
+
+# the two small tools ----------------------------------------------------------------------------
+def test_evaluate_reproduces_a_shipped_policy_and_draws_it(capsys, six_rod, tmp_path):
+    library = load_shipped_library(six_rod)
+    policy = next(p for p in library.policies if p.step_type == "CO" and not p.broken)
+    lengths = tmp_path / "policy.yaml"
+    lengths.write_text(yaml.safe_dump([float(v) for v in policy.lengths]))
+    base = stability.format_nodes(six_rod.faces[policy.base].nodes)
+    png = tmp_path / "shape.png"
+    code, out, _ = cli(capsys, "evaluate", "six-rod", "--lengths", str(lengths), "--base", base,
+                       "--axis", f"{policy.axis[0]}-{policy.axis[1]}", "--json", "--png", str(png))  # fmt: skip
+    report = json.loads(out)
+    assert code == 0 and report["status"] == "converged" and png.stat().st_size > 10_000
+    assert report["step_effective_h"] == pytest.approx(policy.heuristic, abs=1e-6)
+    assert sorted(report["first_edge"]) == sorted(policy.axis) and report["tips"]
+    assert len(report["edges"]) == len(six_rod.faces[policy.base].nodes)
+    first = min(report["edges"], key=lambda e: e["h"])
+    assert first["axis"] == report["first_edge"] and first["h"] <= 0
+    assert report["landing"] == list(six_rod.faces[policy.landing].nodes) and report["landing_kind"] == "open"
+    assert report["resting_facet"] == report["base"] and report["energy_change"] == pytest.approx(policy.energy)
+
+
+def test_evaluate_with_a_step_type_reports_the_base_nearest_to_tipping(capsys, tmp_path):
+    lengths = tmp_path / "neutral.yaml"
+    lengths.write_text("{}\n")
+    code, out, _ = cli(capsys, "evaluate", "six-rod", "--lengths", str(lengths), "--step", "CO", "--json")
+    report = json.loads(out)
+    assert code == 0 and not report["tips"] and report["base_kind"] == "closed"
+    assert all(edge["h"] > 0 for edge in report["edges"]) and report["energy_change"] == pytest.approx(0, abs=1e-9)
+
+
+def test_policy_show_draws_one_policy(capsys, tmp_path):
+    png = tmp_path / "policy.png"
+    code, out, _ = cli(capsys, "policy", "show", "six-rod", "--step", "OC", "--png", str(png))
+    assert code == 0 and f"wrote {png}" in out and png.stat().st_size > 10_000
+    assert "--index 999: not a listed policy" in one_line_error(capsys, "policy", "show", "six-rod", "--png",
+                                                                 str(png), "--index", "999")  # fmt: skip
