@@ -1,4 +1,4 @@
-"""Protocol-accurate device emulators backed by a `SimulatedRobot`, for bench runs and tests.
+"""Protocol-accurate device emulators backed by a simulated world (a `Plant`), for bench runs and tests.
 
 `CanBoardsEmulator` plays every actuator board of `hal.can_protocol` on a python-can bus
 (normally the in-process `virtual` interface); `SerialBoardEmulator` and `SerialImuEmulator` play
@@ -27,7 +27,7 @@ from tensegrity_roll.hal.backends.sim_hal import AMPS_PER_NEWTON
 from tensegrity_roll.hal.emulators.board import BoardLogic
 from tensegrity_roll.hal.wire import can_protocol as cp
 from tensegrity_roll.hal.wire import serial_protocol as sp
-from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
+from tensegrity_roll.hal.world.plant import Plant
 
 HEARTBEAT_PERIOD = 0.1  # s
 TEMPERATURE = 36  # °C reported by every emulated board
@@ -37,7 +37,7 @@ BOARD_SENT = (cp.FEEDBACK_LENGTH, cp.FEEDBACK_CURRENT, cp.HEARTBEAT)
 class CanBoardsEmulator:
     """Every actuator board of the robot on one CAN bus, one `BoardLogic` per node."""
 
-    def __init__(self, robot: SimulatedRobot, channel: str, interface: str = "virtual",
+    def __init__(self, robot: Plant, channel: str, interface: str = "virtual",
                  watchdog_timeout: float = 0.1, seed: int = 0, version: int = cp.PROTOCOL_VERSION,
                  bus_options: dict | None = None) -> None:  # fmt: skip
         self.robot = robot
@@ -184,7 +184,7 @@ class _PtyDevice:
 class SerialBoardEmulator(_PtyDevice):
     """One controller board driving every spool, on the master side of a pty."""
 
-    def __init__(self, robot: SimulatedRobot, master: int, watchdog_timeout: float = 0.1, seed: int = 0,
+    def __init__(self, robot: Plant, master: int, watchdog_timeout: float = 0.1, seed: int = 0,
                  version: int = sp.PROTOCOL_VERSION) -> None:  # fmt: skip
         super().__init__(master, seed)
         self.robot = robot
@@ -237,7 +237,7 @@ class SerialBoardEmulator(_PtyDevice):
 class SerialImuEmulator(_PtyDevice):
     """The robot's IMU streaming samples on the master side of a pty."""
 
-    def __init__(self, robot: SimulatedRobot, master: int, seed: int = 0) -> None:
+    def __init__(self, robot: Plant, master: int, seed: int = 0) -> None:
         super().__init__(master, seed)
         self.robot = robot
 
