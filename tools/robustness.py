@@ -289,11 +289,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--release", choices=RELEASES, default="strike",
                         help="when the command returns to the neutral (default strike, as the controller)")
     parser.add_argument("--nominal", action="store_true", help="no perturbation (every trial the same world)")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0, help="random seed of the perturbations (default 0)")
     parser.add_argument("--workers", type=int, default=2, help="local processes (default 2)")
     parser.add_argument("--scheduler", help="Dask scheduler address (default: local processes)")
     parser.add_argument("--out", metavar="DIR", help="write the PNG and the per-trial JSON here")
-    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--json", action="store_true", help="print the results as JSON")
 
 
 def run(args: argparse.Namespace) -> int:
