@@ -45,6 +45,8 @@ TARGETS = {  # figure: (limit, unit, which issue asks)
     "reference_over_single": (3.0, "x (min)", "#7"),
     "reference_over_batch": (20.0, "x (min)", "#7"),
     "atlas_lookup_ms": (1.0, "ms", "#8"),
+    "robust_recompute_ms": (200.0, "ms", "#13"),
+    "twelve_robust_recompute_ms": (800.0, "ms", "#13"),
     "dynamic_twelve_realtime_x": (5.0, "x (min)", "#12"),
     "robustness_library_s": (300.0, "s", "#12 (2 workers)"),
 }
@@ -247,6 +249,28 @@ def atlas_build_figures() -> dict:
     return figures
 
 
+def robust_figures(repeat: int) -> dict:
+    """The onboard recompute with the robust objective (the controller's setting), the cases of
+    `recompute_ms` and `twelve_recompute_ms`."""
+    from tensegrity_roll.onboard.model.robot_files import load_robot
+    from tensegrity_roll.onboard.physics import stability
+    from tensegrity_roll.onboard.physics.robust import ModelError
+    from tensegrity_roll.onboard.search.recompute import recompute
+
+    six, twelve = load_robot("six-rod"), load_robot("twelve-rod")
+    error = ModelError()
+    face = stability.face_index(six, [0, 4, 8])
+    perpendicular = stability.face_index(twelve, [1, 3, 5, 7])
+    return {
+        "robust_recompute_ms": 1e3 * median_time(
+            lambda: recompute(six, None, base=face, edge=(0, 4), broken=[six.cable_index(0, 8)], robust=error),
+            repeat),
+        "twelve_robust_recompute_ms": 1e3 * median_time(
+            lambda: recompute(twelve, None, base=perpendicular, edge=(1, 7), broken=[twelve.cable_index(0, 2)],
+                              robust=error), repeat),
+    }  # fmt: skip
+
+
 def dynamic_figures(repeat: int) -> dict:
     """Real-time factor of the dynamic world, each robot executing its first shipped policy for 6 s
     (ramp, tip, landing) after construction: simulated s per CPU s of this process (`_realtime_x`,
@@ -296,8 +320,8 @@ def collect(repeat: int, parts: list[str], progress: Callable[[str], None] | Non
     steps = {"relax": lambda: relaxation_figures(repeat), "search": lambda: search_figures(max(3, repeat // 3)),
              "hal": lambda: hal_figures(repeat), "controller": lambda: controller_figures(repeat),
              "process": process_figures, "atlas": lambda: atlas_figures(repeat),
-             "atlas-build": atlas_build_figures, "dynamic": lambda: dynamic_figures(repeat),
-             "robustness": robustness_figures}  # fmt: skip
+             "atlas-build": atlas_build_figures, "robust": lambda: robust_figures(max(3, repeat // 3)),
+             "dynamic": lambda: dynamic_figures(repeat), "robustness": robustness_figures}  # fmt: skip
     for k, part in enumerate(parts, start=1):
         if progress:
             progress(f"benchmark: measuring {part} ({k}/{len(parts)})")
@@ -318,12 +342,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeat", type=int, default=15, help="runs per figure (median)")
     parser.add_argument("--only", action="append",
                         choices=["relax", "search", "hal", "controller", "process", "atlas", "atlas-build",
-                                 "dynamic", "robustness"],
+                                 "robust", "dynamic", "robustness"],
                         help="measure only these groups (repeatable; robustness, minutes long, only when named)")
 
 
 def run(args: argparse.Namespace) -> int:
-    parts = args.only or ["relax", "search", "hal", "controller", "process", "atlas", "atlas-build", "dynamic"]
+    parts = args.only or ["relax", "search", "hal", "controller", "process", "atlas", "atlas-build", "robust",
+                          "dynamic"]
     if args.repeat < 1:
         from tensegrity_roll.onboard.core.errors import TensegrityError
 
