@@ -45,10 +45,11 @@ def test_build_libraries_writes_a_verified_loadable_library(six_rod, tmp_path, m
     monkeypatch.setattr(build_libraries, "mgmc_policy", quick_mgmc)
     assert build_libraries.main(["six-rod", "--workers", "1", "--out", str(tmp_path)]) == 0
     library = load_library(tmp_path / "six-rod.yaml", six_rod)
-    assert len(library.policies) == 3 * len(six_rod.step_types)
-    assert all(verify_policy(six_rod, p).ok for p in library.policies)
+    per_step = 5  # greedy, MGMC uniform, MGMC from the greedy, robust greedy, robust MGMC
+    assert len(library.policies) == per_step * len(six_rod.step_types)
+    assert all(verify_policy(six_rod, p).ok and p.robust_heuristic is not None for p in library.policies)
     table = capsys.readouterr().out
-    assert table.count("| six-rod |") == 3 * len(six_rod.step_types) and "| CO | greedy |" in table
+    assert table.count("| six-rod |") == len(library.policies) and "| CO | greedy |" in table
 
 
 def test_mgmc_policy_from_the_greedy_keeps_at_least_the_greedys_h(six_rod):
