@@ -66,7 +66,8 @@ class ControllerConfig:
     robust: bool = True  # onboard recompute with the robust objective (onboard/physics/robust.py)
     rest_check: float = 0.6  # s at rest, detectors running, after a failed step before the next plan
     fault_give_up: float = 10.0  # s in FAULT before the run ends, reported
-    max_fault_entries: int = 3  # FAULT entered more often than this without a landing between: the run ends
+    max_fault_entries: int = 20  # FAULT entered more often than this without a landing between: the run ends
+    resume_within: float = 1.0  # s: a fault that clears this soon after interrupting DEFORM resumes the step
     background: bool = False  # plan and predict on worker threads (real time); inline on a simulated clock
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     stepper: StepperConfig = field(default_factory=StepperConfig)
@@ -102,6 +103,8 @@ class Controller:
         self._last_strike = -np.inf
         self._landed_this_step = False
         self._fault_entries = 0
+        self._fault_from: State | None = None  # the state FAULT was entered from
+        self._lengths = np.array(structure.d_neutral, dtype=float)  # m, measured at the last tick
         self.steps_attempted = 0
         self.steps_completed = 0
         self.landings: list[dict] = []
@@ -141,6 +144,7 @@ class Controller:
         """One control cycle at time `now` (s, the HAL's clock); see the module docstring."""
         self.link.update(now)  # the HAL's recovery policy, its faults logged
         reading = read(self.actuators, self.imu)
+        self._lengths = reading.lengths
         if self.machine.state is State.REST:
             self._confirm_base(now)  # before the tilt is judged against a base that is not the one
         detected = self.detector.update(reading.imu, now)
@@ -172,6 +176,7 @@ class Controller:
             at_targets=at_targets,
             settled=self.commander.settled(now, self.machine.state, at_targets),
             fault_cleared=not reading.blocks_motion,
+            resume=self._resumable(now),
             estop_cleared=not reading.estop,
         )
 
@@ -271,7 +276,9 @@ class Controller:
     # machine: entry actions ------------------------------------------------------------------
     def _enter(self, now: float, source: State, target: State, reason: str) -> None:
         self.log.write(now, "transition", **{"from": source.value, "to": target.value, "reason": reason})
-        if target is State.DEFORM and self.plan is not None:
+        if target is State.DEFORM and source is State.FAULT:
+            self.commander.resume(now, self._lengths)
+        elif target is State.DEFORM and self.plan is not None:
             self._begin_step(now, self.plan)
         elif target is State.ROTATE and source is State.RECOVER and self.guard.tipped_again():
             self._cut_cycle(now)
@@ -291,6 +298,7 @@ class Controller:
             self.actuators.estop()
         elif target is State.FAULT:
             self._fault_entries += 1
+            self._fault_from = source
         elif target is State.REST:
             if self._step is not None and not self._landed_this_step:
                 self._step_failed(now, "back at rest on its base without a new landing")
@@ -350,6 +358,12 @@ class Controller:
                  "margin": self.guard.margin_for(key)}  # fmt: skip
         self.failures.append(entry)
         self.log.write(now, "fault", name="STEP_FAILED", **entry)
+
+    def _resumable(self, now: float) -> bool:
+        """In FAULT: a stall that interrupted DEFORM and cleared within `resume_within` s — the
+        boards held the shape, so the step goes on from where they held it."""
+        return (self.machine.state is State.FAULT and self._fault_from is State.DEFORM and self.plan is not None
+                and now - self.machine.entered <= self.config.resume_within)  # fmt: skip
 
     def _give_up_on_faults(self, now: float) -> None:
         """An e-stop ends the run; so does a fault that never clears (at once), one that has not
