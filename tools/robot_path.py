@@ -4,7 +4,8 @@ udp_multicast, with device faults. The harness of the real-process tests and of 
     python -m tensegrity_roll.tools.robot_path [--json]
 
 runs every scenario (nominal runs of both robots on both buses; the emulator killed, stopped for
-1 s, and a cable broken in it, mid-run) and prints steps, detection latencies and exit statuses.
+1 s, a cable broken in it, the run sent SIGTERM, and device faults injected: boards that stop
+reading, fall silent for 1 s, or exit) and prints steps, detection latencies and exit statuses.
 Everything is synchronised on events: the emulator's `--info` file, the run's progress lines on
 standard error; latencies are measured on the monotonic clock, which both processes share.
 """
@@ -246,11 +247,26 @@ def cable_break(folder: Path, robot: str, bus: str, cable: str, timeout: float =
             "loop": summary.get("loop")}  # fmt: skip
 
 
+def injected(folder: Path, robot: str, bus: str, injection: str, timeout: float = 120.0) -> dict:
+    """A device fault injected in the emulator (`--inject`, e.g. stop_reading@1): how the run ends."""
+    pair = start_pair(scenario_config(robot, bus, folder, 4), inject=(injection,))
+    try:
+        summary = summary_of(pair, timeout)
+    finally:
+        pair.stop()
+    return {"scenario": f"injected {injection} {robot} {bus}", "status": summary["status"],
+            "outcome": summary.get("outcome"), "steps": summary.get("steps_completed"),
+            "faults": sorted(set(summary.get("hal_faults_raised", []))),
+            "traceback": "Traceback" in "".join(pair.run.other)}  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m tensegrity_roll.tools.robot_path",
                                      description=__doc__.split("\n\n")[0])  # fmt: skip
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--folder", default="runs/robot-path", help="work folder (configs, logs)")
+    parser.add_argument("--only", action="append", metavar="SCENARIO",
+                        help="run only these scenarios (nominal, killed, stalled, terminated, cable_break, injected)")
     args = parser.parse_args(argv)
     root = Path(args.folder)
     scenarios = [(nominal, robot, bus) for robot in ("six-rod", "twelve-rod") for bus in ("serial", "can")]
@@ -258,6 +274,8 @@ def main(argv: list[str] | None = None) -> int:
     scenarios += [(stalled, "six-rod", bus) for bus in ("serial", "can")]
     scenarios += [(terminated, "six-rod", "serial")]
     scenarios += [(cable_break, "six-rod", bus, "0-4") for bus in ("serial", "can")]
+    scenarios += [(injected, "six-rod", "serial", text) for text in ("stop_reading@1", "silence:1.0@1", "exit@1")]
+    scenarios = [s for s in scenarios if not args.only or s[0].__name__ in args.only]
     results = []
     for k, (scenario, *rest) in enumerate(scenarios):
         folder = root / f"{k:02d}-{scenario.__name__}"
