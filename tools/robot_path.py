@@ -25,6 +25,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import IO
 
 import yaml
 from tensegrity_roll.onboard.app.named import find
@@ -74,7 +75,7 @@ class Child:
         threading.Thread(target=self._pump, args=(watched, True), daemon=True).start()
         threading.Thread(target=self._pump, args=(unwatched, False), daemon=True).start()
 
-    def _pump(self, stream, watched: bool) -> None:
+    def _pump(self, stream: IO[str], watched: bool) -> None:
         for line in stream:
             if watched:
                 self.lines.put((time.monotonic(), line.rstrip("\n")))

@@ -18,6 +18,13 @@ SIGINT or SIGTERM ends it cleanly (ports closed, symlinks removed, status 0).
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from tensegrity_roll.hal.emulators.realtime import Injection
+    from tensegrity_roll.hal.world.plant import Plant
+    from tensegrity_roll.onboard.app.scene import Scene
+    from tensegrity_roll.onboard.model.structure import Structure
 
 HELP = "the robot's devices (boards, IMU, simulated world) as a real-time process for `run`"
 
@@ -36,7 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-seconds", type=float, default=86_400.0, help="end after this long (s)")
 
 
-def parse_injection(text: str, structure) -> object:
+def parse_injection(text: str, structure: Structure) -> Injection:
     """'KIND[:ARG]@LANDINGS' as an `Injection`; TensegrityError naming what is wrong."""
     from tensegrity_roll.hal.emulators.realtime import DEVICE_FAULTS, WORLD_FAULTS, Injection
     from tensegrity_roll.onboard.app.cli_args import cable_of
@@ -62,7 +69,7 @@ def parse_injection(text: str, structure) -> object:
     return Injection(kind, after)
 
 
-def _world(name: str, scene, structure, actuator_speed: float, seed: int):
+def _world(name: str, scene: Scene | None, structure: Structure, actuator_speed: float, seed: int) -> Plant:
     """The simulated world `name` (`hal.world.factory`) as the scene describes it (defaults without
     a scene). The dynamic world needs the `dynamic` extra (mujoco): without it, one clear line."""
     from tensegrity_roll.hal.world.factory import make_world
