@@ -18,6 +18,8 @@
     imu: {port: /dev/ttyUSB0, baudrate: 921600}   # the IMU's own serial port (on either bus)
     rate_hz: 50
     log: runs/                         # folder for the JSON-lines log
+    calibration: calibration.yaml      # optional: per-cable length offsets and tension zeros, beside the
+                                       #   config (tensegrity hw calibrate); the HAL applies them
     detector: {tip_tilt_deg: 15}       # optional detector threshold overrides
     stepper: {deform: 20, rotate: 4}   # optional state timeouts, s (deform rotate strike recover)
     controller: {fault_give_up: 10}    # optional numbers of ControllerConfig (goal_radius, recompute_budget,
@@ -52,7 +54,7 @@ from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics.stability import face_index
 
 KEYS = {"robot", "library", "atlas", "goal", "steps", "start", "hal", "imu", "rate_hz", "log", "detector",
-        "stepper", "controller", "command", "monitor", "description"}  # fmt: skip
+        "stepper", "controller", "command", "monitor", "description", "calibration"}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -115,6 +117,7 @@ class RunConfig:
     log: Path = Path("runs")
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     source: str = ""
+    calibration: Path | None = None  # the calibration file (hal/calibration.py)
 
 
 def _mapping(value: Any, where: str) -> dict:
@@ -198,4 +201,10 @@ def load_run_config(text: str) -> RunConfig:
     return RunConfig(structure=structure, bus=_bus(data.get("hal"), data.get("imu")),
                      library=str(data["library"]) if data.get("library") else None,
                      atlas=tuple(str(a) for a in atlas), start=start, rate_hz=rate,
-                     log=Path(str(data.get("log", "runs"))), controller=controller, source=str(path))  # fmt: skip
+                     log=Path(str(data.get("log", "runs"))), controller=controller, source=str(path),
+                     calibration=_beside(path, data.get("calibration")))  # fmt: skip
+
+
+def _beside(config: Path | str, name: Any) -> Path | None:
+    """A file the config names, relative to the config's folder (None when not named)."""
+    return Path(config).parent / str(name) if name else None
