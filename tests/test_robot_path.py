@@ -39,10 +39,11 @@ def test_run_help_prints_the_exit_status_table():
         assert f"  {code:3d}  " in out
 
 
-@pytest.mark.parametrize("robot, bus, attempts", [("six-rod", "serial", 5), ("twelve-rod", "can", 7)])
-def test_emulate_and_run_roll_as_two_processes(tmp_path, robot, bus, attempts):
-    # on a loaded machine a stall can cost the twelve-rod (16 boards, 3 200 frames/s) an attempt
-    result = robot_path.nominal(tmp_path, robot, bus, steps=attempts)
+@pytest.mark.parametrize("robot, bus", [("twelve-rod", "serial"), ("six-rod", "can")])
+def test_emulate_and_run_roll_as_two_processes(tmp_path, robot, bus):
+    # 6 attempts for 5 steps: on a loaded machine a stall can cost an attempt (the twelve-rod on
+    # udp_multicast, 16 boards and ~3 200 frames/s through Python, loses several: not tested here)
+    result = robot_path.nominal(tmp_path, robot, bus, steps=6)
     assert result["status"] == exit_codes.OK and result["outcome"] == "steps done", result
     assert result["steps"] >= 5, result
 
