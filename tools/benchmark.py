@@ -21,7 +21,6 @@ from pathlib import Path
 
 import numpy as np
 
-HELP = "print the benchmark figures (median of several runs) with their references and targets"
 ROOT = Path(__file__).resolve().parent.parent
 
 TARGETS = {  # figure: (limit, unit, which issue asks)

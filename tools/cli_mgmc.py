@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-HELP = "multigeneration Monte Carlo search for a policy (workstation)"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from tensegrity_roll.onboard.app.commands.greedy import add_robust_arguments, add_step_arguments

@@ -40,7 +40,6 @@ import numpy as np
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.policies.policy import Policy
 
-HELP = "execute policies in the dynamic world over a perturbation sweep (success, over-roll, wrong edge)"
 OUTCOMES = ("success", "over_roll", "wrong_edge", "no_tip", "unsettled")
 RELEASES = ("tip", "strike", "settle")
 CONTROL_PERIOD = 0.02  # s, as the bench

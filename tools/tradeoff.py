@@ -18,8 +18,6 @@ from pathlib import Path
 
 import numpy as np
 
-HELP = "measure the speed–accuracy trade of relaxation and search settings"
-
 
 def _relax_rows(structure, step: str, repeat: int) -> list[dict]:
     from tensegrity_roll.onboard.physics import stability

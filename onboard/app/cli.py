@@ -1,4 +1,13 @@
-"""The `tensegrity` command line: one subcommand per job, each in `onboard.commands` or `tools`.
+"""The `tensegrity` command line: one subcommand per job, each in `onboard.app.commands` or `tools`.
+
+`COMMANDS` names each subcommand's module and its one-line help, so the top-level parser is built
+without importing any of them; only the module of the subcommand being run is imported (python-
+can's interface table does the same). A command module defines either
+
+* `add_arguments(parser)` and `run(args) -> int`, or
+* `VERBS: dict[str, Verb]` for nested verbs (`tensegrity policy check ...`, `tensegrity hw scan
+  ...`): each verb has its help, its own `add_arguments` (or None) and `run`; a module-level
+  `add_arguments`, when present, adds the arguments every verb shares. `args.action` is the verb.
 
 Errors a user can cause print one line, `tensegrity: error: ...`, and exit with status 2.
 """
@@ -9,41 +18,73 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from types import ModuleType
 
 from tensegrity_roll.onboard.core.errors import TensegrityError
 
-COMMANDS = {
-    "robot": "tensegrity_roll.onboard.app.commands.robot",
-    "relax": "tensegrity_roll.onboard.app.commands.relax",
-    "greedy": "tensegrity_roll.onboard.app.commands.greedy",
-    "mgmc": "tensegrity_roll.tools.cli_mgmc",
-    "policy": "tensegrity_roll.onboard.app.commands.policy",
-    "recompute": "tensegrity_roll.onboard.app.commands.recompute",
-    "bench": "tensegrity_roll.onboard.app.commands.bench",
-    "run": "tensegrity_roll.onboard.app.commands.run",
-    "emulate": "tensegrity_roll.onboard.app.commands.emulate",
-    "benchmark": "tensegrity_roll.tools.benchmark",
-    "tradeoff": "tensegrity_roll.tools.tradeoff",
-    "robustness": "tensegrity_roll.tools.robustness",
-}
+_COMMANDS = "tensegrity_roll.onboard.app.commands"
+COMMANDS: dict[str, tuple[str, str]] = {  # name -> (module, one-line help)
+    "robot": (f"{_COMMANDS}.robot", "show a shipped robot or a robot file (--json for data, --yaml to copy the file)"),
+    "relax": (f"{_COMMANDS}.relax", "relax a robot to its equilibrium shape for given cable lengths"),
+    "greedy": (f"{_COMMANDS}.greedy", "find an actuation policy with the greedy best-first search"),
+    "mgmc": ("tensegrity_roll.tools.cli_mgmc", "multigeneration Monte Carlo search for a policy (workstation)"),
+    "policy": (f"{_COMMANDS}.policy", "show, expand (through symmetry) or check a policy library"),
+    "recompute": (f"{_COMMANDS}.recompute", "recompute a policy onboard after a cable breaks or an actuator jams"),
+    "bench": (f"{_COMMANDS}.bench", "bench run: the simulated robot rolls toward a goal (default scene embedded)"),
+    "run": (f"{_COMMANDS}.run", "run on the robot with the HAL named in a run config (a file or a shipped name)"),
+    "emulate": (f"{_COMMANDS}.emulate", "the robot's devices (boards, IMU, simulated world) as a real-time process "
+                                        "for `run`"),
+    "benchmark": ("tensegrity_roll.tools.benchmark", "print the benchmark figures (median of several runs) with "
+                                                     "their references and targets"),
+    "tradeoff": ("tensegrity_roll.tools.tradeoff", "measure the speed–accuracy trade of relaxation and search "
+                                                   "settings"),
+    "robustness": ("tensegrity_roll.tools.robustness", "execute policies in the dynamic world over a perturbation "
+                                                       "sweep (success, over-roll, wrong edge)"),
+}  # fmt: skip
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _chosen(argv: Sequence[str]) -> str | None:
+    """The subcommand named in `argv` (its first word that is not an option), if any."""
+    word = next((a for a in argv if not a.startswith("-")), None)
+    return word if word in COMMANDS else None
+
+
+def _fill(parser: argparse.ArgumentParser, module: ModuleType) -> None:
+    """The subcommand's arguments and handler, or its verbs' (each verb also gets the shared ones)."""
+    parser.description = module.__doc__
+    verbs = getattr(module, "VERBS", None)
+    if verbs is None:
+        module.add_arguments(parser)
+        parser.set_defaults(handler=module.run)
+        return
+    sub = parser.add_subparsers(dest="action", required=True, metavar="VERB")
+    for name, verb in verbs.items():
+        verb_parser = sub.add_parser(name, help=verb.help, description=verb.help)
+        if hasattr(module, "add_arguments"):
+            module.add_arguments(verb_parser)
+        if verb.add_arguments is not None:
+            verb.add_arguments(verb_parser)
+        verb_parser.set_defaults(handler=verb.run)
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The parser; with `argv`, only the subcommand it names is imported and filled in (the others
+    are listed with their help), without, every subcommand is."""
     parser = argparse.ArgumentParser(
         prog="tensegrity", description="Rolling spherical tensegrity robots: shapes, policies, hardware."
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name, module_name in COMMANDS.items():
-        module = importlib.import_module(module_name)
-        command = sub.add_parser(name, help=module.HELP, description=module.__doc__)
-        module.add_arguments(command)
-        command.set_defaults(handler=module.run)
+    chosen = None if argv is None else _chosen(argv)
+    for name, (module_name, help_text) in COMMANDS.items():
+        command = sub.add_parser(name, help=help_text)
+        if argv is None or name == chosen:
+            _fill(command, importlib.import_module(module_name))
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(argv).parse_args(argv)
     try:
         return int(args.handler(args))
     except TensegrityError as error:

@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import argparse
 
-HELP = "bench run: the simulated robot rolls toward a goal (default scene embedded)"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from tensegrity_roll.hal.rig import KINDS

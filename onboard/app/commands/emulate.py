@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import argparse
 
-HELP = "the robot's devices (boards, IMU, simulated world) as a real-time process for `run`"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default="six-rod-serial", help="run config naming the bus and ports "

@@ -11,8 +11,6 @@ if TYPE_CHECKING:
     from tensegrity_roll.onboard.physics.stability import StepChoice
     from tensegrity_roll.onboard.search.greedy import GreedyResult
 
-HELP = "find an actuation policy with the greedy best-first search"
-
 
 def add_step_arguments(parser: argparse.ArgumentParser) -> None:
     """--step/--base/--axis and the failure options, shared with `recompute`."""

@@ -8,14 +8,14 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
+from tensegrity_roll.onboard.app.commands import Verb
+
 if TYPE_CHECKING:
     from tensegrity_roll.policies.library import PolicyLibrary
 
-HELP = "show, expand (through symmetry) or check a policy library"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("action", choices=["show", "expand", "check"])
+    """The arguments every verb takes (after the verb)."""
     parser.add_argument("library", help="library YAML file, or a robot name for its shipped library")
     parser.add_argument("--robot", help="robot name or file (default: the one the library names)")
     parser.add_argument("--step", help="only this step type")
@@ -96,3 +96,10 @@ def run(args: argparse.Namespace) -> int:
             robust = sum(e.get("robust_heuristic", 1.0) <= 0 for e in expanded)
             print(f"{len(expanded) - failed}/{len(expanded)} steps verified, {robust} of them robust (robust h ≤ 0)")
     return 1 if failed else 0
+
+
+VERBS = {
+    "show": Verb("print the library's policies", None, run),
+    "expand": Verb("every base and direction of each step type, through symmetry", None, run),
+    "check": Verb("verify the policy of every base and direction (status 1 when one fails)", None, run),
+}

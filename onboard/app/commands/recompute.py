@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import argparse
 
-HELP = "recompute a policy onboard after a cable breaks or an actuator jams"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from tensegrity_roll.onboard.app.commands.greedy import add_robust_arguments, add_step_arguments

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-HELP = "relax a robot to its equilibrium shape for given cable lengths"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("robot", help="shipped robot name or YAML file")

@@ -9,8 +9,6 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from tensegrity_roll.onboard.model.structure import Structure
 
-HELP = "show a shipped robot or a robot file (--json for data, --yaml to copy the file)"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("robot", help="shipped robot name (six-rod, twelve-rod, ...) or YAML file")

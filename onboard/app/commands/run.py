@@ -18,8 +18,6 @@ import argparse
 
 from tensegrity_roll.onboard.app import exit_codes
 
-HELP = "run on the robot with the HAL named in a run config (a file or a shipped name)"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
