@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from tensegrity_roll.onboard.core import results
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
@@ -18,8 +19,14 @@ class PolicyCheck:
     ok: bool
     heuristic: float  # m, for the policy's own base and edge
     landing: int  # face index reached by tipping, -1 if none
-    status: str  # the relaxation status
+    status: str  # a code of onboard.core.results: verified | relaxation_failed | not_resting | does_not_tip | ...
     reason: str  # empty when ok
+    relaxation: str = "converged"  # the relaxation status of the policy's shape
+
+    @property
+    def message(self) -> str:
+        """The reason when it failed, else the table's sentence."""
+        return self.reason or results.message(self.status)
 
 
 def verify_policy(structure: Structure, policy: Policy, tol: float = 1e-6) -> PolicyCheck:
@@ -33,17 +40,19 @@ def verify_policy(structure: Structure, policy: Policy, tol: float = 1e-6) -> Po
     rest = float(stability.resting(structure, result.positions, np.array([row])).margin[0, 0])
     wanted = structure.step_type(policy.step_type).landing
     if result.status[0] != "converged":
-        reason = f"relaxation {result.status[0]}"
+        status, reason = "relaxation_failed", f"relaxation {result.status[0]}"
     elif rest < 0:
+        status = "not_resting"
         reason = f"the base rests on its other facet ({-rest:.5f} m past the diagonal): the edge is not on the ground"
     elif h > 0:
-        reason = f"h = {h:+.5f} m > 0: the robot does not tip"
+        status, reason = "does_not_tip", f"h = {h:+.5f} m > 0: the robot does not tip"
     elif landed < 0 or structure.faces[landed].kind != wanted:
         kind = structure.faces[landed].kind if landed >= 0 else "no face"
-        reason = f"lands on {kind}, not {wanted}"
+        status, reason = "wrong_landing", f"lands on {kind}, not {wanted}"
     else:
-        reason = ""
-    return PolicyCheck(ok=not reason, heuristic=h, landing=landed, status=result.status[0], reason=reason)
+        status, reason = "verified", ""
+    return PolicyCheck(ok=results.code(status).ok, heuristic=h, landing=landed, status=status, reason=reason,
+                       relaxation=result.status[0])  # fmt: skip
 
 
 def robust_policy_h(structure: Structure, policy: Policy, error: ModelError | None = None,

@@ -227,7 +227,7 @@ class Controller:
         for record in result.recomputes:
             outcome = record.outcome
             self.recomputes += 1
-            self.log.write(now, "recompute", status=outcome.status, step_type=record.step_type,
+            self.log.write(now, "recompute", status=outcome.label, ok=outcome.ok, step_type=record.step_type,
                            base=self._face(record.base), axis=list(record.axis), evaluations=outcome.evaluations,
                            heuristic=outcome.policy.heuristic if outcome.policy else None,
                            robust_heuristic=outcome.policy.robust_heuristic if outcome.policy else None,

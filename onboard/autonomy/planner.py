@@ -30,7 +30,7 @@ from tensegrity_roll.onboard.autonomy.worker import Worker
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.physics.robust import ModelError
-from tensegrity_roll.onboard.search.recompute import CACHED, FOUND, Recomputed, recompute
+from tensegrity_roll.onboard.search.recompute import Recomputed, recompute
 from tensegrity_roll.policies.library import FailureKey, PolicyLibrary, failure_key
 from tensegrity_roll.policies.policy import Policy
 
@@ -162,7 +162,7 @@ class Planner:
                             budget=self.recompute_budget, alternatives=False, start_shape=request.shape,
                             margin=max(self.margin, replan or 0.0), robust=self.robust)  # fmt: skip
         result.recomputes.append(RecomputeRecord(step_type, request.base, axis, outcome))
-        policy = outcome.policy if outcome.status in (FOUND, CACHED) else None
+        policy = outcome.policy if outcome.ok else None
         return policy if policy is not None and self._allowed(request, policy) else None
 
     @staticmethod

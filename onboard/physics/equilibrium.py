@@ -10,6 +10,7 @@ from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
+from tensegrity_roll.onboard.core import results
 from tensegrity_roll.onboard.core.errors import TensegrityError
 
 Status = Literal["converged", "cap", "slack", "mechanism", "diverged"]
@@ -79,6 +80,17 @@ class Equilibrium:
     def converged(self) -> np.ndarray:
         """(B,) bool: the shape is a verified, prestressed, rigid equilibrium."""
         return np.array([s == "converged" for s in self.status])
+
+    @property
+    def ok(self) -> np.ndarray:
+        """(B,) bool: the shape can be used (`converged`; the result language of `onboard.core.results`)."""
+        return self.converged
+
+    @property
+    def message(self) -> list[str]:
+        """(B,) the sentence of each shape's status, with its reason when it has one."""
+        reasons = self.reason or [""] * len(self.status)
+        return [results.message(status, reason) for status, reason in zip(self.status, reasons, strict=True)]
 
     @property
     def batch(self) -> int:

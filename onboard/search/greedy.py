@@ -30,6 +30,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from tensegrity_roll.onboard.core import results
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
@@ -88,6 +89,15 @@ class GreedyResult:
     def feasible(self) -> bool:
         """The nominal model tips (h ≤ 0)."""
         return self.heuristic <= 0
+
+    @property
+    def ok(self) -> bool:
+        """The search met its goal (status `found`; `onboard.core.results`)."""
+        return results.code(self.status).ok
+
+    @property
+    def message(self) -> str:
+        return results.message(self.status, f"best h {self.heuristic:+.4f} m after {self.evaluations} evaluations")
 
     @property
     def objective(self) -> float:

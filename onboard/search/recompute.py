@@ -12,8 +12,10 @@ A broken cable is removed; a jammed actuator keeps its length; neither is ever a
    for the step the robot needs now: a base polygon and rotation edge, or the best step of a type.
 4. The result is verified (relaxed, h ≤ 0, landing kind). A verified policy is cached in the
    library under its failure set. When none is found within the budget, the best one is returned
-   with status "not feasible within budget", plus the alternatives from the same base (other
-   directions, other step types) that are feasible, each searched with a share of the budget.
+   with status `not_feasible` (printed "not feasible within budget"), plus the alternatives from
+   the same base (other directions, other step types) that are feasible, each searched with a
+   share of the budget. Statuses are codes of `onboard.core.results`; `Recomputed.label` keeps
+   the words `tensegrity recompute` and the run log print.
 
 `DEFAULT_BUDGET` fits the robot's computer: on this workstation one recompute takes tens of ms
 for the six-rod and a few hundred for the twelve-rod (see `tensegrity benchmark`); a single-board
@@ -28,6 +30,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from tensegrity_roll.onboard.core import results
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.physics.relax import relax
@@ -38,12 +41,14 @@ from tensegrity_roll.policies.policy import Policy
 from tensegrity_roll.policies.verify import verify_policy
 
 DEFAULT_BUDGET = 2.0  # s
-FOUND, CACHED, NOT_FEASIBLE, NO_PRESTRESS = "found", "cached", "not feasible within budget", "no prestress"
+FOUND, CACHED, NOT_FEASIBLE, NO_PRESTRESS = "found", "cached", "not_feasible", "no_prestress"  # results.CODES
+LABELS = {FOUND: "found", CACHED: "cached", NOT_FEASIBLE: "not feasible within budget", NO_PRESTRESS: "no prestress"}
 
 
 @dataclass
 class Recomputed:
-    """Outcome of one recompute; `policy` is None only when the structure has no prestress."""
+    """Outcome of one recompute; `policy` is None only when the structure has no prestress.
+    `status` is a code of `onboard.core.results`; `label` the words printed for it (JSON `status`)."""
 
     status: str
     policy: Policy | None
@@ -52,6 +57,20 @@ class Recomputed:
     reason: str = ""
     alternatives: list[dict] = field(default_factory=list)
     neutral_status: str = "converged"
+
+    @property
+    def ok(self) -> bool:
+        """A verified policy is at hand (found or cached)."""
+        return results.code(self.status).ok
+
+    @property
+    def message(self) -> str:
+        return results.message(self.status, self.reason)
+
+    @property
+    def label(self) -> str:
+        """The status as `tensegrity recompute` and the run log print it ("not feasible within budget")."""
+        return LABELS[self.status]
 
 
 def prestress_check(structure: Structure, broken: list[int], jammed: dict[int, float],
@@ -148,7 +167,7 @@ def recompute(
         if library is not None:
             library.add(policy)
         return Recomputed(FOUND, policy, evaluations, time.perf_counter() - began)
-    policy = _policy(structure, result, step_name, broken, jammed, NOT_FEASIBLE)
+    policy = _policy(structure, result, step_name, broken, jammed, LABELS[NOT_FEASIBLE])
     why = check.reason if check is not None else f"best h {result.heuristic:+.4f} m after {evaluations} evaluations"
     found = []
     if alternatives:

@@ -25,7 +25,7 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.app.commands.greedy import parse_failures, parse_step, robust_options
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.model.robot_files import load_robot
-    from tensegrity_roll.onboard.search.recompute import CACHED, FOUND, recompute
+    from tensegrity_roll.onboard.search.recompute import CACHED, recompute
     from tensegrity_roll.policies.library import PolicyLibrary, load_library
 
     structure = load_robot(args.robot)
@@ -47,7 +47,10 @@ def run(args: argparse.Namespace) -> int:
     policy = outcome.policy
     report = {
         "robot": structure.name,
-        "status": outcome.status,
+        "status": outcome.label,
+        "code": outcome.status,
+        "ok": outcome.ok,
+        "message": outcome.message,
         "reason": outcome.reason,
         "broken": cable_names(structure, broken),
         "jammed": {cable_name(structure, c): v for c, v in jammed.items()},
@@ -79,4 +82,4 @@ def run(args: argparse.Namespace) -> int:
                   f"{outcome.seconds * 1e3:.0f} ms")
         for other in outcome.alternatives:
             print(f"  alternative: {other['step_type']} over {other['axis']} h {other['heuristic']:+.4f} m")
-    return 0 if outcome.status in (FOUND, CACHED) else 1
+    return 0 if outcome.ok else 1
