@@ -32,6 +32,8 @@ COMMANDS: dict[str, tuple[str, str]] = {  # name -> (module, one-line help)
     "recompute": (f"{_COMMANDS}.recompute", "recompute a policy onboard after a cable breaks or an actuator jams"),
     "bench": (f"{_COMMANDS}.bench", "bench run: the simulated robot rolls toward a goal (default scene embedded)"),
     "run": (f"{_COMMANDS}.run", "run on the robot with the HAL named in a run config (a file or a shipped name)"),
+    "hw": (f"{_COMMANDS}.hw", "bring-up tools: scan the bus, jog one cable, hold, clear faults, calibrate, "
+                              "conformance"),
     "emulate": (f"{_COMMANDS}.emulate", "the robot's devices (boards, IMU, simulated world) as a real-time process "
                                         "for `run`"),
     "benchmark": ("tensegrity_roll.tools.benchmark", "print the benchmark figures (median of several runs) with "
