@@ -27,6 +27,8 @@ COMMANDS: dict[str, tuple[str, str]] = {  # name -> (module, one-line help)
     "robot": (f"{_COMMANDS}.robot", "show a shipped robot or a robot file (--json for data, --yaml to copy the file)"),
     "relax": (f"{_COMMANDS}.relax", "relax a robot to its equilibrium shape for given cable lengths"),
     "greedy": (f"{_COMMANDS}.greedy", "find an actuation policy with the greedy best-first search"),
+    "evaluate": (f"{_COMMANDS}.evaluate", "report h of every base edge, the first edge crossed, landing, energy and "
+                                          "resting facet for lengths"),
     "mgmc": ("tensegrity_roll.tools.cli_mgmc", "multigeneration Monte Carlo search for a policy (workstation)"),
     "policy": (f"{_COMMANDS}.policy", "show, expand (through symmetry) or check a policy library"),
     "recompute": (f"{_COMMANDS}.recompute", "recompute a policy onboard after a cable breaks or an actuator jams"),
@@ -75,6 +77,7 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tensegrity", description="Rolling spherical tensegrity robots: shapes, policies, hardware."
     )
+    parser.add_argument("--version", action=_Version, help="print the version and exit")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     chosen = None if argv is None else _chosen(argv)
     for name, (module_name, help_text) in COMMANDS.items():
@@ -82,6 +85,28 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         if argv is None or name == chosen:
             _fill(command, importlib.import_module(module_name))
     return parser
+
+
+def package_version() -> str:
+    """The installed distribution's version (the pyproject's, for an editable install)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("tensegrity-roll")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
+class _Version(argparse.Action):
+    """`--version`, looked up only when asked for (the metadata lookup costs a few ms)."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, help: str | None = None) -> None:
+        super().__init__(option_strings, dest, nargs=0, help=help)
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: object,
+                 option_string: str | None = None) -> None:  # fmt: skip
+        print(f"{parser.prog} {package_version()}")
+        parser.exit()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
