@@ -26,8 +26,6 @@ if TYPE_CHECKING:
     from tensegrity_roll.onboard.app.scene import Scene
     from tensegrity_roll.onboard.model.structure import Structure
 
-HELP = "the robot's devices (boards, IMU, simulated world) as a real-time process for `run`"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default="six-rod-serial", help="run config naming the bus and ports "
