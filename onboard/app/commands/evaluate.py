@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import argparse
 
-HELP = "report h of every base edge, the first edge crossed, landing, energy and resting facet for lengths"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from tensegrity_roll.onboard.app.commands.greedy import add_step_arguments
