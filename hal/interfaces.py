@@ -15,7 +15,7 @@ Host behaviour shared by every wired backend (docs/robot-path.md has the same in
   only SETPOINTs; HOLD moves nothing) until every board has sent feedback and a heartbeat, for
   at most `ACTIVATION_WAIT` s; a board of another protocol version refuses activation, and so
   does one that reports ESTOP latched (an e-stop is cleared deliberately, never on start-up). Latched WATCHDOG,
-  COUNTER_GAP and LIMIT_REFUSED (a board boots with WATCHDOG latched: nobody commanded it) are
+  COUNTER_GAP and LIMIT_REFUSED (left latched by an earlier host; protocol v2 boards boot clear) are
   sent a CLEAR; activation waits until a heartbeat sent after `CLEAR_GRACE` s shows them gone.
   Then the rate limiter starts from the measured lengths and `_enable()` begins tracking (the
   backends: HOLD, LIMITS for every slot, the first tracking SETPOINT at the measured lengths).

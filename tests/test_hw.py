@@ -126,3 +126,4 @@ def test_conformance_command_on_the_emulators(capsys, bus):
     assert main(["hw", "conformance", "--emulated", "--hal", bus]) == 0
     out = capsys.readouterr().out
     assert out.count("  pass  ") == 7 and "all checks passed" in out
+

@@ -207,15 +207,27 @@ class SerialActuators(Actuators):
                 for c in range(self.n_cables)]  # fmt: skip
 
 
+IMU_WRAP = 2**32 * 1e-6  # s: the IMU's u32 µs clock wraps after this long
+
+
 class SerialImu(Imu):
-    """An IMU streaming `IMU` messages on a serial link; a failed port sets `fault`."""
+    """An IMU streaming `IMU` messages on a serial link; a failed port sets `fault`. The device's
+    u32 µs clock is unwrapped, so sample times keep increasing past its 4295 s wrap."""
 
     def __init__(self, url: str, baudrate: int = 921_600) -> None:
         self.link = _Link(url, baudrate)
         self.link.open()
+        self._wraps = 0
+        self._last_time: float | None = None
+
+    def _unwrapped(self, device_time: float) -> float:
+        if self._last_time is not None and device_time < self._last_time - IMU_WRAP / 2:
+            self._wraps += 1
+        self._last_time = device_time
+        return device_time + self._wraps * IMU_WRAP
 
     def samples(self) -> list[ImuSample]:
-        samples = [ImuSample(time=m.body["time"], accel=m.body["accel"], gyro=m.body["gyro"])
+        samples = [ImuSample(time=self._unwrapped(m.body["time"]), accel=m.body["accel"], gyro=m.body["gyro"])
                    for m in self.link.messages() if m.kind == sp.IMU]  # fmt: skip
         self.fault = self.link.error
         return samples

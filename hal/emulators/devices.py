@@ -72,8 +72,8 @@ class CanBoardsEmulator:
             if command in BOARD_SENT:
                 continue  # a board's own frame, looped back
             targets = list(self.boards.values()) if node == 0 else [self.boards[node]] if node in self.boards else []
-            if command == cp.SETPOINT and node == 0:
-                targets = []  # setpoints are per board
+            if node == 0 and command not in (cp.ESTOP, cp.CLEAR):
+                targets = []  # only ESTOP and CLEAR are broadcast; SETPOINT and LIMITS are per board
             for board in targets:
                 self._handle(board, now, command, bytes(message.data))
         for board in self.boards.values():
