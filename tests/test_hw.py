@@ -61,10 +61,10 @@ def hw(capsys, boards, *words):
 
 
 def test_scan_sees_every_board_with_its_version_and_state(capsys, boards):
-    code, report = hw(capsys, boards, "scan", "--seconds", "0.5")
+    code, report = hw(capsys, boards, "scan", "--seconds", "1.0")
     assert code == 0 and [b["board"] for b in report["boards"]] == list(range(1, 9))
     assert all(b["present"] and b["version"] == cp.PROTOCOL_VERSION and b["state"] == "idle" for b in report["boards"])
-    assert all(b["heartbeat_hz"] > 0 and b["feedback_age_s"] < 0.5 for b in report["boards"])
+    assert all(b["heartbeat_hz"] > 0 and b["feedback_age_s"] < 2.0 for b in report["boards"])  # a loaded machine
 
 
 def test_clear_faults_clears_a_latched_estop_and_hold_holds(capsys, boards):

@@ -33,7 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     hold = verbs.add_parser("hold", help="HOLD every board, then report")
     clear = verbs.add_parser("clear-faults", help="CLEAR every error bit on every board, then report")
     for verb in (hold, clear):
-        verb.add_argument("--seconds", type=float, default=0.3, help="how long to listen for the answer")
+        verb.add_argument("--seconds", type=float, default=0.3, help="how long to listen before sending")
     calibrate = verbs.add_parser("calibrate", help="length offsets and tension-sensor zeros into a calibration file")
     calibrate.add_argument("--length", action="append", default=[], metavar="CABLE=METRES",
                            help="a cable's measured true length (repeatable)")  # fmt: skip

@@ -9,7 +9,7 @@ import time
 
 from tensegrity_roll.hal.conformance.wire import BoardWire, CanBoardWire
 from tensegrity_roll.hal.wire import can_protocol as cp
-from tensegrity_roll.onboard.app.hw.setup import HwSetup, close_wires, listen, open_wires
+from tensegrity_roll.onboard.app.hw.setup import HwSetup, await_answer, close_wires, listen, open_wires
 
 
 def board_report(wire: BoardWire, seconds: float) -> dict:
@@ -53,9 +53,11 @@ def hold(setup: HwSetup, seconds: float) -> dict:
     """HOLD to every board, then what they report."""
     wires = open_wires(setup)
     try:
+        listen(wires, seconds)
+        sent = time.monotonic()
         for wire in wires:
             wire.send_setpoint(cp.MODE_HOLD, [None] * wire.slots)
-        listen(wires, seconds)
+        await_answer(wires, sent)
         boards = [board_report(wire, seconds) for wire in wires]
     finally:
         close_wires(wires)
@@ -68,11 +70,10 @@ def clear_faults(setup: HwSetup, seconds: float) -> dict:
     try:
         listen(wires, seconds)
         before = {str(report["board"]): report["errors"] for report in (board_report(w, seconds) for w in wires)}
+        sent = time.monotonic()
         for wire in wires:
-            count = wire.heard.stream("HEARTBEAT").frames
             wire.send_clear(0xFFFF)
-            wire.heard.stream("HEARTBEAT").frames = count  # the next heartbeat is the answer
-        listen(wires, seconds)
+        await_answer(wires, sent)
         boards = [board_report(wire, seconds) for wire in wires]
     finally:
         close_wires(wires)

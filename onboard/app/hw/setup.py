@@ -107,6 +107,10 @@ def close_wires(wires: list[BoardWire]) -> None:
             wire.close()
 
 
+ANSWER_AFTER = 0.15  # s: a heartbeat this long after a command reflects it (1.5 heartbeat periods)
+ANSWER_DEADLINE = 2.0  # s to wait for that heartbeat
+
+
 def listen(wires: list[BoardWire], seconds: float) -> None:
     """Poll every wire for `seconds` of wall clock."""
     end = time.monotonic() + seconds
@@ -114,6 +118,18 @@ def listen(wires: list[BoardWire], seconds: float) -> None:
         for wire in wires:
             wire.poll()
         time.sleep(0.002)
+
+
+def await_answer(wires: list[BoardWire], sent: float) -> None:
+    """Poll until every board that talks has sent a heartbeat `ANSWER_AFTER` s after `sent`
+    (monotonic s; earlier ones may have left before the board saw the command), or the deadline."""
+
+    def answered(wire: BoardWire) -> bool:
+        times = wire.heard.stream("HEARTBEAT").times
+        return not times or times[-1] >= sent + ANSWER_AFTER
+
+    while not all(answered(w) for w in wires) and time.monotonic() < sent + ANSWER_DEADLINE:
+        listen(wires, 0.01)
 
 
 def open_actuators(setup: HwSetup, calibrated: bool = True) -> Actuators:
