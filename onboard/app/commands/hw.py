@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import argparse
 
-HELP = "bring-up tools: scan the bus, jog one cable, hold, clear faults, calibrate, conformance"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from tensegrity_roll.onboard.app.hw.setup import add_bus_arguments
