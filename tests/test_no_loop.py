@@ -50,3 +50,17 @@ def test_the_break_off_axis_scene_does_not_loop(tmp_path):
     assert summary["broken"] == ["0-4"] and summary["tip_cycles_cut"] == 0
     assert summary["steps_completed"] >= 8 and summary["outcome"] == "steps done"
     assert _never_three_in_a_row(_commands(result.log))
+
+
+def test_no_step_is_proven_only_when_the_search_exhausted_its_space(six_rod):
+    from tensegrity_roll.onboard.autonomy.planner import PlanResult, RecomputeRecord
+    from tensegrity_roll.onboard.search.recompute import NOT_FEASIBLE, Recomputed
+
+    def attempt(search_status: str) -> RecomputeRecord:
+        policy = Policy.create(six_rod, step_type="CO", base=0, axis=six_rod.faces[0].nodes[:2], landing=-1,
+                               lengths=six_rod.d_neutral, heuristic=0.01, energy=0.0, method="recompute",
+                               settings={"search_status": search_status})  # fmt: skip
+        return RecomputeRecord("CO", 0, policy.axis, Recomputed(NOT_FEASIBLE, policy, 10, 0.1))
+
+    assert PlanResult(None, recomputes=[attempt("exhausted")]).proven
+    assert not PlanResult(None, recomputes=[attempt("exhausted"), attempt("time")]).proven

@@ -65,6 +65,11 @@ class ControllerConfig:
     margin: float = 0.0  # m: the onboard recompute's goal is h ≤ −margin (robust h when `robust`)
     robust: bool = True  # onboard recompute with the robust objective (onboard/physics/robust.py)
     rest_check: float = 0.6  # s at rest, detectors running, after a failed step before the next plan
+    # m: a policy whose h is at most −this returns to the neutral at the tip instead of the strike,
+    # so that the landing stays (docs/results/robust-steps.md: in the dynamic world six-rod CO
+    # policies with h ≈ −0.05 m over-roll when held to the strike and land when released at the
+    # tip; off by default: the quasi-static twelve-rod reports early tips while it deforms)
+    early_release: float | None = None
     fault_give_up: float = 10.0  # s in FAULT before the run ends, reported
     max_fault_entries: int = 3  # FAULT entered more often than this without a landing between: the run ends
     background: bool = False  # plan and predict on worker threads (real time); inline on a simulated clock
@@ -96,6 +101,7 @@ class Controller:
         self._check_at_rest = False
         self._hold_until = -np.inf  # s: no plan before (the rest check after a failed step)
         self._ignore_tipping = False  # a cut cycle: tipping is ignored until REST
+        self._longest_budget = 4 * config.recompute_budget  # s: the longer search before "no step"
         self.commander = Commander(self._neutral(), config.command)
         self.plan: StepPlan | None = None
         self.failed_edges: set[EdgeKey] = set()
@@ -228,11 +234,17 @@ class Controller:
                            robust_heuristic=outcome.policy.robust_heuristic if outcome.policy else None,
                            seconds=outcome.seconds, reason=outcome.reason, broken=sorted(self.broken),
                            jammed=self.jammed)  # fmt: skip
-        self.failed_edges.update(result.infeasible)
         self.plan = result.plan
+        if result.plan is None and not result.proven and self.planner.recompute_budget < self._longest_budget:
+            self.planner.recompute_budget *= 4  # not proven: search again, longer, before giving up
+            self.log.write(now, "replan", detail="no step found within the budget: searching longer",
+                           budget=self.planner.recompute_budget, base=self._face(self.base))  # fmt: skip
+            return
+        self.planner.recompute_budget = self.config.recompute_budget
+        self.failed_edges.update(result.infeasible)
         if result.plan is None:
-            self.done = "no step possible"
-            self.log.write(now, "fault", name="NO_STEP", detail="no feasible step from the current base",
+            self.done = "no step possible" if result.proven else "no step found within the budget"
+            self.log.write(now, "fault", name="NO_STEP", detail=f"{self.done} from the current base",
                            base=self._face(self.base))  # fmt: skip
 
     # detector: landings and the base ---------------------------------------------------------
@@ -285,6 +297,9 @@ class Controller:
             self.plan = None
             self.commander.hold(self._neutral())
             self.log.write(now, "command", state="RECOVER", lengths="neutral")
+        elif target is State.ROTATE and source is State.DEFORM and self._releases_early():
+            self.commander.hold(self._neutral())  # enough margin to finish the tip: recover now
+            self.log.write(now, "command", state="ROTATE", lengths="neutral", reason="early release")
         elif target is State.STRIKE:
             self.commander.hold(self._neutral())  # recovery starts at the strike
         elif target is State.ESTOP:
@@ -302,6 +317,12 @@ class Controller:
                 self._check_at_rest = False
                 self._hold_until = now + self.config.rest_check
                 self.log.write(now, "rest_check", seconds=self.config.rest_check)
+
+    def _releases_early(self) -> bool:
+        policy = self._step.policy if self._step else None
+        if policy is None or self.config.early_release is None:
+            return False
+        return policy.heuristic <= -self.config.early_release
 
     def _cut_cycle(self, now: float) -> None:
         """A ROTATE ↔ RECOVER cycle without a new landing: the step failed; hold the neutral in

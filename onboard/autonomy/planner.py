@@ -87,6 +87,13 @@ class PlanResult:
     infeasible: list[EdgeKey] = field(default_factory=list)
     recomputes: list[RecomputeRecord] = field(default_factory=list)
 
+    @property
+    def proven(self) -> bool:
+        """Every recompute that found nothing searched its whole space (greedy status
+        "exhausted"): no step exists, rather than none found within the budget."""
+        return all(r.outcome.policy is None or r.outcome.policy.settings.get("search_status") == "exhausted"
+                   for r in self.recomputes if r.outcome.status not in (FOUND, CACHED))  # fmt: skip
+
 
 class Planner:
     """See the module docstring."""

@@ -4,6 +4,8 @@ A policy that tips with h = −0.6 mm in the nominal model may not tip on the ro
 evaluated under K perturbed models (`ModelError`, drawn once from a seeded generator, so every
 evaluation sees the same models):
 
+* **partial deformation** — each sample commands neutral + f × (policy − neutral) with
+  f ~ U(1 − `deformation`, 1) (0 by default; `SWEEP` takes the dynamic world's sweep, 0.6–1.0);
 * **wire quantisation** — every sample commands the lengths rounded to the setpoint step of the
   wire protocols (`WIRE_STEP`, 10 µm, as hal/wire's LSB; a test checks they agree);
 * **actuator error** — each actuator reaches its command ± `actuator` m (uniform, independent);
@@ -49,12 +51,19 @@ class ModelError:
     payload_offset: float = 0.005  # m, centre-of-mass offset (random direction)
     actuator: float = 1.0e-3  # m, per actuator
     wire_step: float = WIRE_STEP  # m; 0 for no quantisation
+    deformation: float = 0.0  # the policy is executed to a fraction U(1 − this, 1) of its change
     samples: int = 16  # K perturbed models (the nominal is evaluated too)
     seed: int = 0
     quantile: float = 1.0  # 1: the worst case; below 1, that quantile of the samples
 
     def as_dict(self) -> dict:
         return dict(vars(self))
+
+
+# the perturbations of `tensegrity robustness`'s sweep (tools/robustness.py: stiffness and masses
+# ±10 %, actuator error 2 mm (1 σ there, ±2 mm here), deformation fraction 0.6–1.0), for the
+# shipped libraries
+SWEEP = ModelError(actuator=2e-3, deformation=0.4, samples=24)
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,6 +75,7 @@ class Draws:
     masses: np.ndarray  # (K, N) kg
     offset: np.ndarray  # (K, 3) m
     actuator: np.ndarray  # (K, C) m
+    fraction: np.ndarray  # (K,) of the policy's change from the neutral
 
 
 @lru_cache(maxsize=32)
@@ -81,6 +91,7 @@ def draws(structure: Structure, error: ModelError) -> Draws:
         masses=structure.masses * (1.0 + rng.uniform(-error.node_mass, error.node_mass, (k, n))),
         offset=error.payload_offset * direction,
         actuator=rng.uniform(-error.actuator, error.actuator, (k, c)),
+        fraction=1.0 - rng.uniform(0.0, error.deformation, k),
     )
 
 
@@ -115,8 +126,10 @@ def robust_heuristic(
     p, k = nominal.batch, error.samples
     slack = nominal.actuation + structure.springs_per_cable * structure.rest_length  # (P, C)
     stretch = np.maximum(nominal.cable_lengths - slack, 0.0)
-    commanded = np.where(frozen, nominal.actuation, quantise(nominal.actuation, error.wire_step))
-    actuation = commanded[:, None, :] + np.where(frozen, 0.0, model.actuator)[None]  # (P, K, C)
+    change = np.where(frozen, 0.0, nominal.actuation - structure.d_neutral)[:, None, :]
+    executed = nominal.actuation[:, None, :] - (1.0 - model.fraction[None, :, None]) * change  # (P, K, C)
+    commanded = np.where(frozen, executed, quantise(executed, error.wire_step))
+    actuation = commanded + np.where(frozen, 0.0, model.actuator)[None]
     actuation = actuation - model.stiffness[None] * stretch[:, None, :]
     actuation = np.clip(actuation, 0.0, None)
     scale = model.rod_scale[None, :, None]
