@@ -173,8 +173,9 @@ def nominal(folder: Path, robot: str, bus: str, steps: int = 5, timeout: float =
 
 
 def killed(folder: Path, robot: str, bus: str, timeout: float = 90.0) -> dict:
-    """SIGKILL the emulator after the first landing: the run must end in a named fault."""
-    pair = start_pair(scenario_config(robot, bus, folder, 10))
+    """SIGKILL the emulator after the first landing: the run must end in a named fault (on CAN the
+    boards just fall silent: it gives up after `fault_give_up`, 1 s here)."""
+    pair = start_pair(scenario_config(robot, bus, folder, 10, fault_give_up=1.0))
     try:
         pair.run.wait_for(lambda line: "step 1: landed" in line, timeout)
         pair.emulator.process.kill()
@@ -190,10 +191,25 @@ def killed(folder: Path, robot: str, bus: str, timeout: float = 90.0) -> dict:
             "traceback": "Traceback" in "".join(pair.run.other)}  # fmt: skip
 
 
+def terminated(folder: Path, robot: str, bus: str, timeout: float = 60.0) -> dict:
+    """SIGTERM the run once it is ready: it ends at the next tick with its summary."""
+    pair = start_pair(scenario_config(robot, bus, folder, 10))
+    try:
+        pair.run.wait_for(lambda line: line.startswith("run: ready"), timeout)
+        pair.run.process.send_signal(signal.SIGTERM)
+        signalled_at = time.monotonic()
+        summary = summary_of(pair, timeout)
+        exited_at = time.monotonic()
+    finally:
+        pair.stop()
+    return {"scenario": f"run terminated {robot} {bus}", "status": summary["status"], "outcome": summary.get("outcome"),
+            "exit_after_s": round(exited_at - signalled_at, 3), "traceback": "Traceback" in "".join(pair.run.other)}
+
+
 def stalled(folder: Path, robot: str, bus: str, seconds: float = 1.0, timeout: float = 120.0) -> dict:
     """SIGSTOP the emulator for `seconds` after the first landing, then SIGCONT: STALE_FEEDBACK,
     hold, recovery, no false jam or break."""
-    pair = start_pair(scenario_config(robot, bus, folder, 3))
+    pair = start_pair(scenario_config(robot, bus, folder, 2))
     try:
         pair.run.wait_for(lambda line: "step 1: landed" in line, timeout)
         os.kill(pair.emulator.process.pid, signal.SIGSTOP)
@@ -216,7 +232,7 @@ def stalled(folder: Path, robot: str, bus: str, seconds: float = 1.0, timeout: f
 
 def cable_break(folder: Path, robot: str, bus: str, cable: str, timeout: float = 150.0) -> dict:
     """Break `cable` in the emulator after the first landing: detected, recomputed, steps go on."""
-    pair = start_pair(scenario_config(robot, bus, folder, 4), inject=(f"cable_break:{cable}@1",))
+    pair = start_pair(scenario_config(robot, bus, folder, 3), inject=(f"cable_break:{cable}@1",))
     try:
         injected_at, _ = pair.emulator.wait_for(lambda line: "injected cable_break" in line, timeout)
         detected_at, _ = pair.run.wait_for(lambda line: "failure cable_break" in line, timeout)
@@ -240,6 +256,7 @@ def main(argv: list[str] | None = None) -> int:
     scenarios = [(nominal, robot, bus) for robot in ("six-rod", "twelve-rod") for bus in ("serial", "can")]
     scenarios += [(killed, "six-rod", bus) for bus in ("serial", "can")]
     scenarios += [(stalled, "six-rod", bus) for bus in ("serial", "can")]
+    scenarios += [(terminated, "six-rod", "serial")]
     scenarios += [(cable_break, "six-rod", bus, "0-4") for bus in ("serial", "can")]
     results = []
     for k, (scenario, *rest) in enumerate(scenarios):

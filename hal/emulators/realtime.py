@@ -24,6 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from tensegrity_roll.hal.backends.can_backend import widen_receive_queue
 from tensegrity_roll.hal.emulators.devices import CanBoardsEmulator, SerialBoardEmulator, SerialImuEmulator
 from tensegrity_roll.hal.interfaces import HalError
 from tensegrity_roll.hal.world.plant import Plant
@@ -88,6 +89,8 @@ class DeviceProcess:
         self.ptys: list[_Pty] = []
         self.reading = True
         self._silent_until = -1.0
+        self.cycles = 0
+        self.max_gap = 0.0  # s between the starts of two cycles
         try:
             imu_pty = self._pty(wiring.imu_link)
             if wiring.kind == "serial":
@@ -97,6 +100,7 @@ class DeviceProcess:
             else:
                 self.boards = [CanBoardsEmulator(world, wiring.channel, wiring.interface, seed=seed,
                                                  bus_options=wiring.options)]  # fmt: skip
+                widen_receive_queue(self.boards[0].bus)
             self.imu = SerialImuEmulator(world, imu_pty.master, seed=seed + 1)
         except BaseException:
             self.close()
@@ -124,6 +128,8 @@ class DeviceProcess:
         while not stop():
             now = time.monotonic()
             self.cycle(now - last, report)
+            self.cycles += 1
+            self.max_gap = max(self.max_gap, now - last)
             last = now
             due = max(due + self.period, time.monotonic())
             time.sleep(max(0.0, due - time.monotonic()))
