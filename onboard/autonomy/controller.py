@@ -48,12 +48,9 @@ from tensegrity_roll.onboard.autonomy.sensing import Reading, read
 from tensegrity_roll.onboard.autonomy.step_guard import OTHER_EDGE, StepGuard
 from tensegrity_roll.onboard.autonomy.stepper import STEP_FAILED, Inputs, State, StepMachine, StepperConfig
 from tensegrity_roll.onboard.model.structure import Structure
-from tensegrity_roll.onboard.physics import pose
-from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
+from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.onboard.physics.robust import ModelError
 from tensegrity_roll.policies.library import FailureKey, PolicyLibrary, failure_key
-
-STEP_SHAPE = RelaxSettings(tol=1e-4, check_rigidity=False)  # the policy's shape, for the landing normals
 
 
 @dataclass(frozen=True)
@@ -354,9 +351,7 @@ class Controller:
         self._landed_this_step = False
         self._step, self._step_failed_already = plan, False
         self.guard.commanded(plan.base, plan.policy.lengths)
-        held = relax(self.structure, with_jams(plan.policy.lengths, self.jammed), start=self.odometry.shape,
-                     broken=sorted(self.broken), settings=STEP_SHAPE)  # fmt: skip
-        self.detector.set_step_shape(pose.align_shape(held.positions[0], self.odometry.shape))
+        self.detector.set_step_shape(plan.shape)  # computed by the planner, off the tick
         self.commander.begin_step(now, with_jams(plan.policy.lengths, self.jammed))
         self.log.write(now, "command", step=self.steps_attempted, step_type=plan.step_type, base=self._face(plan.base),
                        axis=list(plan.axis), method=plan.policy.method, heuristic=plan.policy.heuristic,

@@ -25,16 +25,19 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from tensegrity_roll.onboard.autonomy.command import with_jams
 from tensegrity_roll.onboard.autonomy.step_guard import StepGuard
 from tensegrity_roll.onboard.autonomy.worker import Worker
 from tensegrity_roll.onboard.model.structure import Structure
-from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics import pose, stability
+from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
 from tensegrity_roll.onboard.physics.robust import ModelError
 from tensegrity_roll.onboard.search.recompute import CACHED, FOUND, Recomputed, recompute
 from tensegrity_roll.policies.library import FailureKey, PolicyLibrary, failure_key
 from tensegrity_roll.policies.policy import Policy
 
 GROUND_UP = np.array([0.0, 0.0, 1.0])
+HELD_SHAPE = RelaxSettings(tol=1e-4, check_rigidity=False)  # the policy's shape, for the landing normals
 EdgeKey = tuple[int, frozenset[int], FailureKey]  # (base face, rotation edge's two nodes, failure set)
 
 
@@ -48,6 +51,7 @@ class StepPlan:
     base: int
     axis: tuple[int, int]
     policy: Policy
+    shape: np.ndarray | None = None  # (N, 3) m body frame: the policy's shape (the landing normals)
 
 
 @dataclass(frozen=True)
@@ -134,7 +138,7 @@ class Planner:
                 continue
             policy = self._policy_for(request, step_type, axis, result)
             if policy is not None:
-                result.plan = StepPlan(step_type, request.base, policy.axis, policy)
+                result.plan = StepPlan(step_type, request.base, policy.axis, policy, self._held_shape(request, policy))
                 return result
             result.infeasible.append(key)
         return result
@@ -171,6 +175,12 @@ class Planner:
         result.recomputes.append(RecomputeRecord(step_type, request.base, axis, outcome))
         policy = outcome.policy if outcome.status in (FOUND, CACHED) else None
         return policy if policy is not None and self._allowed(request, policy) else None
+
+    def _held_shape(self, request: PlanRequest, policy: Policy) -> np.ndarray:
+        """The shape the policy holds (body frame of `request.shape`), computed here, off the tick."""
+        held = relax(self.structure, with_jams(np.array(policy.lengths), dict(request.jammed)), start=request.shape,
+                     broken=sorted(request.broken), settings=HELD_SHAPE)  # fmt: skip
+        return pose.align_shape(held.positions[0], request.shape)
 
     @staticmethod
     def _allowed(request: PlanRequest, policy: Policy) -> bool:
