@@ -17,6 +17,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from tensegrity_roll.hal.calibration import load_calibration
 from tensegrity_roll.hal.interfaces import Actuators, HalError, Imu, ImuSample
 from tensegrity_roll.onboard.app import exit_codes
 from tensegrity_roll.onboard.app.run_config import RunConfig
@@ -63,6 +64,8 @@ class RobotRun:
     def execute(self, stop: StopSignals, max_seconds: float, progress: Callable[[str], None]) -> tuple[dict, int]:
         config, structure = self.config, self.config.structure
         actuators, imu = open_hal(config.bus, structure, self.clock)
+        if config.calibration is not None:
+            actuators.calibration = load_calibration(config.calibration, structure.name, structure.n_cables)
         stamp = time.strftime("%Y%m%d-%H%M%S")
         log = RunLog(config.log / f"robot-{stamp}-{os.getpid()}.jsonl", sync=False)  # no fsync stalls in the loop
         controller: Controller | None = None
