@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+
 import numpy as np
 from tensegrity_roll.hal.wire import can_protocol
 from tensegrity_roll.onboard.physics import robust, stability
@@ -49,3 +53,19 @@ def test_a_robust_greedy_search_keeps_its_margin_where_the_plain_one_does_not(si
     assert careful.status == "found" and careful.meets_margin
     assert careful.robust_heuristic <= -0.002 < plain_robust
     assert careful.heuristic <= careful.robust_heuristic  # the worst case includes the nominal
+
+
+def test_policy_check_reports_robust_h_under_the_dynamic_sweeps_errors():
+    """The sweep's errors (partial deformation included) find the shipped OC steps robust and the
+    OO ones not — as `tensegrity robustness` measured (docs/results/robust-steps.md)."""
+
+    def check(step: str) -> dict:
+        command = [sys.executable, "-m", "tensegrity_roll.onboard", "policy", "check", "six-rod", "--step", step,
+                   "--sweep", "--json"]  # fmt: skip
+        process = subprocess.run(command, capture_output=True, text=True, timeout=120)
+        assert process.returncode == 0, process.stderr
+        return json.loads(process.stdout)
+
+    oc, oo = check("OC"), check("OO")
+    assert oc["failed"] == 0 and oc["robust"] == len(oc["steps"]) == 24
+    assert oo["failed"] == 0 and oo["robust"] == 0 and all(s["robust_heuristic"] > 0 for s in oo["steps"])

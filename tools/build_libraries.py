@@ -5,9 +5,10 @@
 Greedy: binary levels; the twelve-rod moves mirror pairs together (the paper's setting). MGMC:
 the paper's settings (six-rod 30 generations × 500 samples, twelve-rod 25 × 100, δd = 0.01 m,
 uniform first generation), seed 0, and a second MGMC started from the greedy policy that, once
-h ≤ 1.25 × greedy's h, keeps the least energy. Robust ones (`onboard/physics/robust.py`, the
-model errors of `tensegrity robustness`'s sweep, `SWEEP`, partial deformation 0.6–1 included): a
-greedy search and an MGMC (uniform start) whose objective is the robust h. Each
+h ≤ 1.25 × greedy's h, keeps the least energy. Robust ones (`onboard/physics/robust.py`, its
+default model errors): a greedy search and an MGMC (uniform start) whose objective is the robust
+h. (`robust.SWEEP`, the dynamic sweep's errors with partial deformation 0.6–1, found no CO
+policy with robust h ≤ 0: docs/results/robust-steps.md.) Each
 policy is verified (relaxed, h ≤ 0, landing kind) and its robust h — the worst over its images under
 the symmetry group, each meeting other perturbation draws — recorded before it is written;
 the lookup prefers policies whose robust h is ≤ 0 (`policies.library.preference`).
@@ -26,7 +27,7 @@ from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
-from tensegrity_roll.onboard.physics.robust import SWEEP, ModelError
+from tensegrity_roll.onboard.physics.robust import ModelError
 from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
 from tensegrity_roll.policies.library import LIBRARY_DIR, PolicyLibrary
 from tensegrity_roll.policies.policy import Policy
@@ -72,18 +73,18 @@ def build(robot: str, workers: int, out: Path) -> Path:
     library = PolicyLibrary(structure)
     symmetric = bool(structure.mirror)
     settings = PAPER_MGMC.get(robot, MgmcSettings(generations=25, samples=100))
-    robust = replace(settings, robust=SWEEP)
+    robust = replace(settings, robust=ModelError())
     with ProcessPoolExecutor(workers) as executor:
         for step in structure.step_types:
             greedy = greedy_policy(structure, step.name, symmetric)
             for policy in (greedy, mgmc_policy(structure, step.name, settings, executor, workers),
                            mgmc_policy(structure, step.name, settings, executor, workers, initial=greedy),
-                           greedy_policy(structure, step.name, symmetric, SWEEP),
+                           greedy_policy(structure, step.name, symmetric, ModelError()),
                            mgmc_policy(structure, step.name, robust, executor, workers)):  # fmt: skip
                 check = verify_policy(structure, policy)
                 if not check.ok:
                     raise TensegrityError(f"{robot} {step.name} {policy.method}: {check.reason}")
-                policy = replace(policy, robust_heuristic=robust_policy_h(structure, policy, SWEEP, images=True))
+                policy = replace(policy, robust_heuristic=robust_policy_h(structure, policy, images=True))
                 library.add(policy)
                 print(f"{robot} {step.name} {policy.method:6s} h {policy.heuristic:+.4f} m  "
                       f"robust {policy.robust_heuristic:+.4f} m  energy {policy.energy:7.3f} J  "

@@ -19,6 +19,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("library", help="library YAML file, or a robot name for its shipped library")
     parser.add_argument("--robot", help="robot name or file (default: the one the library names)")
     parser.add_argument("--step", help="only this step type")
+    parser.add_argument("--sweep", action="store_true",
+                        help="robust h under the dynamic sweep's model errors (robust.SWEEP), not the defaults")
     parser.add_argument("--json", action="store_true")
 
 
@@ -43,10 +45,12 @@ def open_library(library: str, robot: str | None) -> PolicyLibrary:
 def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.app.cli_args import cable_names, print_json
     from tensegrity_roll.onboard.physics import stability
+    from tensegrity_roll.onboard.physics.robust import SWEEP, ModelError
     from tensegrity_roll.policies.verify import robust_policy_h, verify_policy
 
     library = open_library(args.library, args.robot)
     structure = library.structure
+    errors = SWEEP if args.sweep else ModelError()
     steps = [s.name for s in structure.step_types if not args.step or s.name.upper() == args.step.upper()]
     if args.action == "show":
         rows = [{"index": k, **p.to_dict(structure)} for k, p in enumerate(library.policies)
@@ -76,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
                 if args.action == "check":
                     check = verify_policy(structure, policy)
                     entry.update(ok=check.ok, heuristic=check.heuristic, reason=check.reason,
-                                 robust_heuristic=robust_policy_h(structure, policy))  # fmt: skip
+                                 robust_heuristic=robust_policy_h(structure, policy, errors))  # fmt: skip
                     failed += not check.ok
             else:
                 failed += args.action == "check"
