@@ -32,7 +32,7 @@ from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import pose, stability
 from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
 from tensegrity_roll.onboard.physics.robust import ModelError
-from tensegrity_roll.onboard.search.recompute import CACHED, FOUND, Recomputed, recompute
+from tensegrity_roll.onboard.search.recompute import Recomputed, recompute
 from tensegrity_roll.policies.library import FailureKey, PolicyLibrary, failure_key
 from tensegrity_roll.policies.policy import Policy
 
@@ -96,7 +96,7 @@ class PlanResult:
         """Every recompute that found nothing searched its whole space (greedy status
         "exhausted"): no step exists, rather than none found within the budget."""
         return all(r.outcome.policy is None or r.outcome.policy.settings.get("search_status") == "exhausted"
-                   for r in self.recomputes if r.outcome.status not in (FOUND, CACHED))  # fmt: skip
+                   for r in self.recomputes if not r.outcome.ok)  # fmt: skip
 
 
 class Planner:
@@ -173,7 +173,7 @@ class Planner:
                             budget=self.recompute_budget, alternatives=False, start_shape=request.shape,
                             margin=max(self.margin, replan or 0.0), robust=self.robust)  # fmt: skip
         result.recomputes.append(RecomputeRecord(step_type, request.base, axis, outcome))
-        policy = outcome.policy if outcome.status in (FOUND, CACHED) else None
+        policy = outcome.policy if outcome.ok else None
         return policy if policy is not None and self._allowed(request, policy) else None
 
     def _held_shape(self, request: PlanRequest, policy: Policy) -> np.ndarray:
