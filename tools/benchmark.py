@@ -1,9 +1,13 @@
 """`tensegrity benchmark [--json] [--repeat N]`: the speed figures every issue names, measured here.
 
-Each figure is the median of `repeat` runs (after one warm-up), printed with the machine. Beside the
-relaxation figures stands the same work by `tools.reference_relax` (plain per-element loops), so
-the ratios compare across machines. Subprocess figures (import time, resident memory of the
-default bench run) are measured in fresh processes.
+Each figure is the median of `repeat` runs (after one warm-up), printed with the machine and its
+load average. Beside the relaxation figures stands the same method written plainly
+(`tools.reference_relax`: numpy whole-array steps, and per-element Python loops), run interleaved
+with the solver so that the ratios (`*_over_numpy`) saw the same load; `*_cpu_ms` figures are the
+benchmark process's CPU time for the same runs, the figure to read on a shared machine. The
+generated 30- and 60-rod spheres (`tools.robotgen.sphere`) run at batches of 1, 24, 100 and 1000.
+Subprocess figures (import times, `tensegrity --help`, resident memory of the default bench run)
+are measured in fresh processes.
 """
 
 from __future__ import annotations
@@ -31,8 +35,9 @@ TARGETS = {  # figure: (limit, unit, which issue asks)
     "twelve_relax_single_over_numpy": (0.2, "x", "#16 (in proportion)"),
     "twelve_relax_batch_over_numpy": (0.03, "x per shape", "#16 (in proportion)"),
     "sphere60_relax_single_ms": (8.0, "ms", "#16"),
-    "sphere30_batch1000_over_batch100": (1.0, "x", "#16 (per shape)"),
-    "sphere60_batch1000_over_batch100": (1.0, "x", "#16 (per shape)"),
+    "sphere60_relax_single_cpu_ms": (8.0, "ms", "#16 (CPU time)"),
+    "sphere30_batch1000_over_batch100": (1.0, "x", "#16 (per shape, CPU time)"),
+    "sphere60_batch1000_over_batch100": (1.0, "x", "#16 (per shape, CPU time)"),
     "help_s": (0.12, "s", "#16"),
     "relax_batch_ms_per_shape": (0.3, "ms", "#2"),
     "twelve_relax_single_ms": (6.0, "ms", "#2 (3x six-rod)"),
@@ -73,15 +78,20 @@ def median_time(work: Callable[[], object], repeat: int) -> float:
 
 def interleaved_medians(works: dict[str, Callable[[], object]], repeat: int) -> dict[str, float]:
     """Median seconds of each work, run in turn (one warm-up each, then `repeat` rounds of all), so
-    that every figure whose ratio is taken saw the same load on a shared machine."""
+    that every figure whose ratio is taken saw the same load on a shared machine. Beside each
+    wall-clock median, "NAME cpu" is the median CPU time of this process (BLAS pinned to one
+    thread), the figure to read when other processes share the cores."""
     times: dict[str, list[float]] = {name: [] for name in works}
+    cpu: dict[str, list[float]] = {name: [] for name in works}
     for round_ in range(repeat + 1):
         for name, work in works.items():
-            began = time.perf_counter()
+            began, began_cpu = time.perf_counter(), time.process_time()
             work()
             if round_:
                 times[name].append(time.perf_counter() - began)
-    return {name: statistics.median(values) for name, values in times.items()}
+                cpu[name].append(time.process_time() - began_cpu)
+    return {**{name: statistics.median(values) for name, values in times.items()},
+            **{f"{name} cpu": statistics.median(values) for name, values in cpu.items()}}  # fmt: skip
 
 
 def _deformed(structure, count: int, seed: int = 0) -> np.ndarray:
@@ -121,6 +131,8 @@ def relaxation_figures(repeat: int) -> dict:
         figures[f"{prefix}numpy_reference_single_ms"] = 1e3 * seconds["numpy"]
         figures[f"{prefix}relax_single_over_numpy"] = seconds["single"] / seconds["numpy"]
         figures[f"{prefix}relax_batch_over_numpy"] = seconds["batch"] / 24 / seconds["numpy"]
+        figures[f"{prefix}relax_single_cpu_ms"] = 1e3 * seconds["single cpu"]
+        figures[f"{prefix}relax_batch_cpu_ms_per_shape"] = 1e3 / 24 * seconds["batch cpu"]
     six = load_robot("six-rod")
     at_rest = relax(six).positions[0]
     figures["relax_call_overhead_ms"] = 1e3 * median_time(
@@ -156,15 +168,16 @@ def sphere_figures(repeat: int) -> dict:
         figures[f"{prefix}relax_single_ms"] = 1e3 * seconds["single"]
         figures[f"{prefix}numpy_reference_single_ms"] = 1e3 * seconds["numpy"]
         figures[f"{prefix}relax_single_over_numpy"] = seconds["single"] / seconds["numpy"]
+        figures[f"{prefix}relax_single_cpu_ms"] = 1e3 * seconds["single cpu"]
         batches = interleaved_medians(
             {f"batch{size}": lambda s=structure, d=lengths[:size], x=neutral: relax(s, d, start=x)
              for size in (24, 100, 1000)}, 1 if rods > 30 else 2)  # fmt: skip
-        for name, seconds_per_batch in batches.items():
-            figures[f"{prefix}relax_{name}_ms_per_shape"] = 1e3 / int(name[5:]) * seconds_per_batch
+        for size in (24, 100, 1000):
+            figures[f"{prefix}relax_batch{size}_ms_per_shape"] = 1e3 / size * batches[f"batch{size}"]
+            figures[f"{prefix}relax_batch{size}_cpu_ms_per_shape"] = 1e3 / size * batches[f"batch{size} cpu"]
         result = relax(structure, lengths[:100], start=neutral)
         figures[f"{prefix}converged_of_100"] = float(np.sum(result.converged))
-        figures[f"{prefix}batch1000_over_batch100"] = (figures[f"{prefix}relax_batch1000_ms_per_shape"]
-                                                       / figures[f"{prefix}relax_batch100_ms_per_shape"])  # fmt: skip
+        figures[f"{prefix}batch1000_over_batch100"] = batches["batch1000 cpu"] / 10 / batches["batch100 cpu"]
     return figures
 
 
@@ -394,8 +407,9 @@ def robustness_figures() -> dict:
 
 
 def machine() -> str:
+    load = ", load average {:.1f} {:.1f} {:.1f}".format(*os.getloadavg()) if hasattr(os, "getloadavg") else ""
     return (f"{platform.machine()}, {os.cpu_count()} cores, {platform.processor() or 'cpu'}, "
-            f"Python {platform.python_version()}, numpy {np.__version__}")
+            f"Python {platform.python_version()}, numpy {np.__version__}{load}")
 
 
 def collect(repeat: int, parts: list[str]) -> dict:
