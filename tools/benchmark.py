@@ -34,6 +34,10 @@ TARGETS = {  # figure: (limit, unit, which issue asks)
     "relax_batch_over_numpy": (0.03, "x per shape", "#16"),
     "twelve_relax_single_over_numpy": (0.2, "x", "#16 (in proportion)"),
     "twelve_relax_batch_over_numpy": (0.03, "x per shape", "#16 (in proportion)"),
+    "relax_single_over_numpy_cpu": (0.2, "x", "#16 (CPU time)"),
+    "relax_batch_over_numpy_cpu": (0.03, "x per shape", "#16 (CPU time)"),
+    "twelve_relax_single_over_numpy_cpu": (0.2, "x", "#16 (CPU time)"),
+    "twelve_relax_batch_over_numpy_cpu": (0.03, "x per shape", "#16 (CPU time)"),
     "sphere60_relax_single_ms": (8.0, "ms", "#16"),
     "sphere60_relax_single_cpu_ms": (8.0, "ms", "#16 (CPU time)"),
     "sphere30_batch1000_over_batch100": (1.0, "x", "#16 (per shape, CPU time)"),
@@ -44,6 +48,7 @@ TARGETS = {  # figure: (limit, unit, which issue asks)
     "twelve_relax_batch_ms_per_shape": (0.9, "ms", "#2 (3x six-rod)"),
     "import_s": (0.3, "s", "#2"),
     "greedy_co_ms": (12.0, "ms", "#16 (#3: 50)"),
+    "greedy_co_cpu_ms": (12.0, "ms", "#16 (CPU time)"),
     "greedy_pd_ms": (200.0, "ms", "#3"),
     "greedy_dp_ms": (200.0, "ms", "#3"),
     "mgmc_co_s": (10.0, "s", "#3 (2 workers)"),
@@ -133,6 +138,8 @@ def relaxation_figures(repeat: int) -> dict:
         figures[f"{prefix}relax_batch_over_numpy"] = seconds["batch"] / 24 / seconds["numpy"]
         figures[f"{prefix}relax_single_cpu_ms"] = 1e3 * seconds["single cpu"]
         figures[f"{prefix}relax_batch_cpu_ms_per_shape"] = 1e3 / 24 * seconds["batch cpu"]
+        figures[f"{prefix}relax_single_over_numpy_cpu"] = seconds["single cpu"] / seconds["numpy cpu"]
+        figures[f"{prefix}relax_batch_over_numpy_cpu"] = seconds["batch cpu"] / 24 / seconds["numpy cpu"]
     six = load_robot("six-rod")
     at_rest = relax(six).positions[0]
     figures["relax_call_overhead_ms"] = 1e3 * median_time(
@@ -169,6 +176,7 @@ def sphere_figures(repeat: int) -> dict:
         figures[f"{prefix}numpy_reference_single_ms"] = 1e3 * seconds["numpy"]
         figures[f"{prefix}relax_single_over_numpy"] = seconds["single"] / seconds["numpy"]
         figures[f"{prefix}relax_single_cpu_ms"] = 1e3 * seconds["single cpu"]
+        figures[f"{prefix}relax_single_over_numpy_cpu"] = seconds["single cpu"] / seconds["numpy cpu"]
         batches = interleaved_medians(
             {f"batch{size}": lambda s=structure, d=lengths[:size], x=neutral: relax(s, d, start=x)
              for size in (24, 100, 1000)}, 1 if rods > 30 else 2)  # fmt: skip
@@ -191,8 +199,11 @@ def search_figures(repeat: int) -> dict:
     from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
 
     six, twelve = load_robot("six-rod"), load_robot("twelve-rod")
+    co = stability.step_choice(six, "CO")
+    greedy_co = interleaved_medians({"co": lambda: greedy_search(six, co)}, repeat)
     figures = {
-        "greedy_co_ms": 1e3 * median_time(lambda: greedy_search(six, stability.step_choice(six, "CO")), repeat),
+        "greedy_co_ms": 1e3 * greedy_co["co"],
+        "greedy_co_cpu_ms": 1e3 * greedy_co["co cpu"],
         "greedy_pd_ms": 1e3 * median_time(lambda: greedy_search(twelve, stability.step_choice(twelve, "PD"),
                                                                 GreedySettings(symmetric=True), mirror=twelve.mirror),
                                           repeat),
