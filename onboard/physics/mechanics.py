@@ -180,9 +180,15 @@ def evaluate(
     forces = node_forces(kernel, x, state)
     if external is not None:
         forces += external
-    residual, compression = out_of_balance(kernel, forces, rod_axes(kernel, x))
-    worst = np.sqrt(np.einsum("bnk,bnk->bn", residual, residual).max(axis=1))
-    return Evaluation(state.lengths, state.tensions, residual, compression, worst)
+    two_r = 2 * kernel.n_rods
+    axes = (x[:, 1:two_r:2] - x[:, 0:two_r:2]) / kernel.rod_lengths[:, None]  # exact rods: unit axes
+    first, second = forces[:, 0:two_r:2], forces[:, 1:two_r:2]
+    compression = 0.5 * np.einsum("brk,brk->br", first - second, axes)
+    push = compression[..., None] * axes
+    first -= push
+    second += push
+    worst = np.sqrt(np.einsum("bnk,bnk->bn", forces, forces).max(axis=1))
+    return Evaluation(state.lengths, state.tensions, forces, compression, worst)
 
 
 def project_rods(kernel: Kernel, x: np.ndarray) -> None:

@@ -213,7 +213,7 @@ def _polish(
         xw, sw, now = x[work], slack_length[work], current.take(work)
         frame = RodFrame.at(xw, kernel.n_rods)
         matrix = reduced_hessian(kernel, frame, xw, sw, now.compression / kernel.rod_lengths)
-        matrix[:, np.arange(frame.size), np.arange(frame.size)] += damping[work, None]
+        matrix[:, frame.diagonal, frame.diagonal] += damping[work, None]
         delta = frame.expand(_solve(matrix, frame.reduce(now.residual)))
         before = np.sqrt(np.einsum("bnk,bnk->b", now.residual, now.residual))
         pending = np.ones(work.size, dtype=bool)

@@ -14,6 +14,7 @@ first: 5 unknowns per rod instead of the 3N + R of the constrained (KKT) form.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -43,12 +44,13 @@ def _normals(axes: np.ndarray) -> np.ndarray:
     return out
 
 
+@lru_cache(maxsize=64)
 def body_of_nodes(n_nodes: int, n_rods: int) -> np.ndarray:
     """(N,) the body of each internal node: rod r for nodes 2r, 2r+1, then one per free node."""
     return np.concatenate([np.arange(2 * n_rods) // 2, n_rods + np.arange(n_nodes - 2 * n_rods)])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class RodFrame:
     """The rod-coordinate map T at a batch of shapes, as one 3 × 5 map per node."""
 
@@ -71,16 +73,21 @@ class RodFrame:
             maps[:, 1:two_r:2, :, 3:] = turn
         return cls(maps, n_rods)
 
-    @property
+    @cached_property
     def n_bodies(self) -> int:
         return self.n_rods + self.maps.shape[1] - 2 * self.n_rods
 
-    @property
+    @cached_property
     def size(self) -> int:
         """Unknowns per shape: 5 per body."""
         return 5 * self.n_bodies
 
-    @property
+    @cached_property
+    def diagonal(self) -> np.ndarray:
+        """Indices 0 … size − 1 (for the diagonal of a reduced matrix)."""
+        return np.arange(self.size)
+
+    @cached_property
     def padding(self) -> np.ndarray:
         """Indices of the two unused coordinates of every free node's body."""
         free = 5 * np.arange(self.n_rods, self.n_bodies)
