@@ -71,7 +71,8 @@ class BoardWire(abc.ABC):
     def send_estop(self) -> None: ...
 
     @abc.abstractmethod
-    def send_clear(self, mask: int = 0xFFFF) -> None: ...
+    def send_clear(self, mask: int = 0xFFFF, broadcast: bool = False) -> None:
+        """CLEAR `mask` to this board, or to every board (CAN node 0) with `broadcast`."""
 
     @abc.abstractmethod
     def malformed_frames(self) -> dict[str, bytes]:
@@ -89,7 +90,8 @@ class BoardWire(abc.ABC):
 
 
 class CanBoardWire(BoardWire):
-    """Board `node` on a python-can bus."""
+    """Board `node` on a python-can bus. Wires made by `for_nodes` share the bus: whichever
+    polls routes every frame to the wire of its node (`peers`)."""
 
     slots = cp.SLOTS
 
@@ -98,6 +100,17 @@ class CanBoardWire(BoardWire):
         self.bus, self.node, self.slots = bus, node, slots
         self.counters: dict[int, int] = {}
         self.heard.lengths, self.heard.currents = [0.0] * cp.SLOTS, [0.0] * cp.SLOTS
+        self.peers: dict[int, CanBoardWire] = {node: self}
+        self.strangers: dict[int, int] = {}  # frames from nodes without a wire
+
+    @classmethod
+    def for_nodes(cls, bus: can.BusABC, nodes: list[int], clock) -> list[CanBoardWire]:
+        wires = [cls(bus, node, clock) for node in nodes]
+        peers = {wire.node: wire for wire in wires}
+        for wire in wires:
+            wire.peers = peers
+            wire.strangers = wires[0].strangers
+        return wires
 
     def _next(self, command: int, skip: int = 0) -> int:
         self.counters[command] = (self.counters.get(command, -1) + 1 + skip) & 0xFF
@@ -119,8 +132,8 @@ class CanBoardWire(BoardWire):
     def send_estop(self) -> None:
         self._send(0, cp.ESTOP, cp.encode_estop(self._next(cp.ESTOP)))
 
-    def send_clear(self, mask: int = 0xFFFF) -> None:
-        self._send(self.node, cp.CLEAR, cp.encode_clear(self._next(cp.CLEAR), mask))
+    def send_clear(self, mask: int = 0xFFFF, broadcast: bool = False) -> None:
+        self._send(0 if broadcast else self.node, cp.CLEAR, cp.encode_clear(self._next(cp.CLEAR), mask))
 
     def malformed_frames(self) -> dict[str, bytes]:
         good = cp.encode_setpoint(self._next(cp.SETPOINT), cp.MODE_TRACK, [None] * cp.SLOTS)
@@ -134,14 +147,16 @@ class CanBoardWire(BoardWire):
         self._send(self.node, frame[0], frame[1:])
 
     def poll(self) -> None:
-        heard = self.heard
         while (message := self.bus.recv(timeout=0.0)) is not None:
             if message.is_error_frame:
                 continue
             node, command = cp.split_id(message.arbitration_id)
-            if node != self.node:
+            if command not in (cp.HEARTBEAT, cp.FEEDBACK_LENGTH, cp.FEEDBACK_CURRENT):
+                continue  # host frames (a bus that loops them back)
+            if node not in self.peers:
+                self.strangers[node] = self.strangers.get(node, 0) + 1
                 continue
-            now = self.clock()
+            heard, now = self.peers[node].heard, self.clock()
             try:
                 if command == cp.HEARTBEAT:
                     beat = cp.decode_heartbeat(bytes(message.data))
@@ -186,8 +201,8 @@ class SerialBoardWire(BoardWire):
     def send_estop(self) -> None:
         self._write(sp.encode_estop(self._next()))
 
-    def send_clear(self, mask: int = 0xFFFF) -> None:
-        self._write(sp.encode_clear(self._next(), mask))
+    def send_clear(self, mask: int = 0xFFFF, broadcast: bool = False) -> None:
+        self._write(sp.encode_clear(self._next(), mask))  # one board on the link: always everyone
 
     def malformed_frames(self) -> dict[str, bytes]:
         lengths = [None] * self.slots
