@@ -1,4 +1,4 @@
-"""`tensegrity benchmark [--json] [--repeat N]`: the speed figures every issue names, measured here.
+"""`tensegrity benchmark [--json] [--repeat N]`: the package's speed figures, each with its target.
 
 Each figure is the median of `repeat` runs (after one warm-up), printed with the machine and its
 load average. Beside the relaxation figures stands the same method written plainly
@@ -423,7 +423,8 @@ def machine() -> str:
             f"Python {platform.python_version()}, numpy {np.__version__}{load}")
 
 
-def collect(repeat: int, parts: list[str]) -> dict:
+def collect(repeat: int, parts: list[str], progress: Callable[[str], None] | None = None) -> dict:
+    """Every figure of the groups `parts`; `progress(text)` hears of each group as it starts."""
     figures: dict[str, float] = {}
     steps = {"relax": lambda: relaxation_figures(repeat), "spheres": lambda: sphere_figures(repeat),
              "search": lambda: search_figures(max(3, repeat // 3)),
@@ -431,7 +432,9 @@ def collect(repeat: int, parts: list[str]) -> dict:
              "process": process_figures, "atlas": lambda: atlas_figures(repeat),
              "atlas-build": atlas_build_figures, "robust": lambda: robust_figures(max(3, repeat // 3)),
              "dynamic": lambda: dynamic_figures(repeat), "robustness": robustness_figures}  # fmt: skip
-    for part in parts:
+    for k, part in enumerate(parts, start=1):
+        if progress:
+            progress(f"benchmark: measuring {part} ({k}/{len(parts)})")
         figures.update(steps[part]())
     return figures
 
@@ -445,7 +448,7 @@ def verdicts(figures: dict) -> dict:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--json", action="store_true", help="print figures, targets and verdicts as JSON")
     parser.add_argument("--repeat", type=int, default=15, help="runs per figure (median)")
     parser.add_argument("--only", action="append",
                         choices=["relax", "spheres", "search", "hal", "controller", "process", "atlas",
@@ -456,7 +459,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     parts = args.only or ["relax", "spheres", "search", "hal", "controller", "process", "atlas", "atlas-build",
                           "robust", "dynamic"]
-    figures = collect(args.repeat, parts)
+    if args.repeat < 1:
+        from tensegrity_roll.onboard.core.errors import TensegrityError
+
+        raise TensegrityError(f"--repeat must be at least 1, got {args.repeat}")
+    on_terminal = sys.stderr.isatty()  # progress for a person watching; logs and pipes stay clean
+    figures = collect(args.repeat, parts, (lambda text: print(text, file=sys.stderr, flush=True)) if on_terminal
+                      else None)  # fmt: skip
     met = verdicts(figures)
     if args.json:
         json.dump({"machine": machine(), "figures": figures, "targets": {k: v[0] for k, v in TARGETS.items()},
