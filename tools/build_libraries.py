@@ -5,8 +5,10 @@
 Greedy: binary levels; the twelve-rod moves mirror pairs together (the paper's setting). MGMC:
 the paper's settings (six-rod 30 generations × 500 samples, twelve-rod 25 × 100, δd = 0.01 m,
 uniform first generation), seed 0, and a second MGMC started from the greedy policy that, once
-h ≤ 1.25 × greedy's h, keeps the least energy. Robust ones (`onboard/physics/robust.py`, default
-model errors): a greedy search and an MGMC (uniform start) whose objective is the robust h. Each
+h ≤ 1.25 × greedy's h, keeps the least energy. Robust ones (`onboard/physics/robust.py`, its
+default model errors): a greedy search and an MGMC (uniform start) whose objective is the robust
+h. (`robust.SWEEP`, the dynamic sweep's errors with partial deformation 0.6–1, found no CO
+policy with robust h ≤ 0: docs/results/robust-steps.md.) Each
 policy is verified (relaxed, h ≤ 0, landing kind) and its robust h — the worst over its images under
 the symmetry group, each meeting other perturbation draws — recorded before it is written;
 the lookup prefers policies whose robust h is ≤ 0 (`policies.library.preference`).

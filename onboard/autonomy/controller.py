@@ -48,12 +48,9 @@ from tensegrity_roll.onboard.autonomy.sensing import Reading, read
 from tensegrity_roll.onboard.autonomy.step_guard import OTHER_EDGE, StepGuard
 from tensegrity_roll.onboard.autonomy.stepper import STEP_FAILED, Inputs, State, StepMachine, StepperConfig
 from tensegrity_roll.onboard.model.structure import Structure
-from tensegrity_roll.onboard.physics import pose
-from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
+from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.onboard.physics.robust import ModelError
 from tensegrity_roll.policies.library import FailureKey, PolicyLibrary, failure_key
-
-STEP_SHAPE = RelaxSettings(tol=1e-4, check_rigidity=False)  # the policy's shape, for the landing normals
 
 
 @dataclass(frozen=True)
@@ -65,6 +62,11 @@ class ControllerConfig:
     margin: float = 0.0  # m: the onboard recompute's goal is h ≤ −margin (robust h when `robust`)
     robust: bool = True  # onboard recompute with the robust objective (onboard/physics/robust.py)
     rest_check: float = 0.6  # s at rest, detectors running, after a failed step before the next plan
+    # m: a policy whose h is at most −this returns to the neutral at the tip instead of the strike,
+    # so that the landing stays (docs/results/robust-steps.md: in the dynamic world six-rod CO
+    # policies with h ≈ −0.05 m over-roll when held to the strike and land when released at the
+    # tip; off by default: the quasi-static twelve-rod reports early tips while it deforms)
+    early_release: float | None = None
     fault_give_up: float = 10.0  # s in FAULT before the run ends, reported
     max_fault_entries: int = 20  # FAULT entered more often than this without a landing between: the run ends
     resume_within: float = 1.0  # s: a fault that clears this soon after interrupting DEFORM resumes the step
@@ -97,6 +99,7 @@ class Controller:
         self._check_at_rest = False
         self._hold_until = -np.inf  # s: no plan before (the rest check after a failed step)
         self._ignore_tipping = False  # a cut cycle: tipping is ignored until REST
+        self._longest_budget = 4 * config.recompute_budget  # s: the longer search before "no step"
         self.commander = Commander(self._neutral(), config.command)
         self.plan: StepPlan | None = None
         self.failed_edges: set[EdgeKey] = set()
@@ -233,11 +236,17 @@ class Controller:
                            robust_heuristic=outcome.policy.robust_heuristic if outcome.policy else None,
                            seconds=outcome.seconds, reason=outcome.reason, broken=sorted(self.broken),
                            jammed=self.jammed)  # fmt: skip
-        self.failed_edges.update(result.infeasible)
         self.plan = result.plan
+        if result.plan is None and not result.proven and self.planner.recompute_budget < self._longest_budget:
+            self.planner.recompute_budget *= 4  # not proven: search again, longer, before giving up
+            self.log.write(now, "replan", detail="no step found within the budget: searching longer",
+                           budget=self.planner.recompute_budget, base=self._face(self.base))  # fmt: skip
+            return
+        self.planner.recompute_budget = self.config.recompute_budget
+        self.failed_edges.update(result.infeasible)
         if result.plan is None:
-            self.done = "no step possible"
-            self.log.write(now, "fault", name="NO_STEP", detail="no feasible step from the current base",
+            self.done = "no step possible" if result.proven else "no step found within the budget"
+            self.log.write(now, "fault", name="NO_STEP", detail=f"{self.done} from the current base",
                            base=self._face(self.base))  # fmt: skip
 
     # detector: landings and the base ---------------------------------------------------------
@@ -292,6 +301,9 @@ class Controller:
             self.plan = None
             self.commander.hold(self._neutral())
             self.log.write(now, "command", state="RECOVER", lengths="neutral")
+        elif target is State.ROTATE and source is State.DEFORM and self._releases_early():
+            self.commander.hold(self._neutral())  # enough margin to finish the tip: recover now
+            self.log.write(now, "command", state="ROTATE", lengths="neutral", reason="early release")
         elif target is State.STRIKE:
             self.commander.hold(self._neutral())  # recovery starts at the strike
         elif target is State.ESTOP:
@@ -310,6 +322,12 @@ class Controller:
                 self._check_at_rest = False
                 self._hold_until = now + self.config.rest_check
                 self.log.write(now, "rest_check", seconds=self.config.rest_check)
+
+    def _releases_early(self) -> bool:
+        policy = self._step.policy if self._step else None
+        if policy is None or self.config.early_release is None:
+            return False
+        return policy.heuristic <= -self.config.early_release
 
     def _cut_cycle(self, now: float) -> None:
         """A ROTATE ↔ RECOVER cycle without a new landing: the step failed; hold the neutral in
@@ -333,9 +351,7 @@ class Controller:
         self._landed_this_step = False
         self._step, self._step_failed_already = plan, False
         self.guard.commanded(plan.base, plan.policy.lengths)
-        held = relax(self.structure, with_jams(plan.policy.lengths, self.jammed), start=self.odometry.shape,
-                     broken=sorted(self.broken), settings=STEP_SHAPE)  # fmt: skip
-        self.detector.set_step_shape(pose.align_shape(held.positions[0], self.odometry.shape))
+        self.detector.set_step_shape(plan.shape)  # computed by the planner, off the tick
         self.commander.begin_step(now, with_jams(plan.policy.lengths, self.jammed))
         self.log.write(now, "command", step=self.steps_attempted, step_type=plan.step_type, base=self._face(plan.base),
                        axis=list(plan.axis), method=plan.policy.method, heuristic=plan.policy.heuristic,
