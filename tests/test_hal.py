@@ -160,7 +160,7 @@ def test_serial_link_survives_corrupted_bytes(twelve_rod):
 def test_sigterm_leaves_the_actuators_holding(tmp_path):
     script = tmp_path / "hold.py"
     script.write_text(textwrap.dedent(f"""
-        import sys, time
+        import sys, threading
         sys.path.insert(0, {str(ROOT)!r})
         from tensegrity_roll.hal.rig import make_rig
         from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
@@ -171,7 +171,7 @@ def test_sigterm_leaves_the_actuators_holding(tmp_path):
         rig.actuators.command({{0: 0.2}})
         try:
             print("ready", flush=True)  # inside the try: a SIGTERM right after "ready" still runs the finally
-            time.sleep(30)
+            threading.Event().wait(30)  # until the SIGTERM
         finally:
             print("state", rig.actuators.state.value, "holding", bool((rig.robot.targets == rig.robot.lengths).all()),
                   flush=True)

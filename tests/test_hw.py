@@ -40,7 +40,7 @@ class LiveBoards:
                 self.robot.advance(min(now - last, 0.05))
                 self.emulator.publish()
             last = now
-            time.sleep(0.02)
+            self.stop.wait(0.02)  # the boards' 50 Hz period, not a synchronisation
 
     def close(self) -> None:
         self.stop.set()
