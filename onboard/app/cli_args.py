@@ -13,7 +13,9 @@ import numpy as np
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.core.jsonable import jsonable
 from tensegrity_roll.onboard.core.text_files import read_text
+from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics.stability import face_index
 
 
 def parse_pair(text: str, what: str = "cable") -> tuple[int, int]:
@@ -128,3 +130,14 @@ def print_json(value: Any) -> None:
     """Print `value` as JSON on standard output."""
     json.dump(jsonable(value), sys.stdout, indent=1)
     sys.stdout.write("\n")
+
+
+def robot_and_start(data: Mapping[str, Any], where: str) -> tuple[Structure, int | None]:
+    """The robot a scene or run config names (default six-rod) and the index of the base polygon its
+    optional `start` lists (node indices); None when absent. TensegrityError names `where`."""
+    structure = load_robot(str(data.get("robot", "six-rod")))
+    if data.get("start") is None:
+        return structure, None
+    if not isinstance(data["start"], list):
+        raise TensegrityError(f"{where}: start must be a list of node indices (a base polygon)")
+    return structure, face_index(structure, data["start"])

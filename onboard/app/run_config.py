@@ -40,7 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from tensegrity_roll.hal.backends.registry import ACTUATORS, IMUS, parse
-from tensegrity_roll.onboard.app.cli_args import read_data_file
+from tensegrity_roll.onboard.app.cli_args import read_data_file, robot_and_start
 from tensegrity_roll.onboard.app.named import find
 from tensegrity_roll.onboard.autonomy.command import CommandConfig
 from tensegrity_roll.onboard.autonomy.controller import ControllerConfig
@@ -49,9 +49,7 @@ from tensegrity_roll.onboard.autonomy.imu_detect import DetectorConfig
 from tensegrity_roll.onboard.autonomy.stepper import StepperConfig
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.core.validate import finite_number
-from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
-from tensegrity_roll.onboard.physics.stability import face_index
 
 KEYS = {"robot", "library", "atlas", "goal", "steps", "start", "hal", "imu", "rate_hz", "log", "detector",
         "stepper", "controller", "command", "monitor", "description", "calibration"}  # fmt: skip
@@ -185,12 +183,7 @@ def load_run_config(text: str) -> RunConfig:
     if not isinstance(data, dict):
         raise TensegrityError(f"run config {str(path)!r}: top level must be a mapping")
     _unknown(data, KEYS, "")
-    structure = load_robot(str(data.get("robot", "six-rod")))
-    start = None
-    if data.get("start") is not None:
-        if not isinstance(data["start"], list):
-            raise TensegrityError("run config: start must be a list of node indices (a base polygon)")
-        start = face_index(structure, data["start"])
+    structure, start = robot_and_start(data, "run config")
     rate = finite_number(data.get("rate_hz", 50), "run config: rate_hz", TensegrityError)
     if not 1 <= rate <= 500:
         raise TensegrityError(f"run config: rate_hz must be in [1, 500], got {rate}")

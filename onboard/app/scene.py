@@ -24,12 +24,10 @@ from pathlib import Path
 from typing import Any
 
 from tensegrity_roll.hal.world.factory import WORLDS
-from tensegrity_roll.onboard.app.cli_args import parse_pair, read_data_file
+from tensegrity_roll.onboard.app.cli_args import parse_pair, read_data_file, robot_and_start
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.core.validate import finite_number, only_known_fields
-from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
-from tensegrity_roll.onboard.physics.stability import face_index
 
 DEFAULT_SCENE = Path(__file__).resolve().parent / "scenes" / "default.yaml"
 FAULT_KINDS = ("cable_break", "jam", "imu_dropout")
@@ -76,12 +74,7 @@ def load_scene(path: str | Path | None = None) -> Scene:
     if not isinstance(data, dict):
         raise TensegrityError(f"scene {str(file)!r}: top level must be a mapping")
     only_known_fields(data, SCENE_FIELDS, "scene")
-    structure = load_robot(str(data.get("robot", "six-rod")))
-    start = None
-    if data.get("start") is not None:
-        if not isinstance(data["start"], list):
-            raise TensegrityError("scene: start must be a list of node indices (a base polygon)")
-        start = face_index(structure, data["start"])
+    structure, start = robot_and_start(data, "scene")
     goal = data.get("goal", [3.0, 0.0])
     if not isinstance(goal, list) or len(goal) != 2:
         raise TensegrityError("scene: goal must be [x, y] in metres")
