@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from tensegrity_roll.onboard.core import results
 from tensegrity_roll.onboard.model.structure import Structure
-from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics import ground, stability
 from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
 from tensegrity_roll.onboard.physics.robust import ModelError, robust_heuristic
 from tensegrity_roll.policies.policy import Policy
@@ -29,11 +29,16 @@ class PolicyCheck:
         return self.reason or results.message(self.status)
 
 
-def verify_policy(structure: Structure, policy: Policy, tol: float = 1e-6) -> PolicyCheck:
+def verify_policy(structure: Structure, policy: Policy, tol: float = 1e-6,
+                  gravity: ground.Gravity | None = None) -> PolicyCheck:  # fmt: skip
     """Relax `policy` with its failures and test that the base rests on the facet holding the
-    rotation edge, h ≤ 0 and the landing polygon's kind."""
+    rotation edge, h ≤ 0 and the landing polygon's kind; with `gravity`, on the shape resting on
+    the base under its weight (`onboard.physics.ground`)."""
     result = relax(structure, np.array(policy.lengths), broken=sorted(policy.broken),
                    jammed=dict(policy.jammed), settings=RelaxSettings(tol=tol))  # fmt: skip
+    if gravity is not None:
+        result = ground.settle(structure, result, policy.base, gravity, broken=sorted(policy.broken),
+                               tol=tol).equilibrium  # fmt: skip
     row = stability.step_table(structure).find(policy.base, *policy.axis)
     h = float(stability.heuristic(structure, result.positions, np.array([row]))[0, 0])
     landed = int(stability.landing(structure, result.positions, np.array([row])).face[0, 0])

@@ -19,7 +19,8 @@ AGREEMENT = 5e-5  # m
 
 
 def _cables(structure, positions):
-    return np.linalg.norm(positions[..., structure.cables[:, 1], :] - positions[..., structure.cables[:, 0], :], axis=-1)
+    ends = positions[..., structure.cables, :]
+    return np.linalg.norm(ends[..., 1, :] - ends[..., 0, :], axis=-1)
 
 
 def _first_base(structure):
@@ -106,3 +107,54 @@ def test_bad_input_is_a_clear_error(six_rod):
         ground.settle(six_rod, free, 0, ground.Gravity(friction="glue"))
     with pytest.raises(RelaxInputError, match="base"):
         ground.settle(six_rod, free, 99)
+
+
+def test_gravity_off_is_the_paper_model(six_rod):
+    lengths = np.tile(six_rod.d_neutral, (2, 1))
+    lengths[1, :4] = six_rod.d_min[:4]
+    free = relax(six_rod, lengths)
+    choice = stability.step_choice(six_rod, "CO")
+    h, rows, shapes = ground.best_step(six_rod, free, choice, None)
+    expected_h, expected_rows = stability.best_step(six_rod, free.positions, choice)
+    assert shapes is free
+    assert np.array_equal(h, expected_h) and np.array_equal(rows, expected_rows)
+
+
+def test_searches_judge_h_on_the_ground(six_rod):
+    from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
+    from tensegrity_roll.onboard.search.recompute import recompute
+    from tensegrity_roll.policies.verify import verify_policy
+
+    table = stability.step_table(six_rod)
+    row = int(table.select("open", "closed")[0])
+    base, edge = int(table.base[row]), (int(table.a[row]), int(table.b[row]))
+    choice = stability.step_choice(six_rod, None, base, edge)
+    result = greedy_search(six_rod, choice, GreedySettings(gravity=ground.Gravity()))
+    assert result.status == "found" and result.gravity
+    free = relax(six_rod, result.lengths)
+    grounded = ground.settle(six_rod, free, base).equilibrium
+    h = stability.effective_heuristic(six_rod, grounded.positions, np.array([row]))[0, 0]
+    assert abs(h - result.heuristic) < 1e-6  # the search's h is the grounded shape's
+    assert np.array_equal(result.equilibrium.positions[0][list(six_rod.faces[base].nodes), 2], np.zeros(3))
+    outcome = recompute(six_rod, None, base=base, edge=edge, broken=[], gravity=ground.Gravity(), budget=5.0)
+    assert outcome.ok and verify_policy(six_rod, outcome.policy, gravity=ground.Gravity()).ok
+
+
+def test_relax_cli_rests_the_robot_on_the_ground(six_rod):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+
+    def tensegrity(*args):
+        return subprocess.run([sys.executable, "-m", "tensegrity_roll.onboard", *args], cwd=root,
+                              capture_output=True, text=True, timeout=300)  # fmt: skip
+
+    data = json.loads(tensegrity("relax", "six-rod", "--gravity", "--json").stdout)
+    assert data["gravity"] and data["status"] == "converged"
+    assert abs(sum(data["reactions"]) - six_rod.masses.sum() * ground.GRAVITY) < 1e-4
+    assert min(p[2] for p in data["positions"]) >= -1e-12
+    bad = tensegrity("relax", "six-rod", "--gravity", "--base", "1,2")
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "not a face" in bad.stderr

@@ -30,7 +30,13 @@ def run(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
     from tensegrity_roll.onboard.app.cli_args import cable_names, output_folder, print_json
-    from tensegrity_roll.onboard.app.commands.greedy import parse_failures, parse_step, robust_options, step_fields
+    from tensegrity_roll.onboard.app.commands.greedy import (
+        gravity_option,
+        parse_failures,
+        parse_step,
+        robust_options,
+        step_fields,
+    )
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.model.robot_files import load_robot
     from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
@@ -47,10 +53,11 @@ def run(args: argparse.Namespace) -> int:
     margin, error = robust_options(args)
     settings = MgmcSettings(generations=args.generations, samples=args.samples, delta=args.delta,
                             seed=args.seed, energy_weight=args.energy_weight, h_target=args.h_target,
-                            margin=margin, robust=error)  # fmt: skip
+                            margin=margin, robust=error, gravity=gravity_option(args))  # fmt: skip
     initial = None
     if args.init == "greedy":
-        initial = greedy_search(structure, choice, GreedySettings(), broken=broken, jammed=jammed).lengths
+        initial = greedy_search(structure, choice, GreedySettings(gravity=settings.gravity), broken=broken,
+                                jammed=jammed).lengths  # fmt: skip
     if args.workers > 1:
         with ProcessPoolExecutor(args.workers) as executor:
             result = mgmc(structure, choice, settings, executor=executor, workers=args.workers,

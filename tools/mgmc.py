@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from tensegrity_roll.onboard.model.structure import Structure
-from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics import ground, stability
 from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
 from tensegrity_roll.onboard.physics.robust import ModelError, robust_heuristic
 
@@ -46,6 +46,7 @@ class MgmcSettings:
     margin: float = 0.0  # m: the objective asked for is ≤ −margin
     robust: ModelError | None = None
     robust_top: int = 8  # samples per generation evaluated under the perturbed models
+    gravity: ground.Gravity | None = None  # h judged on the shapes resting on their base under weight
 
     def as_dict(self) -> dict:
         found = {"generations": self.generations, "samples": self.samples, "delta": self.delta,
@@ -53,6 +54,8 @@ class MgmcSettings:
                  "h_target": self.h_target, "margin": self.margin}  # fmt: skip
         if self.robust is not None:
             found["robust"] = {**self.robust.as_dict(), "top": self.robust_top}
+        if self.gravity is not None:
+            found["gravity"] = dict(vars(self.gravity))
         return found
 
     def score(self, h: np.ndarray, energy: np.ndarray) -> np.ndarray:
@@ -88,11 +91,12 @@ class MgmcResult:
 
 def score_chunk(
     structure: Structure, lengths: np.ndarray, start: np.ndarray, choice: stability.StepChoice,
-    broken: list[int], tol: float,
+    broken: list[int], tol: float, gravity: ground.Gravity | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Relax a chunk of samples; (h, best step row, energy, positions) per sample. Runs in workers."""
+    """Relax a chunk of samples; (h, best step row, energy, positions) per sample (with `gravity`,
+    of the shapes resting on their base under weight). Runs in workers."""
     result = relax(structure, lengths, start=start, broken=broken, settings=RelaxSettings(tol=tol))
-    h, best = stability.best_step(structure, result.positions, choice)
+    h, best, result = ground.best_step(structure, result, choice, gravity, broken=broken, tol=tol)
     return np.where(result.converged, h, np.inf), best, result.energy, result.positions
 
 
@@ -148,7 +152,7 @@ def mgmc(
         lengths = np.tile(template, (settings.samples, 1))
         lengths[:, free] = draws
         h, rows, energy, positions = _score(
-            structure, lengths, start, choice, broken, settings.tol, executor, workers
+            structure, lengths, start, choice, broken, settings.tol, executor, workers, settings.gravity
         )
         finite = h[np.isfinite(h)]
         score = settings.score(h, energy - neutral.energy[0])
@@ -195,12 +199,13 @@ def _most_robust(
 
 def _score(
     structure: Structure, lengths: np.ndarray, start: np.ndarray, choice: stability.StepChoice, broken: list[int],
-    tol: float, executor: Executor | None, workers: int,
+    tol: float, executor: Executor | None, workers: int, gravity: ground.Gravity | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     if executor is None or workers <= 1:
-        return score_chunk(structure, lengths, start, choice, broken, tol)
+        return score_chunk(structure, lengths, start, choice, broken, tol, gravity)
     chunks = np.array_split(np.arange(lengths.shape[0]), workers)
-    futures = [executor.submit(score_chunk, structure, lengths[c], start, choice, broken, tol) for c in chunks]
+    futures = [executor.submit(score_chunk, structure, lengths[c], start, choice, broken, tol, gravity)
+               for c in chunks]  # fmt: skip
     parts = [f.result() for f in futures]
     return tuple(np.concatenate([p[i] for p in parts]) for i in range(4))  # type: ignore[return-value]
 
@@ -212,6 +217,9 @@ def _finish(
 ) -> MgmcResult:
     check = relax(structure, lengths, start=positions, broken=broken, settings=RelaxSettings(tol=settings.tol))
     table = stability.step_table(structure)
+    if settings.gravity is not None:
+        check = ground.settle(structure, check, int(table.base[row]), settings.gravity, broken=broken,
+                              tol=settings.tol).equilibrium  # fmt: skip
     landed = stability.landing(structure, check.positions, np.array([row]))
     robust = None
     if settings.robust is not None:

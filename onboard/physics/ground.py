@@ -48,7 +48,7 @@ class Gravity:
 
     g: float = GRAVITY  # m/s²
     friction: str = "slide"  # slide | stick
-    newton_steps: int = 40  # Newton steps at most per active-set round
+    newton_steps: int = 200  # Newton steps at most per active-set round (near-mechanisms need ~150)
 
     def validated(self) -> Gravity:
         """Self, or RelaxInputError naming the bad setting."""
@@ -329,3 +329,46 @@ def _grounded(structure: Structure, kernel: Kernel, free: Equilibrium, x: np.nda
         status=status, reason=reason,
     )  # fmt: skip
     return Grounded(equilibrium, reaction[:, kernel.inverse], touching[:, kernel.inverse], facet)
+
+
+def best_step(
+    structure: Structure,
+    free: Equilibrium,
+    choice: stability.StepChoice,
+    gravity: Gravity | None,
+    *,
+    broken: object = None,
+    tol: float = 1e-6,
+) -> tuple[np.ndarray, np.ndarray, Equilibrium]:
+    """(B,) effective h of the best chosen step, (B,) its step-table row, and the shapes it was
+    judged on: `stability.best_step` on `free` itself when `gravity` is None (the paper's model, no
+    cost), else on the shapes each base of the chosen steps holds under their weight (`settle`,
+    once per base), the shape of the best row's base returned; +inf where a shape does not settle."""
+    if gravity is None:
+        h, rows = stability.best_step(structure, free.positions, choice)
+        return h, rows, free
+    table = stability.step_table(structure)
+    best_h, best_rows, shapes = np.full(free.batch, np.inf), np.full(free.batch, choice.rows[0]), None
+    for face in np.unique(table.base[choice.rows]):
+        rows = choice.rows[table.base[choice.rows] == face]
+        grounded = settle(structure, free, face, gravity, broken=broken, tol=tol).equilibrium
+        h, row = stability.best_step(structure, grounded.positions,
+                                     stability.StepChoice(rows, choice.step_type, choice.landing_kind))  # fmt: skip
+        h = np.where(grounded.converged, h, np.inf)
+        better = h < best_h if shapes is not None else np.ones(free.batch, dtype=bool)
+        best_h, best_rows = np.where(better, h, best_h), np.where(better, row, best_rows)
+        shapes = grounded if shapes is None else _merged(shapes, grounded, better)
+    assert shapes is not None
+    return best_h, best_rows, shapes
+
+
+def _merged(first: Equilibrium, second: Equilibrium, pick: np.ndarray) -> Equilibrium:
+    """Shape by shape: `second` where `pick` (B,) bool, else `first`."""
+    fields = {}
+    for name, value in vars(first).items():
+        other = getattr(second, name)
+        if isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == first.batch:
+            fields[name] = np.where(pick.reshape(-1, *([1] * (value.ndim - 1))), other, value)
+        elif isinstance(value, list) and len(value) == first.batch:
+            fields[name] = [b if p else a for a, b, p in zip(value, other, pick, strict=True)]
+    return replace(first, **fields)

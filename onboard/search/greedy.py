@@ -18,6 +18,9 @@ the worst h over a batch of perturbed models, evaluated only for children whose 
 already meets the margin, so the search still ranks by the cheap nominal h). A goal candidate
 that fails stays in the frontier; the search goes deeper.
 
+Gravity (`gravity`, off by default): h is judged on the shapes resting on their base under their
+weight (`onboard.physics.ground`); the robust h stays the gravity-free model's.
+
 Budgets: `max_evaluations` (relaxations) and `time_budget` (s). The search is anytime: when a
 budget runs out it returns the best node found, with status "evaluations" or "time". Broken and
 jammed cables are never actuated. Imports numpy and the standard library only.
@@ -33,7 +36,7 @@ import numpy as np
 from tensegrity_roll.onboard.core import results
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.model.structure import Structure
-from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics import ground, stability
 from tensegrity_roll.onboard.physics.relax import Equilibrium, RelaxSettings, relax
 from tensegrity_roll.onboard.physics.robust import ModelError, robust_heuristic
 
@@ -54,6 +57,7 @@ class GreedySettings:
     relax: RelaxSettings = SEARCH_RELAX
     margin: float = 0.0  # m: a goal's objective must be at most −margin
     robust: ModelError | None = None  # the objective is the robust h under these model errors
+    gravity: ground.Gravity | None = None  # h judged on the shapes resting on their base under weight
 
     def as_dict(self) -> dict:
         found = {"levels": self.levels, "max_evaluations": self.max_evaluations,
@@ -62,6 +66,8 @@ class GreedySettings:
             found["margin"] = self.margin
         if self.robust is not None:
             found["robust"] = self.robust.as_dict()
+        if self.gravity is not None:
+            found["gravity"] = dict(vars(self.gravity))
         return found
 
 
@@ -84,6 +90,7 @@ class GreedyResult:
     equilibrium: Equilibrium = field(repr=False)
     robust_heuristic: float | None = None  # m, when the search was robust (the worst case)
     margin: float = 0.0  # m, asked for
+    gravity: bool = False  # h was judged on the shape resting on its base under its weight
 
     @property
     def feasible(self) -> bool:
@@ -142,10 +149,10 @@ def actuator_groups(
 
 def _evaluate(
     structure: Structure, lengths: np.ndarray, start: np.ndarray, choice: stability.StepChoice,
-    broken: list[int], settings: RelaxSettings,
+    broken: list[int], settings: RelaxSettings, gravity: ground.Gravity | None = None,
 ) -> tuple[Equilibrium, np.ndarray, np.ndarray]:
     result = relax(structure, lengths, start=start, broken=broken, settings=settings)
-    h, rows = stability.best_step(structure, result.positions, choice)
+    h, rows, result = ground.best_step(structure, result, choice, gravity, broken=broken, tol=settings.tol)
     h = np.where(result.converged, h, np.inf)
     return result, h, rows
 
@@ -181,7 +188,8 @@ def greedy_search(
     # the neutral the robot really has: continued from `start_shape` (its current shape) when given,
     # since a damaged structure can have more than one equilibrium
     neutral = relax(structure, structure.d_neutral, start=start_shape, broken=broken, settings=settings.relax)
-    root, h_root, row_root = _evaluate(structure, base_lengths, neutral.positions[0], choice, broken, settings.relax)
+    root, h_root, row_root = _evaluate(structure, base_lengths, neutral.positions[0], choice, broken, settings.relax,
+                                       settings.gravity)  # fmt: skip
     evaluations = 1
     counter = 0
     goal = _Goal(structure, choice, settings, broken, jammed)
@@ -219,7 +227,7 @@ def greedy_search(
             for g, level in state:
                 for cable in groups[g]:
                     lengths[row, cable] = options[cable][level]
-        result, h, rows = _evaluate(structure, lengths, positions, choice, broken, settings.relax)
+        result, h, rows = _evaluate(structure, lengths, positions, choice, broken, settings.relax, settings.gravity)
         evaluations += len(children)
         expansions += 1
         for k, state in enumerate(children):
@@ -303,4 +311,5 @@ def _result(
         equilibrium=equilibrium,
         robust_heuristic=robust,
         margin=goal.settings.margin,
+        gravity=goal.settings.gravity is not None,
     )

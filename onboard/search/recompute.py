@@ -33,6 +33,7 @@ import numpy as np
 from tensegrity_roll.onboard.core import results
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics.ground import Gravity
 from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.onboard.physics.robust import ModelError
 from tensegrity_roll.onboard.search.greedy import GreedyResult, GreedySettings, greedy_search
@@ -136,12 +137,14 @@ def recompute(
     start_shape: np.ndarray | None = None,
     margin: float = 0.0,
     robust: ModelError | None = None,
+    gravity: Gravity | None = None,
 ) -> Recomputed:
     """Find (or fetch) a verified policy for one step of the damaged robot; see the module docstring.
 
     `margin` (m) and `robust` set the search's goal (`greedy`): h ≤ −margin, nominal or robust;
     when the budget ends first, the best nominally feasible policy is still returned, its robust
-    h recorded."""
+    h recorded. `gravity`: h judged (search and verification) on the shape resting on its base under
+    its weight."""
     began = time.perf_counter()
     broken, jammed = sorted(set(int(c) for c in broken)), dict(jammed or {})
     neutral_status, reason = prestress_check(structure, broken, jammed, start_shape)
@@ -152,17 +155,18 @@ def recompute(
     key = failure_key(broken, jammed)
     if library is not None and base is not None:
         cached = library.find(step_name, base, edge, key)  # type: ignore[arg-type]
-        if cached is not None and verify_policy(structure, cached).ok:
+        if cached is not None and verify_policy(structure, cached, gravity=gravity).ok:
             return Recomputed(CACHED, cached, 1, time.perf_counter() - began)
     elif library is not None:
         for cached in library.for_failures(key):
-            if cached.step_type == step_name and verify_policy(structure, cached).ok:
+            if cached.step_type == step_name and verify_policy(structure, cached, gravity=gravity).ok:
                 return Recomputed(CACHED, cached, 1, time.perf_counter() - began)
-    settings = GreedySettings(max_evaluations=max_evaluations, time_budget=budget, margin=margin, robust=robust)
+    settings = GreedySettings(max_evaluations=max_evaluations, time_budget=budget, margin=margin, robust=robust,
+                              gravity=gravity)  # fmt: skip
     result = greedy_search(structure, choice, settings, broken=broken, jammed=jammed, start_shape=start_shape)
     evaluations = result.evaluations
     policy = _policy(structure, result, step_name, broken, jammed, "feasible")
-    check = verify_policy(structure, policy) if result.feasible else None
+    check = verify_policy(structure, policy, gravity=gravity) if result.feasible else None
     if check is not None and check.ok:
         if library is not None:
             library.add(policy)
@@ -198,7 +202,7 @@ def _alternatives(
         spent += attempt.evaluations
         if attempt.feasible:
             policy = _policy(structure, attempt, step, broken, jammed, "feasible")
-            if verify_policy(structure, policy).ok:
+            if verify_policy(structure, policy, gravity=share.gravity).ok:
                 if library is not None:
                     library.add(policy)
                 found.append({"step_type": step, "base": list(structure.faces[base].nodes),

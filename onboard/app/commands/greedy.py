@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from tensegrity_roll.onboard.model.structure import Structure
+    from tensegrity_roll.onboard.physics.ground import Gravity
     from tensegrity_roll.onboard.physics.robust import ModelError
     from tensegrity_roll.onboard.physics.stability import StepChoice
     from tensegrity_roll.onboard.search.greedy import GreedyResult
@@ -25,11 +26,25 @@ def add_step_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def add_robust_arguments(parser: argparse.ArgumentParser, margin: float = 0.0) -> None:
-    """--margin and --robust, shared with `recompute` and `mgmc`."""
+    """--margin, --robust and --gravity, shared with `recompute` and `mgmc`."""
     parser.add_argument("--margin", type=float, default=margin, metavar="METRES",
                         help=f"a step must reach h ≤ −margin (default {margin} m)")
     parser.add_argument("--robust", action="store_true",
                         help="judge h as the worst case over perturbed models (onboard/physics/robust.py)")
+    add_gravity_argument(parser)
+
+
+def add_gravity_argument(parser: argparse.ArgumentParser) -> None:
+    """--gravity: judge h on the shape resting on its base under its weight (onboard/physics/ground.py)."""
+    parser.add_argument("--gravity", action="store_true",
+                        help="judge h on the shape resting on its base under its weight (node masses, g = 9.81 m/s²)")
+
+
+def gravity_option(args: argparse.Namespace) -> Gravity | None:
+    """The gravity model of --gravity, or None (the paper's model: no gravity, no ground)."""
+    from tensegrity_roll.onboard.physics.ground import Gravity
+
+    return Gravity() if args.gravity else None
 
 
 def robust_options(args: argparse.Namespace) -> tuple[float, ModelError | None]:
@@ -123,6 +138,7 @@ def result_report(structure: Structure, result: GreedyResult, step_type: str | N
         "robust_heuristic": result.robust_heuristic,
         "margin": result.margin,
         "meets_margin": result.meets_margin,
+        "gravity": result.gravity,
         "evaluations": result.evaluations,
         "expansions": result.expansions,
         "energy": result.energy,
@@ -157,7 +173,8 @@ def run(args: argparse.Namespace) -> int:
     mirror = search_mirror(structure, base, edge) if args.symmetric else None
     margin, error = robust_options(args)
     settings = GreedySettings(levels=args.levels, max_evaluations=args.max_evaluations, time_budget=args.budget,
-                              symmetric=args.symmetric, margin=margin, robust=error)  # fmt: skip
+                              symmetric=args.symmetric, margin=margin, robust=error,
+                              gravity=gravity_option(args))  # fmt: skip
     result = greedy_search(structure, choice, settings, broken=broken, jammed=jammed, mirror=mirror)
     report = result_report(structure, result, choice.step_type)
     if args.json:

@@ -21,6 +21,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--step", help="only this step type")
     parser.add_argument("--sweep", action="store_true",
                         help="robust h under the dynamic sweep's model errors (robust.SWEEP), not the defaults")
+    parser.add_argument("--gravity", action="store_true",
+                        help="check: judge h on the shape resting on its base under its weight (node masses, g)")
     parser.add_argument("--json", action="store_true", help="print the policies (or the checked steps) as JSON")
     parser.add_argument("--png", metavar="FILE",
                         help="show: draw one policy's shape in 3D on its base (needs matplotlib)")
@@ -74,6 +76,7 @@ def draw_policy(library: PolicyLibrary, rows: list[dict], index: int | None, fil
 def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.app.cli_args import cable_names, print_json
     from tensegrity_roll.onboard.physics import stability
+    from tensegrity_roll.onboard.physics.ground import Gravity
     from tensegrity_roll.onboard.physics.robust import SWEEP, ModelError
     from tensegrity_roll.policies.verify import robust_policy_h, verify_policy
 
@@ -111,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
                 entry["method"] = policy.method
                 entry["actuated"] = cable_names(structure, policy.actuated(structure))
                 if args.action == "check":
-                    check = verify_policy(structure, policy)
+                    check = verify_policy(structure, policy, gravity=Gravity() if args.gravity else None)
                     entry.update(ok=check.ok, heuristic=check.heuristic, reason=check.reason,
                                  robust_heuristic=robust_policy_h(structure, policy, errors))  # fmt: skip
                     failed += not check.ok
@@ -119,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
                 failed += args.action == "check"
             expanded.append(entry)
     if args.json:
-        print_json({"robot": structure.name, "steps": expanded, "failed": failed,
+        print_json({"robot": structure.name, "gravity": bool(args.gravity), "steps": expanded, "failed": failed,
                     "robust": sum(e.get("robust_heuristic", 1.0) <= 0 for e in expanded)})  # fmt: skip
     else:
         for entry in expanded:

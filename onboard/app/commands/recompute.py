@@ -22,7 +22,12 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from tensegrity_roll.onboard.app.cli_args import cable_name, cable_names, print_json
-    from tensegrity_roll.onboard.app.commands.greedy import parse_failures, parse_step, robust_options
+    from tensegrity_roll.onboard.app.commands.greedy import (
+        gravity_option,
+        parse_failures,
+        parse_step,
+        robust_options,
+    )
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.model.robot_files import load_robot
     from tensegrity_roll.onboard.search.recompute import CACHED, recompute
@@ -41,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
         held = len(library.policies)
     outcome = recompute(structure, library, step_type=args.step, base=base, edge=edge, broken=broken,
                         jammed=jammed, budget=args.budget, max_evaluations=args.max_evaluations, margin=margin,
-                        robust=error)  # fmt: skip
+                        robust=error, gravity=gravity_option(args))  # fmt: skip
     if library is not None and len(library.policies) > held:
         library.save(args.library)
     policy = outcome.policy
@@ -60,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
         "heuristic": policy.heuristic if policy else None,
         "robust_heuristic": policy.robust_heuristic if policy else None,
         "margin": margin,
+        "gravity": bool(args.gravity),
         "energy": policy.energy if policy else None,
         "step_type": policy.step_type if policy else args.step,
         "base": list(structure.faces[policy.base].nodes) if policy else None,

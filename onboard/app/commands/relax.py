@@ -23,6 +23,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--float32", action="store_true", help="relax in single precision")
     parser.add_argument("--max-iterations", type=int, default=20_000, metavar="N",
                         help="dynamic-relaxation iteration cap; reaching it reports status cap (default 20000)")
+    parser.add_argument("--gravity", action="store_true",
+                        help="rest the shape on its base under its weight (node masses, g = 9.81 m/s²; "
+                             "onboard/physics/ground.py): positions in the ground frame, z up")  # fmt: skip
+    parser.add_argument("--base", metavar="I,J,K[,L]",
+                        help="--gravity: the base polygon it rests on (default: the first base of the first step type)")
+    parser.add_argument("--friction", choices=["slide", "stick"], default="slide",
+                        help="--gravity: contact nodes slide along the ground (default) or stick where they touch")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
@@ -59,7 +66,8 @@ def run(args: argparse.Namespace) -> int:
         max_iterations=args.max_iterations,
     )
     result = relax(structure, lengths, broken=broken, jammed=jammed, settings=settings)
-    shape = result.take([0])
+    grounded = _on_ground(structure, result, args, broken) if args.gravity else None
+    shape = (result if grounded is None else grounded.equilibrium).take([0])
     fields = ("positions", "cable_lengths", "actuation", "tensions", "spring_stretch", "rod_compression",
               "residual", "rod_length_error", "iterations", "ke_resets", "energy", "min_stiffness")
     report = {
@@ -69,7 +77,14 @@ def run(args: argparse.Namespace) -> int:
         **{name: getattr(shape, name)[0] for name in fields},
         "broken": cable_names(structure, broken),
         "slack": cable_names(structure, np.nonzero(shape.tensions[0] <= 0)[0]),
+        "gravity": grounded is not None,
     }
+    if grounded is not None:
+        from tensegrity_roll.onboard.physics.stability import centre_of_mass
+
+        report.update(base=[int(n) for n in grounded.facet[0]], reactions=grounded.reactions[0],
+                      contact=np.flatnonzero(grounded.contact[0]).tolist(),
+                      com_height=float(centre_of_mass(structure, shape.positions)[0, 2]))  # fmt: skip
     if args.json:
         print_json(report)
     else:
@@ -78,4 +93,25 @@ def run(args: argparse.Namespace) -> int:
         print(f"  residual {report['residual']:.3g} N, rod-length error {report['rod_length_error']:.3g} m")
         low, high = shape.tensions[0].min(), shape.tensions[0].max()
         print(f"  energy {report['energy']:.6g} J, tensions {low:.4g}..{high:.4g} N")
+        if grounded is not None:
+            print(f"  on the ground (resting facet {report['base']}): centre of mass {report['com_height']:.6f} m "
+                  f"high, nodes {report['contact']} in contact")  # fmt: skip
     return 0 if report["converged"] else 1
+
+
+def _on_ground(structure, result, args: argparse.Namespace, broken: list[int]):
+    """`ground.settle` of the relaxed shape on --base (default: the first base of the first step type)."""
+    from tensegrity_roll.onboard.core.errors import TensegrityError
+    from tensegrity_roll.onboard.physics import ground, stability
+
+    if args.base:
+        try:
+            nodes = [int(v) for v in args.base.split(",")]
+        except ValueError:
+            raise TensegrityError(f"--base {args.base!r} is not a list of node indices I,J,K[,L]") from None
+        face = stability.face_index(structure, nodes)
+    else:
+        kinds = [step.base for step in structure.step_types] or [structure.faces[0].kind]
+        face = next(f for f, polygon in enumerate(structure.faces) if polygon.kind == kinds[0])
+    return ground.settle(structure, result, face, ground.Gravity(friction=args.friction), broken=broken,
+                         tol=args.tol)
