@@ -158,3 +158,14 @@ def test_relax_cli_rests_the_robot_on_the_ground(six_rod):
     assert min(p[2] for p in data["positions"]) >= -1e-12
     bad = tensegrity("relax", "six-rod", "--gravity", "--base", "1,2")
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "not a face" in bad.stderr
+
+
+def test_tradeoff_gravity_rows(six_rod):
+    from tensegrity_roll.tools.tradeoff import _gravity_rows, recommend
+
+    rows = _gravity_rows(six_rod, "CO", 1)
+    paper, loose, tight = rows
+    assert paper["length_error"] > 1e-3  # the sag the paper's model leaves out
+    assert tight["length_error"] < 1e-8 and loose["length_error"] < 1e-6
+    assert tight["converged"] == 1.0 and tight["seconds"] > 0
+    assert recommend(rows)["onboard_relax"] is None  # gravity rows are not the paper model's settings

@@ -5,7 +5,11 @@ factor, float32/float64, warm start, Newton polish); time per shape, mean iterat
 cable-length error (m) and heuristic error (m) against a tight reference (1e-11 N, float64,
 polished). Search rows: greedy binary vs three levels, MGMC over generations × samples; time,
 evaluations, the policy's h and energy, and whether it verifies (tips over its edge and lands on
-the intended kind). Writes `tradeoff-NAME.md`, `tradeoff-NAME.json` and a PNG of the Pareto fronts,
+the intended kind). With `--gravity`, the modelling option gravity and the ground
+(`onboard.physics.ground`): relaxation rows of the shapes resting on the base of their reference
+step under their weight, against a gravity reference (1e-11 N), and the row of the paper's model
+(no gravity) against that reference — the modelling error gravity removes; a greedy row judged on
+the ground, verified with gravity. Writes `tradeoff-NAME.md`, `tradeoff-NAME.json` and a PNG of the Pareto fronts,
 and recommends onboard and workstation settings from the data.
 """
 
@@ -64,7 +68,50 @@ def _relax_rows(structure, step: str, repeat: int) -> list[dict]:
     return rows
 
 
-def _search_rows(structure, step: str, workers: int) -> list[dict]:
+def _gravity_rows(structure, step: str, repeat: int) -> list[dict]:
+    """Relaxation plus `ground.settle` on each shape's reference base, against a gravity reference."""
+    from tensegrity_roll.onboard.physics import ground, stability
+    from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
+    from tensegrity_roll.tools.benchmark import _deformed
+
+    choice = stability.step_choice(structure, step)
+    lengths = _deformed(structure, 24, seed=3)
+    neutral = relax(structure).positions[0]
+    tight = relax(structure, lengths, start=neutral, settings=RelaxSettings(tol=1e-11))
+    _, rows_ref = stability.best_step(structure, tight.positions, choice)
+    bases = stability.step_table(structure).base[rows_ref]
+    reference = ground.settle(structure, tight, bases, tol=1e-10).equilibrium
+    picked = np.arange(len(lengths))
+    usable = reference.converged
+
+    def errors(shapes) -> tuple[float, float | None]:
+        h = stability.heuristic(structure, shapes.positions, rows_ref)[picked, picked]
+        h_ref = stability.heuristic(structure, reference.positions, rows_ref)[picked, picked]
+        ok = usable & np.isfinite(h)
+        length = float(np.abs(shapes.cable_lengths - reference.cable_lengths)[usable].max())
+        return length, float(np.abs(h - h_ref)[ok].max()) if ok.any() else None
+
+    length, h_error = errors(tight)
+    rows = [{"kind": "relax", "setting": "no gravity (the paper's model) vs the gravity reference", "seconds": 0.0,
+             "iterations": 0.0, "length_error": length, "h_error": h_error, "converged": 1.0,
+             "model": "gravity"}]  # fmt: skip
+    for tol in (1e-4, 1e-6):
+        times = []
+        for _ in range(repeat):
+            began = time.perf_counter()
+            free = relax(structure, lengths, start=neutral, settings=RelaxSettings(tol=tol, check_rigidity=False))
+            shapes = ground.settle(structure, free, bases, tol=tol).equilibrium
+            times.append(time.perf_counter() - began)
+        length, h_error = errors(shapes)
+        rows.append({"kind": "relax", "setting": f"gravity, tol {tol:g} N (relax + ground.settle)",
+                     "seconds": float(np.median(times)) / len(lengths),
+                     "iterations": float((shapes.iterations - free.iterations).mean()),
+                     "length_error": length, "h_error": h_error,
+                     "converged": float((shapes.converged | ~usable).mean()), "model": "gravity"})  # fmt: skip
+    return rows
+
+
+def _search_rows(structure, step: str, workers: int, gravity: bool = False) -> list[dict]:
     from concurrent.futures import ProcessPoolExecutor
 
     from tensegrity_roll.onboard.physics import stability
@@ -77,13 +124,14 @@ def _search_rows(structure, step: str, workers: int) -> list[dict]:
     symmetric = bool(structure.mirror)
     rows = []
 
-    def record(name: str, result, seconds: float, evaluations: int, method: str) -> None:
+    def record(name: str, result, seconds: float, evaluations: int, method: str, on_ground=None) -> None:
         policy = Policy.create(structure, step_type=step, base=result.base, axis=result.edge, landing=result.landing,
                                lengths=result.lengths, heuristic=result.heuristic, energy=result.energy,
                                method=method)  # fmt: skip
+        verified = verify_policy(structure, policy, gravity=on_ground).ok
         rows.append({"kind": "search", "setting": name, "seconds": seconds, "iterations": evaluations,
                      "h": result.heuristic, "energy": result.energy,
-                     "lands_as_intended": bool(np.isfinite(result.heuristic) and verify_policy(structure, policy).ok)})
+                     "lands_as_intended": bool(np.isfinite(result.heuristic) and verified)})  # fmt: skip
 
     for levels in (2, 3):
         settings = GreedySettings(levels=levels, symmetric=symmetric)
@@ -91,6 +139,14 @@ def _search_rows(structure, step: str, workers: int) -> list[dict]:
         result = greedy_search(structure, choice, settings, mirror=structure.mirror or None)
         record(f"greedy, {levels} levels{' (mirror pairs)' if symmetric else ''}", result,
                time.perf_counter() - began, result.evaluations, "greedy")  # fmt: skip
+    if gravity:
+        from tensegrity_roll.onboard.physics.ground import Gravity
+
+        began = time.perf_counter()
+        result = greedy_search(structure, choice, GreedySettings(symmetric=symmetric, gravity=Gravity()),
+                               mirror=structure.mirror or None)  # fmt: skip
+        record(f"greedy, 2 levels{' (mirror pairs)' if symmetric else ''}, gravity (h and check on the ground)",
+               result, time.perf_counter() - began, result.evaluations, "greedy", Gravity())  # fmt: skip
     with ProcessPoolExecutor(workers) as pool:
         for generations, samples in ((5, 100), (10, 200), (25, 100), (30, 500)):
             settings = MgmcSettings(generations=generations, samples=samples, delta=0.01, seed=0)
@@ -101,8 +157,9 @@ def _search_rows(structure, step: str, workers: int) -> list[dict]:
 
 def recommend(rows: list[dict]) -> dict:
     """Onboard: the fastest relaxation within 10 µm of cable length (the actuators' resolution) and
-    0.1 mm of h; workstation: the most accurate within twice the onboard cost."""
-    relax = [r for r in rows if r["kind"] == "relax" and r["converged"] == 1.0]
+    0.1 mm of h; workstation: the most accurate within twice the onboard cost. Among the paper's
+    model's rows (the gravity rows compare with another reference)."""
+    relax = [r for r in rows if r["kind"] == "relax" and r["converged"] == 1.0 and "model" not in r]
     good = [r for r in relax if r["length_error"] <= 1e-5 and (r["h_error"] or 0) <= 1e-4]
     onboard = min(good, key=lambda r: r["seconds"]) if good else None
     workstation = None
@@ -169,6 +226,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=2, metavar="N",
                         help="processes for the MGMC rows of the search table (default 2)")
     parser.add_argument("--no-search", action="store_true", help="relaxation rows only")
+    parser.add_argument("--gravity", action="store_true",
+                        help="add the rows of the modelling option gravity and the ground (onboard/physics/ground.py)")
     parser.add_argument("--json", action="store_true", help="print the rows and the recommendation as JSON")
 
 
@@ -185,8 +244,10 @@ def run(args: argparse.Namespace) -> int:
     structure = load_robot(args.robot)
     step = args.step or structure.step_types[0].name
     rows = _relax_rows(structure, step, args.repeat)
+    if args.gravity:
+        rows += _gravity_rows(structure, step, args.repeat)
     if not args.no_search:
-        rows += _search_rows(structure, step, args.workers)
+        rows += _search_rows(structure, step, args.workers, args.gravity)
     advice = recommend(rows)
     table = markdown(f"{structure.name} ({step})", rows, advice, machine())
     write_text_atomic(out / f"tradeoff-{structure.name}.md", table)
