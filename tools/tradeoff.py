@@ -23,16 +23,25 @@ from pathlib import Path
 import numpy as np
 
 
-def _relax_rows(structure, step: str, repeat: int) -> list[dict]:
+def _reference(structure, step: str) -> tuple:
+    """(24 deformed actuations (24, C), the neutral shape, their 1e-11 N reference equilibria, the
+    reference's best effective h (24,) and its step rows (24,))."""
     from tensegrity_roll.onboard.physics import stability
     from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
     from tensegrity_roll.tools.benchmark import _deformed
 
-    choice = stability.step_choice(structure, step)
     lengths = _deformed(structure, 24, seed=3)
     neutral = relax(structure).positions[0]
     reference = relax(structure, lengths, start=neutral, settings=RelaxSettings(tol=1e-11))
-    h_best, rows_ref = stability.best_step(structure, reference.positions, choice)
+    h_best, rows_ref = stability.best_step(structure, reference.positions, stability.step_choice(structure, step))
+    return lengths, neutral, reference, h_best, rows_ref
+
+
+def _relax_rows(structure, step: str, repeat: int) -> list[dict]:
+    from tensegrity_roll.onboard.physics import stability
+    from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
+
+    lengths, neutral, reference, h_best, rows_ref = _reference(structure, step)
     # h of the reference's chosen step for every setting: continuous in the shape (the best-step
     # choice itself can jump between near-equal steps)
     picked = np.arange(len(lengths))
@@ -72,13 +81,8 @@ def _gravity_rows(structure, step: str, repeat: int) -> list[dict]:
     """Relaxation plus `ground.settle` on each shape's reference base, against a gravity reference."""
     from tensegrity_roll.onboard.physics import ground, stability
     from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
-    from tensegrity_roll.tools.benchmark import _deformed
 
-    choice = stability.step_choice(structure, step)
-    lengths = _deformed(structure, 24, seed=3)
-    neutral = relax(structure).positions[0]
-    tight = relax(structure, lengths, start=neutral, settings=RelaxSettings(tol=1e-11))
-    _, rows_ref = stability.best_step(structure, tight.positions, choice)
+    lengths, neutral, tight, _, rows_ref = _reference(structure, step)
     bases = stability.step_table(structure).base[rows_ref]
     reference = ground.settle(structure, tight, bases, tol=1e-10).equilibrium
     picked = np.arange(len(lengths))

@@ -76,11 +76,7 @@ def parse_step(
 
     base = edge = None
     if args.base:
-        try:
-            nodes = [int(v) for v in args.base.split(",")]
-        except ValueError:
-            raise TensegrityError(f"--base {args.base!r} is not a list of node indices I,J,K[,L]") from None
-        base = stability.face_index(structure, nodes)
+        base = parse_base(structure, args.base)
         if not args.axis:
             raise TensegrityError("--base needs --axis I-J (the rotation edge)")
         edge = parse_pair(args.axis, "axis")
@@ -89,6 +85,18 @@ def parse_step(
     if not args.step and base is None:
         raise TensegrityError("give --step TYPE, or --base and --axis")
     return stability.step_choice(structure, args.step, base, edge), base, edge
+
+
+def parse_base(structure: Structure, text: str) -> int:
+    """The face index of --base I,J,K[,L]; TensegrityError when it is not a list of nodes or not a face."""
+    from tensegrity_roll.onboard.core.errors import TensegrityError
+    from tensegrity_roll.onboard.physics import stability
+
+    try:
+        nodes = [int(v) for v in text.split(",")]
+    except ValueError:
+        raise TensegrityError(f"--base {text!r} is not a list of node indices I,J,K[,L]") from None
+    return stability.face_index(structure, nodes)
 
 
 def parse_failures(structure: Structure, args: argparse.Namespace) -> tuple[list[int], dict[int, float]]:

@@ -101,15 +101,11 @@ def run(args: argparse.Namespace) -> int:
 
 def _on_ground(structure, result, args: argparse.Namespace, broken: list[int]):
     """`ground.settle` of the relaxed shape on --base (default: the first base of the first step type)."""
-    from tensegrity_roll.onboard.core.errors import TensegrityError
-    from tensegrity_roll.onboard.physics import ground, stability
+    from tensegrity_roll.onboard.app.commands.greedy import parse_base
+    from tensegrity_roll.onboard.physics import ground
 
     if args.base:
-        try:
-            nodes = [int(v) for v in args.base.split(",")]
-        except ValueError:
-            raise TensegrityError(f"--base {args.base!r} is not a list of node indices I,J,K[,L]") from None
-        face = stability.face_index(structure, nodes)
+        face = parse_base(structure, args.base)
     else:
         kinds = [step.base for step in structure.step_types] or [structure.faces[0].kind]
         face = next(f for f, polygon in enumerate(structure.faces) if polygon.kind == kinds[0])
