@@ -32,20 +32,20 @@ class PolicyCheck:
 def verify_policy(structure: Structure, policy: Policy, tol: float = 1e-6,
                   gravity: ground.Gravity | None = None) -> PolicyCheck:  # fmt: skip
     """Relax `policy` with its failures and test that the base rests on the facet holding the
-    rotation edge, h ≤ 0 and the landing polygon's kind; with `gravity`, on the shape resting on
-    the base under its weight (`onboard.physics.ground`)."""
+    rotation edge, h ≤ 0 and the landing polygon's kind; with `gravity`, the resting facet and h on
+    the shape held on the base under its weight (`onboard.physics.ground`), the landing on the
+    relaxed shape (as `ground.best_step`)."""
     result = relax(structure, np.array(policy.lengths), broken=sorted(policy.broken),
                    jammed=dict(policy.jammed), settings=RelaxSettings(tol=tol))  # fmt: skip
-    if gravity is not None:
-        result = ground.settle(structure, result, policy.base, gravity, broken=sorted(policy.broken),
-                               tol=tol).equilibrium  # fmt: skip
+    held = result if gravity is None else ground.settle(structure, result, policy.base, gravity,
+                                                        broken=sorted(policy.broken), tol=tol).equilibrium  # fmt: skip
     row = stability.step_table(structure).find(policy.base, *policy.axis)
-    h = float(stability.heuristic(structure, result.positions, np.array([row]))[0, 0])
+    h = float(stability.heuristic(structure, held.positions, np.array([row]))[0, 0])
     landed = int(stability.landing(structure, result.positions, np.array([row])).face[0, 0])
-    rest = float(stability.resting(structure, result.positions, np.array([row])).margin[0, 0])
+    rest = float(stability.resting(structure, held.positions, np.array([row])).margin[0, 0])
     wanted = structure.step_type(policy.step_type).landing
-    if result.status[0] != "converged":
-        status, reason = "relaxation_failed", f"relaxation {result.status[0]}"
+    if held.status[0] != "converged":
+        status, reason = "relaxation_failed", f"relaxation {held.status[0]}"
     elif rest < 0:
         status = "not_resting"
         reason = f"the base rests on its other facet ({-rest:.5f} m past the diagonal): the edge is not on the ground"
@@ -57,7 +57,7 @@ def verify_policy(structure: Structure, policy: Policy, tol: float = 1e-6,
     else:
         status, reason = "verified", ""
     return PolicyCheck(ok=results.code(status).ok, heuristic=h, landing=landed, status=status, reason=reason,
-                       relaxation=result.status[0])  # fmt: skip
+                       relaxation=held.status[0])  # fmt: skip
 
 
 def robust_policy_h(structure: Structure, policy: Policy, error: ModelError | None = None,

@@ -135,7 +135,6 @@ def test_searches_judge_h_on_the_ground(six_rod):
     grounded = ground.settle(six_rod, free, base).equilibrium
     h = stability.effective_heuristic(six_rod, grounded.positions, np.array([row]))[0, 0]
     assert abs(h - result.heuristic) < 1e-6  # the search's h is the grounded shape's
-    assert np.array_equal(result.equilibrium.positions[0][list(six_rod.faces[base].nodes), 2], np.zeros(3))
     outcome = recompute(six_rod, None, base=base, edge=edge, broken=[], gravity=ground.Gravity(), budget=5.0)
     assert outcome.ok and verify_policy(six_rod, outcome.policy, gravity=ground.Gravity()).ok
 

@@ -217,9 +217,6 @@ def _finish(
 ) -> MgmcResult:
     check = relax(structure, lengths, start=positions, broken=broken, settings=RelaxSettings(tol=settings.tol))
     table = stability.step_table(structure)
-    if settings.gravity is not None:
-        check = ground.settle(structure, check, int(table.base[row]), settings.gravity, broken=broken,
-                              tol=settings.tol).equilibrium  # fmt: skip
     landed = stability.landing(structure, check.positions, np.array([row]))
     robust = None
     if settings.robust is not None:

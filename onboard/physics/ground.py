@@ -340,35 +340,26 @@ def best_step(
     broken: object = None,
     tol: float = 1e-6,
 ) -> tuple[np.ndarray, np.ndarray, Equilibrium]:
-    """(B,) effective h of the best chosen step, (B,) its step-table row, and the shapes it was
-    judged on: `stability.best_step` on `free` itself when `gravity` is None (the paper's model, no
-    cost), else on the shapes each base of the chosen steps holds under their weight (`settle`,
-    once per base), the shape of the best row's base returned; +inf where a shape does not settle."""
+    """(B,) effective h of the best chosen step, (B,) its step-table row, and `free`.
+
+    `stability.best_step` on `free` when `gravity` is None (the paper's model, at no cost). With
+    `gravity`, the effective h is judged on the shapes each base of the chosen steps holds under
+    their weight (`settle`, once per base; +inf where a shape does not settle), and the landing
+    kind on the relaxed shapes: past the tipping point the held shape is not the shape the robot
+    falls in (its overhang sags onto the ground while the base is held down)."""
     if gravity is None:
         h, rows = stability.best_step(structure, free.positions, choice)
         return h, rows, free
     table = stability.step_table(structure)
-    best_h, best_rows, shapes = np.full(free.batch, np.inf), np.full(free.batch, choice.rows[0]), None
+    lands = stability.landing_ok(structure, free.positions, choice)
+    best_h, best_rows = np.full(free.batch, np.inf), np.full(free.batch, choice.rows[0])
     for face in np.unique(table.base[choice.rows]):
-        rows = choice.rows[table.base[choice.rows] == face]
+        columns = np.flatnonzero(table.base[choice.rows] == face)
         grounded = settle(structure, free, face, gravity, broken=broken, tol=tol).equilibrium
-        h, row = stability.best_step(structure, grounded.positions,
-                                     stability.StepChoice(rows, choice.step_type, choice.landing_kind))  # fmt: skip
-        h = np.where(grounded.converged, h, np.inf)
-        better = h < best_h if shapes is not None else np.ones(free.batch, dtype=bool)
-        best_h, best_rows = np.where(better, h, best_h), np.where(better, row, best_rows)
-        shapes = grounded if shapes is None else _merged(shapes, grounded, better)
-    assert shapes is not None
-    return best_h, best_rows, shapes
-
-
-def _merged(first: Equilibrium, second: Equilibrium, pick: np.ndarray) -> Equilibrium:
-    """Shape by shape: `second` where `pick` (B,) bool, else `first`."""
-    fields = {}
-    for name, value in vars(first).items():
-        other = getattr(second, name)
-        if isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == first.batch:
-            fields[name] = np.where(pick.reshape(-1, *([1] * (value.ndim - 1))), other, value)
-        elif isinstance(value, list) and len(value) == first.batch:
-            fields[name] = [b if p else a for a, b, p in zip(value, other, pick, strict=True)]
-    return replace(first, **fields)
+        h = stability.effective_heuristic(structure, grounded.positions, choice.rows[columns])
+        h = np.where(lands[:, columns] & grounded.converged[:, None], h, np.inf)
+        pick = h.argmin(axis=1)
+        h = h[np.arange(free.batch), pick]
+        better = h < best_h
+        best_h, best_rows = np.where(better, h, best_h), np.where(better, choice.rows[columns][pick], best_rows)
+    return best_h, best_rows, free

@@ -12,10 +12,9 @@ import argparse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from tensegrity_roll.onboard.app.commands.greedy import add_gravity_argument, add_step_arguments
+    from tensegrity_roll.onboard.app.commands.greedy import add_step_arguments
 
     add_step_arguments(parser)
-    add_gravity_argument(parser)
     parser.add_argument("--lengths", required=True, metavar="FILE",
                         help="YAML/JSON: a list in cable order or a mapping 'I-J': metres (others neutral)")
     parser.add_argument("--allow-out-of-limits", action="store_true",
@@ -26,9 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
     from tensegrity_roll.onboard.app.cli_args import cable_names, lengths_from_data, print_json, read_data_file
-    from tensegrity_roll.onboard.app.commands.greedy import gravity_option, parse_failures, parse_step
+    from tensegrity_roll.onboard.app.commands.greedy import parse_failures, parse_step
     from tensegrity_roll.onboard.model.robot_files import load_robot
-    from tensegrity_roll.onboard.physics import ground, stability
+    from tensegrity_roll.onboard.physics import stability
     from tensegrity_roll.onboard.physics.relax import relax
     from tensegrity_roll.onboard.physics.step_report import step_report
 
@@ -40,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
         lengths[cable] = value
     neutral = relax(structure, structure.d_neutral, broken=broken)
     shape = relax(structure, lengths, start=neutral.positions[0], broken=broken, jammed=jammed)
-    effective, rows, shape = ground.best_step(structure, shape, choice, gravity_option(args), broken=broken)
+    effective, rows = stability.best_step(structure, shape.positions, choice)
     row = int(rows[0])
     report = step_report(structure, shape, int(stability.step_table(structure).base[row]))
     actuated = [c for c in np.nonzero(np.abs(lengths - structure.d_neutral) > 1e-9)[0] if c not in broken]
@@ -49,7 +48,6 @@ def run(args: argparse.Namespace) -> int:
         "robot": structure.name,
         "status": shape.status[0],
         "converged": bool(shape.converged[0]),
-        "gravity": bool(args.gravity),
         "step_type": choice.step_type,
         "axis": [int(table.a[row]), int(table.b[row])],
         "step_effective_h": float(effective[0]),
