@@ -45,7 +45,7 @@ def test_gravity_sags_the_robot_a_little(robot, request):
     assert world.landings == 0
 
 
-@pytest.mark.parametrize(("robot", "index"), [("six_rod", 0), ("twelve_rod", 1)])
+@pytest.mark.parametrize(("robot", "index"), [("six_rod", 0), ("twelve_rod", 0)])
 def test_slow_damped_tip_lands_on_the_predicted_face(robot, index, request):
     structure = request.getfixturevalue(robot)
     policy = load_shipped_library(structure).policies[index]
@@ -118,3 +118,18 @@ def test_scene_world_key(tmp_path):
     scene.write_text("robot: six-rod\nworld: lunar\n")
     with pytest.raises(TensegrityError, match="world must be one of"):
         load_scene(scene)
+
+
+def test_a_pushed_robot_with_spinning_rods_comes_to_rest_where_it_is(twelve_rod):
+    """The rods' spin about their own axes follows the robot, and its sway is damped: a robot whose
+    rods spin on the ground (as after a landing) and which is pushed stops within a few seconds
+    near where it was (with free spin it glided away on its rods, and the twelve-rod swayed on)."""
+    structure = twelve_rod
+    world = DynamicRobot(structure)
+    start = world.gcom_world()
+    rods = len(structure.rods)
+    world.data.qvel[3:6 * rods:6] = 50.0  # rad/s about each rod's own axis
+    world.data.qvel[0:6 * rods:6] += 0.3  # m/s along x
+    assert world.settle(4.0), "did not come to rest"
+    assert np.linalg.norm(world.gcom_world() - start) < 0.05  # m
+    assert world.base == world.resting_face()

@@ -21,7 +21,20 @@ Built from the robot file (`model_xml`), so any robot the format describes runs:
   frame the controller uses. (A rod here spins freely about its own axis, since the cables attach
   on the axis; the hardware's off-axis attachments hold that spin, so the rod's own frame is not
   the sensor frame.) Then the quasi-static world's bias and noise model (`SimConfig`), at `imu_rate`;
-* tensions are the tendon forces (spring plus damping, ≥ 0) plus the tension noise.
+* tensions are the tendon forces (spring plus damping, ≥ 0) plus the tension noise;
+* a rod's spin about its own axis follows the robot's rotation (every physics step the rod's
+  axial angular velocity is set to the robot's: its angular momentum about the centre of mass
+  over its inertia there). The cables attach on the axis, so nothing in the model would hold that spin; the
+  hardware's off-axis attachments do. Left free, a rod touching the ground is a roller on its
+  foot sphere: the robot glided 0.09 m/s for tens of seconds after a landing and never came to
+  rest;
+* structural damping: each rod's velocity and angular velocity apart from the robot's rigid-body
+  motion (the mean velocity and the rotation W above) are damped at `structural_damping` s⁻¹
+  (forces −γ·m·u, torques −γ·I·(ω − W)). The cables' damping acts on
+  their length rates only; the twelve-rod sways on its base at nearly constant cable lengths
+  (measured: ±3 cm of the centre of mass at ~1 Hz, not decaying in 4 s), a motion the hardware's
+  joint friction damps. Rigid rolling and tipping are untouched; the net force and torque are zero. Nodes
+  that end no rod are not damped so.
 
 At construction the robot is placed in its relaxed neutral shape on its base, then left to settle
 for up to `presettle` s (gravity sag, contact; cable damping at least `PRESETTLE_DAMPING`) before
@@ -49,6 +62,7 @@ except ImportError:  # pragma: no cover - exercised only without the extra
 
 
 PRESETTLE_DAMPING = 30.0  # N·s/m, cable damping while the robot settles at construction
+HOLD_REFRESH = 5  # physics steps between recomputing the robot's rotation and the structural damping
 
 
 @dataclass(frozen=True)
@@ -59,6 +73,7 @@ class DynamicConfig(SimConfig):
     friction: float = 0.8  # sliding friction coefficient, rod on ground
     cable_damping: float = 10.0  # N·s/m along a taut cable
     body_damping: float = 0.0  # N·s/m and N·m·s/rad on every free joint (air drag; 0 in a normal run)
+    structural_damping: float = 20.0  # s⁻¹ on the rods' motion apart from the robot's rigid-body motion
     gravity: bool = True
     ground: bool = True
     contact_time: float = 0.01  # s, contact time constant (MuJoCo solref)
@@ -92,6 +107,22 @@ def _quat(matrix: np.ndarray) -> np.ndarray:
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, np.ascontiguousarray(matrix, dtype=float).ravel())
     return quat
+
+
+def _solve_symmetric(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    """x with `matrix` x = `vector` for a regular symmetric 3 × 3 matrix, by its adjugate (in plain
+    floats: once per physics step, where numpy's solver costs more than the rest of the step)."""
+    (a, b, c), (_, e, f), (_, _, i) = matrix.tolist()
+    u, v, w = vector.tolist()
+    c00, c01, c02 = e * i - f * f, c * f - b * i, b * f - c * e  # the adjugate's entries (symmetric)
+    c11, c12, c22 = a * i - c * c, b * c - a * f, a * e - b * b
+    det = a * c00 + b * c01 + c * c02
+    return np.array([c00 * u + c01 * v + c02 * w, c01 * u + c11 * v + c12 * w, c02 * u + c12 * v + c22 * w]) / det
+
+
+def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(n, 3): the row-wise cross products of (n, 3) arrays (numpy's `cross` costs ~50× more here)."""
+    return a[:, [1, 2, 0]] * b[:, [2, 0, 1]] - a[:, [2, 0, 1]] * b[:, [1, 2, 0]]
 
 
 def _numbers(values: np.ndarray) -> str:
@@ -190,6 +221,13 @@ class DynamicRobot:
         self.data = mujoco.MjData(self.model)
         self._sites = np.array([mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, f"n{n}")
                                 for n in range(structure.n_nodes)])  # fmt: skip
+        # rod r is body r + 1 with dofs 6r … 6r + 5 (linear in the world, then angular in the body
+        # frame, whose x axis is the rod's): the order `model_xml` writes them in
+        self._rods = len(structure.rods)
+        self._rod_mass = self.model.body_mass[1:self._rods + 1].copy()  # kg
+        self._rod_across_inertia = self.model.body_inertia[1:self._rods + 1, 1].copy()  # kg·m², about b (= c)
+        self._rod_axial_extra = self.model.body_inertia[1:self._rods + 1, 0] - self._rod_across_inertia  # I_a − I_t
+        self._spin, self._hold_count = np.zeros(3), 0
         table = stability.step_table(structure)
         self._face_rows = np.array([table.find(f, *face.nodes[:2]) for f, face in enumerate(structure.faces)])
         self._extra = structure.springs_per_cable * structure.rest_length  # rest length = d + n·l0
@@ -242,9 +280,9 @@ class DynamicRobot:
     def body_rotation(self) -> np.ndarray:
         """3 × 3 rotation, model frame → world: the least-squares rigid fit (Kabsch) of the node
         positions to the starting shape — the robot's body frame, in which the IMU reports."""
-        world = self.world_positions()
-        cross = (world - world.mean(axis=0)).T @ self._centred_shape  # M; the rotation is M (MᵀM)^-½
-        if np.linalg.det(cross) <= 0:  # a reflected or flat fit: the general (SVD) solution
+        cross = self.data.site_xpos[self._sites].T @ self._centred_shape  # M (the shape is centred); R = M (MᵀM)^-½
+        (a, b, c), (d, e, f), (g, h, i) = cross.tolist()
+        if a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) <= 0:  # reflected or flat: the SVD
             u, _, vt = np.linalg.svd(cross.T)
             u[:, -1] *= np.sign(np.linalg.det(u @ vt)) or 1.0
             return (u @ vt).T
@@ -332,8 +370,48 @@ class DynamicRobot:
             self._tracking = bool(np.any(np.abs(gap) * self._moving > step))
         self.model.tendon_damping[:] = (self.data.ten_length > self._rest) * self._damping * self._intact
 
+    def _hold_rods(self) -> None:
+        """Each rod's spin about its own axis set to the robot's rotation W; every `HOLD_REFRESH`
+        steps W and the structural damping forces are recomputed (module docstring)."""
+        d, rods = self.data, slice(1, self._rods + 1)
+        self._hold_count = (self._hold_count + 1) % HOLD_REFRESH
+        if self._hold_count == 1 or HOLD_REFRESH == 1:
+            self._refresh_hold()
+        d.qvel[3:6 * self._rods:6] = d.xmat[rods, 0::3] @ self._spin
+
+    def _refresh_hold(self) -> None:
+        """The robot's rigid-body motion — mean velocity V and angular velocity W = I⁻¹L (L its
+        angular momentum about the centre of mass, I its inertia there, rods' own inertia
+        included) — and the damping of every rod's motion apart from it: forces −γ·m·u and
+        torques −γ·I_rod·(ω − W), held until the next refresh. The residual motion has no momentum
+        and no angular momentum, so the damping exerts no net force or torque."""
+        d, rods = self.data, slice(1, self._rods + 1)
+        frames = d.xmat[rods].reshape(-1, 3, 3)
+        axes = frames[:, :, 0]  # (R, 3): the rod axes in the world
+        velocity = d.qvel[:6 * self._rods].reshape(-1, 6)
+        omega = np.einsum("nij,nj->ni", frames, velocity[:, 3:])  # (R, 3), world
+        centres = d.xipos[rods]
+        linear = velocity[:, :3] + _cross_rows(omega, centres - d.xpos[rods])  # (R, 3): at each rod's centre of mass
+        mass, across, extra = self._rod_mass, self._rod_across_inertia, self._rod_axial_extra
+        arm = centres - mass @ centres / mass.sum()
+        axial = np.einsum("ni,ni->n", axes, omega)  # rad/s, each rod's spin
+        momentum = mass @ _cross_rows(arm, linear) + across @ omega + (extra * axial) @ axes
+        weighted = (mass[:, None] * arm).T
+        inertia = ((weighted.ravel() @ arm.T.ravel()) + across.sum()) * np.eye(3) - weighted @ arm
+        inertia += (extra[:, None] * axes).T @ axes
+        self._spin = spin = _solve_symmetric(inertia, momentum)
+        gain = -self.config.structural_damping
+        if gain == 0:
+            return
+        omega += axes * (axes @ spin - axial)[:, None]  # the spin as `_hold_rods` sets it
+        x, y, z = spin.tolist()
+        residual = linear - mass @ linear / mass.sum() - arm @ np.array([[0.0, z, -y], [-z, 0.0, x], [y, -x, 0.0]])
+        d.xfrc_applied[rods, :3] = gain * mass[:, None] * residual
+        d.xfrc_applied[rods, 3:] = gain * across[:, None] * (omega - spin)
+
     def _step(self) -> None:
         self._apply_actuators()
+        self._hold_rods()
         mujoco.mj_step(self.model, self.data)
         now = self.data.time - self._offset
         if now + 1e-12 >= self._next_imu:
