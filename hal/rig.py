@@ -30,6 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+from tensegrity_roll.hal import RIG_KINDS
 from tensegrity_roll.hal.backends.registry import actuators_from_config, imu_from_config
 
 if TYPE_CHECKING:
@@ -71,9 +72,8 @@ def _serial_pty(robot: Plant) -> Setup:
                  [(board, "actuators", board_master, board_slave), (imu, "imu", imu_master, imu_slave)])  # fmt: skip
 
 
-SETUPS: dict[str, Callable[[Plant], Setup]] = {"sim": _sim, "can-virtual": _can_virtual,
-                                                        "serial-pty": _serial_pty}  # fmt: skip
-KINDS = tuple(SETUPS)
+KINDS = RIG_KINDS
+SETUPS: dict[str, Callable[[Plant], Setup]] = dict(zip(KINDS, (_sim, _can_virtual, _serial_pty), strict=True))
 
 
 @dataclass

@@ -22,8 +22,10 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:  # numpy is imported where it is used: `tensegrity benchmark --help` stays light
+    import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -99,6 +101,8 @@ def interleaved_medians(works: dict[str, Callable[[], object]], repeat: int) -> 
 
 
 def _deformed(structure, count: int, seed: int = 0) -> np.ndarray:
+    import numpy as np
+
     rng = np.random.default_rng(seed)
     lengths = np.tile(structure.d_neutral, (count, 1))
     for row in lengths:
@@ -152,6 +156,7 @@ def sphere_figures(repeat: int) -> dict:
     """Generated spheres of 30 and 60 rods (`tools.robotgen.sphere`): ms per shape for batches of
     1, 24, 100 and 1000 random actuations (six cables each, uniform in range) from the neutral
     shape, the plain numpy reference on one shape, and batch 1000 per shape over batch 100."""
+    import numpy as np
     from tensegrity_roll.onboard.model.structure import structure_from_dict
     from tensegrity_roll.onboard.physics.relax import relax
     from tensegrity_roll.tools.reference_relax import numpy_reference_relax
@@ -256,6 +261,7 @@ def hal_figures(repeat: int) -> dict:
 
 
 def controller_figures(repeat: int) -> dict:
+    import numpy as np
     from tensegrity_roll.onboard.app.bench import run_bench
     from tensegrity_roll.onboard.app.scene import load_scene
 
@@ -417,6 +423,8 @@ def robustness_figures() -> dict:
 
 
 def machine() -> str:
+    import numpy as np
+
     load = ", load average {:.1f} {:.1f} {:.1f}".format(*os.getloadavg()) if hasattr(os, "getloadavg") else ""
     return (f"{platform.machine()}, {os.cpu_count()} cores, {platform.processor() or 'cpu'}, "
             f"Python {platform.python_version()}, numpy {np.__version__}{load}")

@@ -16,10 +16,11 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
+# numpy is imported where it is used, so that `tensegrity tradeoff --help` stays light
 
 
 def _relax_rows(structure, step: str, repeat: int) -> list[dict]:
+    import numpy as np
     from tensegrity_roll.onboard.physics import stability
     from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
     from tensegrity_roll.tools.benchmark import _deformed
@@ -67,6 +68,7 @@ def _relax_rows(structure, step: str, repeat: int) -> list[dict]:
 def _search_rows(structure, step: str, workers: int) -> list[dict]:
     from concurrent.futures import ProcessPoolExecutor
 
+    import numpy as np
     from tensegrity_roll.onboard.physics import stability
     from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
     from tensegrity_roll.policies.policy import Policy

@@ -8,12 +8,11 @@ from __future__ import annotations
 
 from dataclasses import asdict
 
+from tensegrity_roll.hal.world import WORLDS
 from tensegrity_roll.hal.world.plant import Plant
 from tensegrity_roll.hal.world.quasi_static import SimConfig, SimulatedRobot
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.model.structure import Structure
-
-WORLDS = ("quasi-static", "dynamic")
 
 
 def make_world(kind: str, structure: Structure, base: int | None = None, config: SimConfig | None = None,

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tensegrity_roll.hal.world.factory import WORLDS
+from tensegrity_roll.hal.world import WORLDS
 from tensegrity_roll.onboard.app.cli_args import parse_pair, read_data_file, robot_and_start
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.core.validate import finite_number, only_known_fields

@@ -35,12 +35,12 @@ from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.onboard.physics.robust import ModelError
+from tensegrity_roll.onboard.search import DEFAULT_BUDGET
 from tensegrity_roll.onboard.search.greedy import GreedyResult, GreedySettings, greedy_search
 from tensegrity_roll.policies.library import PolicyLibrary, failure_key
 from tensegrity_roll.policies.policy import Policy
 from tensegrity_roll.policies.verify import verify_policy
 
-DEFAULT_BUDGET = 2.0  # s
 FOUND, CACHED, NOT_FEASIBLE, NO_PRESTRESS = "found", "cached", "not_feasible", "no_prestress"  # results.CODES
 LABELS = {FOUND: "found", CACHED: "cached", NOT_FEASIBLE: "not feasible within budget", NO_PRESTRESS: "no prestress"}
 

@@ -13,15 +13,15 @@ import argparse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from tensegrity_roll.hal.rig import KINDS
-    from tensegrity_roll.hal.world.factory import WORLDS
+    from tensegrity_roll.hal import RIG_KINDS
+    from tensegrity_roll.hal.world import WORLDS
     from tensegrity_roll.onboard.app import exit_codes
 
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.epilog = exit_codes.table_text()
     parser.add_argument("--scene", help="scene: a YAML file or a shipped name, e.g. six-rod-cable-break "
                         "(default: the embedded six-rod scene)")  # fmt: skip
-    parser.add_argument("--hal", choices=KINDS, default="sim",
+    parser.add_argument("--hal", choices=RIG_KINDS, default="sim",
                         help="sim: the simulated HAL; can-virtual / serial-pty: the real CAN or serial code "
                              "against emulated devices (hal.rig; default sim)")
     parser.add_argument("--world", choices=WORLDS,

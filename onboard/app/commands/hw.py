@@ -17,9 +17,18 @@ from __future__ import annotations
 import argparse
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from tensegrity_roll.onboard.app.hw.setup import add_bus_arguments
+def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", help="run config: a YAML file or a shipped name (robot, hal, calibration)")
+    parser.add_argument("--robot", help="robot name or file (default: the config's, else six-rod)")
+    parser.add_argument("--hal", choices=["can", "serial"], help="bus kind (default: the config's)")
+    parser.add_argument("--interface", help="python-can interface (socketcan, udp_multicast, virtual, ...)")
+    parser.add_argument("--channel", help="python-can channel (can0, a multicast group, ...)")
+    parser.add_argument("--bitrate", type=int, help="CAN bit/s")
+    parser.add_argument("--port", help="serial port or pyserial URL of the spool board")
+    parser.add_argument("--json", action="store_true", help="print JSON")
 
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     verbs = parser.add_subparsers(dest="verb", required=True, metavar="VERB")
     scan = verbs.add_parser("scan", help="boards present, state, version, latched faults, heartbeat rate, feedback age")
     scan.add_argument("--seconds", type=float, default=1.0, help="how long to listen")

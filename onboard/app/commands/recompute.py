@@ -8,7 +8,7 @@ import argparse
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from tensegrity_roll.onboard.app.commands.greedy import add_robust_arguments, add_step_arguments
-    from tensegrity_roll.onboard.search.recompute import DEFAULT_BUDGET
+    from tensegrity_roll.onboard.search import DEFAULT_BUDGET
 
     add_step_arguments(parser)
     add_robust_arguments(parser)

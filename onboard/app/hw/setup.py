@@ -27,17 +27,6 @@ from tensegrity_roll.onboard.model.structure import Structure
 HAL_FLAGS = ("interface", "channel", "bitrate", "port")
 
 
-def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", help="run config: a YAML file or a shipped name (robot, hal, calibration)")
-    parser.add_argument("--robot", help="robot name or file (default: the config's, else six-rod)")
-    parser.add_argument("--hal", choices=["can", "serial"], help="bus kind (default: the config's)")
-    parser.add_argument("--interface", help="python-can interface (socketcan, udp_multicast, virtual, ...)")
-    parser.add_argument("--channel", help="python-can channel (can0, a multicast group, ...)")
-    parser.add_argument("--bitrate", type=int, help="CAN bit/s")
-    parser.add_argument("--port", help="serial port or pyserial URL of the spool board")
-    parser.add_argument("--json", action="store_true", help="print JSON")
-
-
 @dataclass
 class HwSetup:
     structure: Structure
