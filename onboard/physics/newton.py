@@ -163,11 +163,14 @@ def polish(
     tol: float,
     max_steps: int,
     external: np.ndarray | None = None,
+    start: Evaluation | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Evaluation]:
     """Newton in rod coordinates from shapes x (B, N, 3) to residual ≤ tol N (`_polish`), in
-    chunks of shapes small enough that the matrices stay within a few tens of MB."""
+    chunks of shapes small enough that the matrices stay within a few tens of MB. `start`: the
+    evaluation at x when the caller has it (the relaxation keeps it where a shape stops)."""
     ext = None if external is None else np.broadcast_to(external, x.shape)
-    parts = [_polish(kernel, x[s], slack_length[s], tol, max_steps, None if ext is None else ext[s])
+    parts = [_polish(kernel, x[s], slack_length[s], tol, max_steps, None if ext is None else ext[s],
+                     None if start is None else start.take(s))
              for s in chunks(x.shape[0], (3 * kernel.n_nodes) ** 2)]  # fmt: skip
     if len(parts) == 1:
         return parts[0]
@@ -185,8 +188,10 @@ def _polish(
     tol: float,
     max_steps: int,
     external: np.ndarray | None = None,
+    start: Evaluation | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Evaluation]:
-    """Newton in rod coordinates from shapes x (B, N, 3) to residual ≤ tol N.
+    """Newton in rod coordinates from shapes x (B, N, 3) to residual ≤ tol N (`start`: the
+    evaluation at x, if known).
 
     Each step solves (Tᵀ H T + εI) ξ = Tᵀ f (5 unknowns per rod, `onboard.physics.rod_coordinates`)
     with H the Hessian of the Lagrangian at the least-squares rod compressions and f the node
@@ -200,7 +205,7 @@ def _polish(
     """
     x = x.copy()
     batch = x.shape[0]
-    current = evaluate(kernel, x, slack_length, external)
+    current = evaluate(kernel, x, slack_length, external) if start is None else start
     solved = current.worst <= tol
     failed = np.zeros(batch, dtype=bool)
     steps = np.zeros(batch, dtype=np.int64)

@@ -303,9 +303,10 @@ def _polish_with_fallback(
             ready = np.nonzero((batch.outcome == "cap") & batch.fresh & (batch.evaluation.worst < switch))[0]
         if not ready.size:
             return
+        known = batch.evaluation.take(ready) if batch.fresh[ready].all() else None
         x, solved, steps, evaluation = newton.polish(
             kernel, batch.x[ready], slack_length[ready], settings.tol, settings.newton_steps,
-            None if external is None else external[ready])  # fmt: skip
+            None if external is None else external[ready], known)  # fmt: skip
         batch.x[ready] = x
         batch.evaluation.put(ready, evaluation)
         batch.fresh[ready] = True

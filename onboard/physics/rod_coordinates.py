@@ -23,13 +23,13 @@ _EYE = np.eye(3)
 _TRANSLATION = np.concatenate([np.eye(3), np.zeros((3, 2))], axis=1)  # (3, 5): a node's share of its body's translation
 
 
+_NEXT, _PREV = np.array([1, 2, 0]), np.array([2, 0, 1])
+
+
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b over the last axis (3); np.cross costs ten times more on small arrays."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    a0, a1, a2, b0, b1, b2 = a[..., 0], a[..., 1], a[..., 2], b[..., 0], b[..., 1], b[..., 2]
-    np.subtract(a1 * b2, a2 * b1, out=out[..., 0])
-    np.subtract(a2 * b0, a0 * b2, out=out[..., 1])
-    np.subtract(a0 * b1, a1 * b0, out=out[..., 2])
+    """a × b over the last axis (3), by index takes: np.cross costs ten times more on small arrays."""
+    out = a.take(_NEXT, axis=-1) * b.take(_PREV, axis=-1)
+    out -= a.take(_PREV, axis=-1) * b.take(_NEXT, axis=-1)
     return out
 
 
@@ -94,13 +94,21 @@ class RodFrame:
         return np.concatenate([free + 3, free + 4])
 
     def reduce(self, f: np.ndarray) -> np.ndarray:
-        """Tᵀ f: node vectors (B, N, 3, *K) to reduced vectors (B, 5 × bodies, *K)."""
+        """Tᵀ f: node vectors (B, N, 3, *K) to reduced vectors (B, 5 × bodies, *K).
+
+        Per rod, (f_a + f_b)/√2 and the scaled normals' components of f_b − f_a: sums and
+        differences of whole arrays, not one small product per node."""
         batch, n_nodes, two_r, extra = f.shape[0], f.shape[1], 2 * self.n_rods, f.shape[3:]
-        per_node = np.matmul(self.maps.transpose(0, 1, 3, 2), f.reshape(batch, n_nodes, 3, -1))
-        rods = per_node[:, :two_r].reshape(batch, self.n_rods, 2, 5, -1).sum(axis=2)
+        flat = f.reshape(batch, n_nodes, 3, -1)
+        first, second = flat[:, 0:two_r:2], flat[:, 1:two_r:2]
+        out = np.empty((batch, self.n_bodies, 5, flat.shape[3]))
+        np.add(first, second, out=out[:, : self.n_rods, :3])
+        out[:, : self.n_rods, :3] *= _SQRT_HALF
+        np.matmul(self.maps[:, 1:two_r:2, :, 3:].transpose(0, 1, 3, 2), second - first, out=out[:, : self.n_rods, 3:])
         if n_nodes > two_r:
-            rods = np.concatenate([rods, per_node[:, two_r:]], axis=1)
-        return rods.reshape(batch, self.size, *extra)
+            out[:, self.n_rods :, :3] = flat[:, two_r:]
+            out[:, self.n_rods :, 3:] = 0.0
+        return out.reshape(batch, self.size, *extra)
 
     def expand(self, xi: np.ndarray) -> np.ndarray:
         """T ξ: reduced vectors (B, 5 × bodies) to node displacements (B, N, 3)."""

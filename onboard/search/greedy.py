@@ -144,10 +144,14 @@ def _evaluate(
     structure: Structure, lengths: np.ndarray, start: np.ndarray, choice: stability.StepChoice,
     broken: list[int], settings: RelaxSettings,
 ) -> tuple[Equilibrium, np.ndarray, np.ndarray]:
-    result = relax(structure, lengths, start=start, broken=broken, settings=settings)
+    return _scored(structure, relax(structure, lengths, start=start, broken=broken, settings=settings), choice)
+
+
+def _scored(structure: Structure, result: Equilibrium, choice: stability.StepChoice) -> tuple[
+        Equilibrium, np.ndarray, np.ndarray]:  # fmt: skip
+    """(result, h (B,) m with inf where not converged, step-table rows (B,))."""
     h, rows = stability.best_step(structure, result.positions, choice)
-    h = np.where(result.converged, h, np.inf)
-    return result, h, rows
+    return result, np.where(result.converged, h, np.inf), rows
 
 
 def _rigid_goal(structure: Structure, lengths: np.ndarray, positions: np.ndarray, broken: list[int]) -> bool:
@@ -181,7 +185,11 @@ def greedy_search(
     # the neutral the robot really has: continued from `start_shape` (its current shape) when given,
     # since a damaged structure can have more than one equilibrium
     neutral = relax(structure, structure.d_neutral, start=start_shape, broken=broken, settings=settings.relax)
-    root, h_root, row_root = _evaluate(structure, base_lengths, neutral.positions[0], choice, broken, settings.relax)
+    if neutral.converged[0] and np.array_equal(base_lengths, structure.d_neutral):  # the root is the neutral
+        root, h_root, row_root = _scored(structure, neutral, choice)
+    else:
+        root, h_root, row_root = _evaluate(structure, base_lengths, neutral.positions[0], choice, broken,
+                                           settings.relax)  # fmt: skip
     evaluations = 1
     counter = 0
     goal = _Goal(structure, choice, settings, broken, jammed)
