@@ -82,7 +82,8 @@ def _reduced_assembly(kernel: Kernel) -> tuple[np.ndarray, np.ndarray]:
     return blocks.ravel().astype(np.intp), (turn * (size + 1)).ravel().astype(np.intp)
 
 
-_PROJECTED_SIZE = 96  # up to this many node coordinates (3N), Tᵀ H T is projected from the full H
+_PROJECTED_SIZE = 96  # up to this many node coordinates (3N), Tᵀ H T is projected from the full H …
+_DENSE_SIZE = 48  # … up to this many as two products with T itself (six-rod), above by reducing H (twelve-rod)
 
 
 def reduced_hessian(
@@ -91,12 +92,17 @@ def reduced_hessian(
     """(B, m, m) N/m: Tᵀ H T, the Hessian of the Lagrangian in rod coordinates (`frame`).
 
     Small structures (six- and twelve-rod) project the full matrix (`lagrangian_hessian`, a few
-    numpy calls); larger ones assemble the cables' 5 × 5 blocks directly (`_cable_block_hessian`),
-    whose cost grows with the cables rather than with N²."""
+    numpy calls: as Tᵀ (H T) with T itself for the six-rod, by reducing rows and columns for the
+    twelve-rod, whichever measured faster); larger ones assemble the cables' 5 × 5 blocks directly
+    (`_cable_block_hessian`), whose cost grows with the cables rather than with N²."""
     batch, size = x.shape[0], 3 * kernel.n_nodes
     if size > _PROJECTED_SIZE:
         return _cable_block_hessian(kernel, frame, x, slack_length, lam)
-    rows = frame.reduce(lagrangian_hessian(kernel, x, slack_length, lam).reshape(batch, kernel.n_nodes, 3, size))
+    full = lagrangian_hessian(kernel, x, slack_length, lam)
+    if size <= _DENSE_SIZE:
+        t = frame.dense()
+        return np.matmul(t.transpose(0, 2, 1), np.matmul(full, t))
+    rows = frame.reduce(full.reshape(batch, kernel.n_nodes, 3, size))
     return frame.reduce(rows.transpose(0, 2, 1).reshape(batch, kernel.n_nodes, 3, frame.size))
 
 
