@@ -69,3 +69,28 @@ def test_nested_verbs_get_the_shared_and_their_own_arguments(monkeypatch, capsys
     with pytest.raises(SystemExit) as leave:
         cli.main(["hw", "--config", "c.yaml"])
     assert leave.value.code == 2 and "VERB" in capsys.readouterr().err
+
+
+
+# `tensegrity robustness` is the one command module that imports numpy at its top (it runs the
+# trials too); its parser moves to a light module once the release rework of tools/robustness.py lands
+HEAVY_PARSERS = ("robustness",)
+LIGHT_PROBE = """
+import sys
+from tensegrity_roll.onboard.app import cli
+for name in sorted(set(cli.COMMANDS) - set({heavy!r})):
+    cli.build_parser([name, "--help"])
+    if "numpy" in sys.modules:
+        print(name)
+        break
+else:
+    print("-")
+"""
+
+
+def test_subcommand_parsers_import_no_numpy():
+    """Building any subcommand's parser (what `tensegrity NAME --help` does) stays light: no numpy."""
+    process = subprocess.run([sys.executable, "-c", LIGHT_PROBE.format(heavy=HEAVY_PARSERS)], cwd=ROOT,
+                             capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert process.returncode == 0, process.stderr
+    assert process.stdout.strip() == "-", f"building `tensegrity {process.stdout.strip()}`'s parser imports numpy"
