@@ -20,7 +20,7 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
+# numpy is imported where it is used, so that `tensegrity tradeoff --help` stays light
 
 
 def _reference(structure, step: str) -> tuple:
@@ -38,6 +38,7 @@ def _reference(structure, step: str) -> tuple:
 
 
 def _relax_rows(structure, step: str, repeat: int) -> list[dict]:
+    import numpy as np
     from tensegrity_roll.onboard.physics import stability
     from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
 
@@ -79,6 +80,7 @@ def _relax_rows(structure, step: str, repeat: int) -> list[dict]:
 
 def _gravity_rows(structure, step: str, repeat: int) -> list[dict]:
     """Relaxation plus `ground.settle` on each shape's reference base, against a gravity reference."""
+    import numpy as np
     from tensegrity_roll.onboard.physics import ground, stability
     from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
 
@@ -118,6 +120,7 @@ def _gravity_rows(structure, step: str, repeat: int) -> list[dict]:
 def _search_rows(structure, step: str, workers: int, gravity: bool = False) -> list[dict]:
     from concurrent.futures import ProcessPoolExecutor
 
+    import numpy as np
     from tensegrity_roll.onboard.physics import stability
     from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
     from tensegrity_roll.policies.policy import Policy
