@@ -42,13 +42,20 @@ def failure_key(broken: Iterable[int] = (), jammed: dict[int, float] | None = No
     return frozenset(int(c) for c in broken), frozenset((int(c), round(v, 9)) for c, v in (jammed or {}).items())
 
 
-def preference(policy: Policy) -> tuple[int, float]:
-    """Lookup rank, smaller first: policies whose robust h is known and ≤ 0 by robust h, then the
-    others by nominal h — robustness beats the most negative nominal h."""
+DYNAMIC_SUCCESS = 0.95  # fraction of the dynamic sweep a policy must land in to be preferred
+
+
+def preference(policy: Policy) -> tuple[int, float, float]:
+    """Lookup rank, smaller first: policies measured to land in at least `DYNAMIC_SUCCESS` of the
+    dynamic world's sweep (by success, then robust h), then those whose robust h is known and ≤ 0
+    (by robust h), then the others by nominal h — robustness beats the most negative nominal h."""
     robust = policy.robust_heuristic
+    robust_key = robust if robust is not None else float("inf")
+    if policy.dynamic_success is not None and policy.dynamic_success >= DYNAMIC_SUCCESS:
+        return 0, -policy.dynamic_success, robust_key
     if robust is not None and robust <= 0:
-        return 0, robust
-    return 1, policy.heuristic
+        return 1, robust, policy.heuristic
+    return 2, policy.heuristic, robust_key
 
 
 class PolicyLibrary:

@@ -43,6 +43,9 @@ class Policy:
     jammed: Mapping[int, float] = field(default_factory=dict)  # cable -> m
     status: str = "feasible"
     robust_heuristic: float | None = None  # m: the worst h over perturbed models, when evaluated
+    # fraction of the dynamic world's sweep in which the step lands on its planned face and stays,
+    # when measured (tools/build_libraries.py --dynamic; tools/robustness.py)
+    dynamic_success: float | None = None
 
     @classmethod
     def create(cls, structure: Structure, **fields: Any) -> Policy:
@@ -86,6 +89,7 @@ class Policy:
             "landing": list(structure.faces[self.landing].nodes) if self.landing >= 0 else None,
             "heuristic": round(self.heuristic, 9),
             **({} if self.robust_heuristic is None else {"robust_heuristic": _rounded(self.robust_heuristic)}),
+            **({} if self.dynamic_success is None else {"dynamic_success": round(self.dynamic_success, 4)}),
             "energy": round(self.energy, 9),
             "method": self.method,
             "settings": dict(self.settings),
@@ -183,7 +187,17 @@ def policy_from_dict(structure: Structure, robot_hash: str, data: Any, where: st
         jammed=jammed,
         status=str(data.get("status", "feasible")),
         robust_heuristic=_robust_field(data.get("robust_heuristic"), f"{where}.robust_heuristic"),
+        dynamic_success=_rate_field(data.get("dynamic_success"), f"{where}.dynamic_success"),
     )
+
+
+def _rate_field(value: Any, where: str) -> float | None:
+    if value is None:
+        return None
+    rate = _number(value, where)
+    if not 0.0 <= rate <= 1.0:
+        raise PolicyError(f"{where}: {rate} is not a fraction in [0, 1]")
+    return rate
 
 
 def _robust_field(value: Any, where: str) -> float | None:

@@ -23,10 +23,8 @@ import hashlib
 import itertools
 import json
 import os
-import sys
 import time
 from collections.abc import Iterable, Sequence
-from concurrent.futures import as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -173,22 +171,12 @@ def build_atlas(robot: str, out: Path, settings: AtlasSettings, workers: int = 2
     if limit is not None:
         todo = todo[:limit]
     reused = len([case for case in distinct if case in done])
-    executor, client = parallel.executor(scheduler, workers)
-    try:
-        futures = [executor.submit(compute_case, structure, case, settings) for case in todo]
-        for finished, future in enumerate(as_completed(futures), start=1):
-            entry = future.result()
-            _append(journal, entry)
-            done[_case_key(entry["case"])] = entry
-            if progress and sys.stderr.isatty():
-                sys.stderr.write(f"\ratlas {robot}: {finished}/{len(todo)} new cases, {reused} reused, "
-                                 f"{time.perf_counter() - began:6.1f} s")  # fmt: skip
-        if progress and sys.stderr.isatty() and todo:
-            sys.stderr.write("\n")
-    finally:
-        executor.shutdown(wait=True)
-        if client is not None:
-            client.close()
+    def record(entry: dict) -> None:
+        _append(journal, entry)
+        done[_case_key(entry["case"])] = entry
+
+    parallel.run_all(compute_case, [(structure, case, settings) for case in todo],
+                     f"atlas {robot}: new cases ({reused} reused)", scheduler, workers, progress, record)  # fmt: skip
     library = write_library(structure, done.values(), out / f"{structure.name}.yaml")
     failed = sum(1 for case in distinct if case in done and done[case]["status"] != "feasible")
     return AtlasSummary(len(mapping), len(distinct), len(todo), reused, failed, time.perf_counter() - began, library)

@@ -23,13 +23,14 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from tensegrity_roll.onboard.autonomy.controller import ControllerConfig
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.physics.robust import ModelError
 from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
-from tensegrity_roll.policies.library import LIBRARY_DIR, PolicyLibrary
+from tensegrity_roll.policies.library import DYNAMIC_SUCCESS, LIBRARY_DIR, PolicyLibrary, load_library, preference
 from tensegrity_roll.policies.policy import Policy
 from tensegrity_roll.policies.verify import robust_policy_h, verify_policy
 from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
@@ -94,6 +95,91 @@ def build(robot: str, workers: int, out: Path) -> Path:
     return path
 
 
+MARGINS = (0.005, 0.01, 0.02)  # m: extra greedy candidates for the dynamic selection (goal h ≤ −margin)
+SELECT_SEED = 1  # the selection's draws; `tensegrity robustness` reports with seed 0 (other draws)
+
+
+def extra_candidates(structure: Structure, symmetric: bool) -> list[Policy]:
+    """More candidates for the dynamic selection, per step type: greedy searches with a margin
+    (`MARGINS`); those that verify. (A robust greedy under `robust.SWEEP` takes its full 20 000
+    evaluations and found no CO step: docs/results/robust-steps.md.)"""
+    found = []
+    for step in structure.step_types:
+        choice = stability.step_choice(structure, step.name)
+        for settings in [GreedySettings(symmetric=symmetric, margin=m) for m in MARGINS]:
+            result = greedy_search(structure, choice, settings, mirror=structure.mirror or None)
+            policy = Policy.create(
+                structure, step_type=step.name, base=result.base, axis=result.edge, landing=result.landing,
+                lengths=result.lengths, heuristic=result.heuristic, energy=result.energy, method="greedy",
+                settings=settings.as_dict(), evaluations=result.evaluations, seconds=result.seconds,
+                status="feasible" if result.feasible else result.status)  # fmt: skip
+            if verify_policy(structure, policy).ok:
+                found.append(replace(policy, robust_heuristic=robust_policy_h(structure, policy, images=True)))
+    return found
+
+
+SCALES = (0.55, 0.65, 0.75, 0.85)  # deformation scales tried on a step type that over-rolls
+SCREEN = 4  # trials per candidate in the first round of the dynamic selection
+
+
+def scaled(structure: Structure, policy: Policy, scale: float) -> Policy | None:
+    """The policy with its deformation × `scale` (neutral + scale × (lengths − neutral)), its own h and
+    robust h, when it still verifies; else None."""
+    neutral = structure.d_neutral
+    lengths = np.clip(neutral + scale * (np.array(policy.lengths) - neutral), structure.d_min, structure.d_max)
+    candidate = replace(policy, lengths=tuple(float(v) for v in lengths), dynamic_success=None,
+                        settings={**policy.settings, "scale": scale})  # fmt: skip
+    check = verify_policy(structure, candidate)
+    if not check.ok:
+        return None
+    candidate = replace(candidate, heuristic=check.heuristic)
+    return replace(candidate, robust_heuristic=robust_policy_h(structure, candidate, images=True))
+
+
+def _rate(structure: Structure, candidates: list[Policy], trials: int, workers: int,
+          deformation: tuple[float, float]) -> tuple[list[Policy], list[dict]]:  # fmt: skip
+    """The candidates with `dynamic_success` from `trials` draws of the sweep (seed `SELECT_SEED`)."""
+    from dataclasses import replace as changed
+
+    from tensegrity_roll.tools import robustness
+
+    sweep = changed(robustness.Sweep(), fraction=deformation)
+    config = ControllerConfig()
+    rows, _, _ = robustness.robustness(structure, candidates, list(range(len(candidates))), trials, SELECT_SEED,
+                                       sweep, config.release, workers,
+                                       release_angle=config.release_angle)  # fmt: skip
+    rated = [replace(p, dynamic_success=row["success_rate"]) for p, row in zip(candidates, rows, strict=True)]
+    return rated, rows
+
+
+def select_dynamic(structure: Structure, candidates: Sequence[Policy], trials: int, workers: int,
+                   deformation: tuple[float, float], keep: int) -> tuple[list[Policy], list[dict]]:
+    """Run the candidates through the dynamic world's sweep (`tools/robustness.py`, seed
+    `SELECT_SEED`, the deformation fraction in `deformation`, the controller's release): a screen
+    of `SCREEN` draws each — where no candidate of a step type lands in all of them and some roll
+    on, the deformations × `SCALES` are screened too — then `trials` draws of every candidate that
+    landed in all its screen draws. Per step type, up to `keep` of those landing in at least
+    `DYNAMIC_SUCCESS` of the trials are kept, best first (success, then robust h) — or the best one
+    when none does (reported). Each records its `dynamic_success`. Returns (kept, summary rows)."""
+    rated, rows = _rate(structure, list(candidates), SCREEN, workers, deformation)
+    over = {p.step_type for p, row in zip(rated, rows, strict=True) if row["over_roll_rate"] > 0}
+    landed = {p.step_type for p in rated if p.dynamic_success == 1.0}
+    extra = [s for p in rated if p.step_type in over - landed for s in (scaled(structure, p, k) for k in SCALES) if s]
+    if extra:
+        more, more_rows = _rate(structure, extra, SCREEN, workers, deformation)
+        rated, rows = rated + more, rows + more_rows
+    finalists = [p for p in rated if p.dynamic_success == 1.0]
+    confirmed, final_rows = _rate(structure, finalists, trials, workers, deformation) if finalists else ([], [])
+    kept = []
+    for step in structure.step_types:
+        good = sorted((p for p in confirmed if p.step_type == step.name), key=preference)
+        good = [p for p in good if p.dynamic_success >= DYNAMIC_SUCCESS]
+        fallback = sorted((p for p in confirmed + rated if p.step_type == step.name),
+                          key=lambda p: (-p.dynamic_success, preference(p)))  # fmt: skip
+        kept += good[:keep] or fallback[:1]
+    return kept, final_rows
+
+
 def comparison_table(paths: Sequence[Path]) -> str:
     """Markdown: per robot and step type, method, evaluations, seconds, h and energy (from the
     libraries' recorded metadata)."""
@@ -122,10 +208,43 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("robots", nargs="*", default=["six-rod", "twelve-rod"])
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=LIBRARY_DIR)
+    parser.add_argument("--dynamic", type=int, default=0, metavar="TRIALS",
+                        help="then keep only the policies that land in the dynamic world (needs MuJoCo): "
+                             "TRIALS draws of the sweep per candidate")
+    parser.add_argument("--reuse", action="store_true",
+                        help="with --dynamic: take the candidates from the library in --out instead of searching")
+    parser.add_argument("--deformation", type=float, nargs=2, default=(0.6, 1.0), metavar=("LO", "HI"),
+                        help="with --dynamic: the sweep's deformation fraction range (default 0.6 1.0)")
+    parser.add_argument("--keep", type=int, default=5, help="with --dynamic: at most this many per step type")
     args = parser.parse_args(argv)
-    paths = [build(robot, args.workers, args.out) for robot in args.robots]
+    if args.reuse and not args.dynamic:
+        parser.error("--reuse needs --dynamic")
+    paths = []
+    for robot in args.robots:
+        path = args.out / f"{robot}.yaml" if args.reuse else build(robot, args.workers, args.out)
+        if args.dynamic:
+            select_into(path, args.dynamic, args.workers, tuple(args.deformation), args.keep)
+        paths.append(path)
     print(comparison_table(paths))
     return 0
+
+
+def select_into(path: Path, trials: int, workers: int, deformation: tuple[float, float], keep: int) -> None:
+    """Rewrite the library at `path` with the policies `select_dynamic` keeps from it and `extra_candidates`."""
+    from tensegrity_roll.tools.robustness import table
+
+    library = load_library(path, load_robot(path.stem))
+    structure = library.structure
+    candidates, seen = [], set()
+    for policy in library.policies + extra_candidates(structure, bool(structure.mirror)):
+        key = (policy.step_type, policy.base, tuple(round(v, 6) for v in policy.lengths))
+        if key not in seen:
+            seen.add(key)
+            candidates.append(policy)
+    kept, rows = select_dynamic(structure, candidates, trials, workers, deformation, keep)
+    print(f"{structure.name}: {len(candidates)} candidates, {trials} trials each, deformation {deformation}")
+    print(table(rows))
+    PolicyLibrary(structure, kept).save(path)
 
 
 if __name__ == "__main__":

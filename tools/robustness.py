@@ -9,8 +9,11 @@ fraction U(0.6, 1.0) (the command is neutral + fraction × (policy − neutral))
 A trial runs as the controller does: every cable ramps on a straight line in length space at the
 controller's `deform_speed`; the IMU detector (`onboard.autonomy.imu_detect`) watches the IMU, and
 the command returns to the neutral at the chosen moment (`--release`): `tip` (the detector's tip),
-`strike` (its strike, as the controller does), `settle` (once the robot has settled on a new face),
-each falling back to the later ones' conditions and to the controller's timeouts. The outcome is
+`commit` (after the tip, once the neutral shape's centre of mass is `--release-angle` beyond the
+rotation edge at the attitude the detector estimates: `onboard/autonomy/release.py`, the
+controller's default), `strike` (its strike), `settle` (once the robot has settled on a new face),
+each falling back to the later ones' conditions and to the controller's timeouts. The detector is
+given the policy's shape for the step, as the controller gives it. The outcome is
 judged from the world's ground truth (the face it rests on) once, at least 1 s after the release,
 the robot is at rest — by the world's node speeds, or by the IMU detector, as the controller would
 judge it before planning its next step (a twelve-rod rocking slowly across its quadrilateral counts
@@ -31,20 +34,19 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import sys
+import math
 import time
 from collections import Counter
 from collections.abc import Sequence
-from concurrent.futures import as_completed
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
+from tensegrity_roll.onboard.autonomy.release import RELEASES
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.policies.policy import Policy
 
 OUTCOMES = ("success", "over_roll", "wrong_edge", "no_tip", "unsettled")
-RELEASES = ("tip", "strike", "settle")
 CONTROL_PERIOD = 0.02  # s, as the bench
 LENGTH_QUANTUM = 1e-5  # m, the CAN and serial protocols' length unit
 HORIZON = 14.0  # s after the command starts
@@ -106,20 +108,29 @@ def _face_reached(structure: Structure, face: int, touching: np.ndarray) -> bool
     return int(touching[nodes].sum()) >= min(len(nodes), 3)
 
 
-def execute(structure: Structure, policy: Policy, trial: Draw, release: str = "strike") -> dict:
-    """Run one trial in the dynamic world; the outcome and what happened (see the module docstring)."""
+def execute(structure: Structure, policy: Policy, trial: Draw, release: str = "strike",
+            release_angle: float | None = None) -> dict:  # fmt: skip
+    """Run one trial in the dynamic world; the outcome and what happened (see the module docstring).
+    `release_angle` (rad, for `commit`): the controller's default when None."""
     from tensegrity_roll.hal.world.dynamic import DynamicConfig, DynamicRobot
     from tensegrity_roll.onboard.autonomy.controller import ControllerConfig
     from tensegrity_roll.onboard.autonomy.imu_detect import TipStrikeDetector
+    from tensegrity_roll.onboard.autonomy.release import EdgeCrossing
+    from tensegrity_roll.onboard.physics import pose
     from tensegrity_roll.onboard.physics.relax import relax
 
     settings = ControllerConfig()
+    angle = settings.release_angle if release_angle is None else release_angle
     world = DynamicRobot(structure, policy.base, DynamicConfig(
         stiffness_scale=trial.stiffness_scale, mass_scale=trial.mass_scale, friction=trial.friction,
         cable_damping=trial.damping, start_yaw=trial.yaw))  # fmt: skip
     detector = TipStrikeDetector(structure, policy.base, settings.detector)
-    detector.set_shape(relax(structure).positions[0])
+    neutral = relax(structure).positions[0]
+    detector.set_shape(neutral)
+    detector.set_step_shape(pose.align_shape(relax(structure, np.array(policy.lengths), start=neutral).positions[0],
+                                             neutral))  # as the controller: the policy's shape  # fmt: skip
     detector.align_to_base()
+    crossing = EdgeCrossing(structure, neutral, policy.axis, policy.landing)
     start, final = world.lengths.copy(), np.array(trial.command)
     ramp = float(np.abs(final - start).max()) / settings.command.deform_speed
     events: dict[str, float] = {}
@@ -135,7 +146,9 @@ def execute(structure: Structure, policy: Policy, trial: Draw, release: str = "s
         if "tip" in events and samples:
             peak = max(peak, max(float(np.linalg.norm(s.accel)) for s in samples))
         seen = detector.update(samples, world.time)
-        for name, flag in (("tip", seen.tipping), ("strike", seen.strike), ("settle", seen.landed_face is not None)):
+        committed = "tip" in events and crossing.committed(detector.down, angle)
+        for name, flag in (("tip", seen.tipping), ("commit", committed), ("strike", seen.strike),
+                           ("settle", seen.landed_face is not None)):  # fmt: skip
             if flag and name not in events:
                 events[name] = world.time
         reached = reached or _face_reached(structure, policy.landing, world.touching())
@@ -177,12 +190,12 @@ def _release_now(release: str, events: dict[str, float], now: float, ramp: float
 
 
 def run_policy_trial(structure: Structure, policy: Policy, index: int, trial: int, seed: int, sweep: Sweep,
-                     release: str) -> dict:  # fmt: skip
+                     release: str, release_angle: float | None = None) -> dict:  # fmt: skip
     """One (policy, trial): its draw and outcome. Runs in workers."""
     began = time.perf_counter()
     rng = np.random.default_rng(trial_seed(seed, index, trial))
     perturbation = draw(structure, policy, sweep, rng)
-    result = execute(structure, policy, perturbation, release)
+    result = execute(structure, policy, perturbation, release, release_angle)
     return {"policy": index, "trial": trial, **result, "friction": perturbation.friction,
             "damping": perturbation.damping, "yaw": perturbation.yaw, "seconds": time.perf_counter() - began}
 
@@ -205,28 +218,17 @@ def summarise(structure: Structure, policies: Sequence[Policy], indices: Sequenc
 
 def robustness(structure: Structure, policies: Sequence[Policy], indices: Sequence[int], trials: int, seed: int = 0,
                sweep: Sweep | None = None, release: str = "strike", workers: int = 2, scheduler: str | None = None,
-               progress: bool = True) -> tuple[list[dict], list[dict], float]:  # fmt: skip
+               progress: bool = True,
+               release_angle: float | None = None) -> tuple[list[dict], list[dict], float]:  # fmt: skip
     """(summary rows, per-trial results, wall seconds) of every policy × trial."""
     from tensegrity_roll.tools import parallel
 
     began = time.perf_counter()
     sweep = sweep or Sweep()
-    executor, client = parallel.executor(scheduler, workers)
-    results = []
-    try:
-        futures = [executor.submit(run_policy_trial, structure, policy, index, trial, seed, sweep, release)
-                   for index, policy in zip(indices, policies, strict=True) for trial in range(trials)]  # fmt: skip
-        for done, future in enumerate(as_completed(futures), start=1):
-            results.append(future.result())
-            if progress and sys.stderr.isatty():
-                sys.stderr.write(f"\rrobustness {structure.name}: {done}/{len(futures)} trials, "
-                                 f"{time.perf_counter() - began:6.1f} s")  # fmt: skip
-        if progress and sys.stderr.isatty() and futures:
-            sys.stderr.write("\n")
-    finally:
-        executor.shutdown(wait=True)
-        if client is not None:
-            client.close()
+    calls = [(structure, policy, index, trial, seed, sweep, release, release_angle)
+             for index, policy in zip(indices, policies, strict=True) for trial in range(trials)]
+    results = parallel.run_all(run_policy_trial, calls, f"robustness {structure.name}: trials", scheduler, workers,
+                               progress)  # fmt: skip
     results.sort(key=lambda r: (r["policy"], r["trial"]))
     return summarise(structure, policies, indices, results), results, time.perf_counter() - began
 
@@ -293,8 +295,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--policy", action="append", default=[], metavar="ID",
                         help="only this policy: index in the library or a step type (repeatable)")
     parser.add_argument("--trials", type=int, default=20, help="trials per policy (default 20)")
-    parser.add_argument("--release", choices=RELEASES, default="strike",
-                        help="when the command returns to the neutral (default strike, as the controller)")
+    parser.add_argument("--release", choices=RELEASES, default=None,
+                        help="when the command returns to the neutral (default: the controller's)")
+    parser.add_argument("--release-angle", type=float, default=None, metavar="DEG",
+                        help="for --release commit: degrees beyond the edge (default: the controller's)")
+    parser.add_argument("--deformation", type=float, nargs=2, default=None, metavar=("LO", "HI"),
+                        help="range of the deformation fraction (default 0.6 1.0; 1 1: full deformation)")
     parser.add_argument("--nominal", action="store_true", help="no perturbation (every trial the same world)")
     parser.add_argument("--seed", type=int, default=0, help="random seed of the perturbations (default 0)")
     parser.add_argument("--workers", type=int, default=2, help="local processes (default 2)")
@@ -306,31 +312,39 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.hal.world.dynamic import require_mujoco
     from tensegrity_roll.onboard.app.cli_args import print_json
+    from tensegrity_roll.onboard.autonomy.controller import ControllerConfig
     from tensegrity_roll.onboard.core.atomic import write_text_atomic
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.model.robot_files import load_robot
 
     if args.trials < 1 or args.workers < 1:
         raise TensegrityError("--trials and --workers must be at least 1")
+    if args.deformation is not None and not 0 < args.deformation[0] <= args.deformation[1] <= 1:
+        raise TensegrityError("--deformation LO HI: 0 < LO <= HI <= 1")
+    release = args.release or ControllerConfig().release
+    angle = ControllerConfig().release_angle if args.release_angle is None else math.radians(args.release_angle)
     require_mujoco()
     structure = load_robot(args.robot)
     policies, indices = select(structure, args.library, args.policy)
     sweep = NOMINAL if args.nominal else Sweep()
-    rows, results, seconds = robustness(structure, policies, indices, args.trials, args.seed, sweep, args.release,
-                                        args.workers, args.scheduler, progress=not args.json)  # fmt: skip
-    report = {"robot": structure.name, "release": args.release, "trials": args.trials, "seed": args.seed,
-              "sweep": asdict(sweep), "seconds": seconds, "policies": rows}  # fmt: skip
+    if args.deformation is not None:
+        sweep = replace(sweep, fraction=tuple(args.deformation))
+    rows, results, seconds = robustness(structure, policies, indices, args.trials, args.seed, sweep, release,
+                                        args.workers, args.scheduler, progress=not args.json,
+                                        release_angle=angle)  # fmt: skip
+    report = {"robot": structure.name, "release": release, "release_angle": angle, "trials": args.trials,
+              "seed": args.seed, "sweep": asdict(sweep), "seconds": seconds, "policies": rows}  # fmt: skip
     if args.out:
         out = Path(args.out)
-        png = plot(rows, out / f"robustness-{structure.name}-{args.release}.png",
-                   f"{structure.name}: {args.trials} trials per policy, release at {args.release}")
-        trials_file = out / f"robustness-{structure.name}-{args.release}.json"
+        png = plot(rows, out / f"robustness-{structure.name}-{release}.png",
+                   f"{structure.name}: {args.trials} trials per policy, release at {release}")
+        trials_file = out / f"robustness-{structure.name}-{release}.json"
         write_text_atomic(trials_file, json.dumps({**report, "results": results}, indent=1))
         report.update(png=str(png), results_file=str(trials_file))
     if args.json:
         print_json(report)
     else:
-        print(f"{structure.name}: {len(policies)} policies × {args.trials} trials, release at {args.release}, "
+        print(f"{structure.name}: {len(policies)} policies × {args.trials} trials, release at {release}, "
               f"{seconds:.1f} s")
         print(table(rows))
         if args.out:

@@ -43,10 +43,12 @@ from tensegrity_roll.onboard.autonomy.imu_detect import DetectorConfig, Detector
 from tensegrity_roll.onboard.autonomy.link_monitor import LinkMonitor
 from tensegrity_roll.onboard.autonomy.odometry import Odometry
 from tensegrity_roll.onboard.autonomy.planner import EdgeKey, Planner, PlanRequest, PlanResult, StepPlan, edge_key
+from tensegrity_roll.onboard.autonomy.release import RELEASES, EdgeCrossing
 from tensegrity_roll.onboard.autonomy.runlog import RunLog
 from tensegrity_roll.onboard.autonomy.sensing import Reading, read
 from tensegrity_roll.onboard.autonomy.step_guard import OTHER_EDGE, StepGuard
 from tensegrity_roll.onboard.autonomy.stepper import STEP_FAILED, Inputs, State, StepMachine, StepperConfig
+from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.onboard.physics.robust import ModelError
@@ -62,11 +64,12 @@ class ControllerConfig:
     margin: float = 0.0  # m: the onboard recompute's goal is h ≤ −margin (robust h when `robust`)
     robust: bool = True  # onboard recompute with the robust objective (onboard/physics/robust.py)
     rest_check: float = 0.6  # s at rest, detectors running, after a failed step before the next plan
-    # m: a policy whose h is at most −this returns to the neutral at the tip instead of the strike,
-    # so that the landing stays (docs/results/robust-steps.md: in the dynamic world six-rod CO
-    # policies with h ≈ −0.05 m over-roll when held to the strike and land when released at the
-    # tip; off by default: the quasi-static twelve-rod reports early tips while it deforms)
-    early_release: float | None = None
+    # when a step returns to the neutral (onboard/autonomy/release.py): "commit" — in ROTATE, once
+    # the neutral shape's centre of mass is `release_angle` rad beyond the rotation edge — or at the
+    # detected "tip", at the "strike", or once "settle"d on a new face (measured in the dynamic
+    # world: docs/results/dynamic-world.md)
+    release: str = "commit"
+    release_angle: float = 0.0
     fault_give_up: float = 10.0  # s in FAULT before the run ends, reported
     max_fault_entries: int = 20  # FAULT entered more often than this without a landing between: the run ends
     resume_within: float = 1.0  # s: a fault that clears this soon after interrupting DEFORM resumes the step
@@ -85,6 +88,8 @@ class Controller:
                  start_position: tuple[float, float] = (0.0, 0.0)) -> None:  # fmt: skip
         self.structure, self.actuators, self.imu, self.log = structure, actuators, imu, log
         self.config = config = config or ControllerConfig()
+        if config.release not in RELEASES:
+            raise TensegrityError(f"controller release {config.release!r}: one of {', '.join(RELEASES)}")
         self.machine = StepMachine(timeouts=config.stepper.timeouts())
         self.monitor = FailureMonitor(structure, config.monitor, config.background)
         self.link = LinkMonitor(actuators, imu, log)
@@ -108,6 +113,8 @@ class Controller:
         self._fault_entries = 0
         self._fault_from: State | None = None  # the state FAULT was entered from
         self._lengths = np.array(structure.d_neutral, dtype=float)  # m, measured at the last tick
+        self._crossing: EdgeCrossing | None = None  # the step's rotation edge, in ROTATE
+        self._released = True  # the step's command is back at the neutral
         self.steps_attempted = 0
         self.steps_completed = 0
         self.landings: list[dict] = []
@@ -162,6 +169,8 @@ class Controller:
             self._landed(now, detected.landed_face)
         for source, target, reason in self.machine.tick(inputs, now):
             self._enter(now, source, target, reason)
+        if self.machine.state is State.ROTATE:
+            self._release_in_rotate(now)
         self._give_up_on_faults(now)
         self.commander.send(now, self.machine.state, self.actuators, self.broken)
 
@@ -301,11 +310,13 @@ class Controller:
             self.plan = None
             self.commander.hold(self._neutral())
             self.log.write(now, "command", state="RECOVER", lengths="neutral")
-        elif target is State.ROTATE and source is State.DEFORM and self._releases_early():
-            self.commander.hold(self._neutral())  # enough margin to finish the tip: recover now
-            self.log.write(now, "command", state="ROTATE", lengths="neutral", reason="early release")
-        elif target is State.STRIKE:
-            self.commander.hold(self._neutral())  # recovery starts at the strike
+        elif target is State.ROTATE and source is State.DEFORM and self._step is not None:
+            self._released = False
+            self._crossing = EdgeCrossing(self.structure, self.odometry.shape, self._step.axis,
+                                          self._step.policy.landing)  # fmt: skip
+            self._release_in_rotate(now)
+        elif target is State.STRIKE and self.config.release != "settle":
+            self._release(now, "strike")  # recovery starts at the strike at the latest
         elif target is State.ESTOP:
             self.actuators.estop()
         elif target is State.FAULT:
@@ -323,11 +334,21 @@ class Controller:
                 self._hold_until = now + self.config.rest_check
                 self.log.write(now, "rest_check", seconds=self.config.rest_check)
 
-    def _releases_early(self) -> bool:
-        policy = self._step.policy if self._step else None
-        if policy is None or self.config.early_release is None:
-            return False
-        return policy.heuristic <= -self.config.early_release
+    def _release_in_rotate(self, now: float) -> None:
+        """In ROTATE: back to the neutral at the tip, or once the step is committed (`release`)."""
+        if self._released or self._crossing is None:
+            return
+        if self.config.release == "tip":
+            self._release(now, "tip")
+        elif self.config.release == "commit" and self._crossing.committed(self.detector.down,
+                                                                          self.config.release_angle):
+            self._release(now, "committed: the neutral's centre of mass is beyond the edge")
+
+    def _release(self, now: float, reason: str) -> None:
+        if not self._released:
+            self._released = True
+            self.commander.hold(self._neutral())
+            self.log.write(now, "command", state=self.machine.state.value, lengths="neutral", reason=reason)
 
     def _cut_cycle(self, now: float) -> None:
         """A ROTATE ↔ RECOVER cycle without a new landing: the step failed; hold the neutral in
