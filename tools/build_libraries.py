@@ -1,6 +1,7 @@
 """Build the shipped policy libraries: greedy and MGMC policies for every step type of a robot.
 
     python -m tensegrity_roll.tools.build_libraries [six-rod twelve-rod] [--workers 2] [--out DIR]
+        [--dynamic TRIALS [--reuse] [--deformation LO HI] [--keep N] [--no-margins]]
 
 Greedy: binary levels; the twelve-rod moves mirror pairs together (the paper's setting). MGMC:
 the paper's settings (six-rod 30 generations × 500 samples, twelve-rod 25 × 100, δd = 0.01 m,
@@ -12,6 +13,13 @@ policy with robust h ≤ 0: docs/results/robust-steps.md.) Each
 policy is verified (relaxed, h ≤ 0, landing kind) and its robust h — the worst over its images under
 the symmetry group, each meeting other perturbation draws — recorded before it is written;
 the lookup prefers policies whose robust h is ≤ 0 (`policies.library.preference`).
+
+With `--dynamic TRIALS` (a workstation step; needs the `dynamic` extra, MuJoCo) the policies are
+then chosen by their outcome in the dynamic world (`select_dynamic`): the built ones (or, with
+`--reuse`, those of the library already in --out), greedy searches with margins, and — for a step
+type none of whose candidates lands in every screening draw — their deformations scaled down, run
+through `tensegrity robustness`'s sweep with the controller's release; per step type the ones that
+land in ≥ 95 % of TRIALS draws are kept and record `dynamic_success`, which the lookup ranks first.
 """
 
 from __future__ import annotations
@@ -156,15 +164,18 @@ def select_dynamic(structure: Structure, candidates: Sequence[Policy], trials: i
                    deformation: tuple[float, float], keep: int) -> tuple[list[Policy], list[dict]]:
     """Run the candidates through the dynamic world's sweep (`tools/robustness.py`, seed
     `SELECT_SEED`, the deformation fraction in `deformation`, the controller's release): a screen
-    of `SCREEN` draws each — where no candidate of a step type lands in all of them and some roll
-    on, the deformations × `SCALES` are screened too — then `trials` draws of every candidate that
+    of `SCREEN` draws each — where no candidate of a step type lands in all of them, the deformations
+    of its three best that roll on × `SCALES` are screened too — then `trials` draws of every candidate that
     landed in all its screen draws. Per step type, up to `keep` of those landing in at least
     `DYNAMIC_SUCCESS` of the trials are kept, best first (success, then robust h) — or the best one
     when none does (reported). Each records its `dynamic_success`. Returns (kept, summary rows)."""
     rated, rows = _rate(structure, list(candidates), SCREEN, workers, deformation)
-    over = {p.step_type for p, row in zip(rated, rows, strict=True) if row["over_roll_rate"] > 0}
     landed = {p.step_type for p in rated if p.dynamic_success == 1.0}
-    extra = [s for p in rated if p.step_type in over - landed for s in (scaled(structure, p, k) for k in SCALES) if s]
+    rolling = sorted(((p, row) for p, row in zip(rated, rows, strict=True)
+                      if row["over_roll_rate"] > 0 and p.step_type not in landed),
+                     key=lambda pair: -pair[1]["success_rate"] - pair[1]["over_roll_rate"])  # fmt: skip
+    parents = [p for step in structure.step_types for p in [p for p, _ in rolling if p.step_type == step.name][:3]]
+    extra = [s for p in parents for s in (scaled(structure, p, k) for k in SCALES) if s]
     if extra:
         more, more_rows = _rate(structure, extra, SCREEN, workers, deformation)
         rated, rows = rated + more, rows + more_rows
@@ -216,6 +227,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--deformation", type=float, nargs=2, default=(0.6, 1.0), metavar=("LO", "HI"),
                         help="with --dynamic: the sweep's deformation fraction range (default 0.6 1.0)")
     parser.add_argument("--keep", type=int, default=5, help="with --dynamic: at most this many per step type")
+    parser.add_argument("--no-margins", action="store_true",
+                        help="with --dynamic: no extra greedy candidates with margins")
     args = parser.parse_args(argv)
     if args.reuse and not args.dynamic:
         parser.error("--reuse needs --dynamic")
@@ -223,20 +236,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     for robot in args.robots:
         path = args.out / f"{robot}.yaml" if args.reuse else build(robot, args.workers, args.out)
         if args.dynamic:
-            select_into(path, args.dynamic, args.workers, tuple(args.deformation), args.keep)
+            select_into(path, args.dynamic, args.workers, tuple(args.deformation), args.keep, not args.no_margins)
         paths.append(path)
     print(comparison_table(paths))
     return 0
 
 
-def select_into(path: Path, trials: int, workers: int, deformation: tuple[float, float], keep: int) -> None:
-    """Rewrite the library at `path` with the policies `select_dynamic` keeps from it and `extra_candidates`."""
+def select_into(path: Path, trials: int, workers: int, deformation: tuple[float, float], keep: int,
+                margins: bool = True) -> None:  # fmt: skip
+    """Rewrite the library at `path` with the policies `select_dynamic` keeps from it (and from
+    `extra_candidates` with `margins`)."""
     from tensegrity_roll.tools.robustness import table
 
     library = load_library(path, load_robot(path.stem))
     structure = library.structure
     candidates, seen = [], set()
-    for policy in library.policies + extra_candidates(structure, bool(structure.mirror)):
+    extra = extra_candidates(structure, bool(structure.mirror)) if margins else []
+    for policy in library.policies + extra:
         key = (policy.step_type, policy.base, tuple(round(v, 6) for v in policy.lengths))
         if key not in seen:
             seen.add(key)

@@ -39,6 +39,7 @@ import time
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -116,8 +117,6 @@ def execute(structure: Structure, policy: Policy, trial: Draw, release: str = "s
     from tensegrity_roll.onboard.autonomy.controller import ControllerConfig
     from tensegrity_roll.onboard.autonomy.imu_detect import TipStrikeDetector
     from tensegrity_roll.onboard.autonomy.release import EdgeCrossing
-    from tensegrity_roll.onboard.physics import pose
-    from tensegrity_roll.onboard.physics.relax import relax
 
     settings = ControllerConfig()
     angle = settings.release_angle if release_angle is None else release_angle
@@ -125,10 +124,9 @@ def execute(structure: Structure, policy: Policy, trial: Draw, release: str = "s
         stiffness_scale=trial.stiffness_scale, mass_scale=trial.mass_scale, friction=trial.friction,
         cable_damping=trial.damping, start_yaw=trial.yaw))  # fmt: skip
     detector = TipStrikeDetector(structure, policy.base, settings.detector)
-    neutral = relax(structure).positions[0]
+    neutral, held = _shapes(structure, policy.lengths)
     detector.set_shape(neutral)
-    detector.set_step_shape(pose.align_shape(relax(structure, np.array(policy.lengths), start=neutral).positions[0],
-                                             neutral))  # as the controller: the policy's shape  # fmt: skip
+    detector.set_step_shape(held)  # as the controller: the policy's shape
     detector.align_to_base()
     crossing = EdgeCrossing(structure, neutral, policy.axis, policy.landing)
     start, final = world.lengths.copy(), np.array(trial.command)
@@ -169,6 +167,17 @@ def execute(structure: Structure, policy: Policy, trial: Draw, release: str = "s
     return {"outcome": outcome, "face": face, "reached_planned": reached, "released_at": released_at,
             "events": events, "simulated": world.time, "fraction": trial.fraction,
             "peak_accel": peak}  # fmt: skip
+
+
+@lru_cache(maxsize=64)
+def _shapes(structure: Structure, lengths: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """(neutral, policy) shapes (N, 3) m, body frame of the neutral: once per worker and policy."""
+    from tensegrity_roll.onboard.physics import pose
+    from tensegrity_roll.onboard.physics.relax import relax
+
+    neutral = relax(structure).positions[0]
+    held = relax(structure, np.array(lengths), start=neutral).positions[0]
+    return neutral, pose.align_shape(held, neutral)
 
 
 def _sample(reading: tuple) -> object:

@@ -17,6 +17,11 @@ its own module of this folder:
 6. **command** (`command`): the phase's lengths — neutral, or a ramp to the policy — every tick,
    so the boards' watchdogs stay fed.
 
+Return to the neutral (`release`, `ControllerConfig.release`): by default once the step is
+committed — in ROTATE, the neutral shape's centre of mass beyond the rotation edge at the attitude
+the detector estimates — and at the strike at the latest; or at the detected tip, at the strike,
+or only once landed (`settle`). Measured in the dynamic world: docs/results/dynamic-world.md.
+
 The controller itself only wires the stages, applies each state's entry actions (`_enter`),
 keeps the records (landings, failures, path) and logs every event to a JSON-lines `RunLog`.
 

@@ -109,6 +109,8 @@ def run(args: argparse.Namespace) -> int:
                      "found": policy is not None}  # fmt: skip
             if policy is not None:
                 entry["method"] = policy.method
+                if policy.dynamic_success is not None:
+                    entry["dynamic_success"] = policy.dynamic_success
                 entry["actuated"] = cable_names(structure, policy.actuated(structure))
                 if args.action == "check":
                     check = verify_policy(structure, policy)
@@ -127,6 +129,7 @@ def run(args: argparse.Namespace) -> int:
                 if args.action == "check" else ("" if entry["found"] else "no policy")
             h = f" h {entry['heuristic']:+.4f} m" if "heuristic" in entry else ""
             h += f" (robust {entry['robust_heuristic']:+.4f} m)" if "robust_heuristic" in entry else ""
+            h += f", lands in {entry['dynamic_success']:.0%} of the dynamic sweep" if "dynamic_success" in entry else ""
             print(f"{entry['step_type']} base {entry['base']} axis {entry['axis']}:{h} "
                   f"{len(entry.get('actuated', []))} actuated {state}")
         if args.action == "check":
