@@ -182,10 +182,11 @@ def select_dynamic(structure: Structure, candidates: Sequence[Policy], trials: i
     finalists = [p for p in rated if p.dynamic_success == 1.0]
     confirmed, final_rows = _rate(structure, finalists, trials, workers, deformation) if finalists else ([], [])
     kept = []
+    screened_only = [p for p in rated if p.dynamic_success < 1.0]  # the finalists' rates are the confirmed ones
     for step in structure.step_types:
         good = sorted((p for p in confirmed if p.step_type == step.name), key=preference)
         good = [p for p in good if p.dynamic_success >= DYNAMIC_SUCCESS]
-        fallback = sorted((p for p in confirmed + rated if p.step_type == step.name),
+        fallback = sorted((p for p in confirmed + screened_only if p.step_type == step.name),
                           key=lambda p: (-p.dynamic_success, preference(p)))  # fmt: skip
         kept += good[:keep] or fallback[:1]
     return kept, final_rows
@@ -196,19 +197,23 @@ def comparison_table(paths: Sequence[Path]) -> str:
     libraries' recorded metadata)."""
     import yaml
 
-    lines = ["| robot | step | method | start | evaluations | seconds | h (m) | robust h (m) | energy (J) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| robot | step | method | start | evaluations | seconds | h (m) | robust h (m) | energy (J) | "
+             "dynamic success |", "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for path in paths:
         data = yaml.safe_load(Path(path).read_text())
         for p in data["policies"]:
             start = p["settings"].get("init", "")
             target = p["settings"].get("h_target")
             start += f", h ≤ {target:+.4f} then least energy" if target is not None else ""
-            start += (", " if start else "") + "robust objective" if "robust" in p["settings"] else ""
+            notes = {"robust": "robust objective", "margin": "margin {} m", "scale": "deformation × {}"}
+            start = ", ".join([start] * bool(start) + [text.format(p["settings"][key])
+                                                       for key, text in notes.items() if p["settings"].get(key)])
+            landed = p.get("dynamic_success")
+            landed = "" if landed is None else f"{landed:.0%}"
             robust = p.get("robust_heuristic")
             robust = f"{robust:+.4f}" if isinstance(robust, float) else str(robust)
             lines.append(f"| {data['robot']} | {p['step_type']} | {p['method']} | {start} | {p['evaluations']} | "
-                         f"{p['seconds']:.3f} | {p['heuristic']:+.4f} | {robust} | {p['energy']:.3f} |")
+                         f"{p['seconds']:.3f} | {p['heuristic']:+.4f} | {robust} | {p['energy']:.3f} | {landed} |")
     return "\n".join(lines) + "\n"
 
 

@@ -9,7 +9,7 @@ policies:
   landing: [1, 7, 20, 22]
   heuristic: -0.026656785
   robust_heuristic: -0.015747873
-  dynamic_success: 1.0
+  dynamic_success: 0.9
   energy: 3.401812313
   method: greedy
   settings:
@@ -51,7 +51,7 @@ policies:
   landing: [0, 6, 4, 2]
   heuristic: -0.043698437
   robust_heuristic: -0.031137401
-  dynamic_success: 1.0
+  dynamic_success: 0.6
   energy: 5.350580128
   method: mgmc
   settings:
