@@ -313,6 +313,7 @@ class Controller:
             elif source in (State.ROTATE, State.STRIKE) and reason.startswith("timeout") and not self._landed_this_step:
                 self._step_failed(now, f"the tip did not complete ({reason})")
             self.plan = None
+            self._released = True
             self.commander.hold(self._neutral())
             self.log.write(now, "command", state="RECOVER", lengths="neutral")
         elif target is State.ROTATE and source is State.DEFORM and self._step is not None:

@@ -129,7 +129,8 @@ def run(args: argparse.Namespace) -> int:
                 if args.action == "check" else ("" if entry["found"] else "no policy")
             h = f" h {entry['heuristic']:+.4f} m" if "heuristic" in entry else ""
             h += f" (robust {entry['robust_heuristic']:+.4f} m)" if "robust_heuristic" in entry else ""
-            h += f" [lands in {entry['dynamic_success']:.0%} of the dynamic sweep]" if "dynamic_success" in entry else ""
+            h += f" [lands in {entry['dynamic_success']:.0%} of the dynamic sweep]" if "dynamic_success" in entry \
+                else ""
             print(f"{entry['step_type']} base {entry['base']} axis {entry['axis']}:{h} "
                   f"{len(entry.get('actuated', []))} actuated {state}")
         if args.action == "check":
