@@ -47,9 +47,10 @@ PAPER_MGMC = {"six-rod": MgmcSettings(generations=30, samples=500, delta=0.01),
               "twelve-rod": MgmcSettings(generations=25, samples=100, delta=0.01)}  # fmt: skip
 
 
-def greedy_policy(structure: Structure, step: str, symmetric: bool, robust: ModelError | None = None) -> Policy:
+def greedy_policy(structure: Structure, step: str, symmetric: bool, robust: ModelError | None = None,
+                  margin: float = 0.0) -> Policy:  # fmt: skip
     choice = stability.step_choice(structure, step)
-    settings = GreedySettings(symmetric=symmetric, robust=robust)
+    settings = GreedySettings(symmetric=symmetric, robust=robust, margin=margin)
     result = greedy_search(structure, choice, settings, mirror=structure.mirror or None)
     return Policy.create(
         structure, step_type=step, base=result.base, axis=result.edge, landing=result.landing,
@@ -113,14 +114,8 @@ def extra_candidates(structure: Structure, symmetric: bool) -> list[Policy]:
     evaluations and found no CO step: docs/results/robust-steps.md.)"""
     found = []
     for step in structure.step_types:
-        choice = stability.step_choice(structure, step.name)
-        for settings in [GreedySettings(symmetric=symmetric, margin=m) for m in MARGINS]:
-            result = greedy_search(structure, choice, settings, mirror=structure.mirror or None)
-            policy = Policy.create(
-                structure, step_type=step.name, base=result.base, axis=result.edge, landing=result.landing,
-                lengths=result.lengths, heuristic=result.heuristic, energy=result.energy, method="greedy",
-                settings=settings.as_dict(), evaluations=result.evaluations, seconds=result.seconds,
-                status="feasible" if result.feasible else result.status)  # fmt: skip
+        for margin in MARGINS:
+            policy = greedy_policy(structure, step.name, symmetric, margin=margin)
             if verify_policy(structure, policy).ok:
                 found.append(replace(policy, robust_heuristic=robust_policy_h(structure, policy, images=True)))
     return found
