@@ -18,7 +18,8 @@ from tensegrity_roll.onboard.autonomy.break_detector import CableBreakDetector
 from tensegrity_roll.onboard.autonomy.imu_detect import TipStrikeDetector
 from tensegrity_roll.onboard.autonomy.runlog import read_log
 from tensegrity_roll.onboard.autonomy.stepper import TIMEOUTS, Inputs, State, StepMachine
-from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics import pose, stability
+from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.policies.library import load_shipped_library
 
 CLI = [sys.executable, "-m", "tensegrity_roll.onboard"]
@@ -73,6 +74,8 @@ def simulate_step(structure, noise_scale=1.0, seed=0):
     policy = library.find(kind.name, robot.base, (int(table.a[row]), int(table.b[row])))
     detector = TipStrikeDetector(structure, robot.base)
     detector.set_shape(robot.shape)
+    held = relax(structure, np.array(policy.lengths), start=robot.shape).positions[0]
+    detector.set_step_shape(pose.align_shape(held, robot.shape))  # as the controller: it lands deformed
     detector.align_to_base()
     events = {"tip": None, "strike": None, "landed": None}
     robot.set_targets(dict(enumerate(policy.lengths)))
