@@ -36,6 +36,7 @@ from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.onboard.physics.robust import ModelError
 from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
 from tensegrity_roll.policies.library import DYNAMIC_SUCCESS, LIBRARY_DIR, PolicyLibrary, load_library, preference
@@ -135,7 +136,8 @@ def scaled(structure: Structure, policy: Policy, scale: float) -> Policy | None:
     check = verify_policy(structure, candidate)
     if not check.ok:
         return None
-    candidate = replace(candidate, heuristic=check.heuristic)
+    energy = relax(structure, lengths).energy[0] - relax(structure).energy[0]  # J, as Policy.create records it
+    candidate = replace(candidate, heuristic=check.heuristic, energy=float(energy))
     return replace(candidate, robust_heuristic=robust_policy_h(structure, candidate, images=True))
 
 
@@ -163,7 +165,8 @@ def select_dynamic(structure: Structure, candidates: Sequence[Policy], trials: i
     of its three best that roll on × `SCALES` are screened too — then `trials` draws of every candidate that
     landed in all its screen draws. Per step type, up to `keep` of those landing in at least
     `DYNAMIC_SUCCESS` of the trials are kept, best first (success, then robust h) — or the best one
-    when none does (reported). Each records its `dynamic_success`. Returns (kept, summary rows)."""
+    when none does, up to `keep` of all, by rate (the lookup then ranks them by robust h). Each
+    records its `dynamic_success`. Returns (kept, summary rows)."""
     rated, rows = _rate(structure, list(candidates), SCREEN, workers, deformation)
     landed = {p.step_type for p in rated if p.dynamic_success == 1.0}
     rolling = sorted(((p, row) for p, row in zip(rated, rows, strict=True)
@@ -183,7 +186,7 @@ def select_dynamic(structure: Structure, candidates: Sequence[Policy], trials: i
         good = [p for p in good if p.dynamic_success >= DYNAMIC_SUCCESS]
         fallback = sorted((p for p in confirmed + screened_only if p.step_type == step.name),
                           key=lambda p: (-p.dynamic_success, preference(p)))  # fmt: skip
-        kept += good[:keep] or fallback[:1]
+        kept += good[:keep] or fallback[:keep]
     return kept, final_rows
 
 

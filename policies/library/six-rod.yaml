@@ -31,6 +31,186 @@ policies:
     3-9: 0.2
   lengths: [0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.2, 0.2, 0.2, 0.3, 0.3, 0.3, 0.2, 0.3, 0.3, 0.3,
     0.3, 0.3, 0.3, 0.3, 0.3, 0.3]
+- step_type: CO
+  base: [2, 9, 4]
+  axis: [9, 4]
+  landing: [4, 9, 6]
+  heuristic: -0.049268878
+  robust_heuristic: -0.030845017
+  energy: 33.342716328
+  method: mgmc
+  settings:
+    generations: 30
+    samples: 500
+    delta: 0.01
+    seed: 0
+    tol: 1.0e-06
+    energy_weight: 0.0
+    h_target: null
+    margin: 0.0
+    workers: 2
+    init: uniform
+  evaluations: 15000
+  seconds: 8.248187
+  status: feasible
+  broken: []
+  jammed: {}
+  actuated:
+    0-4: 0.2
+    0-5: 0.299216287
+    0-10: 0.252392416
+    1-6: 0.224840807
+    1-7: 0.294558884
+    1-10: 0.209379878
+    2-4: 0.291419536
+    2-9: 0.2
+    2-11: 0.299555667
+    3-6: 0.203083647
+    3-7: 0.200610394
+    3-9: 0.2
+    3-11: 0.2
+    4-8: 0.257555469
+    5-11: 0.200340744
+    6-8: 0.2
+    7-10: 0.200064084
+  lengths: [0.2, 0.299216287, 0.3, 0.252392416, 0.224840807, 0.294558884, 0.3, 0.209379878, 0.291419536,
+    0.3, 0.2, 0.299555667, 0.203083647, 0.200610394, 0.2, 0.2, 0.257555469, 0.3, 0.3, 0.200340744, 0.2,
+    0.3, 0.200064084, 0.3]
+- step_type: CO
+  base: [0, 4, 8]
+  axis: [8, 0]
+  landing: [0, 8, 10]
+  heuristic: -0.011736128
+  robust_heuristic: 0.00371676
+  energy: 10.808737977
+  method: mgmc
+  settings:
+    generations: 30
+    samples: 500
+    delta: 0.01
+    seed: 0
+    tol: 1.0e-06
+    energy_weight: 0.0
+    h_target: -0.011441001734391627
+    margin: 0.0
+    workers: 2
+    init: greedy
+  evaluations: 15000
+  seconds: 9.775237
+  status: feasible
+  broken: []
+  jammed: {}
+  actuated:
+    0-4: 0.2
+    0-5: 0.217906908
+    0-8: 0.299994044
+    0-10: 0.29992671
+    1-10: 0.280570451
+    2-4: 0.296364203
+    2-5: 0.293273906
+    2-9: 0.291055092
+    3-6: 0.295249789
+    3-11: 0.293112113
+    5-10: 0.217606153
+    5-11: 0.208261987
+    6-8: 0.246422011
+    7-10: 0.292622328
+  lengths: [0.2, 0.217906908, 0.299994044, 0.29992671, 0.3, 0.3, 0.3, 0.280570451, 0.296364203, 0.293273906,
+    0.291055092, 0.3, 0.295249789, 0.3, 0.3, 0.293112113, 0.3, 0.3, 0.217606153, 0.208261987, 0.246422011,
+    0.3, 0.292622328, 0.3]
+- step_type: CO
+  base: [0, 4, 8]
+  axis: [8, 0]
+  landing: [0, 8, 10]
+  heuristic: -0.021948984
+  robust_heuristic: -0.00472876
+  energy: 13.003491611
+  method: greedy
+  settings:
+    levels: 2
+    max_evaluations: 20000
+    time_budget: null
+    symmetric: false
+    tol: 0.0001
+    robust:
+      stiffness: 0.1
+      rod_length: 0.01
+      node_mass: 0.1
+      payload_offset: 0.005
+      actuator: 0.001
+      wire_step: 1.0e-05
+      samples: 16
+      seed: 0
+      quantile: 1.0
+  evaluations: 111
+  seconds: 0.171239
+  status: feasible
+  broken: []
+  jammed: {}
+  actuated:
+    0-4: 0.2
+    0-5: 0.2
+    1-10: 0.2
+    5-10: 0.2
+    5-11: 0.2
+  lengths: [0.2, 0.2, 0.3, 0.3, 0.3, 0.3, 0.3, 0.2, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3,
+    0.2, 0.2, 0.3, 0.3, 0.3, 0.3]
+- step_type: CO
+  base: [2, 9, 4]
+  axis: [9, 4]
+  landing: [4, 9, 6]
+  heuristic: -0.052096874
+  robust_heuristic: -0.0339859
+  energy: 33.383992466
+  method: mgmc
+  settings:
+    generations: 30
+    samples: 500
+    delta: 0.01
+    seed: 0
+    tol: 1.0e-06
+    energy_weight: 0.0
+    h_target: null
+    margin: 0.0
+    robust:
+      stiffness: 0.1
+      rod_length: 0.01
+      node_mass: 0.1
+      payload_offset: 0.005
+      actuator: 0.001
+      wire_step: 1.0e-05
+      samples: 16
+      seed: 0
+      quantile: 1.0
+      top: 8
+    workers: 2
+    init: uniform
+  evaluations: 15000
+  seconds: 11.184949
+  status: feasible
+  broken: []
+  jammed: {}
+  actuated:
+    0-4: 0.2
+    0-5: 0.29334416
+    0-10: 0.213764519
+    1-6: 0.244126137
+    1-7: 0.295606918
+    1-10: 0.2
+    2-4: 0.298812314
+    2-9: 0.2
+    3-6: 0.2
+    3-7: 0.2
+    3-9: 0.201697645
+    3-11: 0.203677565
+    4-8: 0.288978132
+    4-9: 0.299256383
+    5-11: 0.2
+    6-8: 0.20137777
+    7-10: 0.209428926
+  lengths: [0.2, 0.29334416, 0.3, 0.213764519, 0.244126137, 0.295606918, 0.3, 0.2, 0.298812314, 0.3, 0.2,
+    0.3, 0.2, 0.2, 0.201697645, 0.203677565, 0.288978132, 0.299256383, 0.3, 0.2, 0.20137777, 0.3, 0.209428926,
+    0.3]
 - step_type: OC
   base: [0, 5, 2]
   axis: [0, 5]

@@ -52,7 +52,7 @@ policies:
   heuristic: -0.043698437
   robust_heuristic: -0.031137401
   dynamic_success: 0.6
-  energy: 5.350580128
+  energy: 3.931036728
   method: mgmc
   settings:
     generations: 25
