@@ -15,10 +15,11 @@ from tensegrity_roll.hal.world.quasi_static import SimConfig, SimulatedRobot
 from tensegrity_roll.onboard.app.bench import run_bench
 from tensegrity_roll.onboard.app.scene import load_scene
 from tensegrity_roll.onboard.autonomy.break_detector import CableBreakDetector
-from tensegrity_roll.onboard.autonomy.imu_detect import TipStrikeDetector
+from tensegrity_roll.onboard.autonomy.imu_detect import GRAVITY, TipStrikeDetector
 from tensegrity_roll.onboard.autonomy.runlog import read_log
 from tensegrity_roll.onboard.autonomy.stepper import TIMEOUTS, Inputs, State, StepMachine
 from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.policies.library import load_shipped_library
 
 CLI = [sys.executable, "-m", "tensegrity_roll.onboard"]
@@ -250,3 +251,21 @@ def test_a_wrong_base_belief_is_corrected_from_gravity(tmp_path, six_rod):
         log.close()
     assert controller.base == robot.base
     assert any(e["event"] == "fault" and e["name"] == "BASE_CORRECTED" for e in read_log(tmp_path / "log.jsonl"))
+
+
+def test_a_tip_that_does_not_happen_leaves_no_tipping_flag_at_rest(six_rod):
+    """A burst of rotation sets the tipping flag; once the robot lies still on its base again
+    (it never tilted past `tip_tilt`), the flag is gone, without a landing — a flag left over made
+    the controller leave REST for ROTATE again and again with the robot lying still."""
+    detector = TipStrikeDetector(six_rod, 0)
+    detector.set_shape(relax(six_rod).positions[0])
+    detector.align_to_base()
+    down = detector.down.copy()
+    still = -GRAVITY * down
+    samples = [ImuSample(k * 0.005, still, np.zeros(3)) for k in range(40)]
+    samples += [ImuSample(0.2 + k * 0.005, still, down) for k in range(20)]  # 1 rad/s about the vertical
+    out = detector.update(samples, samples[-1].time)
+    assert out.tipping
+    rest = [ImuSample(0.3 + k * 0.005, still, np.zeros(3)) for k in range(1, 150)]
+    out = detector.update(rest, rest[-1].time)
+    assert not out.tipping and out.landed_face is None and out.at_rest

@@ -282,7 +282,8 @@ class DynamicRobot:
         positions to the starting shape — the robot's body frame, in which the IMU reports."""
         cross = self.data.site_xpos[self._sites].T @ self._centred_shape  # M (the shape is centred); R = M (MᵀM)^-½
         (a, b, c), (d, e, f), (g, h, i) = cross.tolist()
-        if a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) <= 0:  # reflected or flat: the SVD
+        det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+        if det <= 1e-9 * float(np.sum(cross * cross)) ** 1.5:  # reflected or (nearly) flat: the SVD solution
             u, _, vt = np.linalg.svd(cross.T)
             u[:, -1] *= np.sign(np.linalg.det(u @ vt)) or 1.0
             return (u @ vt).T

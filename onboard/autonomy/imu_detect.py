@@ -6,7 +6,9 @@ with gain `gain` s⁻¹ — a complementary filter. From it and the current shap
 
 * tilt: angle between gravity and the current base polygon's outward normal (during a step, the
   nearer of the neutral shape's and the policy shape's);
-* tipping: |ω| above `tip_gyro` or tilt above `tip_tilt`, held for `tip_debounce`;
+* tipping: |ω| above `tip_gyro` or tilt above `tip_tilt`, held for `tip_debounce`; it holds until
+  a landing, or until the robot is at rest again (`landed_rest`) on its base without its tilt
+  having reached `tip_tilt` (a tip that did not happen: no tipping flag left over at rest);
 * strike: |a| above `strike_accel` (rising edge), then a `strike_refractory` dead time;
 * landed: at rest for `landed_rest` with gravity within `landed_angle` of some face's normal,
   which is then the new base polygon (the old base only if the tilt reached `tip_tilt`
@@ -174,6 +176,9 @@ class TipStrikeDetector:
                     self.armed_landing = False
                     self.tipping = False
                     self.peak_tilt = 0.0
+            if self.rest_since is not None and sample.time - self.rest_since >= c.landed_rest and landed is None \
+                    and max(tilt, self.peak_tilt) < c.tip_tilt:  # at rest on its base, never left it: no tip now
+                self.tipping = self.armed_landing = False
         at_rest = self.rest_since is not None and self.last_time is not None and (
             self.last_time - self.rest_since >= c.rest_time
         )
