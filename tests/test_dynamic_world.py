@@ -133,3 +133,10 @@ def test_a_pushed_robot_with_spinning_rods_comes_to_rest_where_it_is(twelve_rod)
     assert world.settle(4.0), "did not come to rest"
     assert np.linalg.norm(world.gcom_world() - start) < 0.05  # m
     assert world.base == world.resting_face()
+
+
+def test_a_scene_runs_with_another_robot():
+    from tensegrity_roll.onboard.app.scene import load_scene
+
+    scene = load_scene(None, "twelve-rod")
+    assert scene.structure.name == "twelve-rod" and scene.goal == load_scene().goal

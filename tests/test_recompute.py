@@ -96,3 +96,26 @@ def test_idle_time_directions_are_all_cached(six_rod):
     found = [r for r in results if r.status == FOUND]
     assert len(library.policies) == len(found) and found
     assert all(np.isfinite(r.policy.heuristic) for r in results)
+
+
+def test_recompute_and_the_planner_name_a_step_after_a_break_alike(six_rod):
+    """A closed base one of whose edge cables broke is bounded on two sides only: open. The
+    planner (which used to look the step up as CO) and recompute (asked for CO explicitly, or
+    not) both take the name from `step_type_of`."""
+    from tensegrity_roll.onboard.autonomy.planner import Planner, PlanRequest
+    from tensegrity_roll.onboard.physics.relax import relax
+    from tensegrity_roll.onboard.search.recompute import recompute, step_type_of
+
+    broken = six_rod.cable_index(0, 4)  # an edge of the closed base (0, 4, 8)
+    base = next(f for f, face in enumerate(six_rod.faces) if set(face.nodes) == {0, 4, 8})
+    shape = relax(six_rod, broken=[broken]).positions[0]
+    request = PlanRequest(base=base, world=shape, gcom=np.zeros(3), shape=shape, broken=frozenset({broken}),
+                          jammed=(), skip=frozenset(), margins=(), blocked=frozenset())  # fmt: skip
+    planner = Planner(six_rod, PolicyLibrary(six_rod), (3.0, 0.0), 1.0, False, 0.0, None)
+    table = stability.step_table(six_rod)
+    labels = {frozenset((int(table.a[row]), int(table.b[row]))): name for name, row in planner.candidates(request)}
+    assert set(labels.values()) == {step_type_of(six_rod, table.find(base, 0, 8), [broken])} == {"OO"}
+    for asked in ("CO", None):
+        outcome = recompute(six_rod, None, step_type=asked, base=base, edge=(0, 8), broken=[broken], budget=1e9,
+                            max_evaluations=40)  # fmt: skip
+        assert outcome.policy is not None and outcome.policy.step_type == labels[frozenset((0, 8))]

@@ -67,13 +67,16 @@ def _number(value: Any, where: str) -> float:
     return finite_number(value, f"scene: {where}")
 
 
-def load_scene(path: str | Path | None = None) -> Scene:
-    """The scene in `path` (YAML), or the embedded default; TensegrityError names a bad field."""
+def load_scene(path: str | Path | None = None, robot: str | None = None) -> Scene:
+    """The scene in `path` (YAML), or the embedded default; `robot` (a shipped name or robot file)
+    replaces the scene's robot. TensegrityError names a bad field."""
     file = Path(path) if path else DEFAULT_SCENE
     data = read_data_file(file)
     if not isinstance(data, dict):
         raise TensegrityError(f"scene {str(file)!r}: top level must be a mapping")
     only_known_fields(data, SCENE_FIELDS, "scene")
+    if robot is not None:
+        data = {**data, "robot": robot}
     structure, start = robot_and_start(data, "scene")
     goal = data.get("goal", [3.0, 0.0])
     if not isinstance(goal, list) or len(goal) != 2:

@@ -32,7 +32,7 @@ from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import pose, stability
 from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
 from tensegrity_roll.onboard.physics.robust import ModelError
-from tensegrity_roll.onboard.search.recompute import Recomputed, recompute
+from tensegrity_roll.onboard.search.recompute import Recomputed, recompute, step_type_of
 from tensegrity_roll.policies.library import FailureKey, PolicyLibrary, failure_key
 from tensegrity_roll.policies.policy import Policy
 
@@ -159,7 +159,8 @@ class Planner:
                 direction = 0.5 * (world[table.a[row]] + world[table.b[row]]) - base_centre
                 direction -= (direction @ GROUND_UP) * GROUND_UP
                 score = float(direction @ goal / max(np.linalg.norm(direction), 1e-9))
-                ranked.append((-score + 0.5 * order, step.name, int(row)))  # later step types (OO) cost more
+                label = step_type_of(self.structure, int(row), sorted(request.broken))  # a broken base edge: open
+                ranked.append((-score + 0.5 * order, label, int(row)))  # later step types (OO) cost more
         return [(name, row) for _, name, row in sorted(ranked)]
 
     def _policy_for(self, request: PlanRequest, step_type: str, axis: tuple[int, int],
@@ -168,7 +169,7 @@ class Planner:
         policy = None if replan is not None else self.library.find(step_type, request.base, axis, request.failure)
         if policy is not None and self._allowed(request, policy):
             return policy
-        outcome = recompute(self.structure, None if replan is not None else self.library, step_type=step_type,
+        outcome = recompute(self.structure, None if replan is not None else self.library, step_type=None,
                             base=request.base, edge=axis, broken=sorted(request.broken), jammed=dict(request.jammed),
                             budget=self.recompute_budget, alternatives=False, start_shape=request.shape,
                             margin=max(self.margin, replan or 0.0), robust=self.robust)  # fmt: skip

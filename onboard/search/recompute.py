@@ -102,9 +102,10 @@ def _policy(structure: Structure, result: GreedyResult, step_type: str, broken: 
     )  # fmt: skip
 
 
-def _step_type_of(structure: Structure, row: int, broken: Sequence[int] = ()) -> str:
+def step_type_of(structure: Structure, row: int, broken: Sequence[int] = ()) -> str:
     """The step type of a step-table row ("" if none), for the damaged structure: a closed base
-    polygon with a broken edge cable is bounded by cables on two sides only, i.e. open."""
+    polygon with a broken edge cable is bounded by cables on two sides only, i.e. open. The one
+    place that names a step after a break: `recompute` and the controller's planner both ask it."""
     table = stability.step_table(structure)
     base_kind, landing_kind = table.base_kind[row], table.neighbour_kind[row]
     if base_kind == "closed" and _has_broken_edge(structure, int(table.base[row]), broken):
@@ -148,7 +149,7 @@ def recompute(
     if reason:
         return Recomputed(NO_PRESTRESS, None, 1, time.perf_counter() - began, reason, neutral_status=neutral_status)
     choice = stability.step_choice(structure, step_type, base, edge)
-    step_name = choice.step_type or _step_type_of(structure, int(choice.rows[0]), broken)
+    step_name = step_type_of(structure, int(choice.rows[0]), broken) if base is not None else choice.step_type
     key = failure_key(broken, jammed)
     if library is not None and base is not None:
         cached = library.find(step_name, base, edge, key)  # type: ignore[arg-type]
@@ -185,14 +186,14 @@ def _alternatives(
     """Feasible steps from the same base (other edges, other step types), each with a budget share."""
     table = stability.step_table(structure)
     base = result.base
-    rows = [int(r) for r in np.nonzero(table.base == base)[0] if r != result.row and _step_type_of(structure, int(r))]
+    rows = [int(r) for r in np.nonzero(table.base == base)[0] if r != result.row and step_type_of(structure, int(r))]
     found, spent = [], 0
     if not rows:
         return found, spent
     share = replace(settings or GreedySettings(), max_evaluations=max(1, max_evaluations // len(rows)),
                     time_budget=budget / len(rows))
     for row in rows:
-        step = _step_type_of(structure, int(row), broken)
+        step = step_type_of(structure, int(row), broken)
         single = stability.StepChoice(np.array([row]), step, structure.step_type(step).landing)
         attempt = greedy_search(structure, single, share, broken=broken, jammed=jammed, start_shape=start_shape)
         spent += attempt.evaluations
@@ -216,7 +217,7 @@ def recompute_directions(
     table = stability.step_table(structure)
     results = []
     for row in np.nonzero(table.base == base)[0]:
-        if not _step_type_of(structure, int(row)):
+        if not step_type_of(structure, int(row)):
             continue
         results.append(recompute(structure, library, base=base, edge=(int(table.a[row]), int(table.b[row])),
                                  broken=broken, jammed=jammed, budget=budget, alternatives=False))  # fmt: skip

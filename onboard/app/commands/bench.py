@@ -1,9 +1,10 @@
-"""`tensegrity bench [--scene FILE] [--hal sim|can-virtual|serial-pty] [--world quasi-static|dynamic] [--steps N]
-[--json]`: the main job.
+"""`tensegrity bench [--scene FILE] [--robot NAME] [--hal sim|can-virtual|serial-pty] [--world quasi-static|dynamic]
+[--steps N] [--json]`: the main job.
 
 The simulated robot rolls toward the scene's goal through the chosen HAL (the simulated HAL, or
 the real CAN / serial code against emulated devices). Without --scene, the embedded default: the
-six-rod on flat ground, 10 steps toward (3, 0) m. --world overrides the scene's world: the
+six-rod on flat ground, 10 steps toward (3, 0) m. --robot runs the scene with another robot
+(`tensegrity bench --robot twelve-rod`: the default scene with the twelve-rod). --world overrides the scene's world: the
 quasi-static model (default) or the dynamic MuJoCo world (needs the `dynamic` extra).
 """
 
@@ -21,6 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.epilog = exit_codes.table_text()
     parser.add_argument("--scene", help="scene: a YAML file or a shipped name, e.g. six-rod-cable-break "
                         "(default: the embedded six-rod scene)")  # fmt: skip
+    parser.add_argument("--robot", help="robot instead of the scene's: a shipped name (six-rod, twelve-rod) or a robot file")
     parser.add_argument("--hal", choices=KINDS, default="sim",
                         help="sim: the simulated HAL; can-virtual / serial-pty: the real CAN or serial code "
                              "against emulated devices (hal.rig; default sim)")
@@ -49,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     if args.steps is not None and args.steps < 1:
         raise TensegrityError(f"--steps must be at least 1, got {args.steps}")
     out = output_folder(args.out, "--out")
-    scene = load_scene(find("scene", args.scene) if args.scene else None)
+    scene = load_scene(find("scene", args.scene) if args.scene else None, args.robot)
     progress = None if args.json else print
     world = args.world or scene.world
     if not args.json:
