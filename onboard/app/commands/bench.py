@@ -4,8 +4,9 @@
 The simulated robot rolls toward the scene's goal through the chosen HAL (the simulated HAL, or
 the real CAN / serial code against emulated devices). Without --scene, the embedded default: the
 six-rod on flat ground, 10 steps toward (3, 0) m. --robot runs the scene with another robot
-(`tensegrity bench --robot twelve-rod`: the default scene with the twelve-rod). --world overrides the scene's world: the
-quasi-static model (default) or the dynamic MuJoCo world (needs the `dynamic` extra).
+(`tensegrity bench --robot twelve-rod`: the default scene with the twelve-rod). --world overrides
+the scene's world: the quasi-static model (default) or the dynamic MuJoCo world (needs the
+`dynamic` extra).
 """
 
 from __future__ import annotations
@@ -14,16 +15,17 @@ import argparse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from tensegrity_roll.hal.rig import KINDS
-    from tensegrity_roll.hal.world.factory import WORLDS
+    from tensegrity_roll.hal import RIG_KINDS
+    from tensegrity_roll.hal.world import WORLDS
     from tensegrity_roll.onboard.app import exit_codes
 
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.epilog = exit_codes.table_text()
     parser.add_argument("--scene", help="scene: a YAML file or a shipped name, e.g. six-rod-cable-break "
                         "(default: the embedded six-rod scene)")  # fmt: skip
-    parser.add_argument("--robot", help="robot instead of the scene's: a shipped name (six-rod, twelve-rod) or a robot file")
-    parser.add_argument("--hal", choices=KINDS, default="sim",
+    parser.add_argument("--robot", help="robot instead of the scene's: a shipped name (six-rod, twelve-rod) "
+                        "or a robot file")  # fmt: skip
+    parser.add_argument("--hal", choices=RIG_KINDS, default="sim",
                         help="sim: the simulated HAL; can-virtual / serial-pty: the real CAN or serial code "
                              "against emulated devices (hal.rig; default sim)")
     parser.add_argument("--world", choices=WORLDS,
