@@ -269,3 +269,14 @@ def test_a_tip_that_does_not_happen_leaves_no_tipping_flag_at_rest(six_rod):
     rest = [ImuSample(0.3 + k * 0.005, still, np.zeros(3)) for k in range(1, 150)]
     out = detector.update(rest, rest[-1].time)
     assert not out.tipping and out.landed_face is None and out.at_rest
+
+
+def test_break_detector_names_one_cable_at_a_time_the_most_evident_first():
+    """Two cables slack at once: only the one furthest below its prediction is named; the failure
+    monitor predicts again with it broken before the other is judged (a cable that went slack
+    because the load moved is not a break)."""
+    detector = CableBreakDetector(3)
+    predicted, measured = np.array([10.0, 12.0, 10.0]), np.array([0.5, 0.1, 10.0])
+    assert detector.update(0.0, measured, predicted) == []
+    assert detector.update(0.25, measured, predicted) == [1]
+    assert detector.update(0.3, measured, predicted) == [0] and detector.flagged == [1, 0]

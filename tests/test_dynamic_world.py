@@ -3,6 +3,8 @@ interface, faults, and a short bench run. Horizons are short to keep the MuJoCo 
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from tensegrity_roll.hal.world.dynamic import DynamicConfig, DynamicRobot
@@ -140,3 +142,12 @@ def test_a_scene_runs_with_another_robot():
 
     scene = load_scene(None, "twelve-rod")
     assert scene.structure.name == "twelve-rod" and scene.goal == load_scene().goal
+
+
+def test_dynamic_check_prints_the_sag_of_both_robots(capsys):
+    from tensegrity_roll.tools.dynamic_check import main
+
+    assert main(["--only", "sag", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert set(report) == {"six-rod", "twelve-rod"}
+    assert all(0 < figures["sag"]["com_drop_m"] < 0.05 and set(figures) == {"sag"} for figures in report.values())

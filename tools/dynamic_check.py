@@ -1,6 +1,6 @@
 """The dynamic world checked against the planner's model, and its step size chosen, with figures:
 
-    python -m tensegrity_roll.tools.dynamic_check [--json]
+    python -m tensegrity_roll.tools.dynamic_check [--only relaxation|sag|tip|step-size] [--json]
 
 * relaxation: gravity and ground off, cable damping 30 N·s/m, each robot driven to its first
   shipped policy and left to settle; the largest cable-length difference from `relax` (m);
@@ -98,37 +98,48 @@ def step_size(structure: Structure) -> list[dict]:
     return rows
 
 
-def check() -> dict:
+PARTS = {"relaxation": ("relaxation_error_m", relaxation_error), "sag": ("sag", sag), "tip": ("tip", tip_agreement),
+         "step-size": ("step_size", step_size)}  # fmt: skip
+
+
+def check(parts: Sequence[str] = tuple(PARTS)) -> dict:
+    """{robot: {figure: value}} of the chosen parts (`PARTS`), both robots."""
     report = {}
     for name in ROBOTS:
         structure = load_robot(name)
-        report[name] = {"relaxation_error_m": relaxation_error(structure), "sag": sag(structure),
-                        "tip": tip_agreement(structure), "step_size": step_size(structure)}  # fmt: skip
+        report[name] = {PARTS[part][0]: PARTS[part][1](structure) for part in parts}
     return report
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m tensegrity_roll.tools.dynamic_check",
                                      description=__doc__.split("\n")[0])  # fmt: skip
+    parser.add_argument("--only", choices=list(PARTS), action="append",
+                        help="only this check (repeatable; e.g. --only sag prints the sag figures in ~20 s)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
-    report = check()
+    report = check(args.only or tuple(PARTS))
     if args.json:
         json.dump(report, sys.stdout, indent=1)
         sys.stdout.write("\n")
         return 0
     for name, figures in report.items():
-        s = figures["sag"]
-        print(f"{name}: relaxation error {figures['relaxation_error_m'] * 1e3:.3f} mm; sag: centre of mass "
-              f"{s['com_drop_m'] * 1e3:.2f} mm down, base nodes ≤ {s['base_node_displacement_m'] * 1e3:.2f} mm, "
-              f"largest node {s['largest_node_displacement_m'] * 1e3:.2f} mm")  # fmt: skip
-        agree = sum(r["agrees"] for r in figures["tip"])
-        print(f"  slow tips on the predicted face: {agree}/{len(figures['tip'])}")
-        for r in figures["tip"]:
-            if not r["agrees"]:
-                print(f"    policy {r['policy']} {r['step_type']} {r['method']}: touched {r['touched']}, "
-                      f"predicted {r['predicted']}")  # fmt: skip
-        for r in figures["step_size"]:
+        print(f"{name}:")
+        if "relaxation_error_m" in figures:
+            print(f"  relaxation error {figures['relaxation_error_m'] * 1e3:.3f} mm")
+        if "sag" in figures:
+            s = figures["sag"]
+            print(f"  sag: centre of mass {s['com_drop_m'] * 1e3:.2f} mm down, base nodes ≤ "
+                  f"{s['base_node_displacement_m'] * 1e3:.2f} mm, "
+                  f"largest node {s['largest_node_displacement_m'] * 1e3:.2f} mm")  # fmt: skip
+        if "tip" in figures:
+            agree = sum(r["agrees"] for r in figures["tip"])
+            print(f"  slow tips on the predicted face: {agree}/{len(figures['tip'])}")
+            for r in figures["tip"]:
+                if not r["agrees"]:
+                    print(f"    policy {r['policy']} {r['step_type']} {r['method']}: touched {r['touched']}, "
+                          f"predicted {r['predicted']}")  # fmt: skip
+        for r in figures.get("step_size", []):
             print(f"  dt {r['timestep_s'] * 1e3:.0f} ms: GCoM {r['gcom_from_1ms_m'] * 1e3:6.1f} mm from the 1 ms run, "
                   f"rests on {r['face']}, {r['cpu_realtime_x']:.1f}x real time (CPU)")  # fmt: skip
     return 0

@@ -283,12 +283,13 @@ class DynamicRobot:
         cross = self.data.site_xpos[self._sites].T @ self._centred_shape  # M (the shape is centred); R = M (MᵀM)^-½
         (a, b, c), (d, e, f), (g, h, i) = cross.tolist()
         det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-        if det <= 1e-9 * float(np.sum(cross * cross)) ** 1.5:  # reflected or (nearly) flat: the SVD solution
+        values, vectors, quat = np.zeros(3), np.zeros(9), np.zeros(4)
+        if det > 0:
+            mujoco.mju_eig3(values, vectors, quat, (cross.T @ cross).ravel())
+        if det <= 0 or values.min() <= 1e-12 * values.max():  # reflected or (nearly) flat: the SVD solution
             u, _, vt = np.linalg.svd(cross.T)
             u[:, -1] *= np.sign(np.linalg.det(u @ vt)) or 1.0
             return (u @ vt).T
-        values, vectors, quat = np.zeros(3), np.zeros(9), np.zeros(4)
-        mujoco.mju_eig3(values, vectors, quat, (cross.T @ cross).ravel())
         vectors = vectors.reshape(3, 3)
         return cross @ (vectors / np.sqrt(values)) @ vectors.T
 

@@ -3,7 +3,9 @@
 Per cable, the detector compares the HAL's tension estimate (from motor current) with the tension
 the model predicts for the current actuation. A cable is suspect while the model predicts at
 least `min_predicted` N and the measurement is below `fraction` × the prediction (and below
-`floor` N). A suspect cable that stays suspect for `debounce` s is flagged, latched, and named.
+`floor` N). A suspect cable that stays suspect for `debounce` s is flagged, latched, and named — one per
+update, the one whose measurement falls furthest below its prediction (the others are judged again
+once the model has the new break).
 Updates are masked (suspicion reset) during the strike and wherever the model predicts slack.
 """
 
@@ -34,9 +36,14 @@ class CableBreakDetector:
         suspect = (predicted >= self.min_predicted) & (measured < np.minimum(self.fraction * predicted, self.floor))
         self.suspect_since = np.where(suspect, np.where(np.isnan(self.suspect_since), now, self.suspect_since), np.nan)
         held = suspect & (now - np.nan_to_num(self.suspect_since, nan=now) >= self.debounce)
-        new = [int(c) for c in np.nonzero(held)[0] if c not in self.flagged]
-        self.flagged.extend(new)
-        return new
+        held[self.flagged] = False
+        if not held.any():
+            return []
+        # one cable at a time, the most evident: a break moves the load, so the others are judged
+        # again against a prediction made with it broken
+        cable = int(np.argmax(np.where(held, predicted - measured, -np.inf)))
+        self.flagged.append(cable)
+        return [cable]
 
     def clear(self, cable: int) -> None:
         if cable in self.flagged:
