@@ -212,12 +212,39 @@ def check_tracking(s: Session) -> CheckResult:
     return r
 
 
+def _moving(s: Session, seconds: float) -> list[float]:
+    """Track one STEP away from the measured lengths for `seconds`; the lengths it started from."""
+    start = list(s.heard.lengths[: s.wire.slots])
+    s.track([v + s.step_m for v in start])
+    s.run(seconds)
+    return start
+
+
+def _ignored_while_latched(s: Session, r: CheckResult, bit: str, state: int, start: list[float],
+                           seconds: float) -> None:  # fmt: skip
+    """With `bit` latched the board stays in `state` and still while SETPOINTs back to `start`
+    keep coming for `seconds`; then the host falls quiet."""
+    held = list(s.heard.lengths)
+    s.track(start)
+    s.run(seconds)
+    r.expect(s.moved(held) < TOLERANCE and s.heard.status == state,
+             f"SETPOINTs are ignored while {bit} is latched ({s.moved(held):.5f} m, {s.heard.status})")  # fmt: skip
+    s.quiet()
+
+
+def _released(s: Session, r: CheckResult, bit: str, start: list[float]) -> None:
+    """CLEAR(`bit`) leaves the board HOLDING, never TRACKING; the next SETPOINT (to `start`) resumes TRACKING."""
+    s.wire.send_clear(E[bit])
+    beat = s.beat()
+    r.expect(beat is not None and not beat["errors"] & E[bit] and beat["state"] == cp.STATE_HOLDING,
+             f"CLEAR({bit}) leaves the board HOLDING, never TRACKING")  # fmt: skip
+    s.track(start)
+    r.expect(s.run(1.0, lambda: s.heard.status == cp.STATE_TRACKING) is not None, "the next SETPOINT resumes TRACKING")
+
+
 def check_watchdog(s: Session) -> CheckResult:
     r = CheckResult("watchdog")
-    slots = s.wire.slots
-    start = list(s.heard.lengths[:slots])
-    s.track([v + s.step_m for v in start])
-    s.run(0.1)
+    start = _moving(s, 0.1)
     s.quiet()
     last = s.pacer.clock()
     tripped = s.run(1.0, lambda: s.heard.status == cp.STATE_HOLDING)
@@ -226,19 +253,8 @@ def check_watchdog(s: Session) -> CheckResult:
         r.expect(tripped - last <= WATCHDOG + 3 * PERIOD, f"within {WATCHDOG} s + 3 periods ({tripped - last:.3f} s)")
     beat = s.beat()
     r.expect(beat is not None and beat["errors"] & E["WATCHDOG"], "WATCHDOG latched")
-    held = list(s.heard.lengths)
-    s.track(start)
-    s.run(0.3)
-    r.expect(s.moved(held) < TOLERANCE and s.heard.status == cp.STATE_HOLDING,
-             "SETPOINTs are ignored while WATCHDOG is latched")  # fmt: skip
-    s.quiet()
-    s.wire.send_clear(E["WATCHDOG"])
-    beat = s.beat()
-    r.expect(beat is not None and not beat["errors"] & E["WATCHDOG"] and beat["state"] == cp.STATE_HOLDING,
-             "CLEAR(WATCHDOG) leaves the board HOLDING")  # fmt: skip
-    s.track(start)
-    resumed = s.run(1.0, lambda: s.heard.status == cp.STATE_TRACKING)
-    r.expect(resumed is not None, "the next SETPOINT resumes TRACKING")
+    _ignored_while_latched(s, r, "WATCHDOG", cp.STATE_HOLDING, start, 0.3)
+    _released(s, r, "WATCHDOG", start)
     s.run(2.0, lambda: s.moved(start) < TOLERANCE)
     s.hold_and_clear()
     return r
@@ -246,32 +262,21 @@ def check_watchdog(s: Session) -> CheckResult:
 
 def check_estop(s: Session) -> CheckResult:
     r = CheckResult("e-stop and clear")
-    slots = s.wire.slots
-    start = list(s.heard.lengths[:slots])
-    s.track([v + s.step_m for v in start])
-    s.run(0.06)
+    start = _moving(s, 0.06)
     s.wire.send_estop()
     sent = s.pacer.clock()
     stopped = s.run(0.5, lambda: s.heard.status == cp.STATE_ESTOP)
     if r.expect(stopped is not None, "ESTOP (broadcast) gives state ESTOP"):
         r.figures["estop_seen_s"] = round(stopped - sent, 3)
     s.run(2 * PERIOD)
-    held = list(s.heard.lengths)
     frames = s.heard.stream("HEARTBEAT").frames
-    s.run(0.4)  # SETPOINTs keep coming
-    r.expect(s.moved(held) < TOLERANCE, f"nothing moves during the e-stop, SETPOINTs ignored ({s.moved(held):.5f} m)")
+    _ignored_while_latched(s, r, "ESTOP", cp.STATE_ESTOP, start, 0.4)
     r.expect(s.heard.stream("HEARTBEAT").frames > frames and s.heard.errors & E["ESTOP"],
              "heartbeats continue with ESTOP latched")  # fmt: skip
-    s.quiet()
     s.run(3 * WATCHDOG)
     beat = s.beat()
     r.expect(beat is not None and not beat["errors"] & E["WATCHDOG"], "no WATCHDOG during an e-stop")
-    s.wire.send_clear(E["ESTOP"])
-    beat = s.beat()
-    r.expect(beat is not None and beat["state"] == cp.STATE_HOLDING and not beat["errors"] & E["ESTOP"],
-             "CLEAR(ESTOP) gives HOLDING, never TRACKING")  # fmt: skip
-    s.track(start)
-    r.expect(s.run(1.0, lambda: s.heard.status == cp.STATE_TRACKING) is not None, "then a SETPOINT resumes TRACKING")
+    _released(s, r, "ESTOP", start)
     s.hold_and_clear()
     s.wire.send_clear(E["ESTOP"], broadcast=True)  # the ESTOP stopped every board on the bus: release them all
     s.run(2 * PERIOD)
