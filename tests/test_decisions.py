@@ -98,6 +98,14 @@ def test_greedy_never_returns_a_mechanism_as_its_goal(six_rod, monkeypatch):
     assert result.feasible and real(six_rod, result.lengths, result.equilibrium.positions[0], [])
 
 
+def test_the_greedy_goal_test_refuses_a_real_mechanism(six_rod, six_neutral):
+    """Not monkeypatched: cables 0 and 1 broken at one node leave a mechanism (relax says so)."""
+    positions = six_neutral.positions[0]
+    assert greedy._rigid_goal(six_rod, six_rod.d_neutral, positions, [])
+    assert relax(six_rod, six_rod.d_neutral, start=positions, broken=[0, 1]).status == ["mechanism"]
+    assert not greedy._rigid_goal(six_rod, six_rod.d_neutral, positions, [0, 1])
+
+
 def test_greedy_reports_no_goal_when_every_candidate_is_a_mechanism(six_rod, monkeypatch):
     monkeypatch.setattr(greedy, "_rigid_goal", lambda *args: False)
     settings = greedy.GreedySettings(max_evaluations=60)

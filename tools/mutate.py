@@ -57,6 +57,27 @@ GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
                ("tests/test_decisions.py", "tests/test_greedy_mgmc.py")),
 }  # fmt: skip
 
+# The bugs seeded in issue 14, each a text change of one module that its group's tests must fail on:
+# name: (group, module, the text, its replacement)
+SEEDED: dict[str, tuple[str, str, str, str]] = {
+    "limiter without its lower clamp": ("limiter", "hal.safety",
+        "value = min(max(wanted, self.d_min[cable]), self.d_max[cable])", "value = min(wanted, self.d_max[cable])"),
+    "cobs_decode without its code < 255 check": ("framing", "hal.wire.serial_protocol",
+        "if code < 255 and index < len(data):", "if index < len(data):"),
+    "REST's step request before its tipping": ("stepper", "onboard.autonomy.stepper",
+        '    Transition(State.REST, State.ROTATE, "tipping detected (unplanned)", lambda i: i.tipping),\n'
+        '    Transition(State.REST, State.DEFORM, "step requested", lambda i: i.step_requested),\n',
+        '    Transition(State.REST, State.DEFORM, "step requested", lambda i: i.step_requested),\n'
+        '    Transition(State.REST, State.ROTATE, "tipping detected (unplanned)", lambda i: i.tipping),\n'),
+    "break detector fraction 0.5": ("detectors", "onboard.autonomy.break_detector",
+        "fraction: float = 0.25", "fraction: float = 0.5"),
+    "centre of mass as a plain mean": ("heuristic", "onboard.physics.stability",
+        "weights = structure.masses / structure.masses.sum()",
+        "weights = np.full(structure.masses.size, 1.0 / structure.masses.size)"),
+    "greedy accepting a mechanism goal": ("greedy", "onboard.search.greedy",
+        '.status[0] == "converged"', '.status[0] in ("converged", "mechanism")'),
+}  # fmt: skip
+
 COMPARE_SWAPS = {ast.Lt: ast.LtE, ast.LtE: ast.Lt, ast.Gt: ast.GtE, ast.GtE: ast.Gt, ast.Eq: ast.NotEq,
                  ast.NotEq: ast.Eq, ast.In: ast.NotIn, ast.NotIn: ast.In, ast.Is: ast.IsNot,
                  ast.IsNot: ast.Is}  # fmt: skip
@@ -177,18 +198,36 @@ class _MutantFinder(importlib.abc.MetaPathFinder, importlib.abc.Loader):
         exec(self.code, module.__dict__)
 
 
-def _child(target: str, index: int, pytest_args: list[str]) -> int:
+def seeded_code(name: str):
+    """The module of seeded bug `name` compiled with its text change (which must be found once)."""
+    _, module, text, replacement = SEEDED[name]
+    path = _source_of(module)
+    source = path.read_text(encoding="utf-8")
+    if source.count(text) != 1:
+        raise SystemExit(f"mutate: the seeded bug {name!r} no longer matches {module} (edit SEEDED)")
+    return compile(source.replace(text, replacement), str(path), "exec")
+
+
+def _child(target: str, which: str, pytest_args: list[str]) -> int:
+    """Run pytest with `target`'s module served mutated: mutant number `which`, or with the seeded
+    bug of that name when `target` is "seeded"."""
     import pytest  # the test runner, only in the child
 
-    module = target.split(":")[0]
-    code = mutated_code(Mutant(target, index, 0, ""))
+    if target == "seeded":
+        module, code = SEEDED[which][1], seeded_code(which)
+    else:
+        module, code = target.split(":")[0], mutated_code(Mutant(target, int(which), 0, ""))
     sys.meta_path.insert(0, _MutantFinder(f"{PACKAGE}.{module}", _source_of(module), code))
     return int(pytest.main(pytest_args))
 
 
 def run_mutant(mutant: Mutant, tests: tuple[str, ...], timeout: float) -> str:
-    """"killed", "survived" or "timeout" (a hang counts as killed by the caller's judgement)."""
-    command = [sys.executable, "-m", f"{PACKAGE}.tools.mutate", "--child", mutant.target, str(mutant.index), "--",
+    """ "killed", "survived" or "timeout" (a hang counts as killed by the caller's judgement)."""
+    return _run_child(mutant.target, str(mutant.index), tests, timeout)
+
+
+def _run_child(target: str, which: str, tests: tuple[str, ...], timeout: float) -> str:
+    command = [sys.executable, "-m", f"{PACKAGE}.tools.mutate", "--child", target, which, "--",
                "-x", "-q", "-p", "no:cacheprovider", "-W", "ignore", *tests]  # fmt: skip
     try:
         done = subprocess.run(command, cwd=ROOT, capture_output=True, timeout=timeout, env={**os.environ})
@@ -197,21 +236,41 @@ def run_mutant(mutant: Mutant, tests: tuple[str, ...], timeout: float) -> str:
     return "survived" if done.returncode == 0 else "killed"
 
 
+def _run_seeded(groups: list[str], timeout: float, as_json: bool) -> int:
+    """Each seeded bug of `groups` against its group's tests: caught or missed."""
+    report = {}
+    for name, (group, *_) in SEEDED.items():
+        if group in groups:
+            report[name] = {"group": group, "outcome": _run_child("seeded", name, GROUPS[group][1], timeout)}
+            if not as_json:
+                print(f"{group}: {name}: {report[name]['outcome']}", flush=True)
+    if as_json:
+        print(json.dumps(report, indent=1))
+    elif report:
+        missed = [name for name, r in report.items() if r["outcome"] == "survived"]
+        print(f"seeded bugs: {len(report)}, caught {len(report) - len(missed)}, missed {len(missed)}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m tensegrity_roll.tools.mutate", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     parser.add_argument("--group", action="append", choices=sorted(GROUPS), help="a group to run (default: all)")
     parser.add_argument("--list", action="store_true", help="list the mutants without running the tests")
+    parser.add_argument("--seeded", action="store_true",
+                        help="run the bugs seeded in issue 14, not the operator mutants")  # fmt: skip
     parser.add_argument("--timeout", type=float, default=300.0, help="s of wall clock a mutant's tests may take")
     parser.add_argument("--json", action="store_true", help="one JSON object: per group mutants, killed, survivors")
     parser.add_argument("--child", nargs=2, metavar=("TARGET", "INDEX"), help=argparse.SUPPRESS)
     args, rest = parser.parse_known_args(argv)
     if args.child:
-        return _child(args.child[0], int(args.child[1]), [a for a in rest if a != "--"])
+        return _child(args.child[0], args.child[1], [a for a in rest if a != "--"])
     if rest:
         parser.error(f"unrecognised arguments: {' '.join(rest)}")
     if not args.timeout > 0:
         parser.error("--timeout must be positive")
+    if args.seeded:
+        return _run_seeded(args.group or list(GROUPS), args.timeout, args.json)
     report = {}
     for group in args.group or list(GROUPS):
         targets, tests = GROUPS[group]
