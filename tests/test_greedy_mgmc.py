@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.physics.relax import relax
+from tensegrity_roll.onboard.search import greedy
 from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
 from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
 
@@ -75,3 +76,45 @@ def test_mgmc_is_reproducible_and_never_worse_than_generation_one(six_rod):
     assert np.all(first.lengths >= six_rod.d_min) and np.all(first.lengths <= six_rod.d_max)
     different = mgmc(six_rod, choice, MgmcSettings(generations=4, samples=40, seed=8), progress=None)
     assert not np.allclose(first.lengths, different.lengths)
+
+
+# the greedy's bookkeeping (each test fails on a one-operator change of greedy_search) -----------
+def counting_evaluations(monkeypatch) -> list[np.ndarray]:
+    """Every batch of h the search computes, in order (the root's first)."""
+    real, seen = greedy._evaluate, []
+
+    def evaluate(*args):
+        result, h, rows = real(*args)
+        seen.append(h.copy())
+        return result, h, rows
+
+    monkeypatch.setattr(greedy, "_evaluate", evaluate)
+    return seen
+
+
+def test_greedy_counts_every_relaxation_and_keeps_the_best_h_it_met(six_rod, monkeypatch):
+    seen = counting_evaluations(monkeypatch)
+    result = greedy_search(six_rod, stability.step_choice(six_rod, "OO"), GreedySettings(max_evaluations=30))
+    assert result.evaluations == sum(h.size for h in seen) and result.expansions == len(seen) - 1
+    assert result.status == "evaluations" and result.heuristic == min(float(h.min()) for h in seen)
+    assert result.heuristic < float(seen[0][0])  # better than the neutral it started from
+
+
+def test_greedy_that_starts_on_a_goal_returns_it_without_searching(six_rod):
+    choice = stability.step_choice(six_rod, "CO")
+    found = greedy_search(six_rod, choice)
+    again = greedy_search(six_rod, choice, start_lengths=found.lengths)
+    assert again.status == "found" and again.evaluations == 1 and again.expansions == 0
+    assert np.array_equal(again.lengths, found.lengths) and again.moved == []
+
+
+def test_greedy_with_one_free_actuator_is_exhausted_after_its_one_move(six_rod, monkeypatch):
+    seen = counting_evaluations(monkeypatch)
+    jammed = {c: float(six_rod.d_neutral[c]) for c in range(1, six_rod.n_cables)}
+    result = greedy_search(six_rod, stability.step_choice(six_rod, "CO"), jammed=jammed)
+    assert result.status == "exhausted" and result.evaluations == 2 and [h.size for h in seen] == [1, 1]
+
+
+def test_greedy_stops_at_its_time_budget(six_rod):
+    result = greedy_search(six_rod, stability.step_choice(six_rod, "OO"), GreedySettings(time_budget=1e-9))
+    assert result.status == "time" and result.expansions == 0 and result.evaluations == 1

@@ -120,8 +120,13 @@ def _sites(function: ast.AST) -> Iterator[tuple[ast.AST, int, str, Callable[[], 
     slots = {id(child): (items, i) for node in ast.walk(function) for _, items in ast.iter_fields(node)
              if isinstance(items, list) for i, child in enumerate(items)}  # fmt: skip
     in_messages = {id(n) for text in ast.walk(function) if isinstance(text, ast.JoinedStr) for n in ast.walk(text)}
+    annotations = [getattr(n, name) for n in ast.walk(function) for name in ("annotation", "returns")
+                   if isinstance(getattr(n, name, None), ast.AST)]  # fmt: skip
+    in_annotations = {id(n) for annotation in annotations for n in ast.walk(annotation)}
     for node in ast.walk(function):
         if id(node) in in_messages:  # an f-string's arithmetic only changes a message
+            continue
+        if id(node) in in_annotations:  # `X | None` in a hint: never evaluated (postponed annotations)
             continue
         line = getattr(node, "lineno", 0)
         if isinstance(node, ast.Compare):

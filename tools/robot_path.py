@@ -42,17 +42,24 @@ def unique_channel() -> tuple[str, int]:
     return f"239.{74 + (n >> 16) % 100}.{(n >> 8) & 0xFF}.{n & 0xFF}", 20_000 + n % 40_000
 
 
+# On a loaded machine the processes are descheduled for longer than the 60 ms stale-feedback and
+# 100 ms watchdog limits, again and again: each stall is a FAULT that clears. The scenarios let
+# the run ride those out (they test what happens, not how soon), unless one sets its own.
+LOAD_TOLERANT = {"max_fault_entries": 1_000_000, "fault_give_up": 60.0}
+HANG = 600.0  # s: a scenario's output or exit not seen this long is a hang, whatever the load
+
+
 def scenario_config(robot: str, bus: str, folder: Path, steps: int, **controller: float) -> Path:
-    """`controller` sets numbers of ControllerConfig (e.g. fault_give_up)."""
     """A copy of the shipped `<robot>-<bus>` config with its ports in `folder` (serial) or a
-    channel of its own (CAN), `steps` steps, faster actuators, the log in `folder`."""
+    channel of its own (CAN), `steps` steps, faster actuators, the log in `folder`; `controller`
+    sets numbers of ControllerConfig (e.g. fault_give_up) over `LOAD_TOLERANT`."""
     data = yaml.safe_load(find("config", f"{robot}-{bus}").read_text(encoding="utf-8"))
     data["steps"] = steps
     data["log"] = str(folder / "logs")
     data["imu"]["port"] = str(folder / "imu")
     data["hal"]["max_speed"] = SPEED
     data["command"] = {"deform_speed": SPEED}
-    data["controller"] = controller
+    data["controller"] = {**LOAD_TOLERANT, **controller}
     if bus == "serial":
         data["hal"]["port"] = str(folder / "board")
     else:
@@ -135,7 +142,7 @@ class Pair:
         return read_log(logs[-1]) if logs else []
 
 
-def start_pair(config: Path, inject: tuple[str, ...] = (), timeout: float = 60.0) -> Pair:
+def start_pair(config: Path, inject: tuple[str, ...] = (), timeout: float = HANG) -> Pair:
     """Start the emulator, wait for its --info file (written when its ports are ready), then the run."""
     info = config.parent / "emulate-info.json"
     args = [*CLI, "emulate", "--config", str(config), "--info", str(info), "--actuator-speed", str(SPEED)]
@@ -163,7 +170,7 @@ def hal_faults(events: list[dict], name: str) -> list[dict]:
     return [e for e in events if e["event"] == "fault" and e.get("source") == "hal" and e["name"] == name]
 
 
-def nominal(folder: Path, robot: str, bus: str, steps: int = 5, timeout: float = 120.0) -> dict:
+def nominal(folder: Path, robot: str, bus: str, steps: int = 5, timeout: float = HANG) -> dict:
     pair = start_pair(scenario_config(robot, bus, folder, steps))
     try:
         summary = summary_of(pair, timeout)
@@ -174,10 +181,10 @@ def nominal(folder: Path, robot: str, bus: str, steps: int = 5, timeout: float =
             "faults": summary.get("hal_faults_raised")}  # fmt: skip
 
 
-def killed(folder: Path, robot: str, bus: str, timeout: float = 90.0) -> dict:
+def killed(folder: Path, robot: str, bus: str, timeout: float = HANG) -> dict:
     """SIGKILL the emulator after the first landing: the run must end in a named fault (on CAN the
-    boards just fall silent: it gives up after `fault_give_up`, 1 s here)."""
-    pair = start_pair(scenario_config(robot, bus, folder, 10, fault_give_up=1.0))
+    boards just fall silent: it gives up after `fault_give_up`, 5 s here)."""
+    pair = start_pair(scenario_config(robot, bus, folder, 10, fault_give_up=5.0))
     try:
         pair.run.wait_for(lambda line: "step 1: landed" in line, timeout)
         pair.emulator.process.kill()
@@ -193,7 +200,7 @@ def killed(folder: Path, robot: str, bus: str, timeout: float = 90.0) -> dict:
             "traceback": "Traceback" in "".join(pair.run.other)}  # fmt: skip
 
 
-def terminated(folder: Path, robot: str, bus: str, timeout: float = 60.0) -> dict:
+def terminated(folder: Path, robot: str, bus: str, timeout: float = HANG) -> dict:
     """SIGTERM the run once it is ready: it ends at the next tick with its summary."""
     pair = start_pair(scenario_config(robot, bus, folder, 10))
     try:
@@ -208,7 +215,7 @@ def terminated(folder: Path, robot: str, bus: str, timeout: float = 60.0) -> dic
             "exit_after_s": round(exited_at - signalled_at, 3), "traceback": "Traceback" in "".join(pair.run.other)}
 
 
-def stalled(folder: Path, robot: str, bus: str, seconds: float = 1.0, timeout: float = 120.0) -> dict:
+def stalled(folder: Path, robot: str, bus: str, seconds: float = 1.0, timeout: float = HANG) -> dict:
     """SIGSTOP the emulator for `seconds` after the first landing, then SIGCONT: STALE_FEEDBACK,
     hold, recovery, no false jam or break."""
     pair = start_pair(scenario_config(robot, bus, folder, 2))
@@ -232,7 +239,7 @@ def stalled(folder: Path, robot: str, bus: str, seconds: float = 1.0, timeout: f
             "outcome": summary.get("outcome")}  # fmt: skip
 
 
-def cable_break(folder: Path, robot: str, bus: str, cable: str, timeout: float = 150.0) -> dict:
+def cable_break(folder: Path, robot: str, bus: str, cable: str, timeout: float = HANG) -> dict:
     """Break `cable` in the emulator after the first landing: detected, recomputed, steps go on."""
     pair = start_pair(scenario_config(robot, bus, folder, 3), inject=(f"cable_break:{cable}@1",))
     try:
@@ -248,7 +255,7 @@ def cable_break(folder: Path, robot: str, bus: str, cable: str, timeout: float =
             "loop": summary.get("loop")}  # fmt: skip
 
 
-def injected(folder: Path, robot: str, bus: str, injection: str, timeout: float = 120.0) -> dict:
+def injected(folder: Path, robot: str, bus: str, injection: str, timeout: float = HANG) -> dict:
     """A device fault injected in the emulator (`--inject`, e.g. stop_reading@1): how the run ends."""
     pair = start_pair(scenario_config(robot, bus, folder, 4), inject=(injection,))
     try:
