@@ -6,7 +6,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -46,8 +48,17 @@ def test_binary_input_files_are_one_line_errors(capsys, tmp_path, role):
     assert "is not UTF-8 text" in one_line_error(capsys, *args)
 
 
-def test_a_directory_is_named_a_directory(capsys, tmp_path):
-    assert "is a directory, not a file" in one_line_error(capsys, "relax", "six-rod", "--lengths", str(tmp_path))
+@pytest.mark.parametrize("args", [["relax", "six-rod", "--lengths", "{dir}"], ["relax", "{dir}"],
+                                  ["robot", "{dir}/"], ["run", "--config", "{dir}"]])  # fmt: skip
+def test_a_directory_is_named_a_directory(capsys, tmp_path, args):
+    assert "is a directory, not a file" in one_line_error(capsys, *[a.format(dir=tmp_path) for a in args])
+
+
+@pytest.mark.parametrize("command", ["run", "emulate"])
+def test_a_binary_run_config_is_a_one_line_error(capsys, tmp_path, command):
+    bad = tmp_path / "config.yaml"
+    bad.write_bytes(BINARY)
+    assert "is not UTF-8 text" in one_line_error(capsys, command, "--config", str(bad))
 
 
 @pytest.mark.parametrize("args", [
@@ -281,3 +292,47 @@ def test_policy_show_draws_one_policy(capsys, tmp_path):
     assert code == 0 and f"wrote {png}" in out and png.stat().st_size > 10_000
     assert "--index 999: not a listed policy" in one_line_error(capsys, "policy", "show", "six-rod", "--png",
                                                                  str(png), "--index", "999")  # fmt: skip
+
+
+def test_run_help_shows_the_config_example_as_written():
+    from tensegrity_roll.onboard.app import run_config
+
+    help_text = build_parser(["run"])._subparsers._group_actions[0].choices["run"].format_help()
+    for line in run_config.__doc__.strip().splitlines():
+        assert line in help_text.splitlines(), line  # raw formatting: every line kept as it is written
+    assert "run_config.py" not in help_text.split("Run configs (YAML)")[0]  # no source file to go and read
+
+
+REPO = Path(__file__).resolve().parent.parent
+DOCS = [REPO / "README.md", *sorted((REPO / "docs").rglob("*.md"))]
+
+
+def test_the_readme_says_how_to_call_tensegrity():
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    assert "source .venv/bin/activate" in readme and "`.venv/bin/tensegrity`" in readme
+    assert "tensegrity --version" in readme
+
+
+@pytest.mark.parametrize("doc", DOCS, ids=lambda p: str(p.relative_to(REPO)))
+def test_docs_name_only_files_that_are_in_the_repository(doc):
+    """Every repository path a document names (`onboard/…`, `docs/…`, a relative link) exists: no
+    design file or note outside the repository."""
+    text = doc.read_text(encoding="utf-8")
+    named = [t.rstrip(".,:;)").split("::")[0] for t in re.findall(r"`([^`\s]+)`", text)]
+    named = [t for t in named if re.match(r"(onboard|hal|policies|tools|tests|docs)/", t) and not set(t) & set("*{<")]
+    links = [link for link in re.findall(r"\]\(([^)#\s]+)", text) if "://" not in link]
+    missing = [t for t in named if not (REPO / t.split(":")[0]).exists()]
+    missing += [link for link in links if not (doc.parent / link).exists()]
+    assert missing == []
+
+
+def test_help_speaks_to_the_user_not_of_the_projects_issues():
+    def helps(parser: argparse.ArgumentParser):
+        yield parser.format_help()
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for sub in action.choices.values():
+                    yield from helps(sub)
+
+    texts = list(helps(build_parser()))
+    assert len(texts) > 20 and not [t.splitlines()[0] for t in texts if re.search(r"\bissues?\b", t, re.I)]

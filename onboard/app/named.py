@@ -28,5 +28,7 @@ def find(kind: str, text: str) -> Path:
     shipped_file = FOLDERS[kind] / (text if text.endswith(".yaml") else f"{text}.yaml")
     if "/" not in text and shipped_file.is_file():
         return shipped_file
+    if path.is_dir():
+        raise TensegrityError(f"{kind} {text!r} is a directory, not a file")
     raise TensegrityError(f"{kind} {text!r}: no such file and no shipped {kind} of that name "
                           f"(shipped: {', '.join(shipped(kind))})")  # fmt: skip

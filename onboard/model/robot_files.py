@@ -19,13 +19,15 @@ def shipped_robots() -> list[str]:
 def robot_path(name_or_path: str | Path) -> Path:
     """The file behind a shipped robot name or a path; StructureError when neither exists."""
     candidate = Path(name_or_path)
-    if candidate.suffix in (".yaml", ".yml") or candidate.exists():
-        if not candidate.is_file():
-            raise StructureError(f"robot file {str(candidate)!r} does not exist")
+    if candidate.is_file():
         return candidate
     shipped = ROBOTS_DIR / f"{name_or_path}.yaml"
-    if shipped.is_file():
+    if candidate.suffix not in (".yaml", ".yml") and shipped.is_file():
         return shipped
+    if candidate.is_dir():
+        raise StructureError(f"robot file {str(candidate)!r} is a directory, not a file")
+    if candidate.suffix in (".yaml", ".yml"):
+        raise StructureError(f"robot file {str(candidate)!r} does not exist")
     raise StructureError(
         f"unknown robot {str(name_or_path)!r}: not a file, and not one of {', '.join(shipped_robots())}"
     )

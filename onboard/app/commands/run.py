@@ -1,6 +1,6 @@
 """`tensegrity run --config NAME|FILE`: drive the robot with the HAL named in a run config.
 
-A run config (YAML; `onboard/app/run_config.py` documents every key) names the robot, the bus
+A run config (YAML; every key in the example below) names the robot, the bus
 (serial or CAN) and its ports, the IMU's port, the goal and the number of steps. Shipped configs
 are found by name — six-rod-serial, six-rod-can, twelve-rod-serial, twelve-rod-can — and drive
 `tensegrity emulate --config` of the same name as they are. Without `start`, the base polygon is
@@ -15,13 +15,24 @@ same way.
 from __future__ import annotations
 
 import argparse
+import ast
+import importlib.util
+from pathlib import Path
 
 from tensegrity_roll.onboard.app import exit_codes
 
 
+def config_example() -> str:
+    """The run config documentation (`run_config`'s docstring: its example, every key), read
+    without importing that module (help stays fast)."""
+    spec = importlib.util.find_spec("tensegrity_roll.onboard.app.run_config")
+    source = Path(spec.origin).read_text(encoding="utf-8") if spec and spec.origin else ""
+    return ast.get_docstring(ast.parse(source)) or ""
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
-    parser.epilog = exit_codes.table_text()
+    parser.epilog = f"{config_example()}\n\n{exit_codes.table_text()}"
     parser.add_argument("--config", required=True,
                         help="run config: a YAML file or a shipped name (e.g. six-rod-serial, twelve-rod-can)")
     parser.add_argument("--max-seconds", type=float, default=3600.0, help="stop after this long (s)")
