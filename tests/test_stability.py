@@ -37,6 +37,19 @@ def test_heuristic_on_a_hand_computable_shape():
                       (1 - 2 / 3) / np.sqrt(2))  # fmt: skip
 
 
+def test_heuristic_projects_along_a_tilted_gravity():
+    """Gravity (0, -0.5, -1)/|…| in the shape's frame: the centre of mass (1/3, 1/3, 1/2) falls on
+    the base plane at (1/3, 1/3 - 0.5 * 0.5, 0), so h over edge 0-1 (the x axis) is 1/12, not 1/3."""
+    structure = prism(0.0)
+    positions = structure.positions[None]
+    row = np.array([stability.step_table(structure).find(0, 0, 1)])
+    gravity = np.array([[0.0, -0.5, -1.0]]) / np.sqrt(1.25)
+    assert np.isclose(stability.heuristic(structure, positions, row, gravity=gravity)[0, 0], 1 / 12)
+    assert np.allclose(stability.gcom(structure, positions, row, gravity)[0, 0], [1 / 3, 1 / 12, 0])
+    straight = np.array([[0.0, 0.0, -1.0]])
+    assert np.isclose(stability.heuristic(structure, positions, row, gravity=straight)[0, 0], 1 / 3)
+
+
 def test_heuristic_sign_turns_negative_outside():
     structure = prism(0.0, top_shift=0.0)
     positions = structure.positions.copy()

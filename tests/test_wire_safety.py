@@ -121,6 +121,12 @@ def test_cobs_round_trips_runs_of_254_and_more_non_zero_bytes():
         assert sp.cobs_decode(sp.cobs_encode(data)) == data
 
 
+@pytest.mark.parametrize("data", [b"\x03\x01\x00", b"\x00\x01", b"\x04\x01\x02", b"\x02\x01\x05\x01"])
+def test_cobs_decode_refuses_zeros_and_codes_that_run_past_the_data(data):
+    with pytest.raises(ValueError, match="COBS"):
+        sp.cobs_decode(data)
+
+
 @settings(max_examples=100)
 @given(st.lists(st.tuples(st.integers(1, 600), st.integers(1, 255)), max_size=4))
 def test_cobs_round_trips_long_non_zero_runs_between_zeros(runs):
