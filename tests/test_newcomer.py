@@ -99,6 +99,15 @@ def test_a_lengths_file_outside_the_limits_is_refused(capsys, tmp_path):
     assert "[23]: 0.1 m is outside" in one_line_error(capsys, "relax", "six-rod", "--lengths", str(lengths))
 
 
+def test_a_library_policy_outside_the_limits_never_loads(capsys, tmp_path):
+    data = yaml.safe_load((REPO / "policies" / "library" / "six-rod.yaml").read_text(encoding="utf-8"))
+    data["policies"][0]["lengths"][0] = 0.35
+    library = tmp_path / "library.yaml"
+    library.write_text(yaml.safe_dump(data))
+    assert "policies[0].lengths[0]: 0.35 m is outside [0.2, 0.3] m" in one_line_error(capsys, "policy", "show",
+                                                                                      str(library))  # fmt: skip
+
+
 @pytest.mark.parametrize(("edit", "message"), [
     (lambda d: d.update(rod_contct=True), "robot file: unknown field 'rod_contct' (did you mean 'rod_contact'?)"),
     (lambda d: d["cable_defaults"].update(stiffnes=d["cable_defaults"].pop("stiffness")),

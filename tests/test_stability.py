@@ -48,6 +48,8 @@ def test_heuristic_projects_along_a_tilted_gravity():
     assert np.allclose(stability.gcom(structure, positions, row, gravity)[0, 0], [1 / 3, 1 / 12, 0])
     straight = np.array([[0.0, 0.0, -1.0]])
     assert np.isclose(stability.heuristic(structure, positions, row, gravity=straight)[0, 0], 1 / 3)
+    moved = positions + np.array([0.3, -0.2, 0.7])  # the same shape elsewhere: the same h
+    assert np.isclose(stability.heuristic(structure, moved, row, gravity=gravity)[0, 0], 1 / 12)
 
 
 def test_heuristic_sign_turns_negative_outside():

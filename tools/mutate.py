@@ -32,8 +32,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = "tensegrity_roll"
 
-# group: (targets "module:Qualified.name", tests) — the tests must be in-process (a child process
-# the tests start would not see the mutant)
+# group: (targets "module:Qualified.name", pytest arguments: the tests that exercise them) — the
+# tests must be in-process (a child process the tests start would not see the mutant)
 GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "limiter": (("hal.safety:quantise_inward", "hal.safety:CommandLimiter.limit", "hal.safety:CommandLimiter.checked",
                  "hal.safety:CommandLimiter._check_time", "hal.safety:CommandLimiter.reset"),
@@ -44,17 +44,18 @@ GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
                  "hal.wire.can_protocol:saturated_count"),
                 ("tests/test_wire_safety.py", "tests/test_protocols.py")),
     "stepper": (("onboard.autonomy.stepper:StepMachine.tick", "onboard.autonomy.stepper:StepMachine._guarded"),
-                ("tests/test_decisions.py", "tests/test_autonomy.py::test_transitions",
-                 "tests/test_autonomy.py::test_timeouts")),
+                ("tests/test_decisions.py::test_simultaneous_inputs_follow_the_guard_order",
+                 "tests/test_autonomy.py::test_transitions", "tests/test_autonomy.py::test_timeouts")),
     "detectors": (("onboard.autonomy.break_detector:CableBreakDetector.update",
                    "onboard.autonomy.break_detector:CableBreakDetector.clear"),
-                  ("tests/test_decisions.py",
-                   "tests/test_autonomy.py::test_break_detector_debounces_masks_and_latches")),
+                  ("tests/test_decisions.py", "tests/test_autonomy.py::test_break_detector_debounces_masks_and_latches",
+                   "-k", "detector")),
     "heuristic": (("onboard.physics.stability:centre_of_mass", "onboard.physics.stability:_projected",
                    "onboard.physics.stability:heuristic"),
-                  ("tests/test_stability.py", "tests/test_decisions.py")),
+                  ("tests/test_stability.py",
+                   "tests/test_decisions.py::test_centre_of_mass_is_weighted_by_the_node_masses")),
     "greedy": (("onboard.search.greedy:_rigid_goal", "onboard.search.greedy:greedy_search"),
-               ("tests/test_decisions.py", "tests/test_greedy_mgmc.py")),
+               ("tests/test_decisions.py", "tests/test_greedy_mgmc.py", "-k", "greedy")),
 }  # fmt: skip
 
 # The bugs seeded in issue 14, each a text change of one module that its group's tests must fail on:

@@ -69,11 +69,26 @@ def scenario_config(robot: str, bus: str, folder: Path, steps: int, **controller
     return path
 
 
+PRIORITY = -10  # nice value of the emulator and the run: real-time processes, as on the robot
+
+
+def real_time_priority(pid: int) -> bool:
+    """Raise process `pid` to `PRIORITY` (the 50 Hz loop and the 100 ms device watchdogs starve
+    beside busy processes at equal priority: at load 15 the run's loop ticked at 2 Hz). Needs the
+    privilege to raise priority (root or CAP_SYS_NICE); without it the process keeps its own."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, pid, PRIORITY)
+    except OSError:
+        return False
+    return True
+
+
 class Child:
     """A child process whose output lines are read in the background, time-stamped (monotonic)."""
 
     def __init__(self, args: list[str], stream: str) -> None:
         self.process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        real_time_priority(self.process.pid)
         self.lines: queue.Queue[tuple[float, str]] = queue.Queue()
         self.seen: list[tuple[float, str]] = []
         self.other: list[str] = []
@@ -243,8 +258,9 @@ def cable_break(folder: Path, robot: str, bus: str, cable: str, timeout: float =
     """Break `cable` in the emulator after the first landing: detected, recomputed, steps go on."""
     pair = start_pair(scenario_config(robot, bus, folder, 3), inject=(f"cable_break:{cable}@1",))
     try:
-        injected_at, _ = pair.emulator.wait_for(lambda line: "injected cable_break" in line, timeout)
+        # the run's line first: if the run ends without it, its output ends and this fails at once
         detected_at, _ = pair.run.wait_for(lambda line: "failure cable_break" in line, timeout)
+        injected_at, _ = pair.emulator.wait_for(lambda line: "injected cable_break" in line, timeout)  # queued
         summary = summary_of(pair, timeout)
     finally:
         pair.stop()
