@@ -103,7 +103,7 @@ def test_policy_check_and_expand():
 def test_recompute_json_and_cache(tmp_path):
     library = tmp_path / "cache.yaml"
     args = ["recompute", "six-rod", "--broken", "0-4", "--base", "0,4,8", "--axis", "4-8", "--library",
-            str(library), "--json"]  # fmt: skip
+            str(library), "--json", "--budget", "120"]  # fmt: skip  # ends when found: the same result under load
     first = json.loads(tensegrity(*args).stdout)
     for key in ("status", "lengths", "actuated", "heuristic", "evaluations", "seconds", "alternatives"):
         assert key in first

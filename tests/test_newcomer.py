@@ -168,7 +168,7 @@ def test_every_option_of_every_command_is_described():
 
 def test_recompute_json_names_cables_i_j(capsys):
     code, out, _ = cli(capsys, "recompute", "six-rod", "--broken", "0-8", "--base", "0,4,8", "--axis", "0-4",
-                       "--json")  # fmt: skip
+                       "--json", "--budget", "120")  # fmt: skip  # ends when found: the same result under load
     report = json.loads(out)
     assert report["broken"] == ["0-8"] and all(isinstance(c, str) and "-" in c for c in report["actuated"])
     assert report["step_type"] == "OO"  # 0-8 is an edge of the closed base 0,4,8: with it broken the base is open

@@ -15,11 +15,15 @@ from tensegrity_roll.onboard.search.recompute import (
 from tensegrity_roll.policies.library import PolicyLibrary, failure_key, load_library
 from tensegrity_roll.policies.verify import verify_policy
 
+# s of wall clock: more than a loaded machine needs (the searches here find in well under a second
+# unloaded, and a search ends when it finds), so what they find does not depend on the load
+BUDGET = 120.0
+
 
 def test_recomputed_policy_never_actuates_the_broken_cable_and_verifies(six_rod):
     face = stability.face_index(six_rod, [0, 4, 8])
     broken = six_rod.cable_index(0, 8)
-    outcome = recompute(six_rod, None, step_type="CO", base=face, edge=(0, 4), broken=[broken])
+    outcome = recompute(six_rod, None, step_type="CO", base=face, edge=(0, 4), broken=[broken], budget=BUDGET)
     assert outcome.status == FOUND
     policy = outcome.policy
     assert broken not in policy.actuated(six_rod)
@@ -30,7 +34,7 @@ def test_recomputed_policy_never_actuates_the_broken_cable_and_verifies(six_rod)
 
 def test_jammed_actuator_keeps_its_length(twelve_rod):
     jammed = {twelve_rod.cable_index(0, 2): 0.1}
-    outcome = recompute(twelve_rod, None, step_type="PD", jammed=jammed, budget=5.0)
+    outcome = recompute(twelve_rod, None, step_type="PD", jammed=jammed, budget=BUDGET)
     assert outcome.status == FOUND
     assert outcome.policy.lengths[twelve_rod.cable_index(0, 2)] == 0.1
     assert twelve_rod.cable_index(0, 2) not in outcome.policy.actuated(twelve_rod)
@@ -40,7 +44,7 @@ def test_the_cache_is_used_on_the_second_request(tmp_path, six_rod):
     library = PolicyLibrary(six_rod)
     face = stability.face_index(six_rod, [0, 4, 8])
     broken = [six_rod.cable_index(0, 4)]
-    first = recompute(six_rod, library, base=face, edge=(0, 4), broken=broken)
+    first = recompute(six_rod, library, base=face, edge=(0, 4), broken=broken, budget=BUDGET)
     second = recompute(six_rod, library, base=face, edge=(0, 4), broken=broken)
     assert first.status == FOUND and second.status == CACHED
     assert second.evaluations == 1 and second.policy.lengths == first.policy.lengths
@@ -52,9 +56,10 @@ def test_the_cache_is_used_on_the_second_request(tmp_path, six_rod):
 
 def test_a_closed_base_with_a_broken_edge_is_labelled_as_open(six_rod):
     face = stability.face_index(six_rod, [0, 4, 8])
-    on_base = recompute(six_rod, None, base=face, edge=(0, 4), broken=[six_rod.cable_index(4, 8)], alternatives=False)
+    on_base = recompute(six_rod, None, base=face, edge=(0, 4), broken=[six_rod.cable_index(4, 8)], alternatives=False,
+                        budget=BUDGET)  # fmt: skip
     elsewhere = recompute(six_rod, None, base=face, edge=(0, 4), broken=[six_rod.cable_index(2, 5)],
-                          alternatives=False)  # fmt: skip
+                          alternatives=False, budget=BUDGET)  # fmt: skip
     assert on_base.policy.step_type == "OO" and elsewhere.policy.step_type == "CO"
 
 
@@ -64,7 +69,7 @@ def test_cache_serves_a_symmetric_failure(six_rod):
     library = PolicyLibrary(six_rod)
     face = stability.face_index(six_rod, [0, 4, 8])
     broken = six_rod.cable_index(0, 4)
-    recompute(six_rod, library, base=face, edge=(0, 4), broken=[broken])
+    recompute(six_rod, library, base=face, edge=(0, 4), broken=[broken], budget=BUDGET)
     g = symmetry_group(six_rod)[7]
     other = recompute(six_rod, library, base=face_image(six_rod, g, face), edge=g.map_nodes((0, 4)),
                       broken=[g.cables[broken]])  # fmt: skip

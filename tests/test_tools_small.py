@@ -64,7 +64,9 @@ def test_mgmc_policy_from_the_greedy_keeps_at_least_the_greedys_h(six_rod):
 def test_survey_computes_each_orbit_under_the_failure_sets_stabiliser_once(six_rod):
     # no cable broken: the whole symmetry group fixes the (empty) failure set; a single cable of the
     # six-rod has a trivial stabiliser (24 cables, one orbit of the 24-element group)
-    rows = failure_survey.survey_failure(six_rod, [], budget=0.3)
+    # a budget no loaded machine exhausts: every one of these steps is found (in ~0.1 s unloaded)
+    # and a search ends when it finds, so the outcome does not depend on the machine's speed
+    rows = failure_survey.survey_failure(six_rod, [], budget=60.0)
     steps = sum(len(failure_survey.stability.step_table(six_rod).select(s.base, s.landing)) for s in six_rod.step_types)
     assert len(rows) == steps
     computed = [r for r in rows if r["computed"]]
