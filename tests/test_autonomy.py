@@ -61,6 +61,10 @@ def test_timeouts(state, target):
     assert machine.tick(Inputs(), TIMEOUTS[state] - 0.01) == []
     (_, to, reason), = machine.tick(Inputs(), TIMEOUTS[state] + 0.01)
     assert to is target and reason.startswith("timeout")
+    late = StepMachine(state=state, entered=1000.0)  # the time in the state counts, not the clock
+    assert late.tick(Inputs(), 1000.5) == []
+    (_, to, _), = late.tick(Inputs(), 1000.0 + TIMEOUTS[state])  # exactly the timeout: it fires
+    assert to is target
 
 
 def simulate_step(structure, noise_scale=1.0, seed=0):
