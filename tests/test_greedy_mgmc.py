@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.physics.relax import relax
+from tensegrity_roll.onboard.physics.robust import ModelError
 from tensegrity_roll.onboard.search import greedy
 from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
 from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
@@ -100,12 +101,18 @@ def test_greedy_counts_every_relaxation_and_keeps_the_best_h_it_met(six_rod, mon
     assert result.heuristic < float(seen[0][0])  # better than the neutral it started from
 
 
-def test_greedy_that_starts_on_a_goal_returns_it_without_searching(six_rod):
+@pytest.mark.parametrize("robust", [None, ModelError()], ids=["nominal", "robust"])
+def test_greedy_that_starts_on_a_goal_returns_it_without_searching(six_rod, robust):
     choice = stability.step_choice(six_rod, "CO")
-    found = greedy_search(six_rod, choice)
-    again = greedy_search(six_rod, choice, start_lengths=found.lengths)
-    assert again.status == "found" and again.evaluations == 1 and again.expansions == 0
+    settings = GreedySettings(robust=robust)
+    found = greedy_search(six_rod, choice, settings)
+    again = greedy_search(six_rod, choice, settings, start_lengths=found.lengths)
+    assert found.status == again.status == "found" and again.evaluations == 1 and again.expansions == 0
     assert np.array_equal(again.lengths, found.lengths) and again.moved == []
+    if robust is None:
+        assert again.robust_heuristic is found.robust_heuristic is None
+    else:  # the root's own robust h (relaxed from another start: the same shape to within 1e-5 m of h)
+        assert again.robust_heuristic == pytest.approx(found.robust_heuristic, abs=1e-5)
 
 
 def test_greedy_with_one_free_actuator_is_exhausted_after_its_one_move(six_rod, monkeypatch):
