@@ -82,7 +82,8 @@ def _reduced_assembly(kernel: Kernel) -> tuple[np.ndarray, np.ndarray]:
     return blocks.ravel().astype(np.intp), (turn * (size + 1)).ravel().astype(np.intp)
 
 
-_PROJECTED_SIZE = 96  # up to this many node coordinates (3N), Tᵀ H T is projected from the full H
+_PROJECTED_SIZE = 96  # up to this many node coordinates (3N), Tᵀ H T is projected from the full H …
+_DENSE_SIZE = 48  # … up to this many as two products with T itself (six-rod), above by reducing H (twelve-rod)
 
 
 def reduced_hessian(
@@ -91,12 +92,17 @@ def reduced_hessian(
     """(B, m, m) N/m: Tᵀ H T, the Hessian of the Lagrangian in rod coordinates (`frame`).
 
     Small structures (six- and twelve-rod) project the full matrix (`lagrangian_hessian`, a few
-    numpy calls); larger ones assemble the cables' 5 × 5 blocks directly (`_cable_block_hessian`),
-    whose cost grows with the cables rather than with N²."""
+    numpy calls: as Tᵀ (H T) with T itself for the six-rod, by reducing rows and columns for the
+    twelve-rod, whichever measured faster); larger ones assemble the cables' 5 × 5 blocks directly
+    (`_cable_block_hessian`), whose cost grows with the cables rather than with N²."""
     batch, size = x.shape[0], 3 * kernel.n_nodes
     if size > _PROJECTED_SIZE:
         return _cable_block_hessian(kernel, frame, x, slack_length, lam)
-    rows = frame.reduce(lagrangian_hessian(kernel, x, slack_length, lam).reshape(batch, kernel.n_nodes, 3, size))
+    full = lagrangian_hessian(kernel, x, slack_length, lam)
+    if size <= _DENSE_SIZE:
+        t = frame.dense()
+        return np.matmul(t.transpose(0, 2, 1), np.matmul(full, t))
+    rows = frame.reduce(full.reshape(batch, kernel.n_nodes, 3, size))
     return frame.reduce(rows.transpose(0, 2, 1).reshape(batch, kernel.n_nodes, 3, frame.size))
 
 
@@ -163,11 +169,14 @@ def polish(
     tol: float,
     max_steps: int,
     external: np.ndarray | None = None,
+    start: Evaluation | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Evaluation]:
     """Newton in rod coordinates from shapes x (B, N, 3) to residual ≤ tol N (`_polish`), in
-    chunks of shapes small enough that the matrices stay within a few tens of MB."""
+    chunks of shapes small enough that the matrices stay within a few tens of MB. `start`: the
+    evaluation at x when the caller has it (the relaxation keeps it where a shape stops)."""
     ext = None if external is None else np.broadcast_to(external, x.shape)
-    parts = [_polish(kernel, x[s], slack_length[s], tol, max_steps, None if ext is None else ext[s])
+    parts = [_polish(kernel, x[s], slack_length[s], tol, max_steps, None if ext is None else ext[s],
+                     None if start is None else start.take(s))
              for s in chunks(x.shape[0], (3 * kernel.n_nodes) ** 2)]  # fmt: skip
     if len(parts) == 1:
         return parts[0]
@@ -185,8 +194,10 @@ def _polish(
     tol: float,
     max_steps: int,
     external: np.ndarray | None = None,
+    start: Evaluation | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Evaluation]:
-    """Newton in rod coordinates from shapes x (B, N, 3) to residual ≤ tol N.
+    """Newton in rod coordinates from shapes x (B, N, 3) to residual ≤ tol N (`start`: the
+    evaluation at x, if known).
 
     Each step solves (Tᵀ H T + εI) ξ = Tᵀ f (5 unknowns per rod, `onboard.physics.rod_coordinates`)
     with H the Hessian of the Lagrangian at the least-squares rod compressions and f the node
@@ -200,7 +211,7 @@ def _polish(
     """
     x = x.copy()
     batch = x.shape[0]
-    current = evaluate(kernel, x, slack_length, external)
+    current = evaluate(kernel, x, slack_length, external) if start is None else start
     solved = current.worst <= tol
     failed = np.zeros(batch, dtype=bool)
     steps = np.zeros(batch, dtype=np.int64)
