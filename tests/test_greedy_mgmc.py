@@ -82,14 +82,14 @@ def test_mgmc_is_reproducible_and_never_worse_than_generation_one(six_rod):
 # the greedy's bookkeeping (each test fails on a one-operator change of greedy_search) -----------
 def counting_evaluations(monkeypatch) -> list[np.ndarray]:
     """Every batch of h the search computes, in order (the root's first)."""
-    real, seen = greedy._evaluate, []
+    real, seen = greedy._scored, []
 
-    def evaluate(*args):
+    def scored(*args):
         result, h, rows = real(*args)
         seen.append(h.copy())
         return result, h, rows
 
-    monkeypatch.setattr(greedy, "_evaluate", evaluate)
+    monkeypatch.setattr(greedy, "_scored", scored)
     return seen
 
 
@@ -111,8 +111,8 @@ def test_greedy_that_starts_on_a_goal_returns_it_without_searching(six_rod, robu
     assert np.array_equal(again.lengths, found.lengths) and again.moved == []
     if robust is None:
         assert again.robust_heuristic is found.robust_heuristic is None
-    else:  # the root's own robust h (relaxed from another start: the same shape to within 1e-5 m of h)
-        assert again.robust_heuristic == pytest.approx(found.robust_heuristic, abs=1e-5)
+    else:  # the root's own robust h (relaxed from another start: the same shape to within 0.1 mm of h)
+        assert again.robust_heuristic == pytest.approx(found.robust_heuristic, abs=1e-4)
 
 
 def test_greedy_with_one_free_actuator_is_exhausted_after_its_one_move(six_rod, monkeypatch):

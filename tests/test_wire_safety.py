@@ -195,3 +195,29 @@ def test_serial_board_refuses_more_lengths_than_it_has_spools(twelve_rod):
         assert board.malformed_count == malformed + 1 and not np.any(np.isclose(rig.robot.targets, 0.09))
     finally:
         rig.close()
+
+
+def test_encode_frame_takes_exactly_up_to_max_payload():
+    (payload,) = sp.FrameDecoder().feed(sp.encode_frame(bytes(range(1, 256)) * (sp.MAX_PAYLOAD // 255)
+                                                        + b"\x01" * (sp.MAX_PAYLOAD % 255)))  # fmt: skip
+    assert len(payload) == sp.MAX_PAYLOAD
+    with pytest.raises(ValueError, match="exceeds"):
+        sp.encode_frame(bytes(sp.MAX_PAYLOAD + 1))
+
+
+def test_the_decoder_drops_an_endless_frame_once_and_counts_what_it_decodes():
+    decoder = sp.FrameDecoder()
+    assert decoder.feed(b"\x01" * (2 * sp.MAX_PAYLOAD + 1)) == [] and decoder.oversize == 0
+    decoder.feed(b"\x01")  # one byte more than a frame can hold: the buffer is dropped, once
+    assert decoder.oversize == 1
+    decoder.feed(b"\x00")
+    good = sp.encode_clear(1, 2)
+    assert decoder.feed(sp.encode_frame(good) * 2) == [good, good] and decoder.frames == 2
+
+
+def test_a_frame_whose_length_field_lies_is_a_framing_error_not_a_crc_error():
+    body = (5).to_bytes(2, "little") + b"\x07\x08"  # says 5 payload bytes, carries 2
+    frame = b"\x00" + sp.cobs_encode(body + sp.crc16(body).to_bytes(2, "big")) + b"\x00"
+    decoder = sp.FrameDecoder()
+    assert decoder.feed(frame + b"\x00" + sp.cobs_encode(b"\x01") + b"\x00") == []
+    assert decoder.framing_errors == 2 and decoder.crc_errors == 0 and decoder.frames == 0
