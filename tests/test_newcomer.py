@@ -6,7 +6,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -46,8 +48,17 @@ def test_binary_input_files_are_one_line_errors(capsys, tmp_path, role):
     assert "is not UTF-8 text" in one_line_error(capsys, *args)
 
 
-def test_a_directory_is_named_a_directory(capsys, tmp_path):
-    assert "is a directory, not a file" in one_line_error(capsys, "relax", "six-rod", "--lengths", str(tmp_path))
+@pytest.mark.parametrize("args", [["relax", "six-rod", "--lengths", "{dir}"], ["relax", "{dir}"],
+                                  ["robot", "{dir}/"], ["run", "--config", "{dir}"]])  # fmt: skip
+def test_a_directory_is_named_a_directory(capsys, tmp_path, args):
+    assert "is a directory, not a file" in one_line_error(capsys, *[a.format(dir=tmp_path) for a in args])
+
+
+@pytest.mark.parametrize("command", ["run", "emulate"])
+def test_a_binary_run_config_is_a_one_line_error(capsys, tmp_path, command):
+    bad = tmp_path / "config.yaml"
+    bad.write_bytes(BINARY)
+    assert "is not UTF-8 text" in one_line_error(capsys, command, "--config", str(bad))
 
 
 @pytest.mark.parametrize("args", [
@@ -86,6 +97,15 @@ def test_a_lengths_file_outside_the_limits_is_refused(capsys, tmp_path):
     assert "outside cable 0-4's limits" in one_line_error(capsys, "relax", "six-rod", "--lengths", str(lengths))
     lengths.write_text(yaml.safe_dump([0.3] * 23 + [0.1]))
     assert "[23]: 0.1 m is outside" in one_line_error(capsys, "relax", "six-rod", "--lengths", str(lengths))
+
+
+def test_a_library_policy_outside_the_limits_never_loads(capsys, tmp_path):
+    data = yaml.safe_load((REPO / "policies" / "library" / "six-rod.yaml").read_text(encoding="utf-8"))
+    data["policies"][0]["lengths"][0] = 0.35
+    library = tmp_path / "library.yaml"
+    library.write_text(yaml.safe_dump(data))
+    assert "policies[0].lengths[0]: 0.35 m is outside [0.2, 0.3] m" in one_line_error(capsys, "policy", "show",
+                                                                                      str(library))  # fmt: skip
 
 
 @pytest.mark.parametrize(("edit", "message"), [
@@ -148,7 +168,7 @@ def test_every_option_of_every_command_is_described():
 
 def test_recompute_json_names_cables_i_j(capsys):
     code, out, _ = cli(capsys, "recompute", "six-rod", "--broken", "0-8", "--base", "0,4,8", "--axis", "0-4",
-                       "--json")  # fmt: skip
+                       "--json", "--budget", "120")  # fmt: skip  # ends when found: the same result under load
     report = json.loads(out)
     assert report["broken"] == ["0-8"] and all(isinstance(c, str) and "-" in c for c in report["actuated"])
     assert report["step_type"] == "OO"  # 0-8 is an edge of the closed base 0,4,8: with it broken the base is open
@@ -281,3 +301,47 @@ def test_policy_show_draws_one_policy(capsys, tmp_path):
     assert code == 0 and f"wrote {png}" in out and png.stat().st_size > 10_000
     assert "--index 999: not a listed policy" in one_line_error(capsys, "policy", "show", "six-rod", "--png",
                                                                  str(png), "--index", "999")  # fmt: skip
+
+
+def test_run_help_shows_the_config_example_as_written():
+    from tensegrity_roll.onboard.app import run_config
+
+    help_text = build_parser(["run"])._subparsers._group_actions[0].choices["run"].format_help()
+    for line in run_config.__doc__.strip().splitlines():
+        assert line in help_text.splitlines(), line  # raw formatting: every line kept as it is written
+    assert "run_config.py" not in help_text.split("Run configs (YAML)")[0]  # no source file to go and read
+
+
+REPO = Path(__file__).resolve().parent.parent
+DOCS = [REPO / "README.md", *sorted((REPO / "docs").rglob("*.md"))]
+
+
+def test_the_readme_says_how_to_call_tensegrity():
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    assert "source .venv/bin/activate" in readme and "`.venv/bin/tensegrity`" in readme
+    assert "tensegrity --version" in readme
+
+
+@pytest.mark.parametrize("doc", DOCS, ids=lambda p: str(p.relative_to(REPO)))
+def test_docs_name_only_files_that_are_in_the_repository(doc):
+    """Every repository path a document names (`onboard/…`, `docs/…`, a relative link) exists: no
+    design file or note outside the repository."""
+    text = doc.read_text(encoding="utf-8")
+    named = [t.rstrip(".,:;)").split("::")[0] for t in re.findall(r"`([^`\s]+)`", text)]
+    named = [t for t in named if re.match(r"(onboard|hal|policies|tools|tests|docs)/", t) and not set(t) & set("*{<")]
+    links = [link for link in re.findall(r"\]\(([^)#\s]+)", text) if "://" not in link]
+    missing = [t for t in named if not (REPO / t.split(":")[0]).exists()]
+    missing += [link for link in links if not (doc.parent / link).exists()]
+    assert missing == []
+
+
+def test_help_speaks_to_the_user_not_of_the_projects_issues():
+    def helps(parser: argparse.ArgumentParser):
+        yield parser.format_help()
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for sub in action.choices.values():
+                    yield from helps(sub)
+
+    texts = list(helps(build_parser()))
+    assert len(texts) > 20 and not [t.splitlines()[0] for t in texts if re.search(r"\bissues?\b", t, re.I)]

@@ -32,8 +32,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = "tensegrity_roll"
 
-# group: (targets "module:Qualified.name", tests) — the tests must be in-process (a child process
-# the tests start would not see the mutant)
+# group: (targets "module:Qualified.name", pytest arguments: the tests that exercise them) — the
+# tests must be in-process (a child process the tests start would not see the mutant)
 GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "limiter": (("hal.safety:quantise_inward", "hal.safety:CommandLimiter.limit", "hal.safety:CommandLimiter.checked",
                  "hal.safety:CommandLimiter._check_time", "hal.safety:CommandLimiter.reset"),
@@ -44,17 +44,39 @@ GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
                  "hal.wire.can_protocol:saturated_count"),
                 ("tests/test_wire_safety.py", "tests/test_protocols.py")),
     "stepper": (("onboard.autonomy.stepper:StepMachine.tick", "onboard.autonomy.stepper:StepMachine._guarded"),
-                ("tests/test_decisions.py", "tests/test_autonomy.py::test_transitions",
-                 "tests/test_autonomy.py::test_timeouts")),
+                ("tests/test_decisions.py::test_simultaneous_inputs_follow_the_guard_order",
+                 "tests/test_autonomy.py::test_transitions", "tests/test_autonomy.py::test_timeouts")),
     "detectors": (("onboard.autonomy.break_detector:CableBreakDetector.update",
                    "onboard.autonomy.break_detector:CableBreakDetector.clear"),
-                  ("tests/test_decisions.py",
-                   "tests/test_autonomy.py::test_break_detector_debounces_masks_and_latches")),
+                  ("tests/test_decisions.py", "tests/test_autonomy.py::test_break_detector_debounces_masks_and_latches",
+                   "-k", "detector")),
     "heuristic": (("onboard.physics.stability:centre_of_mass", "onboard.physics.stability:_projected",
                    "onboard.physics.stability:heuristic"),
-                  ("tests/test_stability.py", "tests/test_decisions.py")),
+                  ("tests/test_stability.py",
+                   "tests/test_decisions.py::test_centre_of_mass_is_weighted_by_the_node_masses")),
     "greedy": (("onboard.search.greedy:_rigid_goal", "onboard.search.greedy:greedy_search"),
-               ("tests/test_decisions.py", "tests/test_greedy_mgmc.py")),
+               ("tests/test_decisions.py", "tests/test_greedy_mgmc.py", "-k", "greedy")),
+}  # fmt: skip
+
+# The bugs seeded in issue 14, each a text change of one module that its group's tests must fail on:
+# name: (group, module, the text, its replacement)
+SEEDED: dict[str, tuple[str, str, str, str]] = {
+    "limiter without its lower clamp": ("limiter", "hal.safety",
+        "value = min(max(wanted, self.d_min[cable]), self.d_max[cable])", "value = min(wanted, self.d_max[cable])"),
+    "cobs_decode without its code < 255 check": ("framing", "hal.wire.serial_protocol",
+        "if code < 255 and index < len(data):", "if index < len(data):"),
+    "REST's step request before its tipping": ("stepper", "onboard.autonomy.stepper",
+        '    Transition(State.REST, State.ROTATE, "tipping detected (unplanned)", lambda i: i.tipping),\n'
+        '    Transition(State.REST, State.DEFORM, "step requested", lambda i: i.step_requested),\n',
+        '    Transition(State.REST, State.DEFORM, "step requested", lambda i: i.step_requested),\n'
+        '    Transition(State.REST, State.ROTATE, "tipping detected (unplanned)", lambda i: i.tipping),\n'),
+    "break detector fraction 0.5": ("detectors", "onboard.autonomy.break_detector",
+        "fraction: float = 0.25", "fraction: float = 0.5"),
+    "centre of mass as a plain mean": ("heuristic", "onboard.physics.stability",
+        "weights = structure.masses / structure.masses.sum()",
+        "weights = np.full(structure.masses.size, 1.0 / structure.masses.size)"),
+    "greedy accepting a mechanism goal": ("greedy", "onboard.search.greedy",
+        '.status[0] == "converged"', '.status[0] in ("converged", "mechanism")'),
 }  # fmt: skip
 
 COMPARE_SWAPS = {ast.Lt: ast.LtE, ast.LtE: ast.Lt, ast.Gt: ast.GtE, ast.GtE: ast.Gt, ast.Eq: ast.NotEq,
@@ -99,8 +121,13 @@ def _sites(function: ast.AST) -> Iterator[tuple[ast.AST, int, str, Callable[[], 
     slots = {id(child): (items, i) for node in ast.walk(function) for _, items in ast.iter_fields(node)
              if isinstance(items, list) for i, child in enumerate(items)}  # fmt: skip
     in_messages = {id(n) for text in ast.walk(function) if isinstance(text, ast.JoinedStr) for n in ast.walk(text)}
+    annotations = [getattr(n, name) for n in ast.walk(function) for name in ("annotation", "returns")
+                   if isinstance(getattr(n, name, None), ast.AST)]  # fmt: skip
+    in_annotations = {id(n) for annotation in annotations for n in ast.walk(annotation)}
     for node in ast.walk(function):
         if id(node) in in_messages:  # an f-string's arithmetic only changes a message
+            continue
+        if id(node) in in_annotations:  # `X | None` in a hint: never evaluated (postponed annotations)
             continue
         line = getattr(node, "lineno", 0)
         if isinstance(node, ast.Compare):
@@ -177,18 +204,36 @@ class _MutantFinder(importlib.abc.MetaPathFinder, importlib.abc.Loader):
         exec(self.code, module.__dict__)
 
 
-def _child(target: str, index: int, pytest_args: list[str]) -> int:
+def seeded_code(name: str):
+    """The module of seeded bug `name` compiled with its text change (which must be found once)."""
+    _, module, text, replacement = SEEDED[name]
+    path = _source_of(module)
+    source = path.read_text(encoding="utf-8")
+    if source.count(text) != 1:
+        raise SystemExit(f"mutate: the seeded bug {name!r} no longer matches {module} (edit SEEDED)")
+    return compile(source.replace(text, replacement), str(path), "exec")
+
+
+def _child(target: str, which: str, pytest_args: list[str]) -> int:
+    """Run pytest with `target`'s module served mutated: mutant number `which`, or with the seeded
+    bug of that name when `target` is "seeded"."""
     import pytest  # the test runner, only in the child
 
-    module = target.split(":")[0]
-    code = mutated_code(Mutant(target, index, 0, ""))
+    if target == "seeded":
+        module, code = SEEDED[which][1], seeded_code(which)
+    else:
+        module, code = target.split(":")[0], mutated_code(Mutant(target, int(which), 0, ""))
     sys.meta_path.insert(0, _MutantFinder(f"{PACKAGE}.{module}", _source_of(module), code))
     return int(pytest.main(pytest_args))
 
 
 def run_mutant(mutant: Mutant, tests: tuple[str, ...], timeout: float) -> str:
-    """"killed", "survived" or "timeout" (a hang counts as killed by the caller's judgement)."""
-    command = [sys.executable, "-m", f"{PACKAGE}.tools.mutate", "--child", mutant.target, str(mutant.index), "--",
+    """ "killed", "survived" or "timeout" (a hang counts as killed by the caller's judgement)."""
+    return _run_child(mutant.target, str(mutant.index), tests, timeout)
+
+
+def _run_child(target: str, which: str, tests: tuple[str, ...], timeout: float) -> str:
+    command = [sys.executable, "-m", f"{PACKAGE}.tools.mutate", "--child", target, which, "--",
                "-x", "-q", "-p", "no:cacheprovider", "-W", "ignore", *tests]  # fmt: skip
     try:
         done = subprocess.run(command, cwd=ROOT, capture_output=True, timeout=timeout, env={**os.environ})
@@ -197,21 +242,41 @@ def run_mutant(mutant: Mutant, tests: tuple[str, ...], timeout: float) -> str:
     return "survived" if done.returncode == 0 else "killed"
 
 
+def _run_seeded(groups: list[str], timeout: float, as_json: bool) -> int:
+    """Each seeded bug of `groups` against its group's tests: caught or missed."""
+    report = {}
+    for name, (group, *_) in SEEDED.items():
+        if group in groups:
+            report[name] = {"group": group, "outcome": _run_child("seeded", name, GROUPS[group][1], timeout)}
+            if not as_json:
+                print(f"{group}: {name}: {report[name]['outcome']}", flush=True)
+    if as_json:
+        print(json.dumps(report, indent=1))
+    elif report:
+        missed = [name for name, r in report.items() if r["outcome"] == "survived"]
+        print(f"seeded bugs: {len(report)}, caught {len(report) - len(missed)}, missed {len(missed)}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m tensegrity_roll.tools.mutate", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     parser.add_argument("--group", action="append", choices=sorted(GROUPS), help="a group to run (default: all)")
     parser.add_argument("--list", action="store_true", help="list the mutants without running the tests")
+    parser.add_argument("--seeded", action="store_true",
+                        help="run the bugs seeded in issue 14, not the operator mutants")  # fmt: skip
     parser.add_argument("--timeout", type=float, default=300.0, help="s of wall clock a mutant's tests may take")
     parser.add_argument("--json", action="store_true", help="one JSON object: per group mutants, killed, survivors")
     parser.add_argument("--child", nargs=2, metavar=("TARGET", "INDEX"), help=argparse.SUPPRESS)
     args, rest = parser.parse_known_args(argv)
     if args.child:
-        return _child(args.child[0], int(args.child[1]), [a for a in rest if a != "--"])
+        return _child(args.child[0], args.child[1], [a for a in rest if a != "--"])
     if rest:
         parser.error(f"unrecognised arguments: {' '.join(rest)}")
     if not args.timeout > 0:
         parser.error("--timeout must be positive")
+    if args.seeded:
+        return _run_seeded(args.group or list(GROUPS), args.timeout, args.json)
     report = {}
     for group in args.group or list(GROUPS):
         targets, tests = GROUPS[group]
