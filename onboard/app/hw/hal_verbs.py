@@ -12,12 +12,14 @@ from pathlib import Path
 
 import numpy as np
 from tensegrity_roll.hal.calibration import Calibration, load_calibration, parse_calibration, save_calibration
-from tensegrity_roll.hal.interfaces import Actuators
+from tensegrity_roll.hal.interfaces import RECOVERABLE, Actuators
+from tensegrity_roll.hal.safety import Fault
 from tensegrity_roll.onboard.app.hw.setup import HwSetup, open_actuators
 from tensegrity_roll.onboard.core.errors import TensegrityError
 
 PERIOD = 0.02  # s
 REACHED = 2e-4  # m
+PASSING = frozenset({*RECOVERABLE, Fault.WATCHDOG})  # faults `Actuators.recover` clears once their cause ends
 
 
 def _active(setup: HwSetup, calibration: Calibration | None = None) -> Actuators:
@@ -41,7 +43,11 @@ def _tick(next_tick: float) -> float:
 
 
 def jog(setup: HwSetup, cable: int, metres: float, absolute: bool, timeout: float) -> dict:
-    """Move one cable by `metres` (or to `metres` with `absolute`), rate-limited, within its limits."""
+    """Move one cable by `metres` (or to `metres` with `absolute`), rate-limited, within its limits.
+
+    A refusal for a fault that clears when its cause ends (stale feedback, a lost heartbeat, a
+    board's watchdog) waits for `Actuators.recover`, as the controller does; any other fault
+    ends the jog."""
     if not math.isfinite(metres):
         raise TensegrityError(f"jog: {metres} is not a finite length")
     structure = setup.structure
@@ -53,8 +59,11 @@ def jog(setup: HwSetup, cable: int, metres: float, absolute: bool, timeout: floa
         began = next_tick = time.monotonic()
         length, reached = start, False
         while time.monotonic() - began < timeout:
+            actuators.recover()
             if actuators.command({cable: goal}).refused:
-                break
+                blocking = set(actuators.faults.active)
+                if not blocking or blocking - PASSING:
+                    break
             length = float(actuators.read()[cable].length)
             if abs(length - goal) < REACHED:
                 reached = True
