@@ -15,13 +15,12 @@
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 import time
 from collections.abc import Sequence
 
 import numpy as np
 from tensegrity_roll.hal.world.dynamic import DynamicConfig, DynamicRobot
+from tensegrity_roll.onboard.app.cli_args import print_json
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
@@ -120,8 +119,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     report = check(args.only or tuple(PARTS))
     if args.json:
-        json.dump(report, sys.stdout, indent=1)
-        sys.stdout.write("\n")
+        print_json(report)
         return 0
     for name, figures in report.items():
         print(f"{name}:")

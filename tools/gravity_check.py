@@ -15,11 +15,10 @@
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 from collections.abc import Sequence
 
 import numpy as np
+from tensegrity_roll.onboard.app.cli_args import print_json
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import ground, stability
@@ -109,8 +108,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not args.skip_dynamic:
             report[name]["agreement"] = agreement(structure, args.seconds)
     if args.json:
-        json.dump(report, sys.stdout, indent=1)
-        sys.stdout.write("\n")
+        print_json(report)
         return 0
     for name, figures in report.items():
         print(f"{name}:")
