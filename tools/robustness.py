@@ -109,16 +109,18 @@ def _face_reached(structure: Structure, face: int, touching: np.ndarray) -> bool
     return int(touching[nodes].sum()) >= min(len(nodes), 3)
 
 
-def execute(structure: Structure, policy: Policy, trial: Draw, release: str = "strike",
+def execute(structure: Structure, policy: Policy, trial: Draw, release: str | None = None,
             release_angle: float | None = None) -> dict:  # fmt: skip
     """Run one trial in the dynamic world; the outcome and what happened (see the module docstring).
-    `release_angle` (rad, for `commit`): the controller's default when None."""
+    `release` (one of `RELEASES`) and `release_angle` (rad, for `commit`): the controller's
+    defaults when None."""
     from tensegrity_roll.hal.world.dynamic import DynamicConfig, DynamicRobot
     from tensegrity_roll.onboard.autonomy.controller import ControllerConfig
     from tensegrity_roll.onboard.autonomy.imu_detect import TipStrikeDetector
     from tensegrity_roll.onboard.autonomy.release import EdgeCrossing
 
     settings = ControllerConfig()
+    release = settings.release if release is None else release
     angle = settings.release_angle if release_angle is None else release_angle
     world = DynamicRobot(structure, policy.base, DynamicConfig(
         stiffness_scale=trial.stiffness_scale, mass_scale=trial.mass_scale, friction=trial.friction,
@@ -199,7 +201,7 @@ def _release_now(release: str, events: dict[str, float], now: float, ramp: float
 
 
 def run_policy_trial(structure: Structure, policy: Policy, index: int, trial: int, seed: int, sweep: Sweep,
-                     release: str, release_angle: float | None = None) -> dict:  # fmt: skip
+                     release: str | None, release_angle: float | None = None) -> dict:  # fmt: skip
     """One (policy, trial): its draw and outcome. Runs in workers."""
     began = time.perf_counter()
     rng = np.random.default_rng(trial_seed(seed, index, trial))
@@ -226,7 +228,7 @@ def summarise(structure: Structure, policies: Sequence[Policy], indices: Sequenc
 
 
 def robustness(structure: Structure, policies: Sequence[Policy], indices: Sequence[int], trials: int, seed: int = 0,
-               sweep: Sweep | None = None, release: str = "strike", workers: int = 2, scheduler: str | None = None,
+               sweep: Sweep | None = None, release: str | None = None, workers: int = 2, scheduler: str | None = None,
                progress: bool = True,
                release_angle: float | None = None) -> tuple[list[dict], list[dict], float]:  # fmt: skip
     """(summary rows, per-trial results, wall seconds) of every policy × trial."""
