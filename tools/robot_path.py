@@ -13,6 +13,7 @@ standard error; latencies are measured on the monotonic clock, which both proces
 from __future__ import annotations
 
 import argparse
+import contextlib
 import itertools
 import json
 import os
@@ -72,15 +73,12 @@ def scenario_config(robot: str, bus: str, folder: Path, steps: int, **controller
 PRIORITY = -10  # nice value of the emulator and the run: real-time processes, as on the robot
 
 
-def real_time_priority(pid: int) -> bool:
+def real_time_priority(pid: int) -> None:
     """Raise process `pid` to `PRIORITY` (the 50 Hz loop and the 100 ms device watchdogs starve
     beside busy processes at equal priority: at load 15 the run's loop ticked at 2 Hz). Needs the
     privilege to raise priority (root or CAP_SYS_NICE); without it the process keeps its own."""
-    try:
+    with contextlib.suppress(OSError):
         os.setpriority(os.PRIO_PROCESS, pid, PRIORITY)
-    except OSError:
-        return False
-    return True
 
 
 class Child:
