@@ -29,7 +29,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from tensegrity_roll.onboard.model.structure import Structure
-from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics import pose, stability
 from tensegrity_roll.onboard.physics.equilibrium import Equilibrium, RelaxInputError
 from tensegrity_roll.onboard.physics.mechanics import Kernel, cable_state, chunks, kernel_for, node_forces
 from tensegrity_roll.onboard.physics.newton import constraint_jacobian, lagrangian_hessian
@@ -40,6 +40,7 @@ FRICTION = ("slide", "stick")
 # free) and its growth after a step that no fraction could improve (Levenberg–Marquardt, as `newton`)
 _DAMPING = (1e-9, 1e3)
 _ROUNDS = 6  # active-set rounds at most
+_DOWN = np.array([0.0, 0.0, -1.0])  # world z is up
 
 
 @dataclass(frozen=True)
@@ -102,25 +103,12 @@ def resting_facet(structure: Structure, positions: np.ndarray, base: np.ndarray)
     return nodes, down
 
 
-def _turn_down(down: np.ndarray) -> np.ndarray:
-    """(B, 3, 3) the smallest rotations taking unit vectors `down` (B, 3) onto −z (Rodrigues)."""
-    target = np.array([0.0, 0.0, -1.0])
-    v = np.cross(down, target)
-    c = down @ target
-    k = np.zeros((down.shape[0], 3, 3))
-    k[:, 0, 1], k[:, 0, 2], k[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
-    k -= k.transpose(0, 2, 1)
-    scale = np.where(c > -1 + 1e-12, 1.0 / np.maximum(1.0 + c, 1e-300), 0.0)[:, None, None]
-    turn = np.eye(3) + k + scale * (k @ k)
-    turn[c <= -1 + 1e-12] = np.diag([1.0, -1.0, -1.0])  # down was +z: half a turn about x
-    return turn
-
-
 def place(structure: Structure, positions: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(world shapes (B, N, 3), facet nodes (B, 3)): each shape turned so that its resting facet of
     face base[b] lies on z = 0 with the body above, the facet's centroid over the origin."""
     nodes, down = resting_facet(structure, positions, base)
-    world = np.einsum("bij,bnj->bni", _turn_down(down), positions)
+    turn = np.stack([pose.align(d, _DOWN) for d in down])  # (B, 3, 3): each facet normal onto −z
+    world = np.einsum("bij,bnj->bni", turn, positions)
     centre = np.take_along_axis(world, nodes[..., None], axis=1).mean(axis=1, keepdims=True)
     return world - centre, nodes
 
