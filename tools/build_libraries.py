@@ -49,9 +49,10 @@ PAPER_MGMC = {"six-rod": MgmcSettings(generations=30, samples=500, delta=0.01),
 
 
 def greedy_policy(structure: Structure, step: str, symmetric: bool, robust: ModelError | None = None,
-                  margin: float = 0.0) -> Policy:  # fmt: skip
+                  margin: float = 0.0, hold: float | None = None) -> Policy:  # fmt: skip
+    """A greedy search's policy (binary levels); `robust`, `margin` and `hold` as `GreedySettings`."""
     choice = stability.step_choice(structure, step)
-    settings = GreedySettings(symmetric=symmetric, robust=robust, margin=margin)
+    settings = GreedySettings(symmetric=symmetric, robust=robust, margin=margin, hold=hold)
     result = greedy_search(structure, choice, settings, mirror=structure.mirror or None)
     return Policy.create(
         structure, step_type=step, base=result.base, axis=result.edge, landing=result.landing,

@@ -12,6 +12,10 @@ are also evaluated under the perturbed models (`onboard.physics.robust`) and the
 least robust h leads the next generation and is kept; the result reports both h. `margin` (m)
 is what the caller asks of the result's objective (robust h, or h): `meets_margin`.
 
+With `hold` (m), a sample that tips (h ≤ 0) but whose shape would not rest on its landing face with
+at least that margin under its weight (`onboard.physics.landing_hold`) scores hold − its margin
+(> 0): it ranks after every sample that tips and holds, by how far it is from holding.
+
 Reproducible: every sample is drawn in the calling process from `numpy.random.default_rng(seed)`,
 so the result does not depend on the number of workers. Parallel over any
 `concurrent.futures.Executor` (chunks of each generation). Workstation tool.
@@ -27,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from tensegrity_roll.onboard.model.structure import Structure
-from tensegrity_roll.onboard.physics import ground, stability
+from tensegrity_roll.onboard.physics import ground, landing_hold, stability
 from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
 from tensegrity_roll.onboard.physics.robust import ModelError, robust_heuristic
 
@@ -47,6 +51,7 @@ class MgmcSettings:
     robust: ModelError | None = None
     robust_top: int = 8  # samples per generation evaluated under the perturbed models
     gravity: ground.Gravity | None = None  # h judged on the shapes resting on their base under weight
+    hold: float | None = None  # m: a tipping sample must rest on its landing face by this much
 
     def as_dict(self) -> dict:
         found = {"generations": self.generations, "samples": self.samples, "delta": self.delta,
@@ -56,14 +61,20 @@ class MgmcSettings:
             found["robust"] = {**self.robust.as_dict(), "top": self.robust_top}
         if self.gravity is not None:
             found["gravity"] = dict(vars(self.gravity))
+        if self.hold is not None:
+            found["hold"] = self.hold
         return found
 
-    def score(self, h: np.ndarray, energy: np.ndarray) -> np.ndarray:
+    def score(self, h: np.ndarray, energy: np.ndarray, held: np.ndarray | None = None) -> np.ndarray:
         """Lower is better: h (+ weight × energy), or, under an h target, energy among those that
-        meet it (offset below every sample that does not)."""
+        meet it (offset below every sample that does not); with `hold`, a tipping sample whose hold
+        margin `held` (m) is short of it scores hold − held."""
         score = h + self.energy_weight * energy
         if self.h_target is not None:
             score = np.where(h <= self.h_target, energy - 1e6, score)
+        if self.hold is not None and held is not None:
+            short = (h <= 0) & (held < self.hold)
+            score = np.where(short, np.maximum(score, self.hold - held), score)
         return score
 
 
@@ -91,13 +102,20 @@ class MgmcResult:
 
 def score_chunk(
     structure: Structure, lengths: np.ndarray, start: np.ndarray, choice: stability.StepChoice,
-    broken: list[int], tol: float, gravity: ground.Gravity | None = None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Relax a chunk of samples; (h, best step row, energy, positions) per sample (with `gravity`,
-    of the shapes resting on their base under weight). Runs in workers."""
+    broken: list[int], tol: float, gravity: ground.Gravity | None = None, hold: bool = False,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Relax a chunk of samples; (h, best step row, energy, positions, hold margin) per sample (with
+    `gravity`, h of the shapes resting on their base under weight; the hold margin, with `hold`, of
+    the samples that tip, else +inf). Runs in workers."""
     result = relax(structure, lengths, start=start, broken=broken, settings=RelaxSettings(tol=tol))
     h, best, result = ground.best_step(structure, result, choice, gravity, broken=broken, tol=tol)
-    return np.where(result.converged, h, np.inf), best, result.energy, result.positions
+    h = np.where(result.converged, h, np.inf)
+    held = np.full(h.shape, np.inf)
+    tips = np.flatnonzero(h <= 0) if hold else np.zeros(0, dtype=np.intp)
+    if tips.size:
+        held[tips] = landing_hold.hold_margin(structure, result.take(tips), best[tips], landing_hold.HOLD_GRAVITY,
+                                              broken=broken, tol=tol)  # fmt: skip
+    return h, best, result.energy, result.positions, held
 
 
 def _progress(generation: int, total: int, best: float, started: float) -> None:
@@ -151,11 +169,12 @@ def mgmc(
             draws[0] = centre
         lengths = np.tile(template, (settings.samples, 1))
         lengths[:, free] = draws
-        h, rows, energy, positions = _score(
-            structure, lengths, start, choice, broken, settings.tol, executor, workers, settings.gravity
+        h, rows, energy, positions, held = _score(
+            structure, lengths, start, choice, broken, settings.tol, executor, workers, settings.gravity,
+            settings.hold is not None,
         )
         finite = h[np.isfinite(h)]
-        score = settings.score(h, energy - neutral.energy[0])
+        score = settings.score(h, energy - neutral.energy[0], held)
         k = int(np.argmin(score))
         if settings.robust is not None and np.isfinite(h[k]):
             k, robust = _most_robust(structure, lengths, positions, rows, score, choice, broken, jammed, settings)
@@ -199,15 +218,15 @@ def _most_robust(
 
 def _score(
     structure: Structure, lengths: np.ndarray, start: np.ndarray, choice: stability.StepChoice, broken: list[int],
-    tol: float, executor: Executor | None, workers: int, gravity: ground.Gravity | None = None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    tol: float, executor: Executor | None, workers: int, gravity: ground.Gravity | None = None, hold: bool = False,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     if executor is None or workers <= 1:
-        return score_chunk(structure, lengths, start, choice, broken, tol, gravity)
+        return score_chunk(structure, lengths, start, choice, broken, tol, gravity, hold)
     chunks = np.array_split(np.arange(lengths.shape[0]), workers)
-    futures = [executor.submit(score_chunk, structure, lengths[c], start, choice, broken, tol, gravity)
+    futures = [executor.submit(score_chunk, structure, lengths[c], start, choice, broken, tol, gravity, hold)
                for c in chunks]  # fmt: skip
     parts = [f.result() for f in futures]
-    return tuple(np.concatenate([p[i] for p in parts]) for i in range(4))  # type: ignore[return-value]
+    return tuple(np.concatenate([p[i] for p in parts]) for i in range(5))  # type: ignore[return-value]
 
 
 def _finish(

@@ -21,6 +21,10 @@ that fails stays in the frontier; the search goes deeper.
 Gravity (`gravity`, off by default): h is judged on the shapes resting on their base under their
 weight (`onboard.physics.ground`); the robust h stays the gravity-free model's.
 
+Landing hold (`hold`, m, off by default): a goal must also rest on its landing face with the
+policy's shape held there, its centre of mass at least `hold` inside the face under its weight
+(`onboard.physics.landing_hold`).
+
 Budgets: `max_evaluations` (relaxations) and `time_budget` (s). The search is anytime: when a
 budget runs out it returns the best node found, with status "evaluations" or "time". Broken and
 jammed cables are never actuated. Imports numpy and the standard library only.
@@ -36,7 +40,7 @@ import numpy as np
 from tensegrity_roll.onboard.core import results
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.model.structure import Structure
-from tensegrity_roll.onboard.physics import ground, stability
+from tensegrity_roll.onboard.physics import ground, landing_hold, stability
 from tensegrity_roll.onboard.physics.relax import Equilibrium, RelaxSettings, relax
 from tensegrity_roll.onboard.physics.robust import ModelError, robust_heuristic
 
@@ -58,6 +62,7 @@ class GreedySettings:
     margin: float = 0.0  # m: a goal's objective must be at most −margin
     robust: ModelError | None = None  # the objective is the robust h under these model errors
     gravity: ground.Gravity | None = None  # h judged on the shapes resting on their base under weight
+    hold: float | None = None  # m: a goal's held shape must rest on its landing face (`landing_hold`)
 
     def as_dict(self) -> dict:
         found = {"levels": self.levels, "max_evaluations": self.max_evaluations,
@@ -68,6 +73,8 @@ class GreedySettings:
             found["robust"] = self.robust.as_dict()
         if self.gravity is not None:
             found["gravity"] = dict(vars(self.gravity))
+        if self.hold is not None:
+            found["hold"] = self.hold
         return found
 
 
@@ -284,6 +291,9 @@ class _Goal:
     def met(self, h: float, result: Equilibrium, k: int) -> bool:
         margin = self.settings.margin
         if not h <= -margin:
+            return False
+        if self.settings.hold is not None and not landing_hold.holds(
+                self.structure, result.take([k]), self.choice, self.settings.hold, broken=self.broken)[0]:
             return False
         if self.settings.robust is None:
             return True
