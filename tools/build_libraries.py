@@ -1,7 +1,8 @@
 """Build the shipped policy libraries: greedy and MGMC policies for every step type of a robot.
 
     python -m tensegrity_roll.tools.build_libraries [six-rod twelve-rod] [--workers 2] [--out DIR]
-        [--dynamic TRIALS [--reuse] [--deformation LO HI] [--keep N] [--no-margins]]
+        [--dynamic TRIALS [--reuse] [--candidates FILE ...] [--deformation LO HI] [--keep N] [--no-margins]
+         [--holds M ...]]
 
 Greedy: binary levels; the twelve-rod moves mirror pairs together (the paper's setting). MGMC:
 the paper's settings (six-rod 30 generations × 500 samples, twelve-rod 25 × 100, δd = 0.01 m,
@@ -16,7 +17,10 @@ the lookup prefers policies whose robust h is ≤ 0 (`policies.library.preferenc
 
 With `--dynamic TRIALS` (a workstation step; needs the `dynamic` extra, MuJoCo) the policies are
 then chosen by their outcome in the dynamic world (`select_dynamic`): the built ones (or, with
-`--reuse`, those of the library already in --out), greedy searches with margins, and — for a step
+`--reuse`, those of the library already in --out; with `--candidates`, those of other library
+files too), greedy searches with margins, greedy searches with a landing hold (`--holds`: the held
+shape rests on its landing face by that many metres under its weight, `onboard/physics/landing_hold.py`;
+what made the six-rod's CO steps land, docs/results/dynamic-world.md), and — for a step
 type none of whose candidates lands in every screening draw — their deformations scaled down, run
 through `tensegrity robustness`'s sweep with the controller's release; per step type the ones that
 land in ≥ 95 % of TRIALS draws are kept and record `dynamic_success`, which the lookup ranks first.
@@ -107,17 +111,21 @@ def build(robot: str, workers: int, out: Path) -> Path:
 
 
 MARGINS = (0.005, 0.01, 0.02)  # m: extra greedy candidates for the dynamic selection (goal h ≤ −margin)
+HOLDS = (0.06, 0.07, 0.08)  # m: extra greedy candidates whose held shape rests on the landing face by this much
 SELECT_SEED = 1  # the selection's draws; `tensegrity robustness` reports with seed 0 (other draws)
 
 
-def extra_candidates(structure: Structure, symmetric: bool) -> list[Policy]:
+def extra_candidates(structure: Structure, symmetric: bool, margins: Sequence[float] = MARGINS,
+                     holds: Sequence[float] = HOLDS) -> list[Policy]:  # fmt: skip
     """More candidates for the dynamic selection, per step type: greedy searches with a margin
-    (`MARGINS`); those that verify. (A robust greedy under `robust.SWEEP` takes its full 20 000
-    evaluations and found no CO step: docs/results/robust-steps.md.)"""
+    (`margins`, m) and with a landing hold (`holds`, m); those that verify. (A robust greedy under
+    `robust.SWEEP` takes its full 20 000 evaluations and found no CO step:
+    docs/results/robust-steps.md.)"""
     found = []
+    searches = [{"margin": m} for m in margins] + [{"hold": h} for h in holds]
     for step in structure.step_types:
-        for margin in MARGINS:
-            policy = greedy_policy(structure, step.name, symmetric, margin=margin)
+        for options in searches:
+            policy = greedy_policy(structure, step.name, symmetric, **options)
             if verify_policy(structure, policy).ok:
                 found.append(replace(policy, robust_heuristic=robust_policy_h(structure, policy, images=True)))
     return found
@@ -233,6 +241,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--keep", type=int, default=5, help="with --dynamic: at most this many per step type")
     parser.add_argument("--no-margins", action="store_true",
                         help="with --dynamic: no extra greedy candidates with margins")
+    parser.add_argument("--holds", type=float, nargs="*", default=list(HOLDS), metavar="M",
+                        help="with --dynamic: extra greedy candidates with these landing holds, m "
+                             f"(default {' '.join(map(str, HOLDS))}; none when given no value)")
+    parser.add_argument("--candidates", type=Path, action="append", default=[], metavar="FILE",
+                        help="with --dynamic: the policies of this library file are candidates too (repeatable)")
     args = parser.parse_args(argv)
     if args.reuse and not args.dynamic:
         parser.error("--reuse needs --dynamic")
@@ -240,23 +253,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     for robot in args.robots:
         path = args.out / f"{robot}.yaml" if args.reuse else build(robot, args.workers, args.out)
         if args.dynamic:
-            select_into(path, args.dynamic, args.workers, tuple(args.deformation), args.keep, not args.no_margins)
+            select_into(path, args.dynamic, args.workers, tuple(args.deformation), args.keep,
+                        () if args.no_margins else MARGINS, tuple(args.holds), args.candidates)
         paths.append(path)
     print(comparison_table(paths))
     return 0
 
 
 def select_into(path: Path, trials: int, workers: int, deformation: tuple[float, float], keep: int,
-                margins: bool = True) -> None:  # fmt: skip
-    """Rewrite the library at `path` with the policies `select_dynamic` keeps from it (and from
-    `extra_candidates` with `margins`)."""
+                margins: Sequence[float] = MARGINS, holds: Sequence[float] = HOLDS,
+                more: Sequence[Path] = ()) -> None:  # fmt: skip
+    """Rewrite the library at `path` (atomically) with the policies `select_dynamic` keeps from it,
+    from the library files `more` and from `extra_candidates` with `margins` and `holds`."""
     from tensegrity_roll.tools.robustness import table
 
     library = load_library(path, load_robot(path.stem))
     structure = library.structure
     candidates, seen = [], set()
-    extra = extra_candidates(structure, bool(structure.mirror)) if margins else []
-    for policy in library.policies + extra:
+    extra = extra_candidates(structure, bool(structure.mirror), margins, holds)
+    others = [p for file in more for p in load_library(file, structure).policies]
+    for policy in library.policies + others + extra:
         key = (policy.step_type, policy.base, tuple(round(v, 6) for v in policy.lengths))
         if key not in seen:
             seen.add(key)
