@@ -58,14 +58,34 @@ def test_transitions(start, inputs, end):
 @pytest.mark.parametrize("state, target", [(State.DEFORM, State.RECOVER), (State.ROTATE, State.RECOVER),
                                            (State.STRIKE, State.RECOVER), (State.RECOVER, State.FAULT)])  # fmt: skip
 def test_timeouts(state, target):
+    still = Inputs(at_rest=True)  # ROTATE and STRIKE time out at rest (the next test)
     machine = StepMachine(state=state, entered=0.0)
-    assert machine.tick(Inputs(), TIMEOUTS[state] - 0.01) == []
-    (_, to, reason), = machine.tick(Inputs(), TIMEOUTS[state] + 0.01)
+    assert machine.tick(still, TIMEOUTS[state] - 0.01) == []
+    (_, to, reason), = machine.tick(still, TIMEOUTS[state] + 0.01)
     assert to is target and reason.startswith("timeout")
     late = StepMachine(state=state, entered=1000.0)  # the time in the state counts, not the clock
-    assert late.tick(Inputs(), 1000.5) == []
-    (_, to, _), = late.tick(Inputs(), 1000.0 + TIMEOUTS[state])  # exactly the timeout: it fires
+    assert late.tick(still, 1000.5) == []
+    (_, to, _), = late.tick(still, 1000.0 + TIMEOUTS[state])  # exactly the timeout: it fires
     assert to is target
+
+
+@pytest.mark.parametrize("state", [State.ROTATE, State.STRIKE])
+def test_a_tip_times_out_only_once_the_robot_is_at_rest(state):
+    """A robot still rolling at the ROTATE or STRIKE timeout may yet land: the timeout waits for
+    rest, `rest_wait` s at most (before, it fired while the robot rolled on, and the step counted
+    as failed and as completed)."""
+    machine = StepMachine(state=state, entered=0.0, rest_wait=2.0)
+    rolling = Inputs(at_rest=False)
+    assert machine.tick(rolling, TIMEOUTS[state] + 0.01) == []
+    assert machine.tick(rolling, TIMEOUTS[state] + 1.99) == []
+    (_, to, reason), = machine.tick(Inputs(landed=True), TIMEOUTS[state] + 1.0)  # it lands meanwhile
+    assert to is State.RECOVER and not reason.startswith("timeout")
+    machine = StepMachine(state=state, entered=0.0, rest_wait=2.0)
+    (_, to, reason), = machine.tick(Inputs(at_rest=True), TIMEOUTS[state] + 0.5)
+    assert to is State.RECOVER and reason.startswith("timeout")
+    machine = StepMachine(state=state, entered=0.0, rest_wait=2.0)
+    (_, to, reason), = machine.tick(rolling, TIMEOUTS[state] + 2.0)  # the bound
+    assert to is State.RECOVER and reason.startswith("timeout")
 
 
 def simulate_step(structure, noise_scale=1.0, seed=0):

@@ -37,7 +37,8 @@ def test_settled_in_deform_goes_through_the_table():
 def test_stepper_timeouts_come_from_the_config():
     config = StepperConfig.from_dict({"rotate": 1.5})
     machine = StepMachine(state=State.ROTATE, entered=0.0, timeouts=config.timeouts())
-    assert machine.tick(Inputs(), 1.4) == [] and machine.tick(Inputs(), 1.6)[0][1] is State.RECOVER
+    still = Inputs(at_rest=True)
+    assert machine.tick(still, 1.4) == [] and machine.tick(still, 1.6)[0][1] is State.RECOVER
     for bad, words in [({"spin": 1}, "unknown key 'spin'"), ({"deform": -1}, "deform must be a positive"),
                        ([3], "expected a mapping")]:
         with pytest.raises(TensegrityError, match=words):

@@ -31,7 +31,7 @@ class CableBreakDetector:
     def update(self, now: float, measured: np.ndarray, predicted: np.ndarray, masked: bool = False) -> list[int]:
         """Newly flagged cables (indices) after this update."""
         if masked:
-            self.suspect_since[:] = np.nan
+            self.restart()
             return []
         suspect = (predicted >= self.min_predicted) & (measured < np.minimum(self.fraction * predicted, self.floor))
         self.suspect_since = np.where(suspect, np.where(np.isnan(self.suspect_since), now, self.suspect_since), np.nan)
@@ -44,6 +44,11 @@ class CableBreakDetector:
         cable = int(np.argmax(np.where(held, predicted - measured, -np.inf)))
         self.flagged.append(cable)
         return [cable]
+
+    def restart(self) -> None:
+        """Every suspicion forgotten: each debounce starts again at the next update (after a new
+        break, the others are judged on the prediction made with it broken alone)."""
+        self.suspect_since[:] = np.nan
 
     def clear(self, cable: int) -> None:
         if cable in self.flagged:

@@ -49,6 +49,7 @@ from tensegrity_roll.onboard.autonomy.link_monitor import LinkMonitor
 from tensegrity_roll.onboard.autonomy.odometry import Odometry
 from tensegrity_roll.onboard.autonomy.planner import EdgeKey, Planner, PlanRequest, PlanResult, StepPlan, edge_key
 from tensegrity_roll.onboard.autonomy.release import RELEASES, EdgeCrossing
+from tensegrity_roll.onboard.autonomy.rest_normals import RestNormals
 from tensegrity_roll.onboard.autonomy.runlog import RunLog
 from tensegrity_roll.onboard.autonomy.sensing import Reading, read
 from tensegrity_roll.onboard.autonomy.step_guard import OTHER_EDGE, StepGuard
@@ -95,12 +96,17 @@ class Controller:
         self.config = config = config or ControllerConfig()
         if config.release not in RELEASES:
             raise TensegrityError(f"controller release {config.release!r}: one of {', '.join(RELEASES)}")
-        self.machine = StepMachine(timeouts=config.stepper.timeouts())
+        self.machine = StepMachine(timeouts=config.stepper.timeouts(), rest_wait=config.stepper.rest_wait)
         self.monitor = FailureMonitor(structure, config.monitor, config.background)
         self.link = LinkMonitor(actuators, imu, log)
-        self.odometry = Odometry(structure, relax(structure).positions[0], start_base, start_position)
+        free = relax(structure)
+        self.odometry = Odometry(structure, free.positions[0], start_base, start_position)
         self.detector = TipStrikeDetector(structure, start_base, config.detector)
         self.detector.set_shape(self.odometry.shape)
+        # the normals of the shape resting on each face, in the body frame of the start shape (the IMU's)
+        self.rest_normals = RestNormals(structure, self.odometry.shape, config.background)
+        self.rest_normals.request(free, [])
+        self._normals_for: FailureKey = self.failure
         self.planner = Planner(structure, library, config.goal, config.recompute_budget, config.background,
                                config.margin, ModelError() if config.robust else None)  # fmt: skip
         self.guard = StepGuard()
@@ -160,6 +166,9 @@ class Controller:
         self.link.update(now)  # the HAL's recovery policy, its faults logged
         reading = read(self.actuators, self.imu)
         self._lengths = reading.lengths
+        normals = self.rest_normals.take()
+        if normals is not None:
+            self.detector.set_rest_normals(normals)
         if self.machine.state is State.REST:
             self._confirm_base(now)  # before the tilt is judged against a base that is not the one
         detected = self.detector.update(reading.imu, now)
@@ -186,7 +195,8 @@ class Controller:
             fault=reading.fault,
             cable_failure=new_failure,
             step_requested=self.plan is not None and self.done is None,
-            tipping=detected.tipping and not self._ignore_tipping,
+            # tipping is judged once the resting normals of the shape the robot has now are there
+            tipping=detected.tipping and not self._ignore_tipping and not self.rest_normals.pending,
             strike=detected.strike,
             landed=detected.landed_face is not None,
             at_rest=detected.at_rest,
@@ -201,7 +211,7 @@ class Controller:
     def _monitor(self, now: float, reading: Reading) -> bool:
         """Run the failure monitor; True when a new failure was flagged (the plan is then void)."""
         new = self.monitor.update(now, reading, self.machine.state, self.commander.targets, self.odometry.shape,
-                                  self._last_strike)  # fmt: skip
+                                  self._last_strike, self.base)  # fmt: skip
         for failure in new:
             self._record_failure(now, failure)
         if new:
@@ -216,10 +226,14 @@ class Controller:
         self.log.write(now, "fault", name=failure.kind.upper(), **entry)
 
     def _relax_neutral(self) -> None:
-        """The model shape at the neutral under the known failures; the detector's face normals."""
+        """The model shape at the neutral under the known failures; the detector's face normals,
+        gravity-free and (once computed) resting under the weight, redone when the failures change."""
         result = relax(self.structure, self._neutral(), start=self.odometry.shape, broken=sorted(self.broken))
         self.odometry.set_shape(result.positions[0])  # the IMU's frame does not drift
-        self.detector.set_shape(self.odometry.shape)
+        if self.failure != self._normals_for:
+            self._normals_for = self.failure
+            self.detector.set_shape(self.odometry.shape)
+            self.rest_normals.request(result, sorted(self.broken))
 
     # planner ---------------------------------------------------------------------------------
     def _rest(self, now: float, detected: DetectorOutput) -> None:
@@ -449,3 +463,4 @@ class Controller:
         """Stop the worker threads (a search or prediction still running finishes unseen)."""
         self.planner.close()
         self.monitor.close()
+        self.rest_normals.close()

@@ -1,11 +1,15 @@
 """Failure monitor: broken cables and jammed actuators, from the HAL's feedback and the model.
 
 * A **break**: the model predicts the tension of every cable for the measured lengths (a relaxation
-  every `predict_period` s, in the states where the robot stands still: `MOTION_STATES`); the
+  every `predict_period` s, in the states where the robot stands on its base: `MOTION_STATES`); the
   `CableBreakDetector` flags a cable whose measured tension stays near zero while the model says
-  it is taut. Masked while rotating or striking and for `mask_after_landing` s after a strike,
+  it is taut. The prediction is the smaller of the gravity-free tension (`relax`) and the tension
+  with the robot resting on its base under its weight (`ground.settle`): a cable that the weight
+  leaves slack is no evidence of a break (after a break the load moves, and an intact cable may go
+  slack under the robot's weight), nor is one the gravity-free model leaves slack. Masked while rotating or striking and for `mask_after_landing` s after a strike,
   and after each new break until the model has predicted again with the new broken set (a
-  cable that goes slack because the load moved onto others is not a break).
+  cable that goes slack because the load moved onto others is not a break); a new break restarts
+  every other cable's debounce, so each is judged on the new prediction alone.
 * A **jam**: an actuator more than `jam_gap` m from its command and not moving (|v| < 1 mm/s) for
   `jam_time` s; it is held at the length it stopped at.
 
@@ -28,9 +32,11 @@ from tensegrity_roll.onboard.autonomy.sensing import Reading
 from tensegrity_roll.onboard.autonomy.stepper import MOTION_STATES, State
 from tensegrity_roll.onboard.autonomy.worker import Worker
 from tensegrity_roll.onboard.model.structure import Structure
+from tensegrity_roll.onboard.physics import ground
 from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
 
 PREDICT_SETTINGS = RelaxSettings(tol=1e-4)  # the tension prediction needs no more
+PREDICT_GROUND_TOL = 1e-3  # N, the grounded prediction's largest out-of-balance force
 
 
 @dataclass(frozen=True)
@@ -69,16 +75,18 @@ class FailureMonitor:
         return np.array([c in self.broken for c in range(self.structure.n_cables)])
 
     def update(self, now: float, reading: Reading, state: State, targets: np.ndarray, shape: np.ndarray,
-               last_strike: float) -> list[NewFailure]:  # fmt: skip
+               last_strike: float, base: int) -> list[NewFailure]:  # fmt: skip
         """New failures at this tick (breaks first, then jams). `targets` (C,) m: the lengths last
-        commanded; `shape` (N, 3) m: the model shape to start the prediction from; `last_strike`: s."""
+        commanded; `shape` (N, 3) m: the model shape to start the prediction from; `last_strike`: s;
+        `base`: the face the robot rests on (the grounded prediction's)."""
         config = self.config
         if reading.blocks_motion:
             self._lag_since[:] = np.nan
             self.breaks.update(now, reading.tensions, self.predicted, masked=True)
             return []
         due = now - self._predicted_at >= config.predict_period and state in MOTION_STATES
-        if due and self._predictor.start(self._predict, reading.lengths.copy(), shape.copy(), sorted(self.broken)):
+        if due and self._predictor.start(self._predict, reading.lengths.copy(), shape.copy(), sorted(self.broken),
+                                            base):  # fmt: skip
             self._predicted_at = now
             self._predicting_with = frozenset(self.broken)
         done, tensions = self._predictor.take()
@@ -94,8 +102,9 @@ class FailureMonitor:
                 self.broken.add(cable)
                 new.append(NewFailure("cable_break", cable, {"measured": float(reading.tensions[cable]),
                                                              "predicted": float(self.predicted[cable])}))  # fmt: skip
-        if new:  # predict again with the new broken set before any other cable is judged
+        if new:  # predict again with the new broken set before any other cable is judged, afresh
             self._prediction_current, self._predicted_at = False, -np.inf
+            self.breaks.restart()
         lagging = (np.abs(targets - reading.lengths) > config.jam_gap) & (np.abs(reading.velocity) < config.still_speed)
         lagging &= np.array([c not in self.broken and c not in self.jammed for c in range(self.structure.n_cables)])
         self._lag_since = np.where(lagging, np.where(np.isnan(self._lag_since), now, self._lag_since), np.nan)
@@ -104,10 +113,17 @@ class FailureMonitor:
             new.append(NewFailure("jam", int(cable), {"length": float(reading.lengths[cable])}))
         return new
 
-    def _predict(self, lengths: np.ndarray, shape: np.ndarray, broken: list[int]) -> np.ndarray | None:
-        """(C,) N: the model's tensions at `lengths`, None when the relaxation does not converge."""
-        result = relax(self.structure, lengths, start=shape, broken=broken, settings=PREDICT_SETTINGS)
-        return result.tensions[0] if result.converged[0] else None
+    def _predict(self, lengths: np.ndarray, shape: np.ndarray, broken: list[int], base: int) -> np.ndarray | None:
+        """(C,) N: the model's tensions at `lengths` — per cable the smaller of the gravity-free one
+        and the one resting on `base` under the weight (the gravity-free one alone where that does
+        not settle) —, None when the relaxation does not converge."""
+        free = relax(self.structure, lengths, start=shape, broken=broken, settings=PREDICT_SETTINGS)
+        if not free.converged[0]:
+            return None
+        grounded = ground.settle(self.structure, free, base, broken=broken, tol=PREDICT_GROUND_TOL).equilibrium
+        if not grounded.converged[0]:
+            return free.tensions[0]
+        return np.minimum(free.tensions[0], grounded.tensions[0])
 
     def close(self) -> None:
         self._predictor.close()

@@ -4,16 +4,18 @@ Gravity (a unit "down" vector in the body frame) is propagated with the gyro and
 the accelerometer only when quasi-static (| |a| − g | < `static_accel` and |ω| < `static_gyro`),
 with gain `gain` s⁻¹ — a complementary filter. From it and the current shape's face normals:
 
-* tilt: angle between gravity and the current base polygon's outward normal (during a step, the
-  nearer of the neutral shape's and the policy shape's);
+* tilt: angle between gravity and the current base polygon's outward normal — the nearest of the
+  model shape's, the shape's resting on that face under its weight (`set_rest_normals`, from
+  `rest_normals`: after a break the sag tilts the body by 8–14°) and, during a step, the policy
+  shape's;
 * tipping: |ω| above `tip_gyro` or tilt above `tip_tilt`, held for `tip_debounce`; it holds until
   a landing, or until the robot is at rest again (`landed_rest`) on its base without its tilt
   having reached `tip_tilt` (a tip that did not happen: no tipping flag left over at rest);
 * strike: |a| above `strike_accel` (rising edge), then a `strike_refractory` dead time;
 * landed: at rest for `landed_rest` with gravity within `landed_angle` of some face's normal,
   which is then the new base polygon (the old base only if the tilt reached `tip_tilt`
-  meanwhile) — the normals of the shape the robot has now, or during a step of the policy's
-  shape too (`set_step_shape`: it lands deformed);
+  meanwhile) — the normals of the shape the robot has now (gravity-free or resting), or during a
+  step of the policy's shape too (`set_step_shape`: it lands deformed);
 * at rest: | |a| − g | < `rest_accel` and |ω| < `rest_gyro` for `rest_time`, both low-passed
   with time constant `rest_filter` so that sensor noise does not restart the timer.
 
@@ -28,8 +30,8 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 from tensegrity_roll.hal.interfaces import ImuSample
+from tensegrity_roll.onboard.autonomy.rest_normals import face_normals
 from tensegrity_roll.onboard.model.structure import Structure
-from tensegrity_roll.onboard.physics import pose
 
 GRAVITY = 9.80665
 
@@ -88,6 +90,7 @@ class TipStrikeDetector:
     def __post_init__(self) -> None:
         self.down: np.ndarray | None = None  # from the first sample's accelerometer unless aligned
         self.normals = np.zeros((len(self.structure.faces), 3))
+        self.rest_normals: np.ndarray | None = None  # (F, 3) of the shape resting on each face
         self.step_normals: np.ndarray | None = None  # (F, 3) of the policy's shape during a step
         self.peak_tilt = 0.0  # rad, the largest tilt from the base since a landing was armed
         self.last_time: float | None = None
@@ -101,20 +104,31 @@ class TipStrikeDetector:
         self.rate_filtered = 0.0  # low-passed |ω|, rad/s
 
     def set_shape(self, shape: np.ndarray) -> None:
-        """Face normals (body frame) of the shape the robot has now (N, 3)."""
-        self.normals = np.array([pose.face_down(self.structure, shape, f) for f in range(len(self.structure.faces))])
+        """Face normals (body frame) of the shape the robot has now (N, 3); the resting normals of
+        an older shape are forgotten."""
+        self.normals = face_normals(self.structure, shape)
+        self.rest_normals = None
+
+    def set_rest_normals(self, normals: np.ndarray) -> None:
+        """(F, 3) body frame: each face's normal of the shape resting on it under its weight."""
+        self.rest_normals = np.asarray(normals, dtype=float)
 
     def set_step_shape(self, shape: np.ndarray | None) -> None:
         """The policy's shape (N, 3) for the step in progress, body frame; None after it."""
-        self.step_normals = None if shape is None else np.array(
-            [pose.face_down(self.structure, shape, f) for f in range(len(self.structure.faces))])  # fmt: skip
+        self.step_normals = None if shape is None else face_normals(self.structure, shape)
 
-    def _nearest_face(self) -> tuple[int, float]:
-        """(face, cosine) of the face whose normal (either shape's) is closest to gravity."""
+    def _cosines(self) -> np.ndarray:
+        """(F,) per face the largest cosine between gravity and its normals (every shape's)."""
         assert self.down is not None
         cosine = self.normals @ self.down
-        if self.step_normals is not None:
-            cosine = np.maximum(cosine, self.step_normals @ self.down)
+        for normals in (self.rest_normals, self.step_normals):
+            if normals is not None:
+                cosine = np.maximum(cosine, normals @ self.down)
+        return cosine
+
+    def _nearest_face(self) -> tuple[int, float]:
+        """(face, cosine) of the face whose normal (any shape's) is closest to gravity."""
+        cosine = self._cosines()
         face = int(np.argmax(cosine))
         return face, float(cosine[face])
 
@@ -128,7 +142,7 @@ class TipStrikeDetector:
     def align_to_base(self) -> None:
         """Start the gravity estimate on the current base instead of the first accelerometer
         sample (for a robot known to rest on it)."""
-        self.down = self.normals[self.base].copy()
+        self.down = (self.normals if self.rest_normals is None else self.rest_normals)[self.base].copy()
 
     def update(self, samples: list[ImuSample], now: float) -> DetectorOutput:
         c = self.config
@@ -194,11 +208,8 @@ class TipStrikeDetector:
         return face if close else None
 
     def _tilt(self) -> float:
-        """rad from the base's normal: the nearer of the shape's and, during a step, the policy's
-        (a deformed robot lying still on its base is not tilted)."""
+        """rad from the base's normal: the nearest of the shape's, the resting shape's and, during a
+        step, the policy's (a deformed or sagging robot lying still on its base is not tilted)."""
         if self.down is None:
             return 0.0
-        cosine = float(self.normals[self.base] @ self.down)
-        if self.step_normals is not None:
-            cosine = max(cosine, float(self.step_normals[self.base] @ self.down))
-        return math.acos(max(-1.0, min(1.0, cosine)))
+        return math.acos(max(-1.0, min(1.0, float(self._cosines()[self.base]))))

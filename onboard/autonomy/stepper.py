@@ -2,7 +2,9 @@
 
 An explicit transition table, a `tick(inputs, now)` API, no threads. Guards are checked in the
 order e-stop > fault > cable failure before the state's own transitions; every motion state has a
-timeout (`StepperConfig`, s). The machine decides *what phase* the robot is in; the controller
+timeout (`StepperConfig`, s). The ROTATE and STRIKE timeouts judge a tip only once the robot is
+at rest (or `rest_wait` s after the timeout at the latest): a robot still rolling may yet land,
+and its step must not count as failed and as completed. The machine decides *what phase* the robot is in; the controller
 decides *what to command* in each phase. Every change of state goes through `tick`: a caller
 that wants a transition sets the `Inputs` field that guards it.
 """
@@ -77,12 +79,14 @@ TABLE: tuple[Transition, ...] = (
 
 @dataclass(frozen=True)
 class StepperConfig:
-    """Seconds in a state before its timeout transition (`ON_TIMEOUT`)."""
+    """Seconds in a state before its timeout transition (`ON_TIMEOUT`); `rest_wait`: the longest a
+    ROTATE or STRIKE timeout waits beyond its time for the robot to be at rest (`WAIT_FOR_REST`)."""
 
     deform: float = 20.0
     rotate: float = 4.0
     strike: float = 3.0
     recover: float = 20.0
+    rest_wait: float = 6.0
 
     def timeouts(self) -> dict[State, float]:
         return {State.DEFORM: self.deform, State.ROTATE: self.rotate, State.STRIKE: self.strike,
@@ -113,15 +117,18 @@ ON_TIMEOUT: dict[State, tuple[State, str]] = {
     State.RECOVER: (State.FAULT, "timeout: not recovered"),
 }
 MOTION_STATES = (State.REST, State.DEFORM, State.RECOVER)
+WAIT_FOR_REST = (State.ROTATE, State.STRIKE)  # their timeouts fire at rest (`StepperConfig.rest_wait`)
 
 
 @dataclass
 class StepMachine:
-    """The machine's state and when it was entered (s); `timeouts` from `StepperConfig.timeouts()`."""
+    """The machine's state and when it was entered (s); `timeouts` from `StepperConfig.timeouts()`,
+    `rest_wait` s from `StepperConfig.rest_wait`."""
 
     state: State = State.REST
     entered: float = 0.0
     timeouts: dict[State, float] = field(default_factory=lambda: dict(TIMEOUTS))
+    rest_wait: float = StepperConfig.rest_wait
 
     def tick(self, inputs: Inputs, now: float) -> list[tuple[State, State, str]]:
         """Apply at most one transition; returns [(from, to, reason)] (empty when none)."""
@@ -131,12 +138,20 @@ class StepMachine:
                 if transition.source is self.state and transition.guard(inputs):
                     target = (transition.target, transition.reason)
                     break
-        if target is None and self.state in self.timeouts and now - self.entered >= self.timeouts[self.state]:
+        if target is None and self._timed_out(inputs, now):
             target = ON_TIMEOUT[self.state]
         if target is None or target[0] is self.state:
             return []
         source, self.state, self.entered = self.state, target[0], now
         return [(source, target[0], target[1])]
+
+    def _timed_out(self, inputs: Inputs, now: float) -> bool:
+        """The state's timeout has passed — for ROTATE and STRIKE, with the robot at rest or
+        `rest_wait` s later still."""
+        if self.state not in self.timeouts:
+            return False
+        late = now - self.entered - self.timeouts[self.state]
+        return late >= 0 and (self.state not in WAIT_FOR_REST or inputs.at_rest or late >= self.rest_wait)
 
     def _guarded(self, inputs: Inputs) -> tuple[State, str] | None:
         if inputs.estop and self.state is not State.ESTOP:
