@@ -108,6 +108,11 @@ def test_bench_in_the_dynamic_world_steps(tmp_path):
     result = run_bench(load_scene(), "sim", 2, tmp_path, world="dynamic")
     assert result.summary["world"] == "dynamic"
     assert result.summary["steps_completed"] >= 1 and result.refused == 0
+    # every landing the controller recognised is one the world judged (its rigid-body motion
+    # stopped on that face), within 0.3 s of that rest (issue 13); the world agrees on the base
+    latency = result.summary["landing_latency"]
+    assert latency["unmatched"] == 0 and len(latency["values"]) == result.summary["landings"]
+    assert latency["max"] <= 0.3 and result.summary["base_agrees"]
 
 
 def test_scene_world_key(tmp_path):

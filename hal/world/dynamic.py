@@ -38,7 +38,10 @@ Built from the robot file (`model_xml`), so any robot the format describes runs:
 
 At construction the robot is placed in its relaxed neutral shape on its base, then left to settle
 for up to `presettle` s (gravity sag, contact; cable damping at least `PRESETTLE_DAMPING`) before
-the clock is reset to 0. `base` is the face it last settled on (judged whenever it comes to rest).
+the clock is reset to 0. `base` is the face it last settled on, judged whenever its rigid-body
+motion stops (every node's speed under the best-fit rigid motion below `land_speed` for `land_hold`:
+the actuators may go on deforming it, as the controller's return to the neutral does); `at_rest`
+(and `settle`) wait for every node to be that slow, the shape included.
 Settings and their reasons: docs/dynamic-world.md. Needs the optional `mujoco` package (extra
 `dynamic`); the onboard path never imports this module.
 """
@@ -83,6 +86,11 @@ class DynamicConfig(SimConfig):
     presettle: float = 4.0  # s allowed to settle at construction
     rest_speed: float = 0.02  # m/s: every node slower than this counts as at rest
     rest_hold: float = 0.3  # s the robot must stay that slow to be at rest
+    # a resting face is judged once every node's speed under the robot's best-fit rigid motion has
+    # stayed below `land_speed` m/s for `land_hold` s (a landed robot rocks at a few cm/s while the
+    # controller returns its cables to the neutral)
+    land_speed: float = 0.05
+    land_hold: float = 0.1
     default_radius: float = 0.005  # m, contact radius of a rod when the robot file gives no diameter
     start_yaw: float = 0.0  # rad about the vertical: the robot's heading on its base at the start
     start_shape: tuple = field(default=(), repr=False)  # (N, 3) model-frame shape to start from (default relaxed)
@@ -245,8 +253,9 @@ class DynamicRobot:
         self._burst_until = -1.0
         self._last_positions = self.world_positions()
         self._last_check = 0.0
-        self._slow_since: float | None = 0.0
-        self._judged = False  # the resting face has been judged since the robot came to rest
+        self._slow_since: float | None = 0.0  # s: every node slow since
+        self._still_since: float | None = 0.0  # s: the rigid-body motion slow since
+        self._judged = False  # the resting face has been judged since the rigid-body motion stopped
         self._offset = 0.0  # s of presettling taken off the clock
         self._imu_site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "imu")
         self._centred_shape = shape - shape.mean(axis=0)
@@ -261,7 +270,7 @@ class DynamicRobot:
         self._damping = c.cable_damping
         self._offset = self.data.time
         self._next_imu, self._imu_buffer, self._last_check, self._last_imu_time, self._until = 0.0, [], 0.0, 0.0, 0.0
-        self._slow_since = -c.rest_hold if rested else None
+        self._slow_since = self._still_since = -c.rest_hold if rested else None
         self.history.clear()
         self.landings = 0
 
@@ -422,20 +431,27 @@ class DynamicRobot:
             self._watch_rest()
 
     def _watch_rest(self) -> None:
-        positions = self.world_positions()
-        speed = np.linalg.norm(positions - self._last_positions, axis=1).max() / (self.time - self._last_check)
+        """Every node's speed and its speed under the best-fit rigid motion since the last check;
+        a new resting face once the rigid-body motion has stopped for `rest_hold`."""
+        positions, last = self.world_positions(), self._last_positions
+        elapsed = self.time - self._last_check
+        speed = np.linalg.norm(positions - last, axis=1).max() / elapsed
+        rolling = np.linalg.norm(pose.align_shape(last, positions) - last, axis=1).max() / elapsed
         self._last_positions, self._last_check = positions, self.time
-        if speed >= self.config.rest_speed:
-            self._slow_since, self._judged = None, False
+        slow = self.config.rest_speed
+        self._slow_since = None if speed >= slow else self.time if self._slow_since is None else self._slow_since
+        if rolling >= self.config.land_speed:
+            self._still_since, self._judged = None, False
             return
-        self._slow_since = self.time if self._slow_since is None else self._slow_since
-        if self.at_rest and self.config.ground and not self._judged:
+        self._still_since = self.time if self._still_since is None else self._still_since
+        if self.time - self._still_since >= self.config.land_hold and self.config.ground and not self._judged:
             self._judged = True
             face = self.resting_face()
             if face != self.base:
                 self.base = face
                 self.landings += 1
-                self.history.append({"time": self.time, "base": face, "gcom": self.gcom_world()[:2].tolist()})
+                self.history.append({"time": self.time, "base": face, "gcom": self.gcom_world()[:2].tolist(),
+                                     "rested": self._still_since})  # fmt: skip
 
     # sensors ---------------------------------------------------------------------------------
     def _imu(self, t: float) -> None:

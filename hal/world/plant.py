@@ -26,7 +26,9 @@ class Plant(Protocol):
     targets: np.ndarray  # (C,) m, commanded actuator lengths
     base: int  # face index the robot rests on (the last one it settled on)
     landings: int  # settled landings on a new face so far
-    history: list[dict]  # one entry per landing: {"time": s, "base": face, "gcom": [x, y] m}
+    # one entry per landing: {"time": s, "base": face, "gcom": [x, y] m, "rested": s, when the robot
+    # came to rest on that face (the quasi-static world: the landing instant)}
+    history: list[dict]
 
     def advance(self, dt: float) -> None:
         """Move the world on by `dt` s."""

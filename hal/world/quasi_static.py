@@ -252,7 +252,8 @@ class SimulatedRobot:
             self._relax_shape()
             self._seat()
             self._settling_rate = rotation_vector(self.rotation @ before.T) / dt  # the gyro sees it
-            self.history.append({"time": self.time, "base": self.base, "gcom": self.gcom_world()[:2].tolist()})
+            self.history.append({"time": self.time, "base": self.base, "gcom": self.gcom_world()[:2].tolist(),
+                                 "rested": self.time})  # fmt: skip
 
     # sensors ---------------------------------------------------------------------------------
     def _imu(self, dt: float) -> None:

@@ -60,6 +60,25 @@ def describe_failure(entry: dict) -> str:
     return f"{entry['kind']} {entry.get('cable', '')}".rstrip()
 
 
+def landing_latency(landings: list[dict], history: list[dict]) -> dict:
+    """How long after the robot came to rest the controller recognised each landing: per landing
+    the controller logged (`time` s, `face` nodes), the world's landing on the same face (`history`:
+    `rested` s, `base` face index, nodes resolved by the caller as `nodes`) nearest in time, each
+    used once. {"values": [s ...], "max": s, "mean": s, "unmatched": landings with no world landing
+    on their face}; None for max and mean without a match."""
+    values, unmatched, used = [], 0, set()
+    for landing in landings:
+        candidates = [k for k, entry in enumerate(history) if entry["nodes"] == landing["face"] and k not in used]
+        if not candidates:
+            unmatched += 1
+            continue
+        k = min(candidates, key=lambda c: abs(landing["time"] - history[c]["rested"]))
+        used.add(k)
+        values.append(round(landing["time"] - history[k]["rested"], 6))
+    return {"values": values, "max": max(values) if values else None,
+            "mean": float(np.mean(values)) if values else None, "unmatched": unmatched}  # fmt: skip
+
+
 def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
               progress: Callable[[str], None] | None = None, atlas: list[Path] = (),
               stop: Callable[[], bool] = lambda: False, world: str | None = None) -> BenchResult:  # fmt: skip
@@ -119,7 +138,10 @@ def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
         summary.update(simulated_seconds=robot.time, hal=hal, world=world, robot=structure.name, goal=list(scene.goal),
                        true_position=truth.tolist(),
                        odometry_error=float(np.linalg.norm(truth - np.array(summary["final_position"]))),
-                       base_agrees=controller.base == robot.base)  # fmt: skip
+                       base_agrees=controller.base == robot.base,
+                       landing_latency=landing_latency(controller.landings, [
+                           {**entry, "nodes": list(structure.faces[entry["base"]].nodes)}
+                           for entry in robot.history]))  # fmt: skip
         log.write(robot.time, "summary", **summary)
         log.close()
         refused = len(rig.refused_commands)

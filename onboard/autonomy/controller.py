@@ -290,7 +290,7 @@ class Controller:
             self._landed_this_step = True
             self._fault_entries = 0  # a step made: the link works
         gcom = self.odometry.gcom()[:2].tolist()
-        entry = {"face": self._face(face), "kind": self.structure.faces[face].kind,
+        entry = {"time": now, "face": self._face(face), "kind": self.structure.faces[face].kind,
                  "expected": self._face(expected) if expected >= 0 else None,
                  "as_expected": face == expected, "chained": chained, "gcom": gcom,
                  "polygon_world": self.odometry.face_world(face)[:, :2].tolist()}  # fmt: skip

@@ -6,10 +6,12 @@
   it is taut. The prediction is the smaller of the gravity-free tension (`relax`) and the tension
   with the robot resting on its base under its weight (`ground.settle`): a cable that the weight
   leaves slack is no evidence of a break (after a break the load moves, and an intact cable may go
-  slack under the robot's weight), nor is one the gravity-free model leaves slack. Masked while rotating or striking and for `mask_after_landing` s after a strike,
-  and after each new break until the model has predicted again with the new broken set (a
-  cable that goes slack because the load moved onto others is not a break); a new break restarts
-  every other cable's debounce, so each is judged on the new prediction alone.
+  slack under the robot's weight), nor is one the gravity-free model leaves slack (the
+  quasi-static world has no weight). Masked while rotating or striking and for
+  `mask_after_landing` s after a strike, and after each new break until the model has predicted
+  again with the new broken set (a cable that goes slack because the load moved onto others is not
+  a break); a new break restarts every other cable's debounce, so each is judged on the new
+  prediction alone.
 * A **jam**: an actuator more than `jam_gap` m from its command and not moving (|v| < 1 mm/s) for
   `jam_time` s; it is held at the length it stopped at.
 
