@@ -95,3 +95,13 @@ def test_bench_ends_on_sigterm_with_its_summary(tmp_path):
     assert process.returncode == exit_codes.SIGTERM and "done (stopped)" in out and "Traceback" not in err
     log = next(tmp_path.glob("run-*.jsonl")).read_text().splitlines()
     assert json.loads(log[-1])["event"] == "summary"
+
+
+def test_landing_latency_pairs_each_world_rest_with_the_runs_landing_line():
+    emulator = [(1.0, "emulate: landed on [0, 10, 5] at rest since 4.170 s (monotonic 104.170)"),
+                (2.0, "emulate: landed on [1, 7, 10] at rest since 8.190 s (monotonic 108.190)"),
+                (3.0, "emulate: injected cable_break 0-4 at 9.000 s, 2 landings")]  # fmt: skip
+    run = [(104.3, "run: step 1: landed on closed [0, 10, 5] at (+0.256, -0.069) m"),
+           (108.1, "run: step 2: landed on closed [1, 7, 10] at (+0.444, +0.119) m"),
+           (109.0, "run: step 3: landed on open [2, 9, 4] at (+1.1, +0.2) m")]  # fmt: skip
+    assert robot_path.landing_latencies(run, emulator) == [0.13, -0.09]

@@ -5,7 +5,8 @@ udp_multicast, with device faults. The harness of the real-process tests and of 
 
 runs every scenario (nominal runs of both robots on both buses; the emulator killed, stopped for
 1 s, a cable broken in it, the run sent SIGTERM, and device faults injected: boards that stop
-reading, fall silent for 1 s, or exit) and prints steps, detection latencies and exit statuses.
+reading, fall silent for 1 s, or exit; the six-rod in the dynamic world) and prints steps,
+detection and landing latencies and exit statuses.
 Everything is synchronised on events: the emulator's `--info` file, the run's progress lines on
 standard error; latencies are measured on the monotonic clock, which both processes share.
 """
@@ -155,10 +156,12 @@ class Pair:
         return read_log(logs[-1]) if logs else []
 
 
-def start_pair(config: Path, inject: tuple[str, ...] = (), timeout: float = HANG) -> Pair:
-    """Start the emulator, wait for its --info file (written when its ports are ready), then the run."""
+def start_pair(config: Path, inject: tuple[str, ...] = (), timeout: float = HANG, world: str = "quasi-static") -> Pair:
+    """Start the emulator (in `world`), wait for its --info file (written when its ports are ready),
+    then the run."""
     info = config.parent / "emulate-info.json"
-    args = [*CLI, "emulate", "--config", str(config), "--info", str(info), "--actuator-speed", str(SPEED)]
+    args = [*CLI, "emulate", "--config", str(config), "--info", str(info), "--actuator-speed", str(SPEED),
+            "--world", world]  # fmt: skip
     for text in inject:
         args += ["--inject", text]
     emulator = Child(args, "stdout")
@@ -192,6 +195,52 @@ def nominal(folder: Path, robot: str, bus: str, steps: int = 5, timeout: float =
     return {"scenario": f"nominal {robot} {bus}", "steps": summary.get("steps_completed"),
             "status": summary["status"], "outcome": summary.get("outcome"), "loop": summary.get("loop"),
             "faults": summary.get("hal_faults_raised")}  # fmt: skip
+
+
+def drain(child: Child) -> list[tuple[float, str]]:
+    """Every output line of `child` not taken yet, (monotonic time, line), after it has ended."""
+    lines = []
+    while True:
+        try:
+            lines.append(child.lines.get_nowait())
+        except queue.Empty:
+            return lines
+
+
+def landing_latencies(run_lines: list[tuple[float, str]], emulator_lines: list[tuple[float, str]]) -> list[float]:
+    """s from the world's robot coming to rest on a face (the emulator's `landed on [..] at rest
+    since .. (monotonic T)` lines) to the run's `step N: landed on KIND [..]` line for that face,
+    each world landing matched once, to the nearest in time."""
+    rests = []
+    for _, line in emulator_lines:
+        if "landed on [" in line and "(monotonic " in line:
+            face = line[line.index("["):line.index("]") + 1]
+            rests.append((face, float(line[line.index("(monotonic ") + 11:].rstrip(")"))))
+    latencies = []
+    for at, line in run_lines:
+        if ": landed on " not in line or "[" not in line:
+            continue
+        face = line[line.index("["):line.index("]") + 1]
+        candidates = [k for k, (other, _) in enumerate(rests) if other == face]
+        if candidates:
+            k = min(candidates, key=lambda c: abs(at - rests[c][1]))
+            latencies.append(round(at - rests.pop(k)[1], 3))
+    return latencies
+
+
+def dynamic(folder: Path, robot: str, bus: str, steps: int = 4, timeout: float = HANG) -> dict:
+    """`emulate --world dynamic` (MuJoCo in real time) and `run` beside it: steps, and the landing
+    latency — from the world's robot at rest on a face to the run's landing line."""
+    pair = start_pair(scenario_config(robot, bus, folder, steps), world="dynamic")
+    try:
+        summary = summary_of(pair, timeout)
+    finally:
+        pair.stop()
+    latencies = landing_latencies(drain(pair.run), drain(pair.emulator))
+    return {"scenario": f"dynamic world {robot} {bus}", "steps": summary.get("steps_completed"),
+            "failed_steps": summary.get("failed_steps"), "unplanned_landings": summary.get("unplanned_landings"),
+            "status": summary["status"], "outcome": summary.get("outcome"), "loop": summary.get("loop"),
+            "landing_latency_s": latencies, "faults": summary.get("hal_faults_raised")}  # fmt: skip
 
 
 def killed(folder: Path, robot: str, bus: str, timeout: float = HANG) -> dict:
@@ -288,7 +337,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--folder", default="runs/robot-path", help="work folder (configs, logs)")
     parser.add_argument("--only", action="append", metavar="SCENARIO",
-                        help="run only these scenarios (nominal, killed, stalled, terminated, cable_break, injected)")
+                        help="run only these scenarios (nominal, killed, stalled, terminated, cable_break, injected, "
+                             "dynamic)")
     args = parser.parse_args(argv)
     root = Path(args.folder)
     scenarios = [(nominal, robot, bus) for robot in ("six-rod", "twelve-rod") for bus in ("serial", "can")]
@@ -297,6 +347,7 @@ def main(argv: list[str] | None = None) -> int:
     scenarios += [(terminated, "six-rod", "serial")]
     scenarios += [(cable_break, "six-rod", bus, "0-4") for bus in ("serial", "can")]
     scenarios += [(injected, "six-rod", "serial", text) for text in ("stop_reading@1", "silence:1.0@1", "exit@1")]
+    scenarios += [(dynamic, "six-rod", "serial")]
     scenarios = [s for s in scenarios if not args.only or s[0].__name__ in args.only]
     results = []
     for k, (scenario, *rest) in enumerate(scenarios):

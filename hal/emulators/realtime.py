@@ -89,6 +89,7 @@ class DeviceProcess:
         self.ptys: list[_Pty] = []
         self.reading = True
         self._silent_until = -1.0
+        self._landings_reported = 0
         self.cycles = 0
         self.max_gap = 0.0  # s between the starts of two cycles
         try:
@@ -147,7 +148,20 @@ class DeviceProcess:
             board.silent = silent
             board.publish()
         self.imu.publish()
+        self._report_landings(report)
         self._inject(report)
+
+    def _report_landings(self, report: Callable[[str], None]) -> None:
+        """A line per new landing of the world: its face and when the robot came to rest there, on
+        the world's clock and on the monotonic clock (which a `run` beside it shares: the landing
+        latency of tools/robot_path.py)."""
+        history, now = self.world.history, time.monotonic()
+        while self._landings_reported < len(history):
+            entry = history[self._landings_reported]
+            self._landings_reported += 1
+            ago = self.world.time - entry.get("rested", entry["time"])
+            report(f"landed on {list(self.world.structure.faces[entry['base']].nodes)} at rest since "
+                   f"{self.world.time - ago:.3f} s (monotonic {now - ago:.3f})")  # fmt: skip
 
     def _inject(self, report: Callable[[str], None]) -> None:
         ready = [i for i in self.pending if self.world.landings >= i.after_landings and self.world.at_rest]
