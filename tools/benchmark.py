@@ -67,6 +67,7 @@ TARGETS = {  # figure: (limit, unit, which issue asks)
     "robust_recompute_ms": (200.0, "ms", "#13"),
     "twelve_robust_recompute_ms": (800.0, "ms", "#13"),
     "dynamic_twelve_realtime_x": (5.0, "x (min)", "#12"),
+    "dynamic_landing_latency_s": (0.3, "s (simulated)", "#13"),
     "robustness_library_s": (300.0, "s", "#12 (2 workers)"),
 }
 MINIMUMS = {"decoder_frames_per_s", "reference_over_single", "reference_over_batch", "dynamic_twelve_realtime_x"}
@@ -405,7 +406,25 @@ def dynamic_figures(repeat: int) -> dict:
         began = time.process_time()
         figures[key.replace("_x", "_wall_x")] = 6.0 / median_time(step, max(1, repeat // 5))
         figures[key] = 6.0 * (max(1, repeat // 5) + 1) / (time.process_time() - began)
+    figures["dynamic_landing_latency_s"] = dynamic_landing_latency()
     return figures
+
+
+def dynamic_landing_latency(steps: int = 3) -> float:
+    """s (simulated clock): the longest time from the dynamic world's robot coming to rest on a face
+    to the controller recognising the landing, over a `steps`-step bench run of the default scene
+    (the bench summary's `landing_latency`; deterministic)."""
+    import tempfile
+    from pathlib import Path
+
+    from tensegrity_roll.onboard.app.bench import run_bench
+    from tensegrity_roll.onboard.app.scene import load_scene
+
+    with tempfile.TemporaryDirectory() as folder:
+        latency = run_bench(load_scene(), "sim", steps, Path(folder), world="dynamic").summary["landing_latency"]
+    if latency["max"] is None:
+        raise RuntimeError("dynamic landing latency: the bench run recognised no landing the world made")
+    return latency["max"]
 
 
 def robustness_figures() -> dict:
