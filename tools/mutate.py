@@ -58,7 +58,8 @@ GROUPS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
                ("tests/test_decisions.py", "tests/test_greedy_mgmc.py", "-k", "greedy")),
 }  # fmt: skip
 
-# The bugs seeded in issue 14, each a text change of one module that its group's tests must fail on:
+# Known bugs, seeded back (each once found by a fuzzer or a newcomer): each a text change of one module
+# that its group's tests must fail on:
 # name: (group, module, the text, its replacement)
 SEEDED: dict[str, tuple[str, str, str, str]] = {
     "limiter without its lower clamp": ("limiter", "hal.safety",
@@ -264,7 +265,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--group", action="append", choices=sorted(GROUPS), help="a group to run (default: all)")
     parser.add_argument("--list", action="store_true", help="list the mutants without running the tests")
     parser.add_argument("--seeded", action="store_true",
-                        help="run the bugs seeded in issue 14, not the operator mutants")  # fmt: skip
+                        help="seed the known bugs (SEEDED) back, not the operator mutants")  # fmt: skip
     parser.add_argument("--timeout", type=float, default=300.0, help="s of wall clock a mutant's tests may take")
     parser.add_argument("--json", action="store_true", help="one JSON object: per group mutants, killed, survivors")
     parser.add_argument("--child", nargs=2, metavar=("TARGET", "INDEX"), help=argparse.SUPPRESS)
