@@ -70,3 +70,20 @@ def test_the_face_normals_at_rest_after_a_break_are_the_sagging_robots(six_rod):
         tilts.append(np.degrees(out.tilt))
     assert tilts[0] > 5.0 and tilts[1] < 1.0 and detector.resting_face() == base
     assert np.degrees(np.arccos(face_normals(structure, shape)[base] @ rest[base])) > 5.0
+
+
+def test_a_break_while_the_robot_lies_still_after_an_unplanned_tip_is_found(tmp_path):
+    """Dynamic world, six-rod, 0-4 breaks before the first step: the robot rolls off its base and
+    lies on the merged facet [0, 2, 4, 8] tilted 14–22° off every intact normal, in STRIKE. Before,
+    the break detector was masked there, the landing was never recognised and the run ended in the
+    cycle guard; the detectors now judge the robot lying still in any state."""
+    pytest.importorskip("tensegrity_roll.hal.world.dynamic")
+    from tensegrity_roll.onboard.app.bench import run_bench
+    from tensegrity_roll.onboard.app.scene import load_scene
+
+    scene = tmp_path / "scene.yaml"
+    scene.write_text("robot: six-rod\ngoal: [3.0, 0.0]\nsteps: 1\nfaults:\n"
+                     "  - {kind: cable_break, cable: \"0-4\", at_step: 1}\n")  # fmt: skip
+    summary = run_bench(load_scene(scene), "sim", None, tmp_path, world="dynamic").summary
+    assert summary["broken"] == ["0-4"] and summary["tip_cycles_cut"] == 0
+    assert summary["outcome"] == "steps done" and summary["landings"] >= 1

@@ -174,7 +174,7 @@ class Controller:
         detected = self.detector.update(reading.imu, now)
         if detected.strike:
             self._last_strike = now
-        new_failure = self._monitor(now, reading)
+        new_failure = self._monitor(now, reading, detected.at_rest)
         at_targets = self.commander.at_targets(reading.lengths, self.monitor.broken_mask())
         if self.machine.state is State.REST and self.plan is None and self.done is None and not new_failure:
             self._rest(now, detected)
@@ -208,10 +208,10 @@ class Controller:
         )
 
     # failure monitor -------------------------------------------------------------------------
-    def _monitor(self, now: float, reading: Reading) -> bool:
+    def _monitor(self, now: float, reading: Reading, at_rest: bool) -> bool:
         """Run the failure monitor; True when a new failure was flagged (the plan is then void)."""
         new = self.monitor.update(now, reading, self.machine.state, self.commander.targets, self.odometry.shape,
-                                  self._last_strike, self.base)  # fmt: skip
+                                  self._last_strike, self.base, at_rest)  # fmt: skip
         for failure in new:
             self._record_failure(now, failure)
         if new:

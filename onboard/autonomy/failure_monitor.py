@@ -1,13 +1,14 @@
 """Failure monitor: broken cables and jammed actuators, from the HAL's feedback and the model.
 
 * A **break**: the model predicts the tension of every cable for the measured lengths (a relaxation
-  every `predict_period` s, in the states where the robot stands on its base: `MOTION_STATES`); the
+  every `predict_period` s, in the states where the robot stands on its base, `MOTION_STATES`, and
+  whenever the IMU says it lies still — a tip that never ended, tilted by a break, included); the
   `CableBreakDetector` flags a cable whose measured tension stays near zero while the model says
   it is taut. The prediction is the smaller of the gravity-free tension (`relax`) and the tension
   with the robot resting on its base under its weight (`ground.settle`): a cable that the weight
   leaves slack is no evidence of a break (after a break the load moves, and an intact cable may go
   slack under the robot's weight), nor is one the gravity-free model leaves slack (the
-  quasi-static world has no weight). Masked while rotating or striking and for
+  quasi-static world has no weight). Masked while rotating or striking (unless at rest) and for
   `mask_after_landing` s after a strike, and after each new break until the model has predicted
   again with the new broken set (a cable that goes slack because the load moved onto others is not
   a break); a new break restarts every other cable's debounce, so each is judged on the new
@@ -77,16 +78,17 @@ class FailureMonitor:
         return np.array([c in self.broken for c in range(self.structure.n_cables)])
 
     def update(self, now: float, reading: Reading, state: State, targets: np.ndarray, shape: np.ndarray,
-               last_strike: float, base: int) -> list[NewFailure]:  # fmt: skip
+               last_strike: float, base: int, at_rest: bool = False) -> list[NewFailure]:  # fmt: skip
         """New failures at this tick (breaks first, then jams). `targets` (C,) m: the lengths last
         commanded; `shape` (N, 3) m: the model shape to start the prediction from; `last_strike`: s;
-        `base`: the face the robot rests on (the grounded prediction's)."""
+        `base`: the face the robot rests on (the grounded prediction's); `at_rest`: the IMU says the
+        robot lies still (breaks are judged then in any state)."""
         config = self.config
         if reading.blocks_motion:
             self._lag_since[:] = np.nan
             self.breaks.update(now, reading.tensions, self.predicted, masked=True)
             return []
-        due = now - self._predicted_at >= config.predict_period and state in MOTION_STATES
+        due = now - self._predicted_at >= config.predict_period and (state in MOTION_STATES or at_rest)
         if due and self._predictor.start(self._predict, reading.lengths.copy(), shape.copy(), sorted(self.broken),
                                             base):  # fmt: skip
             self._predicted_at = now
@@ -96,7 +98,8 @@ class FailureMonitor:
             self.predicted = tensions
             self._prediction_current = self._predicting_with == frozenset(self.broken)
         new = []
-        masked = state in (State.ROTATE, State.STRIKE) or now - last_strike < config.mask_after_landing
+        masked = state in (State.ROTATE, State.STRIKE) and not at_rest
+        masked |= now - last_strike < config.mask_after_landing
         masked |= not self._prediction_current
         predicted = np.where(self.broken_mask(), 0.0, self.predicted)
         for cable in self.breaks.update(now, reading.tensions, predicted, masked):

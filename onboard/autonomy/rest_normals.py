@@ -7,7 +7,8 @@ a robot lying still on its base looked tipped. Here the shape is settled on ever
 (`ground.settle`, batched), each settled shape is put in the body frame by the least-squares fit of
 all its nodes to `reference` (Kabsch, as the fitted IMU frame is), and its own face's normal is
 taken there by the physical resting-facet rule (`pose.face_down`). A face whose shape does not
-settle keeps the gravity-free normal.
+settle, or does not rest on it (a ground reaction comes out negative: the robot would tip off it,
+which after a break may be the face it stood on), keeps the gravity-free normal.
 
 `RestNormals` runs the computation on a `worker.Worker` (beside the loop on the robot: a batched
 settle takes tenths of a second; inline on the bench). Units: m; normals are unit (F, 3).
@@ -32,13 +33,15 @@ def face_normals(structure: Structure, shape: np.ndarray) -> np.ndarray:
 def rest_normals(structure: Structure, free: Equilibrium, reference: np.ndarray, broken: list[int]) -> np.ndarray:
     """(F, 3): face f's outward normal of the shape `free` (one gravity-free equilibrium, relaxed
     with the cables `broken`) resting on face f under its weight, in the body frame of `reference`
-    (N, 3) m; the gravity-free normal where that shape does not settle."""
+    (N, 3) m; the gravity-free normal where that shape does not settle or does not rest there."""
     faces = len(structure.faces)
     normals = face_normals(structure, pose.align_shape(free.positions[0], reference))
     grounded = ground.settle(structure, free.take(np.zeros(faces, dtype=np.intp)), np.arange(faces),
-                             broken=broken, tol=SETTLE_TOL).equilibrium  # fmt: skip
-    for face in np.flatnonzero(grounded.converged):
-        normals[face] = pose.face_down(structure, pose.align_shape(grounded.positions[face], reference), int(face))
+                             broken=broken, tol=SETTLE_TOL)  # fmt: skip
+    resting = grounded.equilibrium.converged & np.all(grounded.reactions >= -SETTLE_TOL, axis=1)
+    for face in np.flatnonzero(resting):
+        shape = pose.align_shape(grounded.equilibrium.positions[face], reference)
+        normals[face] = pose.face_down(structure, shape, int(face))
     return normals
 
 
