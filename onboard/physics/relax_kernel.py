@@ -27,32 +27,33 @@ if hasattr(np, "vecdot"):  # numpy ≥ 2: a ufunc, a third of einsum's call cost
     _dot = np.vecdot
 else:  # pragma: no cover - numpy 1.x
 
-    def _dot(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> np.ndarray:
-        return np.einsum("...k,...k->...", a, b, out=out)
+    def _dot(a: np.ndarray, b: np.ndarray, out: np.ndarray, axis: int = -1) -> np.ndarray:
+        return np.multiply(a, b).sum(axis=axis, out=out)
 
 
 @lru_cache(maxsize=128)
 def _constants(kernel: Kernel, dtype: str) -> tuple[np.ndarray, ...]:
-    """The kernel's arrays the relaxation loop uses, in its precision (cached per kernel):
-    k_eff (C,), force map (N, C), incidence (C, N), rod incidence (R, N) (−1 at a rod's first end,
-    +1 at its second) and its transpose, 1/(√2 L) (R, 1), L/2 (R,). Rod ends are gathered and
-    scattered by matrix products: strided views of every other node cost three times more."""
+    """The kernel's arrays the relaxation loop uses, in its precision (cached per kernel), shaped
+    for the node-major layout of `_Arrays`: k_eff (C, 1, 1), force map (N, C), incidence (C, N),
+    rod incidence (R, N) (−1 at a rod's first end, +1 at its second) and its transpose,
+    1/(√2 L) (R, 1, 1), L/2 (R, 1). Rod ends are gathered and scattered by matrix products."""
     kind = np.dtype(dtype)
     rods = np.zeros((kernel.n_rods, kernel.n_nodes))
     rods[np.arange(kernel.n_rods), 2 * np.arange(kernel.n_rods)] = -1.0
     rods[np.arange(kernel.n_rods), 2 * np.arange(kernel.n_rods) + 1] = 1.0
-    return (kernel.keff.astype(kind), kernel.force_map.astype(kind), kernel.incidence.astype(kind),
-            rods.astype(kind), rods.T.astype(kind).copy(), (_SQRT_HALF / kernel.rod_lengths).astype(kind)[:, None],
-            (0.5 * kernel.rod_lengths).astype(kind))  # fmt: skip
+    return (kernel.keff.astype(kind)[:, None], kernel.force_map.astype(kind), kernel.incidence.astype(kind),
+            rods.astype(kind), rods.T.astype(kind).copy(),
+            (_SQRT_HALF / kernel.rod_lengths).astype(kind)[:, None, None],
+            (0.5 * kernel.rod_lengths).astype(kind)[:, None])  # fmt: skip
 
 
 def _nodal_mass(kernel: Kernel, density: np.ndarray, factor: float) -> np.ndarray:
-    """(B,) factor × the largest nodal stiffness Σ (k_eff + T/L) for force densities (B, C) N/m."""
-    per_cable = kernel.keff + density
-    nodal = per_cable @ kernel.abs_incidence
+    """(B,) factor × the largest nodal stiffness Σ (k_eff + T/L) for force densities (C, B) N/m."""
+    per_cable = kernel.keff[:, None] + density
+    nodal = kernel.abs_incidence.T @ per_cable
     if kernel.contact is not None:
         nodal = nodal + kernel.contact.stiffness_bound
-    return factor * np.maximum(nodal.max(axis=1), np.finfo(float).tiny)
+    return factor * np.maximum(nodal.max(axis=0), np.finfo(float).tiny)
 
 
 class _Batch:
@@ -70,53 +71,63 @@ class _Batch:
 
 
 class _Arrays:
-    """The relaxation loop's arrays for up to `size` shapes, allocated once; the loop works on
-    views of the first `count` rows, made again only when finished shapes leave (compaction)."""
+    """The relaxation loop's arrays for the active shapes, node-major with the shape last: node
+    arrays (N, 3, B), cable arrays (C, 3, B) and (C, B), rod arrays (R, 3, B) and (R, B),
+    per-shape arrays (B,). Every gather and scatter over nodes is then one 2-d matrix product
+    for the whole batch ((C, N) @ (N, 3B)), and per-shape factors broadcast without views.
+    Finished shapes leave by copying the others (compaction), which also keeps every array
+    contiguous."""
 
     STATE = ("x", "v", "rest", "ext", "kinetic", "mass", "step", "best", "budget", "active", "forces", "density",
              "live")
 
     def __init__(self, kernel: Kernel, x: np.ndarray, rest: np.ndarray, ext: np.ndarray | None,
                  budget: np.ndarray, active: np.ndarray) -> None:  # fmt: skip
+        """`x`, `ext` (B, N, 3) and `rest` (B, C) in the batch's layout; the rest is allocated here."""
         count, dtype = x.shape[0], x.dtype
-        n_cables, n_nodes, n_rods = rest.shape[1], x.shape[1], kernel.n_rods
-        self.full = {
-            "x": x, "v": np.zeros_like(x), "rest": rest, "ext": ext,
-            "kinetic": np.zeros(count), "mass": np.zeros(count), "step": np.zeros((count, 1, 1), dtype),
-            "best": np.full(count, np.inf), "budget": budget, "active": active,
-            "forces": np.empty_like(x), "kick": np.empty_like(x), "density": np.empty((count, n_cables), dtype),
-            "vec": np.empty((count, n_cables, 3), dtype), "pull": np.empty((count, n_cables, 3), dtype),
-            "length": np.empty((count, n_cables), dtype), "axes": np.empty((count, n_rods, 3), dtype),
-            "push": np.empty((count, n_rods, 3), dtype), "compression": np.empty((count, n_rods), dtype),
-            "rod": np.empty((count, n_rods), dtype), "square": np.empty((count, n_nodes), dtype),
-            "worst": np.empty(count), "going": np.empty(count, dtype=bool), "energy": np.empty(count),
-            "peak": np.empty(count, dtype=bool), "live": np.ones(count, dtype=bool),
-        }  # fmt: skip
+        self.x = np.ascontiguousarray(x.transpose(1, 2, 0))
+        self.ext = None if ext is None else np.ascontiguousarray(ext.transpose(1, 2, 0))
+        self.rest = np.ascontiguousarray(rest.T)
+        self.v = np.zeros_like(self.x)
+        self.kinetic, self.mass, self.best = np.zeros(count), np.zeros(count), np.full(count, np.inf)
+        self.budget, self.active, self.live = budget, active, np.ones(count, dtype=bool)
+        self.forces = np.empty_like(self.x)
+        self.density = np.empty((rest.shape[1], count), dtype)
+        self.step = np.zeros(count, dtype)
         self.count = count
-        self.view()
+        self._allocate(kernel.n_rods)
 
-    def view(self) -> None:
-        """Set the attributes to views of the first `count` rows."""
-        n = self.count
-        for name, array in self.full.items():
-            setattr(self, name, None if array is None else array[:n])
+    def _allocate(self, n_rods: int) -> None:
+        """The work buffers (no state) for `count` shapes."""
+        count, dtype, n_cables = self.count, self.x.dtype, self.rest.shape[0]
+        self.kick = np.empty_like(self.x)
+        self.vec, self.pull = np.empty((n_cables, 3, count), dtype), np.empty((n_cables, 3, count), dtype)
+        self.length = np.empty((n_cables, count), dtype)
+        self.axes, self.push = np.empty((n_rods, 3, count), dtype), np.empty((n_rods, 3, count), dtype)
+        self.compression, self.rod = np.empty((n_rods, count), dtype), np.empty((n_rods, count), dtype)
+        self.square = np.empty((self.x.shape[0], count), dtype)
+        self.worst, self.energy = np.empty(count), np.empty(count)
+        self.going, self.peak = np.empty(count, dtype=bool), np.empty(count, dtype=bool)
 
     def views(self) -> tuple:
-        """The loop's views, in the order `_relaxation` binds them."""
-        flat = self.v.reshape(self.count, 3 * self.v.shape[1])
+        """The loop's arrays and 2-d views (node-major (rows, 3B); a shape's 3N values (3N, B)),
+        in the order `_relaxation` binds them."""
+        n, c = self.count, self.x.shape[0]
+        flat = [a.reshape(a.shape[0], 3 * n) for a in (self.x, self.forces, self.kick, self.vec, self.pull,
+                                                         self.axes, self.push)]  # fmt: skip
         return (self.x, self.v, self.rest, self.ext, self.vec, self.pull, self.length, self.density,
-                self.density[..., None], self.forces, self.kick, self.axes, self.push, self.compression,
-                self.compression[..., None], self.rod, self.rod[..., None], self.square, self.worst, self.going,
-                self.energy, self.peak, self.kinetic, self.step, flat)  # fmt: skip
+                self.density[:, None], self.forces, self.kick, self.axes, self.push, self.compression,
+                self.compression[:, None], self.rod, self.rod[:, None], self.square, self.worst, self.going,
+                self.energy, self.peak, self.kinetic, self.step, self.v.reshape(3 * c, n), *flat)  # fmt: skip
 
-    def keep(self, stay: np.ndarray) -> None:
+    def keep(self, stay: np.ndarray, n_rods: int) -> None:
         """Compact: only the shapes marked in `stay` (count,) remain, in order."""
         for name in self.STATE:
-            array = self.full[name]
+            array = getattr(self, name)
             if array is not None:
-                array[: int(stay.sum())] = array[: self.count][stay]
+                setattr(self, name, np.ascontiguousarray(array[..., stay]))
         self.count = int(stay.sum())
-        self.view()
+        self._allocate(n_rods)
 
 
 def _relaxation(
@@ -133,57 +144,58 @@ def _relaxation(
 
     Finished members get outcome "ok" (target reached), "diverged" or stay "cap" (with the
     reason: stalled or the iteration cap); every member but a diverged one leaves its evaluation.
-    The loop body is about thirty numpy calls on buffers allocated once (`_Arrays`): rods are exact
-    after every projection, so their unit axes are the end differences over the rod lengths; rod
-    ends are strided views (rod r joins internal nodes 2r and 2r+1); divergence and stalling are
-    checked every 32 steps.
+    The loop body is about thirty numpy calls on buffers allocated once (`_Arrays`, node-major):
+    rods are exact after every projection, so their unit axes are the end differences over the
+    rod lengths; rod ends are gathered and scattered by 2-d matrix products; divergence and
+    stalling are checked every 32 steps.
     """
     dtype = np.dtype(settings.dtype)
     keff, force_map, incidence, rod_ends, rod_sides, inv_rod, half_rod = _constants(kernel, settings.dtype)
     a = _Arrays(kernel, batch.x[members].astype(dtype), slack_length[members].astype(dtype),
                 None if external is None else external[members].astype(dtype),
                 settings.max_iterations - batch.iterations[members], members.copy())  # fmt: skip
-    matmul, sqrt, subtract, multiply, dot = np.matmul, np.sqrt, np.subtract, np.multiply, _dot
+    dot2, sqrt, subtract, multiply, dot = np.dot, np.sqrt, np.subtract, np.multiply, _dot
     target_sq = target * target
-    limit_sq = (_DIVERGED_SIZE * scale) ** 2 * a.x.shape[1]
+    limit_sq = (_DIVERGED_SIZE * scale) ** 2 * a.x.shape[0]
     first_budget = int(a.budget.min()) if a.count else 0
     contact, two_r = kernel.contact, 2 * kernel.n_rods
     steps, rebind = 0, True
     while a.count:
-        if rebind:  # drop the finished members, then bind the current rows' views to locals
+        if rebind:  # drop the finished members, then bind the current arrays and views to locals
             if not a.live.all():
-                a.keep(a.live.copy())
+                a.keep(a.live.copy(), kernel.n_rods)
             (x, v, rest, ext, vec, pull, length, density, density3, forces, kick, axes, push, compression, compression3,
-             rod, rod3, square, worst, going, energy, peak, kinetic, step, v_flat) = a.views()  # fmt: skip
+             rod, rod3, square, worst, going, energy, peak, kinetic, step, v_flat, x2, forces2, kick2, vec2, pull2,
+             axes2, push2) = a.views()  # fmt: skip
             count, rebind = a.count, False
-        matmul(incidence, x, out=vec)
-        dot(vec, vec, out=length)
+        dot2(incidence, x2, out=vec2)
+        dot(vec, vec, out=length, axis=1)
         sqrt(length, out=length)
         subtract(length, rest, out=density)
         np.maximum(density, 0.0, out=density)
         density *= keff
         density /= length
         multiply(vec, density3, out=pull)
-        matmul(force_map, pull, out=forces)
+        dot2(force_map, pull2, out=forces2)
         if ext is not None:
             forces += ext
         if contact is not None:
-            forces[:, :two_r] += contact.forces(x[:, :two_r])
+            forces[:two_r] += contact.forces(x[:two_r].transpose(2, 0, 1)).transpose(1, 2, 0)
         if steps == 0:
             a.mass[:] = _nodal_mass(kernel, density, settings.mass_factor)
-            step[:, 0, 0] = 0.5 / a.mass
-        matmul(rod_ends, x, out=axes)  # second end − first end
+            step[:] = 0.5 / a.mass
+        dot2(rod_ends, x2, out=axes2)  # second end − first end
         axes *= inv_rod  # unit axes / √2
-        matmul(rod_ends, forces, out=push)
-        dot(push, axes, out=compression)  # −(f_a − f_b)·e/√2
+        dot2(rod_ends, forces2, out=push2)
+        dot(push, axes, out=compression, axis=1)  # −(f_a − f_b)·e/√2
         multiply(axes, compression3, out=push)
-        forces -= matmul(rod_sides, push, out=kick)  # f_a −= μe, f_b += μe: the best rod compression μ
-        dot(forces, forces, out=square)
-        square.max(axis=1, out=worst)
+        forces2 -= dot2(rod_sides, push2, out=kick2)  # f_a −= μe, f_b += μe: the best rod compression μ
+        dot(forces, forces, out=square, axis=1)
+        square.max(axis=0, out=worst)
         np.greater(worst, target_sq, out=going)  # NaN stops too, sorted out below
         stalled = None
         if steps % _STALL_WINDOW == _STALL_WINDOW - 1:
-            blown = ~((x * x).sum(axis=(1, 2)) < limit_sq)
+            blown = ~(dot(x2.reshape(-1, count), x2.reshape(-1, count), axis=0) < limit_sq)
             stalled = ~(worst < 0.5 * a.best) & (batch.iterations[a.active] + steps > settings.stall_iterations)
             np.copyto(a.best, worst, where=worst < 0.5 * a.best)
             going &= ~(blown | stalled)
@@ -200,27 +212,27 @@ def _relaxation(
             rebind = 4 * live <= 3 * count
         multiply(forces, step, out=kick)
         v += kick
-        dot(v_flat, v_flat, out=energy)
+        dot(v_flat, v_flat, out=energy, axis=0)
         np.less(energy, kinetic, out=peak)
         if peak.any():
             hit = peak.copy()
             batch.resets[a.active[hit]] += 1
-            a.mass[hit] = _nodal_mass(kernel, density[hit], settings.mass_factor)
-            restart = (0.5 / a.mass[hit])[:, None, None] * forces[hit]  # Eq. 5
-            v[hit] = restart
-            energy[hit] = (restart * restart).sum(axis=(1, 2))
-            np.divide(a.live, a.mass, out=step[:, 0, 0])  # frozen members keep a zero step
+            a.mass[hit] = _nodal_mass(kernel, density[:, hit], settings.mass_factor)
+            restart = (0.5 / a.mass[hit]) * forces[..., hit]  # Eq. 5
+            v[..., hit] = restart
+            energy[hit] = dot(restart.reshape(-1, restart.shape[-1]), restart.reshape(-1, restart.shape[-1]), axis=0)
+            np.divide(a.live, a.mass, out=step)  # frozen members keep a zero step
         elif steps == 0:
-            np.divide(a.live, a.mass, out=step[:, 0, 0])
+            np.divide(a.live, a.mass, out=step)
         kinetic[:] = energy
         x += v
-        matmul(rod_ends, x, out=axes)
-        dot(axes, axes, out=rod)
+        dot2(rod_ends, x2, out=axes2)
+        dot(axes, axes, out=rod, axis=1)
         sqrt(rod, out=rod)
         np.divide(half_rod, rod, out=rod)
         subtract(0.5, rod, out=rod)
         axes *= rod3
-        x -= matmul(rod_sides, axes, out=kick)  # both ends move along the rod to its exact length
+        x2 -= dot2(rod_sides, axes2, out=kick2)  # both ends move along the rod to its exact length
         steps += 1
 
 
@@ -237,16 +249,16 @@ def _finish(batch: _Batch, a: _Arrays, newly: np.ndarray, steps: int, target_sq:
     if stalled is not None:
         batch.reason[a.active[newly & stalled]] = f"stalled: the residual did not halve in {_STALL_WINDOW} steps"
     stored = a.active[keep]
-    batch.x[stored] = a.x[keep]
+    batch.x[stored] = a.x[..., keep].transpose(2, 0, 1)
     evaluation = batch.evaluation
-    evaluation.lengths[stored] = a.length[keep]
-    evaluation.tensions[stored] = a.density[keep] * a.length[keep]
-    evaluation.residual[stored] = a.forces[keep]
-    evaluation.compression[stored] = -_SQRT_HALF * a.compression[keep]  # the loop keeps −√2 × compression
+    evaluation.lengths[stored] = a.length[:, keep].T
+    evaluation.tensions[stored] = (a.density[:, keep] * a.length[:, keep]).T
+    evaluation.residual[stored] = a.forces[..., keep].transpose(2, 0, 1)
+    evaluation.compression[stored] = -_SQRT_HALF * a.compression[:, keep].T  # the loop keeps −√2 × compression
     evaluation.worst[stored] = np.sqrt(a.worst[keep])
     batch.fresh[stored] = a.x.dtype == np.float64  # float32 states are evaluated again in float64
     a.live &= ~newly
-    a.v[newly] = 0.0
+    a.v[..., newly] = 0.0
     a.step[newly] = 0.0
     a.kinetic[newly] = 0.0
 
