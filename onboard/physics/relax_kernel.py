@@ -313,6 +313,10 @@ def _polish_with_fallback(
             ready = np.nonzero(batch.outcome == "ok")[0]
         else:
             ready = np.nonzero((batch.outcome == "cap") & batch.fresh & (batch.evaluation.worst < switch))[0]
+        if attempt == 0:  # relaxed to the tolerance already (e.g. started at the equilibrium): nothing to polish
+            finished = batch.fresh[ready] & (batch.evaluation.worst[ready] <= settings.tol)
+            batch.outcome[ready[finished]] = "done"
+            ready = ready[~finished]
         if not ready.size:
             return
         known = batch.evaluation.take(ready) if batch.fresh[ready].all() else None
