@@ -71,10 +71,7 @@ def test_nested_verbs_get_the_shared_and_their_own_arguments(monkeypatch, capsys
     assert leave.value.code == 2 and "VERB" in capsys.readouterr().err
 
 
-
-# `tensegrity robustness` is the one command module that imports numpy at its top (it runs the
-# trials too); its parser moves to a light module once the release rework of tools/robustness.py lands
-HEAVY_PARSERS = ("robustness",)
+HEAVY_PARSERS: tuple[str, ...] = ()  # every command's parser is light
 LIGHT_PROBE = """
 import sys
 from tensegrity_roll.onboard.app import cli
@@ -94,3 +91,12 @@ def test_subcommand_parsers_import_no_numpy():
                              capture_output=True, text=True, timeout=120)  # fmt: skip
     assert process.returncode == 0, process.stderr
     assert process.stdout.strip() == "-", f"building `tensegrity {process.stdout.strip()}`'s parser imports numpy"
+
+
+def test_robustness_parser_offers_the_controllers_release_moments_and_the_trials_description():
+    from tensegrity_roll.onboard.autonomy.release import RELEASES
+    from tensegrity_roll.tools import cli_robustness, robustness
+
+    assert cli_robustness.RELEASES == RELEASES
+    help_text = cli.build_parser(["robustness", "--help"])._subparsers._group_actions[0].choices["robustness"]
+    assert help_text.description == robustness.__doc__ and "--release" in help_text.format_help()

@@ -300,26 +300,6 @@ def select(structure: Structure, library_path: str | None, wanted: Sequence[str]
     return [library.policies[k] for k in indices], indices
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("robot", help="shipped robot name or robot file")
-    parser.add_argument("--library", metavar="FILE", help="policy library (default: the shipped one)")
-    parser.add_argument("--policy", action="append", default=[], metavar="ID",
-                        help="only this policy: index in the library or a step type (repeatable)")
-    parser.add_argument("--trials", type=int, default=20, help="trials per policy (default 20)")
-    parser.add_argument("--release", choices=RELEASES, default=None,
-                        help="when the command returns to the neutral (default: the controller's)")
-    parser.add_argument("--release-angle", type=float, default=None, metavar="DEG",
-                        help="for --release commit: degrees beyond the edge (default: the controller's)")
-    parser.add_argument("--deformation", type=float, nargs=2, default=None, metavar=("LO", "HI"),
-                        help="range of the deformation fraction (default 0.6 1.0; 1 1: full deformation)")
-    parser.add_argument("--nominal", action="store_true", help="no perturbation (every trial the same world)")
-    parser.add_argument("--seed", type=int, default=0, help="random seed of the perturbations (default 0)")
-    parser.add_argument("--workers", type=int, default=2, help="local processes (default 2)")
-    parser.add_argument("--scheduler", help="Dask scheduler address (default: local processes)")
-    parser.add_argument("--out", metavar="DIR", help="write the PNG and the per-trial JSON here")
-    parser.add_argument("--json", action="store_true", help="print the results as JSON")
-
-
 def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.hal.world.dynamic import require_mujoco
     from tensegrity_roll.onboard.app.cli_args import print_json

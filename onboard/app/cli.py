@@ -42,7 +42,7 @@ COMMANDS: dict[str, tuple[str, str]] = {  # name -> (module, one-line help)
                                                      "their references and targets"),
     "tradeoff": ("tensegrity_roll.tools.tradeoff", "measure the speed–accuracy trade of relaxation and search "
                                                    "settings"),
-    "robustness": ("tensegrity_roll.tools.robustness", "execute policies in the dynamic world over a perturbation "
+    "robustness": ("tensegrity_roll.tools.cli_robustness", "execute policies in the dynamic world over a perturbation "
                                                        "sweep (success, over-roll, wrong edge)"),
 }  # fmt: skip
 
