@@ -132,3 +132,25 @@ def test_a_non_planar_quad_rests_on_the_facet_holding_the_centre_of_mass(twelve_
         # an edge off the resting facet is never a step, whatever its own h says
         effective = stability.effective_heuristic(twelve_rod, positions, rows, com=com)[0]
         assert np.all(effective[margin < 0] > 0)
+
+
+@pytest.mark.parametrize("robot", ["six_rod", "twelve_rod"])
+def test_best_step_is_the_smallest_effective_h_among_the_steps_that_land_right(robot, request):
+    """best_step judges landings best h first, only until one lands right: the same choice as
+    masking every step's landing (the first row among equal h; +inf at the first row when none)."""
+    structure = request.getfixturevalue(robot)
+    rng = np.random.default_rng(3)
+    shapes = structure.positions + rng.normal(scale=0.06, size=(60, structure.n_nodes, 3))
+    skipped = 0
+    for step in structure.step_types:
+        choice = stability.step_choice(structure, step.name)
+        effective = stability.effective_heuristic(structure, shapes, choice.rows)
+        masked = np.where(stability.landing_ok(structure, shapes, choice), effective, np.inf)
+        best = masked.argmin(axis=1)
+        h, rows = stability.best_step(structure, shapes, choice)
+        assert np.array_equal(h, masked[np.arange(len(shapes)), best]) and np.array_equal(rows, choice.rows[best])
+        skipped += int(np.sum(effective.argmin(axis=1) != best))
+    assert skipped > 0  # some shapes' best h lands on the wrong kind: later ranks were judged too
+    nowhere = stability.StepChoice(choice.rows, "none", "no such kind")
+    h, rows = stability.best_step(structure, shapes, nowhere)
+    assert np.all(h == np.inf) and np.all(rows == choice.rows[0])

@@ -158,10 +158,10 @@ def _row_heuristic(structure: Structure, positions: np.ndarray, rows: np.ndarray
                    landing_kind: str | None) -> np.ndarray:  # fmt: skip
     """(B,) effective h of shape b over step rows[b], +inf where it lands on the wrong kind."""
     unique, inverse = np.unique(rows, return_inverse=True)
-    h = stability.effective_heuristic(structure, positions, unique, com=com)
+    frame = stability.support(structure, positions, np.arange(stability.step_table(structure).base.size))
+    h = stability.effective_heuristic(structure, positions, unique, com=com, frame=frame)
     h = h[np.arange(rows.size), inverse]
     if landing_kind is not None:
-        faces = stability.landing(structure, positions, unique).face[np.arange(rows.size), inverse]
-        kinds = np.array([f.kind == landing_kind for f in structure.faces] + [False])
-        h = np.where(kinds[faces], h, np.inf)
+        faces = stability.landing_of(structure, positions, rows, frame)
+        h = np.where(stability.landing_kinds(structure, landing_kind)[faces], h, np.inf)
     return h

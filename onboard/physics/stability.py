@@ -156,6 +156,21 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
 
 
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """u × v over the last axis (length 3), C-ordered: `np.cross`'s arithmetic without its axis
+    handling (a fifth of its cost on these small arrays)."""
+    out = np.empty(np.broadcast_shapes(u.shape, v.shape))
+    for k, (i, j) in enumerate(((1, 2), (2, 0), (0, 1))):
+        np.multiply(u[..., i], v[..., j], out=out[..., k])
+        out[..., k] -= u[..., j] * v[..., i]
+    return out
+
+
+def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(B, S) the dot products of (B, S, 3) vectors."""
+    return np.einsum("bsk,bsk->bs", u, v)
+
+
 def support(structure: Structure, positions: np.ndarray, rows: np.ndarray) -> Support:
     """Ground plane and edge frame for steps `rows` of every shape; positions (B, N, 3)."""
     table = step_table(structure)
@@ -164,27 +179,34 @@ def support(structure: Structure, positions: np.ndarray, rows: np.ndarray) -> Su
     centroid = positions.mean(axis=1, keepdims=True)
     axis = _unit(b - a)
 
-    def outward_normal(c: np.ndarray) -> np.ndarray:
-        n = _unit(np.cross(axis, c - a))
-        flip = np.einsum("bsk,bsk->bs", n, a - centroid) < 0
+    def outward_normal(c: np.ndarray, a: np.ndarray, axis: np.ndarray) -> np.ndarray:
+        n = _unit(_cross(axis, c - a))
+        flip = _dot(n, a - centroid) < 0
         return np.where(flip[..., None], -n, n)
 
-    down = outward_normal(third)
-    fourth_index = table.fourth[rows]
-    quads = fourth_index >= 0
-    if quads.any():
-        fourth = positions[:, np.where(quads, fourth_index, table.third[rows])]
+    down = outward_normal(third, a, axis)
+    quads = np.flatnonzero(table.fourth[rows] >= 0)
+    use_fourth = np.zeros(down.shape[:2], dtype=bool)
+    if quads.size:
+        a_q, down_q = a[:, quads], down[:, quads]
+        fourth = positions[:, table.fourth[rows[quads]]]
         # the supporting triangle leaves the other off-edge node on the body side of its plane
-        fourth_sticks_out = np.einsum("bsk,bsk->bs", fourth - a, down) > 0
-        use_fourth = quads[None, :] & fourth_sticks_out
-        down = np.where(use_fourth[..., None], outward_normal(fourth), down)
-        third = np.where(use_fourth[..., None], fourth, third)
-    else:
-        use_fourth = np.zeros(down.shape[:2], dtype=bool)
-    inward = _unit(np.cross(down, axis))
-    flip = np.einsum("bsk,bsk->bs", inward, third - a) < 0
+        sticks_out = _dot(fourth - a_q, down_q) > 0
+        use_fourth[:, quads] = sticks_out
+        down[:, quads] = np.where(sticks_out[..., None], outward_normal(fourth, a_q, axis[:, quads]), down_q)
+        third[:, quads] = np.where(sticks_out[..., None], fourth, third[:, quads])
+    inward = _unit(_cross(down, axis))
+    flip = _dot(inward, third - a) < 0
     inward = np.where(flip[..., None], -inward, inward)
     return Support(origin=a, axis=axis, down=down, inward=inward, on_fourth=use_fourth)
+
+
+def _gathered(frame: Support, shapes: np.ndarray, rows: np.ndarray | None = None) -> Support:
+    """The frame of shapes `shapes` (n,), at their own steps `rows` (n, S') (columns of `frame`),
+    or at every step."""
+    at = shapes if rows is None else (shapes[:, None], rows)
+    return Support(origin=frame.origin[at], axis=frame.axis[at], down=frame.down[at], inward=frame.inward[at],
+                   on_fourth=frame.on_fourth[at])  # fmt: skip
 
 
 def centre_of_mass(structure: Structure, positions: np.ndarray) -> np.ndarray:
@@ -219,9 +241,13 @@ def heuristic(
 
     Each edge on its own facet; `com` (B, 3) m overrides the centre of mass of the robot file's
     node masses (a payload, a mass error)."""
-    frame = support(structure, positions, rows)
-    point = _projected(frame, centre_of_mass(structure, positions) if com is None else com, gravity)
-    return np.einsum("bsk,bsk->bs", point - frame.origin, frame.inward)
+    centre = centre_of_mass(structure, positions) if com is None else com
+    return _edge_distance(support(structure, positions, rows), centre, gravity)
+
+
+def _edge_distance(frame: Support, com: np.ndarray, gravity: np.ndarray | None) -> np.ndarray:
+    """(B, S) m: h in `frame` of the centre of mass `com` (B, 3)."""
+    return _dot(_projected(frame, com, gravity) - frame.origin, frame.inward)
 
 
 def _line_margin(p: np.ndarray, q: np.ndarray, r: np.ndarray, com: np.ndarray,
@@ -254,18 +280,27 @@ def resting(
 ) -> Resting:
     """The resting facet of each step's base (module docstring): for rows `rows`, shapes (B, N, 3)."""
     table = step_table(structure)
+    quads = table.fourth[rows] >= 0
+    on_fourth = support(structure, positions, rows[quads]).on_fourth if quads.any() else None
+    return _resting(structure, positions, rows, on_fourth, centre_of_mass(structure, positions) if com is None
+                    else com, gravity)  # fmt: skip
+
+
+def _resting(structure: Structure, positions: np.ndarray, rows: np.ndarray, on_fourth: np.ndarray | None,
+             com: np.ndarray, gravity: np.ndarray | None) -> Resting:  # fmt: skip
+    """`resting`, given `Support.on_fourth` (B, Q) of the rows that are quadrilaterals (None: none is)."""
+    table = step_table(structure)
     shape = (positions.shape[0], rows.size)
     diagonal, margin = np.full(shape, np.inf), np.full(shape, np.inf)
     quads = table.fourth[rows] >= 0
-    if quads.any():
-        q = rows[quads]
-        on_fourth = support(structure, positions, q).on_fourth[..., None]
+    if on_fourth is not None:
+        q, on_fourth = rows[quads], on_fourth[..., None]
         a, b = positions[:, table.a[q]], positions[:, table.b[q]]
         third, fourth = positions[:, table.third[q]], positions[:, table.fourth[q]]
         # facet (a, b, third): diagonal a-third, the other facet (a, third, fourth);
         # facet (a, b, fourth): diagonal b-fourth, the other facet (b, third, fourth)
         p, r = np.where(on_fourth, b, a), np.where(on_fourth, fourth, third)
-        centre = (centre_of_mass(structure, positions) if com is None else com)[:, None, :]
+        centre = com[:, None, :]
         pull = None if gravity is None else gravity[:, None, :]
         own = _line_margin(p, r, np.where(on_fourth, a, b), centre, pull)
         other = _line_margin(p, r, np.where(on_fourth, third, fourth), centre, pull)
@@ -276,26 +311,28 @@ def resting(
 
 def effective_heuristic(
     structure: Structure, positions: np.ndarray, rows: np.ndarray, gravity: np.ndarray | None = None,
-    com: np.ndarray | None = None,
+    com: np.ndarray | None = None, *, frame: Support | None = None,
 ) -> np.ndarray:
     """(B, S) m: max(h, h − h_other) for steps `rows`, ≤ 0 exactly when the robot takes the step.
 
     h_other is the smallest h of the other edges of the facet the edge belongs to (the diagonal
     of a quadrilateral included). The robot tips over the resting facet's edge whose h is
     smallest, so a step is taken only when its own edge is that one. An edge off the resting
-    facet scores at least the facet's margin (> 0): the robot is not standing on it.
+    facet scores at least the facet's margin (> 0): the robot is not standing on it. `frame`:
+    `support` of every step-table row for these shapes, when the caller has it.
     """
     table = step_table(structure)
-    every = np.arange(table.base.size)
-    h_all = heuristic(structure, positions, every, gravity, com)
+    frame = support(structure, positions, np.arange(table.base.size)) if frame is None else frame
+    centre = centre_of_mass(structure, positions) if com is None else com
+    h_all = _edge_distance(frame, centre, gravity)
     padded = np.concatenate([h_all, np.full((h_all.shape[0], 1), np.inf)], axis=1)
     h = h_all[:, rows]
     others = padded[:, table.siblings[rows]].min(axis=2)
     quads = table.fourth[rows] >= 0
     if quads.any():
         q = rows[quads]
-        rest = resting(structure, positions, q, gravity, com)
-        on_fourth = support(structure, positions, q).on_fourth
+        on_fourth = frame.on_fourth[:, q]
+        rest = _resting(structure, positions, q, on_fourth, centre, gravity)
         neighbour = np.where(on_fourth, table.same_facet[q, 1], table.same_facet[q, 0])
         others[:, quads] = np.minimum(np.take_along_axis(h_all, neighbour, axis=1), rest.diagonal)
     effective = np.maximum(h, h - others)
@@ -316,26 +353,40 @@ class Landing:
     face: np.ndarray  # index of the landing face, -1 if no face holds the edge and that node
 
 
-def landing(structure: Structure, positions: np.ndarray, rows: np.ndarray) -> Landing:
-    """Rotate each shape about each step's edge (away from the polygon) until a node lands."""
+def landing(structure: Structure, positions: np.ndarray, rows: np.ndarray, *,
+            frame: Support | None = None) -> Landing:  # fmt: skip
+    """Rotate each shape about each step's edge (away from the polygon) until a node lands;
+    `frame`: `support` of these rows, when the caller has it."""
+    frame = support(structure, positions, rows) if frame is None else frame
+    return _landing(structure, positions, np.broadcast_to(rows, frame.on_fourth.shape), frame)
+
+
+def landing_of(structure: Structure, positions: np.ndarray, rows: np.ndarray, frame: Support) -> np.ndarray:
+    """(B,) the landing face of shape b tipping over its own step rows[b] (-1 when no face), given
+    `frame`, the `support` of every step-table row for these shapes."""
+    own = rows[:, None]
+    return _landing(structure, positions, own, _gathered(frame, np.arange(rows.size), own)).face[:, 0]
+
+
+def _landing(structure: Structure, positions: np.ndarray, rows: np.ndarray, frame: Support) -> Landing:
+    """`landing` over rows (B, S), each shape its own; `frame` their support."""
     table = step_table(structure)
-    frame = support(structure, positions, rows)
     rel = positions[:, None, :, :] - frame.origin[:, :, None, :]  # (B, S, N, 3)
     beyond = -np.einsum("bsnk,bsk->bsn", rel, frame.inward)  # horizontal distance past the edge
     height = -np.einsum("bsnk,bsk->bsn", rel, frame.down)  # above the ground
     angle = np.arctan2(height, beyond)
     scale = float(structure.rod_lengths.max())
     on_axis = np.hypot(height, beyond) < 1e-9 * scale  # distance from the edge's line, no cancellation
-    on_axis[:, np.arange(rows.size), table.a[rows]] = True  # the edge's own nodes, whatever rounding says
-    on_axis[:, np.arange(rows.size), table.b[rows]] = True
+    shapes, steps = np.indices(rows.shape, sparse=True)
+    on_axis[shapes, steps, table.a[rows]] = True  # the edge's own nodes, whatever rounding says
+    on_axis[shapes, steps, table.b[rows]] = True
     angle = np.where(on_axis | (angle <= 1e-9), np.inf, angle)
     # nodes that touch together (a polygon lands flat) tie to ~1e-12 rad: among them prefer one that
     # forms a face with the edge, so a flat landing is named by its polygon, not by rounding
-    forms_face = table.landing_face[rows][None, :, :] >= 0
-    node = (angle + np.where(forms_face, 0.0, LANDING_TIE)).argmin(axis=2)
+    faces = table.landing_face[rows]  # (B, S, N)
+    node = (angle + np.where(faces >= 0, 0.0, LANDING_TIE)).argmin(axis=2)
     first = np.take_along_axis(angle, node[..., None], axis=2)[..., 0]
-    faces = table.landing_face[rows[None, :], node]
-    return Landing(node=node, angle=first, face=faces)
+    return Landing(node=node, angle=first, face=np.take_along_axis(faces, node[..., None], axis=2)[..., 0])
 
 
 @dataclass(frozen=True)
@@ -374,11 +425,16 @@ def step_choice(
     return StepChoice(rows, kind.name, kind.landing)
 
 
-def landing_ok(structure: Structure, positions: np.ndarray, choice: StepChoice) -> np.ndarray:
-    """(B, S) bool: tipping over each chosen step lands on a face of the step's landing kind."""
-    faces = landing(structure, positions, choice.rows).face
-    kinds = np.array([f.kind == choice.landing_kind for f in structure.faces] + [False])
-    return kinds[faces]
+def landing_ok(structure: Structure, positions: np.ndarray, choice: StepChoice, *,
+               frame: Support | None = None) -> np.ndarray:  # fmt: skip
+    """(B, S) bool: tipping over each chosen step lands on a face of the step's landing kind
+    (`frame`: `support` of the chosen rows, when the caller has it)."""
+    return landing_kinds(structure, choice.landing_kind)[landing(structure, positions, choice.rows, frame=frame).face]
+
+
+def landing_kinds(structure: Structure, kind: str | None) -> np.ndarray:
+    """(F + 1,) bool: which faces are of `kind`, and False for face index -1 (no face)."""
+    return np.array([f.kind == kind for f in structure.faces] + [False])
 
 
 def best_step(structure: Structure, positions: np.ndarray, choice: StepChoice) -> tuple[np.ndarray, np.ndarray]:
@@ -386,9 +442,30 @@ def best_step(structure: Structure, positions: np.ndarray, choice: StepChoice) -
 
     The effective heuristic (`effective_heuristic`) equals h when the step's edge comes first, it
     is ≤ 0 exactly when the step is taken, and it still ranks shapes that tip the wrong way. A
-    step that would land on the wrong kind of face scores +inf.
+    step that would land on the wrong kind of face scores +inf (as does a NaN h). Among equal h
+    the first chosen row wins; a shape with no step scores +inf at the first chosen row.
     """
-    effective = effective_heuristic(structure, positions, choice.rows)
-    effective = np.where(landing_ok(structure, positions, choice), effective, np.inf)
-    best = effective.argmin(axis=1)
-    return effective[np.arange(effective.shape[0]), best], choice.rows[best]
+    frame = support(structure, positions, np.arange(step_table(structure).base.size))  # once, for every row
+    effective = effective_heuristic(structure, positions, choice.rows, frame=frame)
+    return _first_landing_right(structure, positions, choice, effective, frame)
+
+
+def _first_landing_right(structure: Structure, positions: np.ndarray, choice: StepChoice, effective: np.ndarray,
+                         frame: Support) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """`best_step` from the effective h (B, S) of the chosen steps and the support of every row.
+    Landings are computed best h first (a stable sort: among equal h the first row), and only
+    until one lands right — for most shapes the first."""
+    kinds = landing_kinds(structure, choice.landing_kind)
+    order = np.argsort(effective, axis=1, kind="stable")
+    ranked = np.take_along_axis(effective, order, axis=1)
+    h, pick = np.full(effective.shape[0], np.inf), np.zeros(effective.shape[0], dtype=np.intp)
+    pending = np.arange(effective.shape[0])
+    for rank in range(effective.shape[1]):
+        pending = pending[np.isfinite(ranked[pending, rank])]
+        if not pending.size:
+            break
+        columns = order[pending, rank]
+        right = kinds[landing_of(structure, positions[pending], choice.rows[columns], _gathered(frame, pending))]
+        h[pending[right]], pick[pending[right]] = ranked[pending[right], rank], columns[right]
+        pending = pending[~right]
+    return h, choice.rows[pick]

@@ -232,11 +232,11 @@ def greedy_search(
         if not children:
             continue
         children = children[:remaining]
-        lengths = np.tile(base_lengths, (len(children), 1))
+        lengths = np.tile(_moved_lengths(base_lengths, moves, groups, options), (len(children), 1))
         for row, state in enumerate(children):
-            for g, level in state:
-                for cable in groups[g]:
-                    lengths[row, cable] = options[cable][level]
+            g, level = next(move for move in state if move[0] not in moved_groups)  # the one new move
+            for cable in groups[g]:
+                lengths[row, cable] = options[cable][level]
         result, h, rows = _evaluate(structure, lengths, positions, choice, broken, settings.relax, settings.gravity)
         evaluations += len(children)
         expansions += 1
@@ -259,6 +259,16 @@ def greedy_search(
             break
     return _result(structure, choice, best, neutral, evaluations, expansions, time.perf_counter() - began,
                    status, base_lengths, broken, goal)  # fmt: skip
+
+
+def _moved_lengths(base_lengths: np.ndarray, moves: tuple, groups: list[tuple[int, ...]],
+                   options: list[np.ndarray]) -> np.ndarray:  # fmt: skip
+    """(C,) m: the start lengths with the groups of `moves` ((group, level) pairs) moved."""
+    lengths = base_lengths.copy()
+    for g, level in moves:
+        for cable in groups[g]:
+            lengths[cable] = options[cable][level]
+    return lengths
 
 
 GOAL_CHECKS = 4  # children per expansion whose robust h is computed, best nominal first
