@@ -95,3 +95,25 @@ def test_failure_survey_maps_symmetric_failure_sets_and_writes_its_report(tmp_pa
     assert six["summary"]["per_step"]["CO"]["every"] == 24 and six["summary"]["some"] == 24
     assert "(by symmetry)" in (tmp_path / "failure-survey.md").read_text()
     assert "wrote" in capsys.readouterr().out
+
+
+def test_benchmark_figures_beside_the_numpy_reference_name_each_work_and_its_ratio():
+    from tensegrity_roll.tools.benchmark import against_numpy_reference
+
+    calls = []
+    figures = against_numpy_reference({"twice": lambda: calls.append(1)}, 1, "demo")
+    assert len(calls) == 2  # a warm-up round, then the measured one
+    assert set(figures) == {"demo_numpy_reference_cpu_ms", "twice_ms", "twice_cpu_ms", "twice_over_numpy"}
+    reference = figures["demo_numpy_reference_cpu_ms"]
+    assert reference > 0 and figures["twice_over_numpy"] == pytest.approx(figures["twice_cpu_ms"] / reference)
+
+
+def test_benchmark_subprocesses_read_bytecode_even_where_the_environment_forbids_writing_it(monkeypatch, tmp_path):
+    from tensegrity_roll.tools.benchmark import _bytecode_environment
+
+    monkeypatch.delenv("PYTHONPYCACHEPREFIX", raising=False)
+    monkeypatch.setenv("PYTHONDONTWRITEBYTECODE", "1")
+    env = _bytecode_environment(str(tmp_path))
+    assert "PYTHONDONTWRITEBYTECODE" not in env and env["PYTHONPYCACHEPREFIX"] == str(tmp_path)
+    monkeypatch.delenv("PYTHONDONTWRITEBYTECODE")
+    assert "PYTHONPYCACHEPREFIX" not in _bytecode_environment(str(tmp_path))  # bytecode beside the sources

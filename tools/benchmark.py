@@ -3,11 +3,16 @@
 Each figure is the median of `repeat` runs (after one warm-up), printed with the machine and its
 load average. Beside the relaxation figures stands the same method written plainly
 (`tools.reference_relax`: numpy whole-array steps, and per-element Python loops), run interleaved
-with the solver so that the ratios (`*_over_numpy`) saw the same load; `*_cpu_ms` figures are the
+with the solver so that the ratios (`*_over_numpy`) saw the same load (the search and robust
+recompute figures likewise, against the six-rod numpy reference: `against_numpy_reference`); `*_cpu_ms` figures are the
 benchmark process's CPU time for the same runs, the figure to read on a shared machine. The
 generated 30- and 60-rod spheres (`tools.robotgen.sphere`) run at batches of 1, 24, 100 and 1000.
 Subprocess figures (import times, `tensegrity --help`, resident memory of the default bench run)
-are measured in fresh processes.
+are measured in fresh processes, with compiled bytecode as an installed package has it: where the
+environment sets PYTHONDONTWRITEBYTECODE, those processes write and read it under a temporary
+PYTHONPYCACHEPREFIX instead (after one warm-up run); `import_environment_s` is `import_s` in the
+environment as it is (with PYTHONDONTWRITEBYTECODE set: the package compiled from source in every
+process).
 """
 
 from __future__ import annotations
@@ -50,6 +55,8 @@ TARGETS = {  # figure: (limit, unit, which issue asks)
     "import_s": (0.3, "s", "#2"),
     "greedy_co_ms": (12.0, "ms", "#16 (#3: 50)"),
     "greedy_co_cpu_ms": (12.0, "ms", "#16 (CPU time)"),
+    # issue 16's 12 ms over its machine's plain numpy DR, 4.5 ms (the same reference, CPU time here)
+    "greedy_co_over_numpy": (12.0 / 4.5, "x", "#16 (12 ms / 4.5 ms there)"),
     "greedy_pd_ms": (200.0, "ms", "#3"),
     "greedy_dp_ms": (200.0, "ms", "#3"),
     "mgmc_co_s": (10.0, "s", "#3 (2 workers)"),
@@ -193,7 +200,28 @@ def sphere_figures(repeat: int) -> dict:
     return figures
 
 
+def against_numpy_reference(works: dict[str, Callable[[], object]], repeat: int, group: str) -> dict:
+    """Figures of the works (name -> callable) run interleaved with the plain numpy reference of
+    one six-rod relaxation (`tools.reference_relax`, the case of `relax_single_over_numpy`):
+    NAME_ms (wall) and NAME_cpu_ms, NAME_over_numpy (CPU time ÷ the reference's CPU time in the
+    same rounds: the figure that travels between machines and loads), and the reference itself
+    as GROUP_numpy_reference_cpu_ms."""
+    from tensegrity_roll.onboard.model.robot_files import load_robot
+    from tensegrity_roll.onboard.physics.relax import relax
+    from tensegrity_roll.tools.reference_relax import numpy_reference_relax
+
+    six = load_robot("six-rod")
+    single, neutral = _deformed(six, 24)[0], relax(six).positions[0]
+    seconds = interleaved_medians({**works, "reference": lambda: numpy_reference_relax(six, single, neutral)}, repeat)
+    figures = {f"{group}_numpy_reference_cpu_ms": 1e3 * seconds["reference cpu"]}
+    for name in works:
+        figures.update({f"{name}_ms": 1e3 * seconds[name], f"{name}_cpu_ms": 1e3 * seconds[f"{name} cpu"],
+                        f"{name}_over_numpy": seconds[f"{name} cpu"] / seconds["reference cpu"]})  # fmt: skip
+    return figures
+
+
 def search_figures(repeat: int) -> dict:
+    """The greedy searches and the onboard recompute (`against_numpy_reference`), then MGMC."""
     from concurrent.futures import ProcessPoolExecutor
 
     from tensegrity_roll.onboard.model.robot_files import load_robot
@@ -204,24 +232,17 @@ def search_figures(repeat: int) -> dict:
 
     six, twelve = load_robot("six-rod"), load_robot("twelve-rod")
     co = stability.step_choice(six, "CO")
-    greedy_co = interleaved_medians({"co": lambda: greedy_search(six, co)}, repeat)
-    figures = {
-        "greedy_co_ms": 1e3 * greedy_co["co"],
-        "greedy_co_cpu_ms": 1e3 * greedy_co["co cpu"],
-        "greedy_pd_ms": 1e3 * median_time(lambda: greedy_search(twelve, stability.step_choice(twelve, "PD"),
-                                                                GreedySettings(symmetric=True), mirror=twelve.mirror),
-                                          repeat),
-        "greedy_dp_ms": 1e3 * median_time(lambda: greedy_search(twelve, stability.step_choice(twelve, "DP"),
-                                                                GreedySettings(symmetric=True), mirror=twelve.mirror),
-                                          repeat),
-    }  # fmt: skip
+    pd, dp = stability.step_choice(twelve, "PD"), stability.step_choice(twelve, "DP")
+    symmetric = GreedySettings(symmetric=True)
     face = stability.face_index(six, [0, 4, 8])
-    figures["recompute_ms"] = 1e3 * median_time(
-        lambda: recompute(six, None, base=face, edge=(0, 4), broken=[six.cable_index(0, 8)]), repeat)  # fmt: skip
     perpendicular = stability.face_index(twelve, [1, 3, 5, 7])
-    figures["twelve_recompute_ms"] = 1e3 * median_time(
-        lambda: recompute(twelve, None, base=perpendicular, edge=(1, 7), broken=[twelve.cable_index(0, 2)]),
-        repeat)  # fmt: skip
+    figures = against_numpy_reference({
+        "greedy_co": lambda: greedy_search(six, co),
+        "greedy_pd": lambda: greedy_search(twelve, pd, symmetric, mirror=twelve.mirror),
+        "greedy_dp": lambda: greedy_search(twelve, dp, symmetric, mirror=twelve.mirror),
+        "recompute": lambda: recompute(six, None, base=face, edge=(0, 4), broken=[six.cable_index(0, 8)]),
+        "twelve_recompute": lambda: recompute(twelve, None, base=perpendicular, edge=(1, 7),
+                                              broken=[twelve.cable_index(0, 2)])}, repeat, "search")  # fmt: skip
     with ProcessPoolExecutor(2) as pool:
         settings = MgmcSettings(generations=30, samples=500, delta=0.01, seed=0)
         figures["mgmc_co_s"] = median_time(lambda: mgmc(six, stability.step_choice(six, "CO"), settings,
@@ -300,27 +321,44 @@ def _tick_times() -> list[float]:
     return times
 
 
-def _fresh_seconds(code: str, runs: int = 5) -> float:
-    """Median seconds that `code` prints (a perf_counter difference), each run in a fresh process."""
+def _fresh_seconds(code: str, runs: int = 5, env: dict[str, str] | None = None) -> float:
+    """Median seconds that `code` prints (a perf_counter difference), each run in a fresh process
+    (after one warm-up run, which writes the bytecode where `env` lets it)."""
     times = []
-    for _ in range(runs):
-        out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
+    for _ in range(runs + 1):
+        out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True,
+                             env=env)  # fmt: skip
         times.append(float(out.stdout))
-    return statistics.median(times)
+    return statistics.median(times[1:])
+
+
+def _bytecode_environment(folder: str) -> dict[str, str]:
+    """The environment with bytecode written and read (under `folder` when the environment forbids
+    writing it beside the sources)."""
+    env = dict(os.environ)
+    if env.pop("PYTHONDONTWRITEBYTECODE", None):
+        env["PYTHONPYCACHEPREFIX"] = folder
+    return env
 
 
 def process_figures() -> dict:
     """Fresh processes: import times of the onboard entry points, `tensegrity --help`, and the
-    resident memory of the default bench run."""
+    resident memory of the default bench run (bytecode: the module docstring)."""
+    import tempfile
+
     imports = {"import_s": "tensegrity_roll.onboard.physics.relax, tensegrity_roll.onboard.search.greedy",
                "import_relax_s": "tensegrity_roll.onboard.physics.relax",
                "import_greedy_s": "tensegrity_roll.onboard.search.greedy",
                "import_cli_s": "tensegrity_roll.onboard.app.cli"}  # fmt: skip
-    figures = {name: _fresh_seconds(f"import time; t = time.perf_counter(); import {modules}; "
-                                    "print(time.perf_counter() - t)") for name, modules in imports.items()}  # fmt: skip
+    timed = "import time; t = time.perf_counter(); import {}; print(time.perf_counter() - t)"
     script = Path(sys.executable).with_name("tensegrity")
     command = [str(script)] if script.exists() else [sys.executable, "-m", "tensegrity_roll.onboard"]
-    figures["help_s"] = median_time(lambda: subprocess.run([*command, "--help"], capture_output=True, check=True), 5)
+    with tempfile.TemporaryDirectory() as folder:
+        env = _bytecode_environment(folder)
+        figures = {name: _fresh_seconds(timed.format(modules), env=env) for name, modules in imports.items()}
+        figures["help_s"] = median_time(lambda: subprocess.run([*command, "--help"], capture_output=True, check=True,
+                                                               env=env), 5)  # fmt: skip
+    figures["import_environment_s"] = _fresh_seconds(timed.format(imports["import_s"]))
     # a fresh parent whose only child is the bench run, so no earlier child's peak counts
     folder = str(Path(os.environ.get("TMPDIR", "/tmp")) / "tensegrity-benchmark")
     probe = ("import resource, subprocess, sys; "
@@ -374,14 +412,12 @@ def robust_figures(repeat: int) -> dict:
     error = ModelError()
     face = stability.face_index(six, [0, 4, 8])
     perpendicular = stability.face_index(twelve, [1, 3, 5, 7])
-    return {
-        "robust_recompute_ms": 1e3 * median_time(
-            lambda: recompute(six, None, base=face, edge=(0, 4), broken=[six.cable_index(0, 8)], robust=error),
-            repeat),
-        "twelve_robust_recompute_ms": 1e3 * median_time(
-            lambda: recompute(twelve, None, base=perpendicular, edge=(1, 7), broken=[twelve.cable_index(0, 2)],
-                              robust=error), repeat),
-    }  # fmt: skip
+    return against_numpy_reference({
+        "robust_recompute": lambda: recompute(six, None, base=face, edge=(0, 4), broken=[six.cable_index(0, 8)],
+                                              robust=error),
+        "twelve_robust_recompute": lambda: recompute(twelve, None, base=perpendicular, edge=(1, 7),
+                                                     broken=[twelve.cable_index(0, 2)], robust=error),
+    }, repeat, "robust")  # fmt: skip
 
 
 def dynamic_figures(repeat: int) -> dict:
