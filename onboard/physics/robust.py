@@ -158,7 +158,7 @@ def _row_heuristic(structure: Structure, positions: np.ndarray, rows: np.ndarray
                    landing_kind: str | None) -> np.ndarray:  # fmt: skip
     """(B,) effective h of shape b over step rows[b], +inf where it lands on the wrong kind."""
     unique, inverse = np.unique(rows, return_inverse=True)
-    frame = stability.support(structure, positions, np.arange(stability.step_table(structure).base.size))
+    frame = stability.base_support(structure, positions, unique)
     h = stability.effective_heuristic(structure, positions, unique, com=com, frame=frame)
     h = h[np.arange(rows.size), inverse]
     if landing_kind is not None:

@@ -201,6 +201,25 @@ def support(structure: Structure, positions: np.ndarray, rows: np.ndarray) -> Su
     return Support(origin=a, axis=axis, down=down, inward=inward, on_fourth=use_fourth)
 
 
+def base_support(structure: Structure, positions: np.ndarray, rows: np.ndarray) -> Support:
+    """`support` laid out over every step-table row (S columns), computed at the rows of the bases
+    of steps `rows` — all that the effective h and the landings of `rows` read — and NaN (False)
+    at the others."""
+    table = step_table(structure)
+    covered = np.flatnonzero(np.isin(table.base, table.base[rows]))
+    part = support(structure, positions, covered)
+    if covered.size == table.base.size:
+        return part
+
+    def spread(values: np.ndarray, fill: float | bool) -> np.ndarray:
+        out = np.full((values.shape[0], table.base.size, *values.shape[2:]), fill, dtype=values.dtype)
+        out[:, covered] = values
+        return out
+
+    return Support(origin=spread(part.origin, np.nan), axis=spread(part.axis, np.nan), down=spread(part.down, np.nan),
+                   inward=spread(part.inward, np.nan), on_fourth=spread(part.on_fourth, False))  # fmt: skip
+
+
 def _gathered(frame: Support, shapes: np.ndarray, rows: np.ndarray | None = None) -> Support:
     """The frame of shapes `shapes` (n,), at their own steps `rows` (n, S') (columns of `frame`),
     or at every step."""
@@ -256,13 +275,13 @@ def _line_margin(p: np.ndarray, q: np.ndarray, r: np.ndarray, com: np.ndarray,
     ((B, S, 3) each; along its normal, or along `gravity` (B, 1, 3)): its signed distance from
     line p-q, positive toward r."""
     axis = _unit(q - p)
-    normal = _unit(np.cross(axis, r - p))
+    normal = _unit(_cross(axis, r - p))
     along = normal if gravity is None else np.broadcast_to(gravity, normal.shape)
-    height = np.einsum("bsk,bsk->bs", com - p, normal) / np.einsum("bsk,bsk->bs", along, normal)
+    height = _dot(com - p, normal) / _dot(along, normal)
     point = com - height[..., None] * along
-    inward = np.cross(normal, axis)
-    flip = np.einsum("bsk,bsk->bs", inward, r - p) < 0
-    return np.where(flip, -1.0, 1.0) * np.einsum("bsk,bsk->bs", point - p, inward)
+    inward = _cross(normal, axis)
+    flip = _dot(inward, r - p) < 0
+    return np.where(flip, -1.0, 1.0) * _dot(point - p, inward)
 
 
 @dataclass
@@ -319,10 +338,10 @@ def effective_heuristic(
     of a quadrilateral included). The robot tips over the resting facet's edge whose h is
     smallest, so a step is taken only when its own edge is that one. An edge off the resting
     facet scores at least the facet's margin (> 0): the robot is not standing on it. `frame`:
-    `support` of every step-table row for these shapes, when the caller has it.
+    `base_support` of these shapes and rows, when the caller has it.
     """
     table = step_table(structure)
-    frame = support(structure, positions, np.arange(table.base.size)) if frame is None else frame
+    frame = base_support(structure, positions, rows) if frame is None else frame
     centre = centre_of_mass(structure, positions) if com is None else com
     h_all = _edge_distance(frame, centre, gravity)
     padded = np.concatenate([h_all, np.full((h_all.shape[0], 1), np.inf)], axis=1)
@@ -445,7 +464,7 @@ def best_step(structure: Structure, positions: np.ndarray, choice: StepChoice) -
     step that would land on the wrong kind of face scores +inf (as does a NaN h). Among equal h
     the first chosen row wins; a shape with no step scores +inf at the first chosen row.
     """
-    frame = support(structure, positions, np.arange(step_table(structure).base.size))  # once, for every row
+    frame = base_support(structure, positions, choice.rows)  # once, for the effective h and the landings
     effective = effective_heuristic(structure, positions, choice.rows, frame=frame)
     return _first_landing_right(structure, positions, choice, effective, frame)
 
