@@ -27,7 +27,7 @@ if hasattr(np, "vecdot"):  # numpy ≥ 2: a ufunc, a third of einsum's call cost
     _dot = np.vecdot
 else:  # pragma: no cover - numpy 1.x
 
-    def _dot(a: np.ndarray, b: np.ndarray, out: np.ndarray, axis: int = -1) -> np.ndarray:
+    def _dot(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None, axis: int = -1) -> np.ndarray:
         return np.multiply(a, b).sum(axis=axis, out=out)
 
 
@@ -64,8 +64,8 @@ class _Batch:
         self.x = x
         self.iterations = np.zeros(size, dtype=np.int64)
         self.resets = np.zeros(size, dtype=np.int64)
-        self.outcome = np.array(["cap"] * size, dtype=object)
-        self.reason = np.array(["iteration cap"] * size, dtype=object)
+        self.outcome = np.full(size, "cap", dtype=object)
+        self.reason = np.full(size, "iteration cap", dtype=object)
         self.evaluation = Evaluation.empty(size, kernel.incidence.shape[0], kernel.n_nodes, kernel.n_rods)
         self.fresh = np.zeros(size, dtype=bool)  # evaluation holds the state at x
 
@@ -168,6 +168,7 @@ def _relaxation(
              rod, rod3, square, worst, going, energy, peak, kinetic, step, v_flat, x2, forces2, kick2, vec2, pull2,
              axes2, push2) = a.views()  # fmt: skip
             count, rebind = a.count, False
+            single = count == 1
         dot2(incidence, x2, out=vec2)
         dot(vec, vec, out=length, axis=1)
         sqrt(length, out=length)
@@ -202,7 +203,7 @@ def _relaxation(
             worst[blown] = np.nan
         if steps >= first_budget:
             going &= steps < a.budget
-        if not going.all():  # members stop now (recorded and frozen), or wait frozen for a compaction
+        if not (going[0] if single else going.all()):  # members stop now (recorded, frozen till a compaction)
             newly = a.live & ~going
             if newly.any():
                 _finish(batch, a, newly, steps, target_sq, stalled)
@@ -214,7 +215,15 @@ def _relaxation(
         v += kick
         dot(v_flat, v_flat, out=energy, axis=0)
         np.less(energy, kinetic, out=peak)
-        if peak.any():
+        hit = peak[0] if single else peak.any()
+        if hit and (single or peak.all()):  # every shape peaked (always so for one shape): whole arrays
+            batch.resets[a.active] += 1
+            a.mass[:] = _nodal_mass(kernel, density, settings.mass_factor)
+            np.divide(0.5, a.mass, out=step)
+            multiply(forces, step, out=v)  # Eq. 5
+            dot(v_flat, v_flat, out=energy, axis=0)
+            np.divide(1.0, a.mass, out=step)
+        elif hit:
             hit = peak.copy()
             batch.resets[a.active[hit]] += 1
             a.mass[hit] = _nodal_mass(kernel, density[:, hit], settings.mass_factor)
@@ -263,6 +272,13 @@ def _finish(batch: _Batch, a: _Arrays, newly: np.ndarray, steps: int, target_sq:
     a.kinetic[newly] = 0.0
 
 
+def _rod_lengths(kernel: Kernel, x: np.ndarray) -> np.ndarray:
+    """(B, R) m: the distance between the two ends of every rod of the shapes x (B, N, 3)."""
+    two_r = 2 * kernel.n_rods
+    axis = x[:, 1:two_r:2] - x[:, 0:two_r:2]
+    return np.sqrt(_dot(axis, axis))
+
+
 def solve(
     kernel: Kernel,
     actuation: np.ndarray,
@@ -273,8 +289,7 @@ def solve(
     """Relax every shape of the batch; see `onboard.relax.relax`. `positions` (B, N, 3) and
     `external` ((N, 3) or (B, N, 3) N, or None) are in the structure's node order."""
     x = np.ascontiguousarray(positions[:, kernel.order], dtype=float)
-    ends = x[:, : 2 * kernel.n_rods].reshape(x.shape[0], kernel.n_rods, 2, 3)
-    if np.any(np.linalg.norm(ends[:, :, 1] - ends[:, :, 0], axis=-1) < 1e-12):
+    if np.any(_rod_lengths(kernel, x) < 1e-12):
         raise RelaxInputError("start shape has a rod whose two end nodes coincide")
     if external is not None:
         external = np.ascontiguousarray(np.broadcast_to(external, x.shape)[:, kernel.order], dtype=float)
@@ -375,15 +390,16 @@ def _report(
         batch.evaluation.put(stale, evaluate(kernel, x[stale], slack_length[stale],
                                              None if external is None else external[stale]))  # fmt: skip
     state = batch.evaluation
-    ends = x[:, : 2 * kernel.n_rods].reshape(x.shape[0], kernel.n_rods, 2, 3)
-    rod_error = np.abs(np.linalg.norm(ends[:, :, 1] - ends[:, :, 0], axis=-1) - kernel.rod_lengths)
+    rod_error = np.abs(_rod_lengths(kernel, x) - kernel.rod_lengths)
     stretch = (state.lengths - actuation) / kernel.springs - structure.rest_length
     taut = np.maximum(stretch, 0.0) * kernel.alive
     energy = 0.5 * (kernel.springs * structure.stiffness * taut**2).sum(axis=1)
     slack = ~(state.tensions > 0).any(axis=1)
     converged = (batch.outcome != "diverged") & ~slack & (state.worst <= settings.tol * (1 + 1e-9))
-    status = np.where(batch.outcome == "diverged", "diverged",
-                      np.where(slack, "slack", np.where(converged, "converged", "cap"))).astype(object)  # fmt: skip
+    status = np.full(x.shape[0], "cap", dtype=object)
+    status[converged] = "converged"
+    status[slack] = "slack"
+    status[batch.outcome == "diverged"] = "diverged"
     stiffness = np.zeros(x.shape[0])
     if settings.check_rigidity and converged.any():
         candidates = np.nonzero(converged)[0]
