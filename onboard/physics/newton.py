@@ -6,7 +6,8 @@ at the least-squares λ of the current forces and restricted to the constraints'
 (`rod_coordinates`: 5 unknowns per rod), is the Newton matrix — a Riemannian Newton method whose
 iterates stay on exact rod lengths by projection. Against the constrained (KKT) form in 3N + R
 unknowns this is a symmetric system in 5R, a third fewer unknowns and no multipliers; a tiny εI
-keeps it regular along rigid motions (which the equations do not fix).
+keeps it regular along rigid motions (which the equations do not fix). Large structures reuse one
+Cholesky factorisation over several steps (chord Newton, `_polish`).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import contextlib
 from functools import lru_cache
 
 import numpy as np
+from tensegrity_roll.onboard.physics.cholesky import Factors
 from tensegrity_roll.onboard.physics.mechanics import (
     Evaluation,
     Kernel,
@@ -23,7 +25,7 @@ from tensegrity_roll.onboard.physics.mechanics import (
     evaluate,
     project_rods,
 )
-from tensegrity_roll.onboard.physics.rod_coordinates import RodFrame, body_of_nodes
+from tensegrity_roll.onboard.physics.rod_coordinates import RodFrame, body_of_nodes, rigid_motion_basis
 
 
 def _block_index(rows: np.ndarray, cols: np.ndarray, n: int) -> np.ndarray:
@@ -69,13 +71,15 @@ def lagrangian_hessian(
 
 @lru_cache(maxsize=64)
 def _reduced_assembly(kernel: Kernel) -> tuple[np.ndarray, np.ndarray]:
-    """Flat indices into a (m × m) rod-coordinate matrix (m = 5 × bodies) of the four 5 × 5 blocks
-    of every cable — (i, i), (j, j), (i, j), (j, i) of its end bodies — shape (4C × 25,), and of
-    the two rotation coordinates of every rod on the diagonal, (2R,)."""
+    """Flat indices into a (m × m) rod-coordinate matrix (m = 5 × bodies) of the 5 × 5 blocks that
+    `_cable_block_hessian` sums — per cable (i, i), (j, j), (i, j), (j, i) of its end bodies, then
+    per node (n, n) of its body — shape ((4C + N) × 25,), and of the two rotation coordinates of
+    every rod on the diagonal, (2R,)."""
     body = body_of_nodes(kernel.n_nodes, kernel.n_rods)
     size = 5 * (kernel.n_rods + kernel.n_nodes - 2 * kernel.n_rods)
     first, second = body[kernel.ci], body[kernel.cj]
-    rows, cols = np.concatenate([first, second, first, second]), np.concatenate([first, second, second, first])
+    rows = np.concatenate([first, second, first, second, body])
+    cols = np.concatenate([first, second, second, first, body])
     row, col = np.divmod(np.arange(25), 5)
     blocks = (5 * rows[:, None] + row) * size + 5 * cols[:, None] + col
     turn = 5 * np.arange(kernel.n_rods)[:, None] + np.array([3, 4])
@@ -109,29 +113,32 @@ def reduced_hessian(
 def _cable_block_hessian(
     kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray
 ) -> np.ndarray:
-    """Tᵀ H T assembled from the cables' 5 × 5 blocks directly (no 3N × 3N matrix). Per cable with unit vector u,
-    tension T, length L, taut stiffness k: K_c = (k − T/L) u uᵀ + (T/L) I between its end nodes
-    with maps Q_i, Q_j gives Q_iᵀ K_c Q_i, Q_jᵀ K_c Q_j, −Q_iᵀ K_c Q_j, −Q_jᵀ K_c Q_i; each rod's
-    geometric term −λ ∇²g is −2λ on its two rotation coordinates."""
-    batch, size = x.shape[0], frame.size
+    """Tᵀ H T assembled from 5 × 5 blocks directly (no 3N × 3N matrix). Per cable with unit vector
+    u, tension T, length L, taut stiffness k: K_c = a u uᵀ + d I (a = k − d, d = T/L) between its
+    end nodes with maps Q_i, Q_j gives the blocks Q_iᵀ K_c Q_i, Q_jᵀ K_c Q_j, −Q_iᵀ K_c Q_j and its
+    transpose. With p = Qᵀ u these are a p_i p_iᵀ + d Q_iᵀ Q_i, …, −(a p_i p_jᵀ + d Q_iᵀ Q_j); the d QᵀQ
+    terms of one node are summed first (Σ d over its cables × Q_nᵀ Q_n). Each rod's geometric term
+    −λ ∇²g is −2λ on its two rotation coordinates."""
+    batch, size, n_cables = x.shape[0], frame.size, kernel.ci.size
     state = cable_state(kernel, x, slack_length)
     unit = state.vectors / state.lengths[..., None]
     axial = (kernel.keff * (state.tensions > 0) - state.density)[..., None, None]
     first, second = frame.maps[:, kernel.ci], frame.maps[:, kernel.cj]  # (B, C, 3, 5)
-    u_first = np.matmul(unit[:, :, None, :], first)  # (B, C, 1, 5): uᵀ Q
-    u_second = np.matmul(unit[:, :, None, :], second)
-    density = state.density[..., None, None]
-    blocks = np.empty((batch, 4, state.density.shape[1], 5, 5))
-    for slot, (left, right, u_left, u_right) in enumerate(((first, first, u_first, u_first),
-                                                           (second, second, u_second, u_second),
-                                                           (first, second, u_first, u_second))):  # fmt: skip
-        np.multiply(axial * u_left.transpose(0, 1, 3, 2), u_right, out=blocks[:, slot])
-        blocks[:, slot] += density * np.matmul(left.transpose(0, 1, 3, 2), right)
-    np.negative(blocks[:, 2], out=blocks[:, 2])
-    blocks[:, 3] = blocks[:, 2].transpose(0, 1, 3, 2)  # (j, i) = (i, j)ᵀ
-    cable_blocks, turn = _reduced_assembly(kernel)
+    p_first = np.matmul(unit[:, :, None, :], first)  # (B, C, 1, 5): uᵀ Q
+    p_second = np.matmul(unit[:, :, None, :], second)
+    blocks = np.empty((batch, 4 * n_cables + kernel.n_nodes, 5, 5))
+    cables = blocks[:, : 4 * n_cables].reshape(batch, 4, n_cables, 5, 5)
+    for slot, (left, right) in enumerate(((p_first, p_first), (p_second, p_second), (p_first, p_second))):
+        np.multiply(axial * left.transpose(0, 1, 3, 2), right, out=cables[:, slot])
+    cables[:, 2] += state.density[..., None, None] * np.matmul(first.transpose(0, 1, 3, 2), second)
+    np.negative(cables[:, 2], out=cables[:, 2])
+    cables[:, 3] = cables[:, 2].transpose(0, 1, 3, 2)  # (j, i) = (i, j)ᵀ
+    maps = frame.maps
+    np.matmul(maps.transpose(0, 1, 3, 2), maps, out=blocks[:, 4 * n_cables :])
+    blocks[:, 4 * n_cables :] *= (state.density @ kernel.abs_incidence)[..., None, None]
+    indices, turn = _reduced_assembly(kernel)
     offsets = (np.arange(batch) * size * size)[:, None]
-    matrix = np.bincount((offsets + cable_blocks).ravel(), weights=blocks.ravel(), minlength=batch * size * size)
+    matrix = np.bincount((offsets + indices).ravel(), weights=blocks.ravel(), minlength=batch * size * size)
     matrix = matrix.reshape(batch, size * size)
     matrix[:, turn] -= 2.0 * np.repeat(lam, 2, axis=1)
     return matrix.reshape(batch, size, size)
@@ -185,6 +192,25 @@ def polish(
 
 
 _DAMPING = (1e-9, 1e3)  # Newton's damping: start (× the largest cable stiffness), growth after a failed step
+_CHORD_SIZE = 100  # rod coordinates from which a factorisation is reused (below, a fresh solve costs less)
+_CHORD_RATE = 0.5  # a reused factorisation's step must shrink the residual's 2-norm this much, else refactorise
+_CHORD_STEPS = 4  # steps per allowed Newton matrix (`max_steps`), on average, at most
+
+
+def _newton_matrix(kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray,
+                   damping: np.ndarray, lift: float) -> np.ndarray:  # fmt: skip
+    """(K, m, m) N/m: Tᵀ H T + εI + lift · G Gᵀ, G the rigid motions in rod coordinates and the free
+    nodes' padding. The equations do not fix rigid motions; away from equilibrium Tᵀ H T is slightly
+    indefinite along the rotations, and the lift (the stiffest cable's k) makes the matrix positive
+    definite at any stable shape, so that it has a Cholesky factor. Internal forces do no work on
+    rigid motions (Tᵀ f ⟂ G), so the step is the least-norm Newton step."""
+    matrix = reduced_hessian(kernel, frame, x, slack_length, lam)
+    matrix[:, frame.diagonal, frame.diagonal] += damping[:, None]
+    if lift:
+        rigid = frame.reduce(rigid_motion_basis(x))
+        matrix += lift * np.matmul(rigid, rigid.transpose(0, 2, 1))
+        matrix[:, frame.padding, frame.padding] += lift
+    return matrix
 
 
 def _polish(
@@ -202,12 +228,19 @@ def _polish(
     Each step solves (Tᵀ H T + εI) ξ = Tᵀ f (5 unknowns per rod, `onboard.physics.rod_coordinates`)
     with H the Hessian of the Lagrangian at the least-squares rod compressions and f the node
     forces, moves the nodes by T ξ and projects onto exact rod lengths; the step is halved up to
-    three times until the 2-norm of the residual falls. Where no fraction improves (very soft
-    modes make the Newton step overshoot) the shape's damping ε grows a thousandfold and the step
-    is tried again (Levenberg–Marquardt); after a success it shrinks back. A shape whose damping
-    passes the largest cable stiffness is handed back. Returns the new positions (rods exact), a
-    (B,) bool of shapes that reached tol, the number of Newton steps each took, and the evaluation
-    at the returned positions.
+    three times until the 2-norm of the residual falls. Where no fraction improves with a fresh
+    matrix (very soft modes make the Newton step overshoot) the shape's damping ε grows a
+    thousandfold and the step is tried again (Levenberg–Marquardt); after a success it shrinks
+    back. A shape whose damping passes the largest cable stiffness, or that has used `max_steps`
+    matrices, is handed back.
+
+    Large structures (≥ `_CHORD_SIZE` rod coordinates, no external forces) run chord Newton: the
+    matrix, lifted along the rigid motions (`_newton_matrix`), is factorised once (Cholesky,
+    `cholesky.Factors`) and the factor reused while each step at least halves the residual
+    (`_CHORD_RATE`); the rod coordinates turn with the rods meanwhile. A shape whose matrix is not
+    positive definite is solved afresh every step. Returns the new positions (rods exact), a (B,)
+    bool of shapes that reached tol, the number of steps each took, and the evaluation at the
+    returned positions.
     """
     x = x.copy()
     batch = x.shape[0]
@@ -215,19 +248,44 @@ def _polish(
     solved = current.worst <= tol
     failed = np.zeros(batch, dtype=bool)
     steps = np.zeros(batch, dtype=np.int64)
-    stiffest = float(kernel.keff.max())
+    stiffest, size = float(kernel.keff.max()), 5 * (kernel.n_nodes - kernel.n_rods)
+    chord = external is None and size >= _CHORD_SIZE
+    lift = stiffest if chord else 0.0
     damping = np.full(batch, _DAMPING[0] * stiffest)
-    for _ in range(max_steps):
-        work = np.nonzero(~solved & ~failed)[0]
+    factors = Factors(batch if chord else 0, size)
+    normals = np.empty((batch, kernel.n_rods, 3, 2))  # each shape's rotation directions, carried along
+    stale = np.ones(batch, dtype=bool)  # factorise before the next step
+    direct = np.zeros(batch, dtype=bool)  # no Cholesky factor: solved afresh every step
+    matrices = np.zeros(batch, dtype=np.int64)
+    for step in range(_CHORD_STEPS * max_steps):
+        work = np.nonzero(~solved & ~failed & ~(stale & (matrices >= max_steps)))[0]
         if not work.size:
             break
         xw, sw, now = x[work], slack_length[work], current.take(work)
-        frame = RodFrame.at(xw, kernel.n_rods)
-        matrix = reduced_hessian(kernel, frame, xw, sw, now.compression / kernel.rod_lengths)
-        matrix[:, frame.diagonal, frame.diagonal] += damping[work, None]
-        delta = frame.expand(_solve(matrix, frame.reduce(now.residual)))
+        frame = RodFrame.at(xw, kernel.n_rods, normals[work] if chord and step else None)
+        normals[work] = frame.normals
+        rhs = frame.reduce(now.residual)
+        fresh = stale[work]
+        xi = np.empty_like(rhs)
+        matrices[work] += fresh
+        if fresh.any():
+            rows = np.nonzero(fresh)[0]
+            part = frame if rows.size == work.size else RodFrame(frame.maps[rows], kernel.n_rods)
+            matrix = _newton_matrix(kernel, part, xw[rows], sw[rows], now.compression[rows] / kernel.rod_lengths,
+                                    damping[work[rows]], lift)  # fmt: skip
+            if lift:
+                direct[work[rows]] = ~factors.store(work[rows], matrix)
+            else:
+                direct[work[rows]] = True
+            unfactored = direct[work[rows]]
+            xi[rows[unfactored]] = _solve(matrix[unfactored], rhs[rows[unfactored]])
+        reused = np.nonzero(~direct[work])[0]
+        if reused.size:
+            xi[reused] = factors.solve(work[reused], rhs[reused])
+        delta = frame.expand(xi)
         before = np.sqrt(np.einsum("bnk,bnk->b", now.residual, now.residual))
         pending = np.ones(work.size, dtype=bool)
+        rate = np.full(work.size, np.inf)
         for fraction in (1.0, 0.5, 0.25, 0.125):
             rows = np.nonzero(pending)[0]
             if not rows.size:
@@ -241,9 +299,12 @@ def _polish(
             x[take] = trial[better]
             current.put(take, after, better)
             pending[rows[better]] = False
+            rate[rows[better]] = size[better] / before[rows[better]]
         steps[work] += 1
-        damping[work] = np.where(pending, damping[work] * _DAMPING[1], np.maximum(damping[work] / _DAMPING[1],
-                                                                                  _DAMPING[0] * stiffest))  # fmt: skip
+        kept = damping[work]
+        damping[work] = np.where(pending, np.where(fresh, kept * _DAMPING[1], kept),
+                                 np.maximum(kept / _DAMPING[1], _DAMPING[0] * stiffest))  # fmt: skip
+        stale[work] = direct[work] | (rate > _CHORD_RATE)
         failed |= damping > stiffest
         solved |= current.worst <= tol
     return x, solved, steps, current

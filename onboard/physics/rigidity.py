@@ -15,23 +15,9 @@ import contextlib
 import numpy as np
 from tensegrity_roll.onboard.physics.mechanics import Kernel
 from tensegrity_roll.onboard.physics.newton import reduced_hessian
-from tensegrity_roll.onboard.physics.rod_coordinates import RodFrame
+from tensegrity_roll.onboard.physics.rod_coordinates import RodFrame, rigid_motion_basis
 
 MECHANISM_FRACTION = 1e-7  # a mode softer than this fraction of the largest cable stiffness
-
-
-def rigid_motion_basis(x: np.ndarray) -> np.ndarray:
-    """(B, N, 3, 6): unit-norm infinitesimal rigid motions (3 translations, 3 rotations about the
-    centroid) of the shapes x (B, N, 3). Independent, not orthogonal among the rotations."""
-    batch, n = x.shape[0], x.shape[1]
-    c = x - x.mean(axis=1, keepdims=True)
-    basis = np.zeros((batch, n, 3, 6))
-    for k in range(3):
-        basis[:, :, k, k] = 1.0
-    basis[:, :, 1, 3], basis[:, :, 2, 3] = -c[..., 2], c[..., 1]  # about x
-    basis[:, :, 0, 4], basis[:, :, 2, 4] = c[..., 2], -c[..., 0]  # about y
-    basis[:, :, 0, 5], basis[:, :, 1, 5] = -c[..., 1], c[..., 0]  # about z
-    return basis / np.linalg.norm(basis, axis=(1, 2), keepdims=True)
 
 
 def stiffness_matrix(kernel: Kernel, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray) -> np.ndarray:

@@ -33,15 +33,35 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def _normals(axes: np.ndarray) -> np.ndarray:
-    """(B, R, 3, 2): two unit vectors normal to each unit rod axis (B, R, 3) and to each other."""
-    helper = _EYE[np.argmin(np.abs(axes), axis=-1)]  # the coordinate axis least along the rod
+def _normals(axes: np.ndarray, reference: np.ndarray | None = None) -> np.ndarray:
+    """(B, R, 3, 2): two unit vectors normal to each unit rod axis (B, R, 3) and to each other.
+
+    Without `reference` the first is normal to the coordinate axis least along the rod; with
+    `reference` (B, R, 3, 2, the normals at a nearby shape) it is the reference's first normal made
+    normal to the new axis, so that the rod coordinates turn with the rods instead of jumping."""
     out = np.empty((*axes.shape, 2))
-    first = _cross(axes, helper)
+    if reference is None:
+        first = _cross(axes, _EYE[np.argmin(np.abs(axes), axis=-1)])
+    else:
+        first = _cross(_cross(axes, reference[..., 0]), axes)  # the part of the old normal across the new axis
     first /= np.sqrt(np.einsum("...k,...k->...", first, first))[..., None]
     out[..., 0] = first
     out[..., 1] = _cross(axes, first)
     return out
+
+
+def rigid_motion_basis(x: np.ndarray) -> np.ndarray:
+    """(B, N, 3, 6): unit-norm infinitesimal rigid motions (3 translations, 3 rotations about the
+    centroid) of the shapes x (B, N, 3). Independent, not orthogonal among the rotations."""
+    batch, n = x.shape[0], x.shape[1]
+    c = x - x.mean(axis=1, keepdims=True)
+    basis = np.zeros((batch, n, 3, 6))
+    for k in range(3):
+        basis[:, :, k, k] = 1.0
+    basis[:, :, 1, 3], basis[:, :, 2, 3] = -c[..., 2], c[..., 1]  # about x
+    basis[:, :, 0, 4], basis[:, :, 2, 4] = c[..., 2], -c[..., 0]  # about y
+    basis[:, :, 0, 5], basis[:, :, 1, 5] = -c[..., 1], c[..., 0]  # about z
+    return basis / np.linalg.norm(basis, axis=(1, 2), keepdims=True)
 
 
 @lru_cache(maxsize=64)
@@ -66,8 +86,9 @@ class RodFrame:
     n_rods: int
 
     @classmethod
-    def at(cls, x: np.ndarray, n_rods: int) -> RodFrame:
-        """The frame at shapes x (B, N, 3) m whose first 2R nodes are the rod ends."""
+    def at(cls, x: np.ndarray, n_rods: int, reference: np.ndarray | None = None) -> RodFrame:
+        """The frame at shapes x (B, N, 3) m whose first 2R nodes are the rod ends; `reference`:
+        the `normals` of a frame at nearby shapes, whose rotation coordinates this one continues."""
         batch, n_nodes, two_r = x.shape[0], x.shape[1], 2 * n_rods
         maps = np.empty((batch, n_nodes, 3, 5))
         maps[:, :two_r] = _SQRT_HALF * _TRANSLATION
@@ -75,11 +96,16 @@ class RodFrame:
         if n_rods:
             axes = x[:, 1:two_r:2] - x[:, 0:two_r:2]
             axes /= np.sqrt(np.einsum("brk,brk->br", axes, axes))[..., None]
-            turn = _normals(axes)
+            turn = _normals(axes, reference)
             turn *= _SQRT_HALF
             np.negative(turn, out=maps[:, 0:two_r:2, :, 3:])
             maps[:, 1:two_r:2, :, 3:] = turn
         return cls(maps, n_rods)
+
+    @property
+    def normals(self) -> np.ndarray:
+        """(B, R, 3, 2): each rod's two rotation directions (scaled by 1/√2; `at` takes them as a reference)."""
+        return self.maps[:, 1 : 2 * self.n_rods : 2, :, 3:]
 
     @cached_property
     def n_bodies(self) -> int:

@@ -1,0 +1,115 @@
+"""Symmetric positive definite systems solved many times with one factorisation, numpy only.
+
+numpy factorises (`np.linalg.cholesky`) but has no triangular solve: `np.linalg.solve` on the
+factor is a full LU again, O(m³) per right-hand side. `Factors` keeps, for a batch of matrices,
+the factors L (M = L Lᵀ) and the inverses of their diagonal blocks of `BLOCK` rows, so that a
+solve is a blocked forward and back substitution — two matrix-vector products per block, O(m²) —
+and the factorisation is paid once for many solves (chord Newton). The block inverses come from
+`lower_inverse`, a few batched products: LAPACK's inverse of many small matrices is slower than
+the Cholesky factorisation itself.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from functools import lru_cache
+
+import numpy as np
+
+BLOCK = 64  # rows per diagonal block (a power of two): fewer blocks cost fewer numpy calls per solve
+
+
+@lru_cache(maxsize=16)
+def _lower_left(size: int, half: int) -> np.ndarray:
+    """Flat indices into a (size × size) matrix of the lower-left (half × half) quarter of each
+    diagonal block of 2·half rows: shape (size / 2·half, half, half)."""
+    start = 2 * half * np.arange(size // (2 * half))
+    rows = start[:, None, None] + half + np.arange(half)[None, :, None]
+    cols = start[:, None, None] + np.arange(half)[None, None, :]
+    return (rows * size + cols).astype(np.intp)
+
+
+def lower_inverse(lower: np.ndarray) -> np.ndarray:
+    """Inverses (K, b, b) of lower triangular matrices (K, b, b), b a power of two, with nonzero
+    diagonals: by doubling, the inverse of [[A, 0], [C, D]] being [[A⁻¹, 0], [−D⁻¹ C A⁻¹, D⁻¹]]."""
+    count, size = lower.shape[0], lower.shape[1]
+    flat = lower.reshape(count, size * size)
+    inverse = (1.0 / flat[:, :: size + 1]).reshape(count, size, 1, 1)  # the 1 × 1 blocks
+    half = 1
+    while half < size:
+        pairs = inverse.reshape(count, size // (2 * half), 2, half, half)
+        first, second = pairs[:, :, 0], pairs[:, :, 1]
+        joined = np.zeros((count, size // (2 * half), 2 * half, 2 * half))
+        joined[:, :, :half, :half] = first
+        joined[:, :, half:, half:] = second
+        corner = flat[:, _lower_left(size, half)]
+        np.negative(np.matmul(second, np.matmul(corner, first)), out=joined[:, :, half:, :half])
+        inverse, half = joined, 2 * half
+    return inverse.reshape(count, size, size)
+
+
+def cholesky(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lower factors (B, m, m) of symmetric matrices (B, m, m) and a (B,) bool of those that are
+    positive definite; a matrix that is not gets the identity as its (unusable) factor."""
+    try:
+        return np.linalg.cholesky(matrix), np.ones(matrix.shape[0], dtype=bool)
+    except np.linalg.LinAlgError:
+        lower = np.broadcast_to(np.eye(matrix.shape[1]), matrix.shape).copy()
+        ok = np.zeros(matrix.shape[0], dtype=bool)
+        for b in range(matrix.shape[0]):
+            with contextlib.suppress(np.linalg.LinAlgError):
+                lower[b] = np.linalg.cholesky(matrix[b])
+                ok[b] = True
+        return lower, ok
+
+
+def _matvec(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    """(B, p, q) · (B, q) → (B, p)."""
+    return np.matmul(matrix, vector[..., None])[..., 0]
+
+
+class Factors:
+    """Cholesky factors of up to `batch` SPD matrices of size m, stored by row and replaced rows at
+    a time (`store`); `solve` works on any subset of rows."""
+
+    def __init__(self, batch: int, size: int) -> None:
+        self.width = min(BLOCK, 1 << max(0, size - 1).bit_length())  # a power of two, at most BLOCK
+        self.blocks = [slice(a, min(a + self.width, size)) for a in range(0, size, self.width)]
+        self.lower = np.zeros((batch, size, size))
+        self.inverses = np.zeros((batch, len(self.blocks), self.width, self.width))
+
+    def store(self, rows: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+        """Factorise matrix (K, m, m) into `rows` (K,); returns a (K,) bool of the positive
+        definite ones (the others' rows hold nothing usable)."""
+        lower, ok = cholesky(matrix)
+        self.lower[rows] = lower
+        diagonal = np.zeros((rows.size, len(self.blocks), self.width, self.width))
+        for k, block in enumerate(self.blocks):
+            diagonal[:, k, : block.stop - block.start, : block.stop - block.start] = lower[:, block, block]
+        last = self.blocks[-1].stop - self.blocks[-1].start
+        diagonal[:, -1, np.arange(last, self.width), np.arange(last, self.width)] = 1.0  # padding: identity
+        self.inverses[rows] = lower_inverse(diagonal.reshape(-1, self.width, self.width)).reshape(diagonal.shape)
+        return ok
+
+    def solve(self, rows: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """(K, m): M⁻¹ rhs for the stored matrices `rows` (K,) and right-hand sides rhs (K, m)."""
+        whole = rows.size == self.lower.shape[0] and bool(np.all(rows == np.arange(rows.size)))
+        lower = self.lower if whole else self.lower[rows]
+        inverses = self.inverses if whole else self.inverses[rows]
+        y = np.empty_like(rhs)
+        for k, block in enumerate(self.blocks):  # L y = rhs
+            part = rhs[:, block]
+            if block.start:
+                part = part - _matvec(lower[:, block, : block.start], y[:, : block.start])
+            width = block.stop - block.start
+            y[:, block] = _matvec(inverses[:, k, :width, :width], part)
+        out = np.empty_like(rhs)
+        for k in range(len(self.blocks) - 1, -1, -1):  # Lᵀ out = y
+            block = self.blocks[k]
+            part = y[:, block]
+            if block.stop < rhs.shape[1]:
+                below = lower[:, block.stop :, block]
+                part = part - _matvec(below.transpose(0, 2, 1), out[:, block.stop :])
+            width = block.stop - block.start
+            out[:, block] = _matvec(inverses[:, k, :width, :width].transpose(0, 2, 1), part)
+        return out
