@@ -192,24 +192,25 @@ def polish(
 
 
 _DAMPING = (1e-9, 1e3)  # Newton's damping: start (× the largest cable stiffness), growth after a failed step
-_CHORD_SIZE = 100  # rod coordinates from which a factorisation is reused (below, a fresh solve costs less)
+_CHORD_SIZE = 200  # rod coordinates from which a factorisation is reused (below, a fresh solve costs less)
 _CHORD_RATE = 0.5  # a reused factorisation's step must shrink the residual's 2-norm this much, else refactorise
+_MECHANISM_FRACTION = 1e-7  # a softer mode makes a matrix too near a mechanism to reuse (as `rigidity`)
 _CHORD_STEPS = 4  # steps per allowed Newton matrix (`max_steps`), on average, at most
 
 
 def _newton_matrix(kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray,
-                   damping: np.ndarray, lift: float) -> np.ndarray:  # fmt: skip
-    """(K, m, m) N/m: Tᵀ H T + εI + lift · G Gᵀ, G the rigid motions in rod coordinates and the free
-    nodes' padding. The equations do not fix rigid motions; away from equilibrium Tᵀ H T is slightly
+                   damping: np.ndarray, lift: np.ndarray) -> np.ndarray:  # fmt: skip
+    """(K, m, m) N/m: Tᵀ H T + εI + lift · G Gᵀ (lift (K,) N/m), G the rigid motions in rod coordinates
+    and the free nodes' padding. The equations do not fix rigid motions; away from equilibrium Tᵀ H T is slightly
     indefinite along the rotations, and the lift (the stiffest cable's k) makes the matrix positive
     definite at any stable shape, so that it has a Cholesky factor. Internal forces do no work on
     rigid motions (Tᵀ f ⟂ G), so the step is the least-norm Newton step."""
     matrix = reduced_hessian(kernel, frame, x, slack_length, lam)
     matrix[:, frame.diagonal, frame.diagonal] += damping[:, None]
-    if lift:
+    if lift.any():
         rigid = frame.reduce(rigid_motion_basis(x))
-        matrix += lift * np.matmul(rigid, rigid.transpose(0, 2, 1))
-        matrix[:, frame.padding, frame.padding] += lift
+        matrix += np.matmul(lift[:, None, None] * rigid, rigid.transpose(0, 2, 1))
+        matrix[:, frame.padding, frame.padding] += lift[:, None]
     return matrix
 
 
@@ -248,11 +249,12 @@ def _polish(
     solved = current.worst <= tol
     failed = np.zeros(batch, dtype=bool)
     steps = np.zeros(batch, dtype=np.int64)
-    stiffest, size = float(kernel.keff.max()), 5 * (kernel.n_nodes - kernel.n_rods)
-    chord = external is None and size >= _CHORD_SIZE
+    stiffest, unknowns = float(kernel.keff.max()), 5 * (kernel.n_nodes - kernel.n_rods)
+    chord = external is None and unknowns >= _CHORD_SIZE
     lift = stiffest if chord else 0.0
+    floor = _MECHANISM_FRACTION * stiffest
     damping = np.full(batch, _DAMPING[0] * stiffest)
-    factors = Factors(batch if chord else 0, size)
+    factors = Factors(batch if chord else 0, unknowns)
     normals = np.empty((batch, kernel.n_rods, 3, 2))  # each shape's rotation directions, carried along
     stale = np.ones(batch, dtype=bool)  # factorise before the next step
     direct = np.zeros(batch, dtype=bool)  # no Cholesky factor: solved afresh every step
@@ -271,14 +273,20 @@ def _polish(
         if fresh.any():
             rows = np.nonzero(fresh)[0]
             part = frame if rows.size == work.size else RodFrame(frame.maps[rows], kernel.n_rods)
-            matrix = _newton_matrix(kernel, part, xw[rows], sw[rows], now.compression[rows] / kernel.rod_lengths,
-                                    damping[work[rows]], lift)  # fmt: skip
-            if lift:
-                direct[work[rows]] = ~factors.store(work[rows], matrix)
+            args = (kernel, part, xw[rows], sw[rows], now.compression[rows] / kernel.rod_lengths, damping[work[rows]])
+            lifted = ~direct[work[rows]]  # direct (and all without chord): the plain Newton matrix
+            matrix = _newton_matrix(*args, np.where(lifted, lift, 0.0))
+            if lift:  # factorised only where clearly stable: the matrix less the mechanism floor positive definite
+                shifted = matrix[lifted]
+                shifted[:, frame.diagonal, frame.diagonal] -= floor
+                direct[work[rows[lifted]]] = ~factors.store(work[rows[lifted]], shifted)
             else:
                 direct[work[rows]] = True
             unfactored = direct[work[rows]]
-            xi[rows[unfactored]] = _solve(matrix[unfactored], rhs[rows[unfactored]])
+            if (unfactored & lifted).any():  # not positive definite: plain Newton from now on, as without chord
+                matrix[unfactored] = _newton_matrix(*args, np.zeros(rows.size))[unfactored]
+            if unfactored.any():
+                xi[rows[unfactored]] = _solve(matrix[unfactored], rhs[rows[unfactored]])
         reused = np.nonzero(~direct[work])[0]
         if reused.size:
             xi[reused] = factors.solve(work[reused], rhs[reused])

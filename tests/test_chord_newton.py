@@ -1,0 +1,73 @@
+"""Chord Newton (one Cholesky factor reused over several steps) and its blocked triangular solves."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from tensegrity_roll.onboard.physics import newton
+from tensegrity_roll.onboard.physics.cholesky import Factors, lower_inverse
+from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
+from tensegrity_roll.onboard.physics.rod_coordinates import RodFrame
+
+
+def spd(rng, batch, size):
+    a = rng.normal(size=(batch, size, size))
+    return a @ a.transpose(0, 2, 1) + size * np.eye(size)
+
+
+@pytest.mark.parametrize("size", [1, 30, 65, 150])
+def test_factors_solve_like_numpy_on_any_rows(size):
+    rng = np.random.default_rng(size)
+    matrix, rhs = spd(rng, 4, size), rng.normal(size=(4, size))
+    factors = Factors(4, size)
+    assert factors.store(np.arange(4), matrix).all()
+    expected = np.linalg.solve(matrix, rhs[..., None])[..., 0]
+    assert np.allclose(factors.solve(np.arange(4), rhs), expected, rtol=1e-10, atol=1e-12)
+    rows = np.array([3, 1])
+    assert np.allclose(factors.solve(rows, rhs[rows]), expected[rows], rtol=1e-10, atol=1e-12)
+
+
+def test_a_matrix_that_is_not_positive_definite_is_flagged():
+    rng = np.random.default_rng(1)
+    matrix = spd(rng, 3, 20)
+    matrix[1] -= 1e3 * np.eye(20)
+    assert list(Factors(3, 20).store(np.arange(3), matrix)) == [True, False, True]
+
+
+def test_lower_inverse_inverts_triangular_blocks():
+    rng = np.random.default_rng(2)
+    lower = np.tril(rng.normal(size=(5, 64, 64))) + 8 * np.eye(64)
+    assert np.allclose(lower_inverse(lower) @ lower, np.eye(64), atol=1e-12)
+
+
+def test_rod_frame_carried_from_a_reference_stays_orthonormal_and_close(twelve_neutral):
+    x = twelve_neutral.positions[:, :24].copy()  # rods join nodes (2r, 2r + 1) in this frame: any 24 nodes do
+    frame = RodFrame.at(x, 12)
+    moved = x + 1e-4 * np.random.default_rng(3).normal(size=x.shape)
+    carried = RodFrame.at(moved, 12, frame.normals)
+    normals = carried.normals / np.sqrt(0.5)
+    axes = moved[:, 1::2] - moved[:, 0::2]
+    axes /= np.linalg.norm(axes, axis=-1, keepdims=True)
+    assert np.allclose(np.einsum("brki,brkj->brij", normals, normals), np.eye(2))
+    assert np.abs(np.einsum("brk,brki->bri", axes, normals)).max() < 1e-12
+    assert np.abs(carried.normals - frame.normals).max() < 1e-2
+
+
+@pytest.mark.parametrize("case", ["random", "broken"])
+def test_chord_newton_gives_the_answers_of_plain_newton(twelve_rod, monkeypatch, case):
+    """Rigid equilibria are unique near the start, so both paths find the same one. (On a mechanism
+    the equilibria form a continuum; the lifted chord path may stop on another point of it, which the
+    rigidity check then judges on its own — e.g. six-rod broken at [0, 1]: rigid points found.)"""
+    robot = twelve_rod
+    rng = np.random.default_rng(4)
+    lengths = np.tile(robot.d_neutral, (6, 1))
+    for row in lengths[1:]:
+        chosen = rng.choice(robot.n_cables, 6, replace=False)
+        row[chosen] = rng.uniform(robot.d_min[chosen], robot.d_max[chosen])
+    broken = {"random": None, "broken": [5]}[case]
+    settings = RelaxSettings(tol=1e-10)
+    plain = relax(robot, lengths, broken=broken, settings=settings)
+    monkeypatch.setattr(newton, "_CHORD_SIZE", 0)  # the chord path for the small robots too
+    chord = relax(robot, lengths, broken=broken, settings=settings)
+    assert chord.status == plain.status
+    assert np.abs(chord.cable_lengths - plain.cable_lengths).max() <= 1e-9
