@@ -137,9 +137,9 @@ def _cable_block_hessian(
     np.matmul(maps.transpose(0, 1, 3, 2), maps, out=blocks[:, 4 * n_cables :])
     blocks[:, 4 * n_cables :] *= (state.density @ kernel.abs_incidence)[..., None, None]
     indices, turn = _reduced_assembly(kernel)
-    offsets = (np.arange(batch) * size * size)[:, None]
-    matrix = np.bincount((offsets + indices).ravel(), weights=blocks.ravel(), minlength=batch * size * size)
-    matrix = matrix.reshape(batch, size * size)
+    matrix = np.empty((batch, size * size))
+    for b in range(batch):  # shape by shape: one batch-wide bincount needs indices and bins B times over
+        matrix[b] = np.bincount(indices, weights=blocks[b].ravel(), minlength=size * size)
     matrix[:, turn] -= 2.0 * np.repeat(lam, 2, axis=1)
     return matrix.reshape(batch, size, size)
 
@@ -277,7 +277,7 @@ def _polish(
             lifted = ~direct[work[rows]]  # direct (and all without chord): the plain Newton matrix
             matrix = _newton_matrix(*args, np.where(lifted, lift, 0.0))
             if lift:  # factorised only where clearly stable: the matrix less the mechanism floor positive definite
-                shifted = matrix[lifted]
+                shifted = matrix if lifted.all() else matrix[lifted]
                 shifted[:, frame.diagonal, frame.diagonal] -= floor
                 direct[work[rows[lifted]]] = ~factors.store(work[rows[lifted]], shifted)
             else:
