@@ -25,7 +25,7 @@ from tensegrity_roll.onboard.physics.mechanics import (
     evaluate,
     project_rods,
 )
-from tensegrity_roll.onboard.physics.rod_coordinates import RodFrame, body_of_nodes, rigid_motion_basis
+from tensegrity_roll.onboard.physics.rod_coordinates import RodFrame, body_of_nodes, reduced_rigid_basis
 
 
 def _block_index(rows: np.ndarray, cols: np.ndarray, n: int) -> np.ndarray:
@@ -208,7 +208,7 @@ def _newton_matrix(kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length:
     matrix = reduced_hessian(kernel, frame, x, slack_length, lam)
     matrix[:, frame.diagonal, frame.diagonal] += damping[:, None]
     if lift.any():
-        rigid = frame.reduce(rigid_motion_basis(x))
+        rigid = reduced_rigid_basis(frame, x, kernel.rod_lengths)
         matrix += np.matmul(lift[:, None, None] * rigid, rigid.transpose(0, 2, 1))
         matrix[:, frame.padding, frame.padding] += lift[:, None]
     return matrix

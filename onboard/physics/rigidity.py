@@ -15,7 +15,7 @@ import contextlib
 import numpy as np
 from tensegrity_roll.onboard.physics.mechanics import Kernel
 from tensegrity_roll.onboard.physics.newton import reduced_hessian
-from tensegrity_roll.onboard.physics.rod_coordinates import RodFrame, rigid_motion_basis
+from tensegrity_roll.onboard.physics.rod_coordinates import RodFrame, reduced_rigid_basis
 
 MECHANISM_FRACTION = 1e-7  # a mode softer than this fraction of the largest cable stiffness
 
@@ -29,9 +29,10 @@ def stiffness_matrix(kernel: Kernel, x: np.ndarray, slack_length: np.ndarray, la
     frame = RodFrame.at(x, kernel.n_rods)
     alpha = 1e3 * float(kernel.keff.max())
     matrix = reduced_hessian(kernel, frame, x, slack_length, lam)
-    rigid = frame.reduce(rigid_motion_basis(x))
-    matrix += alpha * (rigid @ rigid.transpose(0, 2, 1))
-    matrix[:, frame.padding, frame.padding] += alpha  # free nodes' unused coordinates
+    rigid = reduced_rigid_basis(frame, x, kernel.rod_lengths)
+    matrix += np.matmul(alpha * rigid, rigid.transpose(0, 2, 1))
+    if frame.n_bodies > kernel.n_rods:
+        matrix[:, frame.padding, frame.padding] += alpha  # free nodes' unused coordinates
     return matrix
 
 
