@@ -33,11 +33,17 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def _normals(axes: np.ndarray) -> np.ndarray:
-    """(B, R, 3, 2): two unit vectors normal to each unit rod axis (B, R, 3) and to each other."""
-    helper = _EYE[np.argmin(np.abs(axes), axis=-1)]  # the coordinate axis least along the rod
+def _normals(axes: np.ndarray, reference: np.ndarray | None = None) -> np.ndarray:
+    """(B, R, 3, 2): two unit vectors normal to each unit rod axis (B, R, 3) and to each other.
+
+    Without `reference` the first is normal to the coordinate axis least along the rod; with
+    `reference` (B, R, 3, 2, the normals at a nearby shape) it is the reference's first normal made
+    normal to the new axis, so that the rod coordinates turn with the rods instead of jumping."""
     out = np.empty((*axes.shape, 2))
-    first = _cross(axes, helper)
+    if reference is None:
+        first = _cross(axes, _EYE[np.argmin(np.abs(axes), axis=-1)])
+    else:
+        first = _cross(_cross(axes, reference[..., 0]), axes)  # the part of the old normal across the new axis
     first /= np.sqrt(np.einsum("...k,...k->...", first, first))[..., None]
     out[..., 0] = first
     out[..., 1] = _cross(axes, first)
@@ -66,8 +72,9 @@ class RodFrame:
     n_rods: int
 
     @classmethod
-    def at(cls, x: np.ndarray, n_rods: int) -> RodFrame:
-        """The frame at shapes x (B, N, 3) m whose first 2R nodes are the rod ends."""
+    def at(cls, x: np.ndarray, n_rods: int, reference: np.ndarray | None = None) -> RodFrame:
+        """The frame at shapes x (B, N, 3) m whose first 2R nodes are the rod ends; `reference`:
+        the `normals` of a frame at nearby shapes, whose rotation coordinates this one continues."""
         batch, n_nodes, two_r = x.shape[0], x.shape[1], 2 * n_rods
         maps = np.empty((batch, n_nodes, 3, 5))
         maps[:, :two_r] = _SQRT_HALF * _TRANSLATION
@@ -75,11 +82,16 @@ class RodFrame:
         if n_rods:
             axes = x[:, 1:two_r:2] - x[:, 0:two_r:2]
             axes /= np.sqrt(np.einsum("brk,brk->br", axes, axes))[..., None]
-            turn = _normals(axes)
+            turn = _normals(axes, reference)
             turn *= _SQRT_HALF
             np.negative(turn, out=maps[:, 0:two_r:2, :, 3:])
             maps[:, 1:two_r:2, :, 3:] = turn
         return cls(maps, n_rods)
+
+    @property
+    def normals(self) -> np.ndarray:
+        """(B, R, 3, 2): each rod's two rotation directions (scaled by 1/√2; `at` takes them as a reference)."""
+        return self.maps[:, 1 : 2 * self.n_rods : 2, :, 3:]
 
     @cached_property
     def n_bodies(self) -> int:
@@ -131,3 +143,44 @@ class RodFrame:
         bodies = xi.reshape(xi.shape[0], self.n_bodies, 5)
         per_node = bodies[:, body_of_nodes(self.maps.shape[1], self.n_rods)]
         return np.matmul(self.maps, per_node[..., None])[..., 0]
+
+
+# e_k × q for k = x, y, z, as (row, column, component of q, sign) in a body's 5 × 6 block
+_CROSS_ROW, _CROSS_COL = np.array([1, 2, 0, 2, 0, 1]), np.array([3, 3, 4, 4, 5, 5])
+_CROSS_TAKE, _CROSS_SIGN = np.array([2, 1, 2, 0, 1, 0]), np.array([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0])
+
+
+@lru_cache(maxsize=64)
+def _translations(n_bodies: int, n_rods: int, n_nodes: int) -> np.ndarray:
+    """(bodies, 5, 6): the three unit translations in rod coordinates (√2 per rod body, 1 per free
+    node, over √N), the rotation columns zero."""
+    block = np.zeros((n_bodies, 5, 6))
+    for k in range(3):
+        block[:n_rods, k, k] = np.sqrt(2.0)
+        block[n_rods:, k, k] = 1.0
+    return block / np.sqrt(n_nodes)
+
+
+def reduced_rigid_basis(frame: RodFrame, x: np.ndarray, rod_lengths: np.ndarray) -> np.ndarray:
+    """(B, m, 6): the infinitesimal rigid motions of shapes x (B, N, 3) m with exact rods, in rod
+    coordinates (`frame`): 3 translations and 3 rotations about the centroid, each of unit norm (T
+    is orthonormal and rigid motions keep the rod lengths, so that is the node motion's norm).
+    Independent, not orthogonal among the rotations. Built per body, not reduced from node
+    vectors: a rod's translation coordinates are those of its midpoint × √2, and a rotation ω
+    turns it by ω · (r × u) along each of its two scaled normals u (r its end difference, length
+    `rod_lengths` (R,) m)."""
+    batch, n_rods, two_r = x.shape[0], frame.n_rods, 2 * frame.n_rods
+    c = x - x.mean(axis=1, keepdims=True)
+    spread = np.einsum("bnk,bnk->bk", c, c)  # Σ over the nodes of c_k²
+    basis = np.repeat(_translations(frame.n_bodies, n_rods, x.shape[1])[None], batch, axis=0)
+    centre = np.empty((batch, frame.n_bodies, 3))
+    np.add(c[:, 0:two_r:2], c[:, 1:two_r:2], out=centre[:, :n_rods])
+    centre[:, :n_rods] *= _SQRT_HALF
+    centre[:, n_rods:] = c[:, two_r:]
+    basis[..., _CROSS_ROW, _CROSS_COL] = centre[..., _CROSS_TAKE] * _CROSS_SIGN  # e_k × centre, k = x, y, z
+    if n_rods:  # r × u1 = |r| u2 and r × u2 = −|r| u1 for the frame's normals u1, u2 (scaled by √½)
+        normals = frame.maps[:, 1:two_r:2, :, 3:]
+        np.multiply(normals[..., ::-1], rod_lengths[:, None, None] * np.array([1.0, -1.0]),
+                    out=basis[:, :n_rods, 3:, 3:].transpose(0, 1, 3, 2))  # fmt: skip
+    basis[..., 3:] /= np.sqrt(spread.sum(axis=1, keepdims=True) - spread)[:, None, None, :]  # Σ |e_k × c|²
+    return basis.reshape(batch, frame.size, 6)
