@@ -97,3 +97,26 @@ def test_in_the_dynamic_world_the_held_co_step_lands_where_the_plain_one_rolls_o
     stayed = execute(six_rod, held, draw(six_rod, held, sweep, np.random.default_rng(0)))
     assert rolled["outcome"] == "over_roll" and rolled["reached_planned"]
     assert stayed["outcome"] == "success" and stayed["face"] == held.landing
+
+
+def test_a_hold_candidate_that_misses_its_hold_is_not_a_candidate(six_rod):
+    from tensegrity_roll.tools.build_libraries import greedy_policy, meets_hold
+
+    held = greedy_policy(six_rod, "CO", False, hold=0.06)  # hold margin +0.061 m under weight
+    assert meets_hold(six_rod, held, None) and meets_hold(six_rod, held, 0.06)
+    assert not meets_hold(six_rod, held, 0.07)
+
+
+def test_the_six_rod_library_answers_every_step_with_a_policy_measured_to_land(six_rod):
+    from tensegrity_roll.policies.library import DYNAMIC_SUCCESS, load_shipped_library
+
+    library = load_shipped_library(six_rod)
+    table = stability.step_table(six_rod)
+    answered = 0
+    for step in six_rod.step_types:
+        for row in stability.step_choice(six_rod, step.name).rows:
+            found = library.find(step.name, int(table.base[row]), (int(table.a[row]), int(table.b[row])))
+            if found is not None:
+                answered += 1
+                assert found.dynamic_success is not None and found.dynamic_success >= DYNAMIC_SUCCESS
+    assert answered == 60  # every base and direction of CO, OC and OO (`tensegrity policy check six-rod`)

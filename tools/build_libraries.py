@@ -39,7 +39,7 @@ from tensegrity_roll.onboard.autonomy.controller import ControllerConfig
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
-from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics import landing_hold, stability
 from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.onboard.physics.robust import ModelError
 from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
@@ -126,9 +126,20 @@ def extra_candidates(structure: Structure, symmetric: bool, margins: Sequence[fl
     for step in structure.step_types:
         for options in searches:
             policy = greedy_policy(structure, step.name, symmetric, **options)
-            if verify_policy(structure, policy).ok:
+            if verify_policy(structure, policy).ok and meets_hold(structure, policy, options.get("hold")):
                 found.append(replace(policy, robust_heuristic=robust_policy_h(structure, policy, images=True)))
     return found
+
+
+def meets_hold(structure: Structure, policy: Policy, hold: float | None) -> bool:
+    """The policy's held shape rests on its landing face by at least `hold` m under its weight
+    (`landing_hold.hold_margin`); True without a hold. A search that ran out of evaluations first
+    returns a policy that does not."""
+    if hold is None:
+        return True
+    row = stability.step_table(structure).find(policy.base, *policy.axis)
+    shape = relax(structure, np.array(policy.lengths))
+    return bool(landing_hold.hold_margin(structure, shape, np.array([row]), landing_hold.HOLD_GRAVITY)[0] >= hold)
 
 
 SCALES = (0.55, 0.65, 0.75, 0.85)  # deformation scales tried on a step type that over-rolls
