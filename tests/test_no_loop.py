@@ -25,13 +25,14 @@ def _never_three_in_a_row(commands: list[tuple]) -> bool:
 
 
 def test_a_policy_that_does_not_tip_is_replanned_not_repeated(tmp_path, six_rod):
-    """A library whose CO policy is the neutral (it claims h < 0, it never tips): every CO step
-    fails once, then the onboard recompute (bypassing that policy) makes it."""
+    """A library whose CO policy is the neutral (it claims h < 0 and a measured landing, so the
+    lookup ranks it first; it never tips): every CO step fails once, then the onboard recompute
+    (bypassing that policy) makes it."""
     table = stability.step_table(six_rod)
     row = int(stability.step_choice(six_rod, "CO").rows[0])
     lie = Policy.create(six_rod, step_type="CO", base=int(table.base[row]), axis=(int(table.a[row]), int(table.b[row])),
                         landing=int(table.neighbour[row]), lengths=six_rod.d_neutral, heuristic=-0.05, energy=0.0,
-                        method="untrue", robust_heuristic=-1.0)  # fmt: skip
+                        method="untrue", robust_heuristic=-1.0, dynamic_success=1.0)  # fmt: skip
     atlas = tmp_path / "untrue.yaml"
     PolicyLibrary(six_rod, [lie]).save(atlas)
     result = run_bench(load_scene(), "sim", 4, tmp_path, atlas=[atlas])
