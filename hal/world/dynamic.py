@@ -38,9 +38,10 @@ Built from the robot file (`model_xml`), so any robot the format describes runs:
 
 At construction the robot is placed in its relaxed neutral shape on its base, then left to settle
 for up to `presettle` s (gravity sag, contact; cable damping at least `PRESETTLE_DAMPING`) before
-the clock is reset to 0. `base` is the face it last settled on, judged whenever its rigid-body
-motion stops (every node's speed under the best-fit rigid motion below `land_speed` for `land_hold`:
-the actuators may go on deforming it, as the controller's return to the neutral does); `at_rest`
+the clock is reset to 0. `base` is the face it last settled on, judged whenever the nodes of the
+face it lies on (the one whose normal points most nearly into the ground) stop (each slower than
+`land_speed` for `land_hold`: the actuators may go on deforming the rest of it, as the controller's
+return to the neutral does, while a rolling or rocking robot moves its base nodes); `at_rest`
 (and `settle`) wait for every node to be that slow, the shape included.
 Settings and their reasons: docs/dynamic-world.md. Needs the optional `mujoco` package (extra
 `dynamic`); the onboard path never imports this module.
@@ -86,8 +87,8 @@ class DynamicConfig(SimConfig):
     presettle: float = 4.0  # s allowed to settle at construction
     rest_speed: float = 0.02  # m/s: every node slower than this counts as at rest
     rest_hold: float = 0.3  # s the robot must stay that slow to be at rest
-    # a resting face is judged once every node's speed under the robot's best-fit rigid motion has
-    # stayed below `land_speed` m/s for `land_hold` s (a landed robot rocks at a few cm/s while the
+    # a resting face is judged once the nodes of the face it lies on have stayed below `land_speed`
+    # m/s for `land_hold` s (a landed robot rocks at a few cm/s; its other nodes move while the
     # controller returns its cables to the neutral)
     land_speed: float = 0.05
     land_hold: float = 0.1
@@ -431,12 +432,13 @@ class DynamicRobot:
             self._watch_rest()
 
     def _watch_rest(self) -> None:
-        """Every node's speed and its speed under the best-fit rigid motion since the last check;
-        a new resting face once the rigid-body motion has stopped for `rest_hold`."""
+        """Every node's speed and the speed of the nodes of the face it lies on since the last
+        check; a new resting face once those have stopped for `land_hold`."""
         positions, last = self.world_positions(), self._last_positions
         elapsed = self.time - self._last_check
         speed = np.linalg.norm(positions - last, axis=1).max() / elapsed
-        rolling = np.linalg.norm(pose.align_shape(last, positions) - last, axis=1).max() / elapsed
+        base = list(self.structure.faces[self.resting_face()].nodes)
+        rolling = np.linalg.norm(positions[base] - last[base], axis=1).max() / elapsed
         self._last_positions, self._last_check = positions, self.time
         slow = self.config.rest_speed
         self._slow_since = None if speed >= slow else self.time if self._slow_since is None else self._slow_since
