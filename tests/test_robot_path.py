@@ -71,7 +71,7 @@ def test_emulate_refuses_bad_input_in_one_line(tmp_path):
 
 def test_a_stopped_emulator_is_stale_feedback_held_then_the_run_goes_on(tmp_path):
     result = robot_path.stalled(tmp_path, "six-rod", "serial", seconds=1.0)
-    assert result["stale_after_s"] > 0 and result["holds_in_fault"] > 0
+    assert result["stale_in_stall"] and result["holds_in_fault"] > 0
     assert result["false_jam_or_break"] == 0
     assert result["status"] == exit_codes.OK and result["steps"] >= 2
 

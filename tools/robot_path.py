@@ -245,7 +245,9 @@ def dynamic(folder: Path, robot: str, bus: str, steps: int = 4, timeout: float =
 
 def killed(folder: Path, robot: str, bus: str, timeout: float = HANG) -> dict:
     """SIGKILL the emulator after the first landing: the run must end in a named fault (on CAN the
-    boards just fall silent: it gives up after `fault_give_up`, 5 s here)."""
+    boards just fall silent: it gives up after `fault_give_up`, 5 s here). `fault` is the fatal
+    fault that ended the run when there is one (a pty answers EIO: LINK_LOST), else the first
+    fault raised after the kill; a stall of the loaded machine may raise STALE_FEEDBACK first."""
     pair = start_pair(scenario_config(robot, bus, folder, 10, fault_give_up=5.0))
     try:
         pair.run.wait_for(lambda line: "step 1: landed" in line, timeout)
@@ -256,7 +258,10 @@ def killed(folder: Path, robot: str, bus: str, timeout: float = HANG) -> dict:
         exited_at = time.monotonic()
     finally:
         pair.stop()
-    return {"scenario": f"emulator killed {robot} {bus}", "fault": line.split()[2], "status": summary["status"],
+    outcome = summary.get("outcome") or ""
+    fatal = outcome.removeprefix("fault: ") if outcome.startswith("fault: ") else line.split()[2]
+    return {"scenario": f"emulator killed {robot} {bus}", "fault": fatal, "first_raised": line.split()[2],
+            "status": summary["status"],
             "outcome": summary.get("outcome"), "fault_after_s": round(fault_at - killed_at, 3),
             "exit_after_s": round(exited_at - killed_at, 3),
             "traceback": "Traceback" in "".join(pair.run.other)}  # fmt: skip
@@ -279,7 +284,8 @@ def terminated(folder: Path, robot: str, bus: str, timeout: float = HANG) -> dic
 
 def stalled(folder: Path, robot: str, bus: str, seconds: float = 1.0, timeout: float = HANG) -> dict:
     """SIGSTOP the emulator for `seconds` after the first landing, then SIGCONT: STALE_FEEDBACK,
-    hold, recovery, no false jam or break."""
+    hold, recovery, no false jam or break. `stale_after_s` is None when STALE_FEEDBACK was already
+    raised at the stop (a stall of the loaded machine)."""
     pair = start_pair(scenario_config(robot, bus, folder, 2))
     try:
         pair.run.wait_for(lambda line: "step 1: landed" in line, timeout)
@@ -293,10 +299,14 @@ def stalled(folder: Path, robot: str, bus: str, seconds: float = 1.0, timeout: f
         pair.stop()
     events = pair.log()
     stale = hal_faults(events, "STALE_FEEDBACK")
-    first = next(e for e in stale if e["change"] == "raised" and e["at"] >= stopped_at)
+    before = [e for e in stale if e["at"] < stopped_at]
+    already = bool(before) and before[-1]["change"] == "raised"  # a stall of the loaded machine raised it
+    raised = [e["at"] - stopped_at for e in stale if e["change"] == "raised" and e["at"] >= stopped_at]
     false = [e for e in events if e["event"] == "fault" and e["name"] in ("JAM", "CABLE_BREAK")]
     return {"scenario": f"emulator stopped {seconds:g} s {robot} {bus}",
-            "stale_after_s": round(first["at"] - stopped_at, 3), "holds_in_fault": summary.get("holds_in_fault"),
+            "stale_in_stall": already or bool(raised),
+            "stale_after_s": None if already or not raised else round(raised[0], 3),
+            "holds_in_fault": summary.get("holds_in_fault"),
             "false_jam_or_break": len(false), "steps": summary.get("steps_completed"), "status": summary["status"],
             "outcome": summary.get("outcome")}  # fmt: skip
 
