@@ -87,3 +87,26 @@ def test_a_break_while_the_robot_lies_still_after_an_unplanned_tip_is_found(tmp_
     summary = run_bench(load_scene(scene), "sim", None, tmp_path, world="dynamic").summary
     assert summary["broken"] == ["0-4"] and summary["tip_cycles_cut"] == 0
     assert summary["outcome"] == "steps done" and summary["landings"] >= 1
+
+
+@pytest.mark.parametrize("moved, named", [(0.0, True), (5e-3, False)])
+def test_a_prediction_of_lengths_the_cables_have_left_judges_no_break(six_rod, moved, named):
+    """Deforming, with the last prediction made at the neutral lengths (no new one due): a taut
+    cable read at 0 N is named broken while the lengths are those predicted, not once the
+    actuators have moved the cables `moved` m on (the bench's false breaks of 1-7 and 6-9 mid-step)."""
+    structure, cable = six_rod, _cable(six_rod, "1-7")
+    free = relax(structure)
+    neutral = np.array(structure.d_neutral, dtype=float)
+    monitor = FailureMonitor(structure, MonitorConfig(predict_period=1e9))
+    at_rest = Reading(lengths=neutral, velocity=np.zeros_like(neutral), tensions=free.tensions[0], imu=[],
+                      estop=False, fault=None, blocks_motion=False)  # fmt: skip
+    assert monitor.update(0.0, at_rest, State.DEFORM, neutral, free.positions[0], -np.inf, 0) == []
+    tensions = free.tensions[0].copy()
+    tensions[cable] = 0.0
+    lengths = neutral + moved
+    reading = Reading(lengths=lengths, velocity=np.full_like(neutral, 0.05), tensions=tensions, imu=[],
+                      estop=False, fault=None, blocks_motion=False)  # fmt: skip
+    found = [f for tick in range(1, 150) for f in monitor.update(tick * 0.02, reading, State.DEFORM, lengths,
+                                                                  free.positions[0], -np.inf, 0)]  # fmt: skip
+    assert [f.cable for f in found if f.kind == "cable_break"] == ([cable] if named else [])
+    monitor.close()

@@ -9,10 +9,11 @@
   leaves slack is no evidence of a break (after a break the load moves, and an intact cable may go
   slack under the robot's weight), nor is one the gravity-free model leaves slack (the
   quasi-static world has no weight). Masked while rotating or striking (unless at rest) and for
-  `mask_after_landing` s after a strike, and after each new break until the model has predicted
-  again with the new broken set (a cable that goes slack because the load moved onto others is not
-  a break); a new break restarts every other cable's debounce, so each is judged on the new
-  prediction alone.
+  `mask_after_landing` s after a strike, while a measured length is more than `prediction_drift`
+  from the one the last prediction was made at (the actuators moving on), and after each new break
+  until the model has predicted again with the new broken set (a cable that goes slack because the
+  load moved onto others is not a break); a new break restarts every other cable's debounce, so
+  each is judged on the new prediction alone.
 * A **jam**: an actuator more than `jam_gap` m from its command and not moving (|v| < 1 mm/s) for
   `jam_time` s; it is held at the length it stopped at.
 
@@ -49,6 +50,7 @@ class MonitorConfig:
     jam_time: float = 0.6  # s an actuator may lag its command before it counts as jammed
     jam_gap: float = 4e-3  # m
     still_speed: float = 1e-3  # m/s: an actuator slower than this is not moving
+    prediction_drift: float = 2e-3  # m: a prediction made at lengths this far from today's judges no break
 
 
 @dataclass(frozen=True)
@@ -71,6 +73,7 @@ class FailureMonitor:
         self._predicted_at = -np.inf
         self._prediction_current = True  # the last prediction used the broken set of now
         self._predicting_with: frozenset[int] = frozenset()
+        self._predicting_lengths = self._predicted_lengths = np.full(structure.n_cables, np.nan)  # m
         self._lag_since = np.full(structure.n_cables, np.nan)
 
     def broken_mask(self) -> np.ndarray:
@@ -92,15 +95,19 @@ class FailureMonitor:
         if due and self._predictor.start(self._predict, reading.lengths.copy(), shape.copy(), sorted(self.broken),
                                             base):  # fmt: skip
             self._predicted_at = now
-            self._predicting_with = frozenset(self.broken)
+            self._predicting_with, self._predicting_lengths = frozenset(self.broken), reading.lengths.copy()
         done, tensions = self._predictor.take()
         if done and tensions is not None:
-            self.predicted = tensions
+            self.predicted, self._predicted_lengths = tensions, self._predicting_lengths
             self._prediction_current = self._predicting_with == frozenset(self.broken)
         new = []
         masked = state in (State.ROTATE, State.STRIKE) and not at_rest
         masked |= now - last_strike < config.mask_after_landing
         masked |= not self._prediction_current
+        # while the actuators move, the prediction is of lengths the cables have left (NaN before the
+        # first prediction: masked too)
+        drift = np.abs(reading.lengths - self._predicted_lengths)[~self.broken_mask()]
+        masked |= not bool(np.all(drift <= config.prediction_drift))
         predicted = np.where(self.broken_mask(), 0.0, self.predicted)
         for cable in self.breaks.update(now, reading.tensions, predicted, masked):
             if cable not in self.broken:
