@@ -255,8 +255,8 @@ class DynamicRobot:
         self._last_positions = self.world_positions()
         self._last_check = 0.0
         self._slow_since: float | None = 0.0  # s: every node slow since
-        self._still_since: float | None = 0.0  # s: the rigid-body motion slow since
-        self._judged = False  # the resting face has been judged since the rigid-body motion stopped
+        self._still_since: float | None = 0.0  # s: the nodes of the face it lies on slow since
+        self._judged = False  # the resting face has been judged since those nodes stopped
         self._offset = 0.0  # s of presettling taken off the clock
         self._imu_site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "imu")
         self._centred_shape = shape - shape.mean(axis=0)
@@ -437,7 +437,8 @@ class DynamicRobot:
         positions, last = self.world_positions(), self._last_positions
         elapsed = self.time - self._last_check
         speed = np.linalg.norm(positions - last, axis=1).max() / elapsed
-        base = list(self.structure.faces[self.resting_face()].nodes)
+        face = self.resting_face()
+        base = list(self.structure.faces[face].nodes)
         rolling = np.linalg.norm(positions[base] - last[base], axis=1).max() / elapsed
         self._last_positions, self._last_check = positions, self.time
         slow = self.config.rest_speed
@@ -448,7 +449,6 @@ class DynamicRobot:
         self._still_since = self.time if self._still_since is None else self._still_since
         if self.time - self._still_since >= self.config.land_hold and self.config.ground and not self._judged:
             self._judged = True
-            face = self.resting_face()
             if face != self.base:
                 self.base = face
                 self.landings += 1

@@ -106,9 +106,10 @@ class FailureMonitor:
         masked |= not self._prediction_current
         # while the actuators move, the prediction is of lengths the cables have left (NaN before the
         # first prediction: masked too)
-        drift = np.abs(reading.lengths - self._predicted_lengths)[~self.broken_mask()]
+        broken = self.broken_mask()
+        drift = np.abs(reading.lengths - self._predicted_lengths)[~broken]
         masked |= not bool(np.all(drift <= config.prediction_drift))
-        predicted = np.where(self.broken_mask(), 0.0, self.predicted)
+        predicted = np.where(broken, 0.0, self.predicted)
         for cable in self.breaks.update(now, reading.tensions, predicted, masked):
             if cable not in self.broken:
                 self.broken.add(cable)
