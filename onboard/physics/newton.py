@@ -324,68 +324,74 @@ def _polish(
     steps = np.zeros(batch, dtype=np.int64)
     stiffest, unknowns = float(kernel.keff.max()), 5 * (kernel.n_nodes - kernel.n_rods)
     chord = external is None and unknowns >= _CHORD_SIZE
-    lift = stiffest if chord else 0.0
     floor = _MECHANISM_FRACTION * stiffest
     damping = np.full(batch, _DAMPING[0] * stiffest)
-    factors = Factors(batch if chord else 0, unknowns)
+    factors = Factors(batch, unknowns) if chord else None
     normals = np.empty((batch, kernel.n_rods, 3, 2))  # each shape's rotation directions, carried along
-    stale = np.ones(batch, dtype=bool)  # factorise before the next step
-    direct = np.full(batch, not chord)  # no Cholesky factor: solved afresh every step
+    stale = np.ones(batch, dtype=bool)  # factorise before the next step (always without chord)
+    direct = np.zeros(batch, dtype=bool)  # no Cholesky factor: solved afresh every step
     matrices = np.zeros(batch, dtype=np.int64)
     for step in range(_CHORD_STEPS * max_steps):
-        work = np.nonzero(~solved & ~failed & ~(stale & (matrices >= max_steps)))[0]
+        work = np.flatnonzero(~solved & ~failed & ~(stale & (matrices >= max_steps)))
         if not work.size:
             break
-        xw, sw, now = x[work], slack_length[work], current.take(work)
+        if work.size == batch:  # the whole batch, read in place: the line search writes only rows it is done with
+            xw, sw, now = x, slack_length, current
+        else:
+            xw, sw, now = x[work], slack_length[work], current.take(work)
         frame = RodFrame.at(xw, kernel.n_rods, normals[work] if chord and step else None)
-        normals[work] = frame.normals
         rhs = frame.reduce(now.residual)
         fresh = stale[work]
-        xi = np.empty_like(rhs)
         matrices[work] += fresh
-        if fresh.any():
-            rows = np.nonzero(fresh)[0]
-            part = frame if rows.size == work.size else RodFrame(frame.maps[rows], kernel.n_rods)
-            args = (kernel, part, xw[rows], sw[rows], now.compression[rows] / kernel.rod_lengths, damping[work[rows]])
-            lifted = ~direct[work[rows]]  # direct (and all without chord): the plain Newton matrix
-            matrix = _newton_matrix(*args, np.where(lifted, lift, 0.0))
-            if lift:  # factorised only where clearly stable: the matrix less the mechanism floor positive definite
+        if chord:
+            normals[work] = frame.normals
+            xi = np.empty_like(rhs)
+            if fresh.any():
+                rows = np.nonzero(fresh)[0]
+                part = frame if rows.size == work.size else RodFrame(frame.maps[rows], kernel.n_rods)
+                args = (kernel, part, xw[rows], sw[rows], now.compression[rows] / kernel.rod_lengths,
+                        damping[work[rows]])  # fmt: skip
+                lifted = ~direct[work[rows]]  # direct: the plain Newton matrix
+                matrix = _newton_matrix(*args, np.where(lifted, stiffest, 0.0))
+                # factorised only where clearly stable: the matrix less the mechanism floor positive definite
                 shifted = matrix if lifted.all() else matrix[lifted]
                 shifted[:, frame.diagonal, frame.diagonal] -= floor
                 direct[work[rows[lifted]]] = ~factors.store(work[rows[lifted]], shifted)
-            else:
-                direct[work[rows]] = True
-            unfactored = direct[work[rows]]
-            if (unfactored & lifted).any():  # not positive definite: plain Newton from now on, as without chord
-                matrix[unfactored] = _newton_matrix(*args, np.zeros(rows.size))[unfactored]
-            if unfactored.any():
-                xi[rows[unfactored]] = _solve(matrix[unfactored], rhs[rows[unfactored]])
-        reused = np.nonzero(~direct[work])[0]
-        if reused.size:
-            xi[reused] = factors.solve(work[reused], rhs[reused])
+                unfactored = direct[work[rows]]
+                if (unfactored & lifted).any():  # not positive definite: plain Newton from now on, as without chord
+                    matrix[unfactored] = _newton_matrix(*args, np.zeros(rows.size))[unfactored]
+                if unfactored.any():
+                    xi[rows[unfactored]] = _solve(matrix[unfactored], rhs[rows[unfactored]])
+            reused = np.nonzero(~direct[work])[0]
+            if reused.size:
+                xi[reused] = factors.solve(work[reused], rhs[reused])
+        else:  # plain Newton: a fresh matrix every step
+            lam = now.compression / kernel.rod_lengths
+            xi = _solve(_newton_matrix(kernel, frame, xw, sw, lam, damping[work], np.zeros(work.size)), rhs)
         delta = frame.expand(xi)
         before = np.sqrt(np.einsum("bnk,bnk->b", now.residual, now.residual))
-        pending = np.ones(work.size, dtype=bool)
-        rate = np.full(work.size, np.inf)
+        rate = np.full(work.size, np.inf)  # residual after / before the accepted step; inf: none accepted
+        pending = np.arange(work.size)  # rows without an accepted step
         for fraction in (1.0, 0.5, 0.25, 0.125):
-            rows = np.nonzero(pending)[0]
-            if not rows.size:
-                break
+            rows = slice(None) if pending.size == work.size else pending  # all rows: views, not copies
             trial = xw[rows] + fraction * delta[rows]
             project_rods(kernel, trial)
             after = evaluate(kernel, trial, sw[rows], None if external is None else external[work[rows]])
             size = np.sqrt(np.einsum("bnk,bnk->b", after.residual, after.residual))
             better = np.isfinite(after.worst) & (size < before[rows])
-            take = work[rows[better]]
+            take = work[pending[better]]
             x[take] = trial[better]
             current.put(take, after, better)
-            pending[rows[better]] = False
-            rate[rows[better]] = size[better] / before[rows[better]]
+            rate[pending[better]] = size[better] / before[pending[better]]
+            pending = pending[~better]
+            if not pending.size:
+                break
         steps[work] += 1
-        kept = damping[work]
-        damping[work] = np.where(pending, np.where(fresh, kept * _DAMPING[1], kept),
+        kept, missed = damping[work], np.isinf(rate)
+        damping[work] = np.where(missed, np.where(fresh, kept * _DAMPING[1], kept),
                                  np.maximum(kept / _DAMPING[1], _DAMPING[0] * stiffest))  # fmt: skip
-        stale[work] = direct[work] | (rate > _CHORD_RATE)
+        if chord:
+            stale[work] = direct[work] | (rate > _CHORD_RATE)
         failed |= damping > stiffest
         solved |= current.worst <= tol
     return x, solved, steps, current
