@@ -130,6 +130,20 @@ def _body_assembly(kernel: Kernel) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
             index, _flat_blocks(pairs[:, 1], pairs[:, 0], size, transpose=True))  # fmt: skip
 
 
+_MATMUL_BATCH = 2  # up to this many shapes, the blocks' small products are matrix products, above einsums
+
+
+def _products(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """out (K, i, l, B) = a (K, i, j, B) @ b (K, j, l, B) for every block and shape (batch last): one
+    matmul over the (K, B) small matrices for a shape or two (little cost per matrix), an einsum
+    for larger batches (long inner loops over the shapes)."""
+    if a.shape[-1] <= _MATMUL_BATCH:
+        np.matmul(a.transpose(0, 3, 1, 2), b.transpose(0, 3, 1, 2), out=out.transpose(0, 3, 1, 2))
+    else:
+        np.einsum("kijb,kjlb->kilb", a, b, out=out)
+    return out
+
+
 def reduced_hessian(
     kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray
 ) -> np.ndarray:
@@ -171,9 +185,10 @@ def _body_block_hessian(
     rows, cols = np.take(normals, left, axis=0), np.take(normals, right, axis=0)
     blocks = np.empty((n_blocks, 5, 5, batch))
     blocks[:, :3, :3] = tt
-    np.einsum("kijb,kjlb->kilb", tr, cols, out=blocks[:, :3, 3:])
-    np.einsum("kjib,kjlb->kilb", rows, rt, out=blocks[:, 3:, :3])
-    np.einsum("kjib,kjlb->kilb", rows, np.einsum("kijb,kjlb->kilb", rr, cols), out=blocks[:, 3:, 3:])
+    rows = rows.transpose(0, 2, 1, 3)  # V_rᵀ
+    _products(tr, cols, blocks[:, :3, 3:])
+    _products(rows, rt, blocks[:, 3:, :3])
+    _products(rows, _products(rr, cols, np.empty(cols.shape)), blocks[:, 3:, 3:])
     twice = 2.0 * lam.T
     blocks[:n_rods, 3, 3] -= twice
     blocks[:n_rods, 4, 4] -= twice
