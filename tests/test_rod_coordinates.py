@@ -25,6 +25,5 @@ def test_reduced_hessian_is_the_projected_full_hessian(twelve_rod):  # both asse
     projected = columns.transpose(0, 2, 1) @ full @ columns
     assert np.allclose(newton.reduced_hessian(kernel, frame, x, slack, lam), projected, atol=1e-9)
     assert np.allclose(newton._cable_block_hessian(kernel, frame, x, slack, lam), projected, atol=1e-9)
-    assert np.allclose(newton._body_block_hessian(kernel, frame, x, slack, lam), projected, atol=1e-9)
     forces = np.random.default_rng(3).normal(size=x.shape)
     assert np.allclose(frame.reduce(forces), np.einsum("bkm,bk->bm", columns, forces.reshape(2, -1)))

@@ -27,8 +27,6 @@ from tensegrity_roll.onboard.physics.mechanics import (
 )
 from tensegrity_roll.onboard.physics.rod_coordinates import RodFrame, body_of_nodes, reduced_rigid_basis
 
-_SQRT_HALF = float(np.sqrt(0.5))
-
 
 def _block_index(rows: np.ndarray, cols: np.ndarray, n: int) -> np.ndarray:
     """Flat indices in a (3n × 3n) matrix of the 3 × 3 blocks (rows[k], cols[k]): shape (K, 9)."""
@@ -88,60 +86,8 @@ def _reduced_assembly(kernel: Kernel) -> tuple[np.ndarray, np.ndarray]:
     return blocks.ravel().astype(np.intp), (turn * (size + 1)).ravel().astype(np.intp)
 
 
-_BODY_BLOCK_SIZE = 96  # up to this many node coordinates (3N), Tᵀ H T is summed per body pair (six- and twelve-rod)
-
-
-def _flat_blocks(rows: np.ndarray, cols: np.ndarray, size: int, transpose: bool = False) -> np.ndarray:
-    """Flat indices into an (size × size) matrix of the 5 × 5 blocks (rows[k], cols[k]), shape
-    (K × 25,) in (k, row, column) order; `transpose`: of each block's transpose."""
-    row, col = np.arange(5)[None, :, None], np.arange(5)[None, None, :]
-    if transpose:
-        row, col = col, row
-    return ((5 * rows[:, None, None] + row) * size + 5 * cols[:, None, None] + col).ravel().astype(np.intp)
-
-
-@lru_cache(maxsize=64)
-def _body_assembly(kernel: Kernel) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The constants of `_body_block_hessian`: the signed sums (4 × blocks, C) that take the cables'
-    3 × 3 stiffnesses to the four parts of every 5 × 5 block (the bodies, then the body pairs
-    joined by a cable, lower body first); the body whose normals multiply each block's rows and
-    its columns (blocks,); the blocks' flat indices in the reduced matrix, and those of the pairs'
-    transposes below the diagonal."""
-    n_nodes, n_rods, n_cables = kernel.n_nodes, kernel.n_rods, kernel.ci.size
-    body = body_of_nodes(n_nodes, n_rods)
-    n_bodies = n_nodes - n_rods
-    sign = np.ones(n_nodes)  # σ: a rod's rotation coordinates move its first end by −V w, its second by +V w
-    sign[0 : 2 * n_rods : 2] = -1.0
-    h = np.where(np.arange(n_bodies) < n_rods, _SQRT_HALF, 1.0)  # a body's translation share per node
-    swap = body[kernel.ci] > body[kernel.cj]
-    lo, hi = np.where(swap, kernel.cj, kernel.ci), np.where(swap, kernel.ci, kernel.cj)
-    pairs, pair = np.unique(np.stack([body[lo], body[hi]], axis=1), axis=0, return_inverse=True)
-    sums = np.zeros((4, n_bodies + pairs.shape[0], n_cables))
-    cables = np.arange(n_cables)
-    for end in (lo, hi):  # diagonal blocks: Σ over the body's cable ends of Q_nᵀ K_c Q_n
-        b = body[end]
-        sums[:, b, cables] += np.stack([h[b] ** 2, h[b] * sign[end], h[b] * sign[end], np.ones(n_cables)])
-    row = n_bodies + pair.ravel()  # the pairs' blocks: −Σ over their cables of Q_loᵀ K_c Q_hi
-    sums[:, row, cables] = -np.stack([h[body[lo]] * h[body[hi]], h[body[lo]] * sign[hi], h[body[hi]] * sign[lo],
-                                      sign[lo] * sign[hi]])  # fmt: skip
-    bodies, size = np.arange(n_bodies), 5 * n_bodies
-    index = np.concatenate([_flat_blocks(bodies, bodies, size), _flat_blocks(pairs[:, 0], pairs[:, 1], size)])
-    return (sums.reshape(-1, n_cables), np.concatenate([bodies, pairs[:, 0]]), np.concatenate([bodies, pairs[:, 1]]),
-            index, _flat_blocks(pairs[:, 1], pairs[:, 0], size, transpose=True))  # fmt: skip
-
-
-_MATMUL_BATCH = 2  # up to this many shapes, the blocks' small products are matrix products, above einsums
-
-
-def _products(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """out (K, i, l, B) = a (K, i, j, B) @ b (K, j, l, B) for every block and shape (batch last): one
-    matmul over the (K, B) small matrices for a shape or two (little cost per matrix), an einsum
-    for larger batches (long inner loops over the shapes)."""
-    if a.shape[-1] <= _MATMUL_BATCH:
-        np.matmul(a.transpose(0, 3, 1, 2), b.transpose(0, 3, 1, 2), out=out.transpose(0, 3, 1, 2))
-    else:
-        np.einsum("kijb,kjlb->kilb", a, b, out=out)
-    return out
+_PROJECTED_SIZE = 96  # up to this many node coordinates (3N), Tᵀ H T is projected from the full H …
+_DENSE_SIZE = 48  # … up to this many as two products with T itself (six-rod), above by reducing H (twelve-rod)
 
 
 def reduced_hessian(
@@ -149,53 +95,19 @@ def reduced_hessian(
 ) -> np.ndarray:
     """(B, m, m) N/m: Tᵀ H T, the Hessian of the Lagrangian in rod coordinates (`frame`).
 
-    Small structures (six- and twelve-rod) sum it per body pair (`_body_block_hessian`), larger
-    ones assemble the cables' 5 × 5 blocks (`_cable_block_hessian`); neither forms the 3N × 3N H."""
-    if 3 * kernel.n_nodes > _BODY_BLOCK_SIZE:
+    Small structures (six- and twelve-rod) project the full matrix (`lagrangian_hessian`, a few
+    numpy calls: as Tᵀ (H T) with T itself for the six-rod, by reducing rows and columns for the
+    twelve-rod, whichever measured faster); larger ones assemble the cables' 5 × 5 blocks directly
+    (`_cable_block_hessian`), whose cost grows with the cables rather than with N²."""
+    batch, size = x.shape[0], 3 * kernel.n_nodes
+    if size > _PROJECTED_SIZE:
         return _cable_block_hessian(kernel, frame, x, slack_length, lam)
-    return _body_block_hessian(kernel, frame, x, slack_length, lam)
-
-
-def _body_block_hessian(
-    kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray
-) -> np.ndarray:
-    """Tᵀ H T from the cables' 3 × 3 stiffnesses K_c = a u uᵀ + d I (a = k − d, d = T/L), the batch
-    the last axis throughout (long inner loops at any batch size). A node's map is Q_n = [h I | σ V]
-    (h = √½ on a rod and 1 for a free node, V the rod's scaled normals (3 × 2), zero for a free
-    node), so the block of bodies r and s is [[h_r h_s A₀, h_r A₁ V_s], [h_s V_rᵀ A₂, V_rᵀ A₃ V_s]]
-    with A₀ … A₃ signed sums of the K_c between them (`_body_assembly`: one matrix product for
-    every block), then three products with the normals. Each rod's geometric term −λ ∇²g is −2λ
-    on its two rotation coordinates. Returned as a view of an (m, m, B) array: the solvers copy
-    each matrix anyway."""
-    sums, left, right, index, lower = _body_assembly(kernel)
-    batch, size, n_cables, n_rods = x.shape[0], frame.size, kernel.ci.size, kernel.n_rods
-    n_blocks = left.size
-    xt = np.ascontiguousarray(x.transpose(1, 2, 0))  # (N, 3, B)
-    vectors = np.take(xt, kernel.cj, axis=0) - np.take(xt, kernel.ci, axis=0)  # (C, 3, B)
-    lengths = np.sqrt(np.einsum("ckb,ckb->cb", vectors, vectors))
-    stretch = lengths - slack_length.T
-    density = kernel.keff[:, None] * np.maximum(stretch, 0.0) / lengths
-    axial = kernel.keff[:, None] * (stretch > 0) - density
-    unit = vectors / lengths[:, None]
-    stiffness = unit[:, :, None] * (axial[:, None] * unit)[:, None]  # (C, 3, 3, B)
-    stiffness.reshape(n_cables, 9, batch)[:, ::4] += density[:, None]
-    tt, tr, rt, rr = (sums @ stiffness.reshape(n_cables, 9 * batch)).reshape(4, n_blocks, 3, 3, batch)
-    normals = np.zeros((frame.n_bodies, 3, 2, batch))
-    normals[:n_rods] = frame.normals.transpose(1, 2, 3, 0)
-    rows, cols = np.take(normals, left, axis=0), np.take(normals, right, axis=0)
-    blocks = np.empty((n_blocks, 5, 5, batch))
-    blocks[:, :3, :3] = tt
-    rows = rows.transpose(0, 2, 1, 3)  # V_rᵀ
-    _products(tr, cols, blocks[:, :3, 3:])
-    _products(rows, rt, blocks[:, 3:, :3])
-    _products(rows, _products(rr, cols, np.empty(cols.shape)), blocks[:, 3:, 3:])
-    twice = 2.0 * lam.T
-    blocks[:n_rods, 3, 3] -= twice
-    blocks[:n_rods, 4, 4] -= twice
-    flat = np.zeros((size * size, batch))
-    flat[index] = blocks.reshape(-1, batch)
-    flat[lower] = blocks[frame.n_bodies :].reshape(-1, batch)
-    return flat.reshape(size, size, batch).transpose(2, 0, 1)
+    full = lagrangian_hessian(kernel, x, slack_length, lam)
+    if size <= _DENSE_SIZE:
+        t = frame.dense()
+        return np.matmul(t.transpose(0, 2, 1), np.matmul(full, t))
+    rows = frame.reduce(full.reshape(batch, kernel.n_nodes, 3, size))
+    return frame.reduce(rows.transpose(0, 2, 1).reshape(batch, kernel.n_nodes, 3, frame.size))
 
 
 def _cable_block_hessian(
