@@ -8,7 +8,7 @@ from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.onboard.physics.rod_coordinates import RodFrame
 
 
-def test_reduced_hessian_is_the_projected_full_hessian(twelve_rod):  # both assemblies: projected and by cable
+def test_reduced_hessian_is_the_projected_full_hessian(twelve_rod):  # every assembly: projected, by cable, by body
     lengths = np.tile(twelve_rod.d_neutral, (2, 1))
     lengths[1, :5] = twelve_rod.d_min[:5]
     result = relax(twelve_rod, lengths)
@@ -25,5 +25,6 @@ def test_reduced_hessian_is_the_projected_full_hessian(twelve_rod):  # both asse
     projected = columns.transpose(0, 2, 1) @ full @ columns
     assert np.allclose(newton.reduced_hessian(kernel, frame, x, slack, lam), projected, atol=1e-9)
     assert np.allclose(newton._cable_block_hessian(kernel, frame, x, slack, lam), projected, atol=1e-9)
+    assert np.allclose(newton._body_block_hessian(kernel, frame, x, slack, lam), projected, atol=1e-9)
     forces = np.random.default_rng(3).normal(size=x.shape)
     assert np.allclose(frame.reduce(forces), np.einsum("bkm,bk->bm", columns, forces.reshape(2, -1)))

@@ -27,6 +27,8 @@ from tensegrity_roll.onboard.physics.mechanics import (
 )
 from tensegrity_roll.onboard.physics.rod_coordinates import RodFrame, body_of_nodes, reduced_rigid_basis
 
+_SQRT_HALF = float(np.sqrt(0.5))
+
 
 def _block_index(rows: np.ndarray, cols: np.ndarray, n: int) -> np.ndarray:
     """Flat indices in a (3n × 3n) matrix of the 3 × 3 blocks (rows[k], cols[k]): shape (K, 9)."""
@@ -108,6 +110,120 @@ def reduced_hessian(
         return np.matmul(t.transpose(0, 2, 1), np.matmul(full, t))
     rows = frame.reduce(full.reshape(batch, kernel.n_nodes, 3, size))
     return frame.reduce(rows.transpose(0, 2, 1).reshape(batch, kernel.n_nodes, 3, frame.size))
+
+
+@lru_cache(maxsize=64)
+def _body_assembly(kernel: Kernel) -> tuple[np.ndarray, ...]:
+    """The constants of `_body_block_hessian`: the signed sums that take the cables' 3 × 3
+    stiffnesses to the four parts of every 5 × 5 block, for the bodies and for the body pairs joined
+    by a cable (lower body first), each as cables and coefficients (`_slots`); and the bodies of
+    each block's rows and of its columns (blocks,), whose normals multiply it."""
+    n_nodes, n_rods, n_cables = kernel.n_nodes, kernel.n_rods, kernel.ci.size
+    body = body_of_nodes(n_nodes, n_rods)
+    n_bodies = n_nodes - n_rods
+    sign = np.ones(n_nodes)  # σ: a rod's rotation coordinates move its first end by −V w, its second by +V w
+    sign[0 : 2 * n_rods : 2] = -1.0
+    h = np.where(np.arange(n_bodies) < n_rods, _SQRT_HALF, 1.0)  # a body's translation share per node
+    swap = body[kernel.ci] > body[kernel.cj]
+    lo, hi = np.where(swap, kernel.cj, kernel.ci), np.where(swap, kernel.ci, kernel.cj)
+    pairs, pair = np.unique(np.stack([body[lo], body[hi]], axis=1), axis=0, return_inverse=True)
+    sums = np.zeros((4, n_bodies + pairs.shape[0], n_cables))
+    cables = np.arange(n_cables)
+    for end in (lo, hi):  # diagonal blocks: Σ over the body's cable ends of Q_nᵀ K_c Q_n
+        b = body[end]
+        sums[:, b, cables] += np.stack([h[b] ** 2, h[b] * sign[end], h[b] * sign[end], np.ones(n_cables)])
+    row = n_bodies + pair.ravel()  # the pairs' blocks: −Σ over their cables of Q_loᵀ K_c Q_hi
+    sums[:, row, cables] = -np.stack([h[body[lo]] * h[body[hi]], h[body[lo]] * sign[hi], h[body[hi]] * sign[lo],
+                                      sign[lo] * sign[hi]])  # fmt: skip
+    bodies = np.arange(n_bodies)
+    return (*_slots(sums[:, :n_bodies]), *_slots(sums[:, n_bodies:]), np.concatenate([bodies, pairs[:, 0]]),
+            np.concatenate([bodies, pairs[:, 1]]))  # fmt: skip
+
+
+def _slots(sums: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The sparse form of signed sums (4, K, C) over the cables: the cables of each row (K, S), the
+    ones a row has fewer padded with C (a zero stiffness), and their coefficients (K, 4, S)."""
+    used = (sums != 0).any(axis=0)
+    cables = np.full((used.shape[0], max(1, int(used.sum(axis=1).max()))), used.shape[1], dtype=np.intp)
+    coefficients = np.zeros((used.shape[0], 4, cables.shape[1]))
+    for k, row in enumerate(used):
+        cables[k, : row.sum()] = np.flatnonzero(row)
+        coefficients[k, :, : row.sum()] = sums[:, k, row]
+    return cables, coefficients
+
+
+_MATMUL_BATCH = 2  # up to this many shapes, the blocks' small products are matrix products, above einsums
+
+
+def _products(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """out (K, i, l, B) = a (K, i, j, B) @ b (K, j, l, B) for every block and shape (batch last): one
+    matmul over the (K, B) small matrices for a shape or two (little cost per matrix), an einsum
+    for larger batches (long inner loops over the shapes)."""
+    if a.shape[-1] <= _MATMUL_BATCH:
+        np.matmul(a.transpose(0, 3, 1, 2), b.transpose(0, 3, 1, 2), out=out.transpose(0, 3, 1, 2))
+    else:
+        np.einsum("kijb,kjlb->kilb", a, b, out=out)
+    return out
+
+
+def stiffness_hessian(
+    kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray
+) -> np.ndarray:
+    """(B, m, m) N/m: Tᵀ H T as `reduced_hessian`, for the rigidity check. Small structures (3N ≤ 96)
+    sum it per body pair (`_body_block_hessian`: 2–4× faster for batches, about equal for one
+    shape), which rounds differently from the projection; Newton keeps `reduced_hessian`, since the
+    greedy search breaks its symmetric ties on the last bits of Newton's shapes."""
+    if 3 * kernel.n_nodes > _PROJECTED_SIZE:
+        return reduced_hessian(kernel, frame, x, slack_length, lam)
+    return _body_block_hessian(kernel, frame, x, slack_length, lam)
+
+
+def _body_block_hessian(
+    kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray
+) -> np.ndarray:
+    """Tᵀ H T from the cables' 3 × 3 stiffnesses K_c = a u uᵀ + d I (a = k − d, d = T/L), the batch
+    the last axis throughout (long inner loops at any batch size). A node's map is Q_n = [h I | σ V]
+    (h = √½ on a rod and 1 for a free node, V the rod's scaled normals (3 × 2), zero for a free
+    node), so the block of bodies r and s is [[h_r h_s A₀, h_r A₁ V_s], [h_s V_rᵀ A₂, V_rᵀ A₃ V_s]]
+    with A₀ … A₃ signed sums of the K_c between them (`_body_assembly`: two batched products over
+    the few cables of each block), then three products with the normals; the pairs' blocks are
+    written above and, transposed, below the diagonal. Each rod's geometric term −λ ∇²g is −2λ on
+    its two rotation coordinates. Returned as a view of an (m, m, B) array: the solvers copy each
+    matrix anyway."""
+    body_cables, body_sums, pair_cables, pair_sums, left, right = _body_assembly(kernel)
+    batch, size, n_cables, n_rods, n_bodies = x.shape[0], frame.size, kernel.ci.size, kernel.n_rods, frame.n_bodies
+    n_blocks = left.size
+    xt = np.ascontiguousarray(x.transpose(1, 2, 0))  # (N, 3, B)
+    vectors = xt.take(kernel.cj, axis=0) - xt.take(kernel.ci, axis=0)  # (C, 3, B)
+    lengths = np.sqrt(np.einsum("ckb,ckb->cb", vectors, vectors))
+    stretch = lengths - slack_length.T
+    density = kernel.keff[:, None] * np.maximum(stretch, 0.0) / np.maximum(lengths, np.finfo(float).tiny)
+    axial = kernel.keff[:, None] * (stretch > 0) - density
+    unit = vectors / lengths[:, None]
+    stiffness = np.empty((n_cables + 1, 9 * batch))  # (C + 1, 3 × 3 × B), the last one zero (padding)
+    np.multiply(unit[:, :, None], (axial[:, None] * unit)[:, None], out=stiffness[:n_cables].reshape(-1, 3, 3, batch))
+    stiffness[:n_cables].reshape(n_cables, 9, batch)[:, ::4] += density[:, None]
+    stiffness[n_cables] = 0.0
+    parts = np.empty((n_blocks, 4, 9 * batch))
+    np.matmul(body_sums, stiffness.take(body_cables, axis=0), out=parts[:n_bodies])
+    np.matmul(pair_sums, stiffness.take(pair_cables, axis=0), out=parts[n_bodies:])
+    tt, tr, rt, rr = (parts[:, k].reshape(n_blocks, 3, 3, batch) for k in range(4))
+    normals = np.zeros((n_bodies, 3, 2, batch))
+    normals[:n_rods] = frame.normals.transpose(1, 2, 3, 0)
+    rows, cols = normals.take(left, axis=0), normals.take(right, axis=0)
+    blocks = np.empty((n_blocks, 5, 5, batch))
+    blocks[:, :3, :3] = tt
+    rows = rows.transpose(0, 2, 1, 3)  # V_rᵀ
+    _products(tr, cols, blocks[:, :3, 3:])
+    _products(rows, rt, blocks[:, 3:, :3])
+    _products(rows, _products(rr, cols, np.empty(cols.shape)), blocks[:, 3:, 3:])
+    twice = 2.0 * lam.T
+    blocks[:n_rods, 3, 3] -= twice
+    blocks[:n_rods, 4, 4] -= twice
+    matrix = np.zeros((n_bodies, 5, n_bodies, 5 * batch))  # (m, m, B): a block's rows are runs of 5B numbers
+    matrix[left, :, right] = blocks.reshape(n_blocks, 5, 5 * batch)
+    matrix[right[n_bodies:], :, left[n_bodies:]] = blocks[n_bodies:].transpose(0, 2, 1, 3).reshape(-1, 5, 5 * batch)
+    return matrix.reshape(size, size, batch).transpose(2, 0, 1)
 
 
 def _cable_block_hessian(
