@@ -63,53 +63,75 @@ def cholesky(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return lower, ok
 
 
-def _matvec(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    """(B, p, q) · (B, q) → (B, p)."""
+def _matvec(matrix: np.ndarray, vector: np.ndarray, transpose: bool = False) -> np.ndarray:
+    """(B, p, q) · (B, q) → (B, p), or its transpose (B, q, p)ᵀ · (B, p) → (B, q); one shape as a
+    plain 2-d product (BLAS gemv, no stacking)."""
+    if transpose:
+        matrix = matrix.transpose(0, 2, 1)
+    if matrix.shape[0] == 1:
+        return (matrix[0] @ vector[0])[None]
     return np.matmul(matrix, vector[..., None])[..., 0]
 
 
 class Factors:
     """Cholesky factors of up to `batch` SPD matrices of size m, stored by row and replaced rows at
-    a time (`store`); `solve` works on any subset of rows."""
+    a time (`store`); `solve` works on any subset of rows.
+
+    Kept per diagonal block k of `width` rows: its row panel left of the diagonal, L[k, :k]
+    (contiguous, the only part of L the solves read), and the inverse of its diagonal block. The
+    forward solve reads the panels row by row; the backward solve reads the same panels transposed,
+    subtracting each solved block from the rows above it (no column panels, no copy of L kept)."""
 
     def __init__(self, batch: int, size: int) -> None:
         self.width = min(BLOCK, 1 << max(0, size - 1).bit_length())  # a power of two, at most BLOCK
         self.blocks = [slice(a, min(a + self.width, size)) for a in range(0, size, self.width)]
-        self.lower = np.zeros((batch, size, size))
+        self.panels = [np.zeros((batch, b.stop - b.start, b.start)) for b in self.blocks]
         self.inverses = np.zeros((batch, len(self.blocks), self.width, self.width))
+        self.batch = batch
 
     def store(self, rows: np.ndarray, matrix: np.ndarray) -> np.ndarray:
         """Factorise matrix (K, m, m) into `rows` (K,); returns a (K,) bool of the positive
         definite ones (the others' rows hold nothing usable)."""
         lower, ok = cholesky(matrix)
-        self.lower[rows] = lower
+        whole = _whole(rows, self.batch)
         diagonal = np.zeros((rows.size, len(self.blocks), self.width, self.width))
         for k, block in enumerate(self.blocks):
             diagonal[:, k, : block.stop - block.start, : block.stop - block.start] = lower[:, block, block]
+            if block.start:
+                if whole:
+                    self.panels[k] = np.ascontiguousarray(lower[:, block, : block.start])
+                else:
+                    self.panels[k][rows] = lower[:, block, : block.start]
         last = self.blocks[-1].stop - self.blocks[-1].start
         diagonal[:, -1, np.arange(last, self.width), np.arange(last, self.width)] = 1.0  # padding: identity
-        self.inverses[rows] = lower_inverse(diagonal.reshape(-1, self.width, self.width)).reshape(diagonal.shape)
+        inverses = lower_inverse(diagonal.reshape(-1, self.width, self.width)).reshape(diagonal.shape)
+        if whole:
+            self.inverses = inverses
+        else:
+            self.inverses[rows] = inverses
         return ok
 
     def solve(self, rows: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         """(K, m): M⁻¹ rhs for the stored matrices `rows` (K,) and right-hand sides rhs (K, m)."""
-        whole = rows.size == self.lower.shape[0] and bool(np.all(rows == np.arange(rows.size)))
-        lower = self.lower if whole else self.lower[rows]
+        whole = _whole(rows, self.batch)
+        panels = self.panels if whole else [p[rows] for p in self.panels]
         inverses = self.inverses if whole else self.inverses[rows]
         y = np.empty_like(rhs)
-        for k, block in enumerate(self.blocks):  # L y = rhs
+        for k, block in enumerate(self.blocks):  # L y = rhs, block row by block row
             part = rhs[:, block]
             if block.start:
-                part = part - _matvec(lower[:, block, : block.start], y[:, : block.start])
+                part = part - _matvec(panels[k], y[:, : block.start])
             width = block.stop - block.start
             y[:, block] = _matvec(inverses[:, k, :width, :width], part)
-        out = np.empty_like(rhs)
-        for k in range(len(self.blocks) - 1, -1, -1):  # Lᵀ out = y
+        for k in range(len(self.blocks) - 1, -1, -1):  # Lᵀ out = y: solve a block, take it out of the rows above
             block = self.blocks[k]
-            part = y[:, block]
-            if block.stop < rhs.shape[1]:
-                below = lower[:, block.stop :, block]
-                part = part - _matvec(below.transpose(0, 2, 1), out[:, block.stop :])
             width = block.stop - block.start
-            out[:, block] = _matvec(inverses[:, k, :width, :width].transpose(0, 2, 1), part)
-        return out
+            y[:, block] = _matvec(inverses[:, k, :width, :width], y[:, block], transpose=True)
+            if block.start:
+                y[:, : block.start] -= _matvec(panels[k], y[:, block], transpose=True)
+        return y
+
+
+def _whole(rows: np.ndarray, batch: int) -> bool:
+    """`rows` are all rows 0 … batch − 1 in order."""
+    return rows.size == batch and bool(np.all(rows == np.arange(batch)))

@@ -69,21 +69,24 @@ def lagrangian_hessian(
     return flat.reshape(batch, 3 * n, 3 * n)
 
 
+_BLOCK_ROW, _BLOCK_COL = np.divmod(np.arange(25), 5)  # row and column of each entry of a flat 5 × 5 block
+_BLOCK_TRANSPOSE = 5 * _BLOCK_COL + _BLOCK_ROW  # a flat 5 × 5 block's entries in its transpose's order
+
+
 @lru_cache(maxsize=64)
-def _reduced_assembly(kernel: Kernel) -> tuple[np.ndarray, np.ndarray]:
-    """Flat indices into a (m × m) rod-coordinate matrix (m = 5 × bodies) of the 5 × 5 blocks that
-    `_cable_block_hessian` sums — per cable (i, i), (j, j), (i, j), (j, i) of its end bodies, then
-    per node (n, n) of its body — shape ((4C + N) × 25,), and of the two rotation coordinates of
-    every rod on the diagonal, (2R,)."""
+def _reduced_assembly(kernel: Kernel) -> np.ndarray:
+    """Flat indices into a (m × m) rod-coordinate matrix (m = 5 × bodies) of the values that
+    `_cable_block_hessian` sums: the 5 × 5 blocks per cable (i, i), (j, j), (i, j), (j, i) of its end
+    bodies, then per node (n, n) of its body ((4C + N) × 25), then the two rotation coordinates of
+    every rod on the diagonal (2R)."""
     body = body_of_nodes(kernel.n_nodes, kernel.n_rods)
     size = 5 * (kernel.n_rods + kernel.n_nodes - 2 * kernel.n_rods)
     first, second = body[kernel.ci], body[kernel.cj]
     rows = np.concatenate([first, second, first, second, body])
     cols = np.concatenate([first, second, second, first, body])
-    row, col = np.divmod(np.arange(25), 5)
-    blocks = (5 * rows[:, None] + row) * size + 5 * cols[:, None] + col
+    blocks = (5 * rows[:, None] + _BLOCK_ROW) * size + 5 * cols[:, None] + _BLOCK_COL
     turn = 5 * np.arange(kernel.n_rods)[:, None] + np.array([3, 4])
-    return blocks.ravel().astype(np.intp), (turn * (size + 1)).ravel().astype(np.intp)
+    return np.concatenate([blocks.ravel(), (turn * (size + 1)).ravel()]).astype(np.intp)
 
 
 _PROJECTED_SIZE = 96  # up to this many node coordinates (3N), Tᵀ H T is projected from the full H …
@@ -122,25 +125,32 @@ def _cable_block_hessian(
     batch, size, n_cables = x.shape[0], frame.size, kernel.ci.size
     state = cable_state(kernel, x, slack_length)
     unit = state.vectors / state.lengths[..., None]
-    axial = (kernel.keff * (state.tensions > 0) - state.density)[..., None, None]
+    axial = (kernel.keff * (state.tensions > 0) - state.density)[..., None]
     first, second = frame.maps[:, kernel.ci], frame.maps[:, kernel.cj]  # (B, C, 3, 5)
-    p_first = np.matmul(unit[:, :, None, :], first)  # (B, C, 1, 5): uᵀ Q
-    p_second = np.matmul(unit[:, :, None, :], second)
-    blocks = np.empty((batch, 4 * n_cables + kernel.n_nodes, 5, 5))
-    cables = blocks[:, : 4 * n_cables].reshape(batch, 4, n_cables, 5, 5)
-    for slot, (left, right) in enumerate(((p_first, p_first), (p_second, p_second), (p_first, p_second))):
-        np.multiply(axial * left.transpose(0, 1, 3, 2), right, out=cables[:, slot])
-    cables[:, 2] += state.density[..., None, None] * np.matmul(first.transpose(0, 1, 3, 2), second)
+    p_first = np.matmul(unit[:, :, None, :], first)[:, :, 0]  # (B, C, 5): uᵀ Q
+    p_second = np.matmul(unit[:, :, None, :], second)[:, :, 0]
+    n_blocks = 4 * n_cables + kernel.n_nodes
+    weights = np.empty((batch, 25 * n_blocks + 2 * kernel.n_rods))  # in the order of `_reduced_assembly`
+    cables = weights[:, : 100 * n_cables].reshape(batch, 4, n_cables, 25)  # flat 5 × 5 blocks
+    a_first = axial * p_first
+    np.multiply(a_first[..., _BLOCK_ROW], p_first[..., _BLOCK_COL], out=cables[:, 0])  # outer products, flat
+    np.multiply((axial * p_second)[..., _BLOCK_ROW], p_second[..., _BLOCK_COL], out=cables[:, 1])
+    np.multiply(a_first[..., _BLOCK_ROW], p_second[..., _BLOCK_COL], out=cables[:, 2])
+    gram = np.matmul(first.transpose(0, 1, 3, 2), second).reshape(batch, n_cables, 25)
+    cables[:, 2] += state.density[..., None] * gram
     np.negative(cables[:, 2], out=cables[:, 2])
-    cables[:, 3] = cables[:, 2].transpose(0, 1, 3, 2)  # (j, i) = (i, j)ᵀ
+    cables[:, 3] = cables[:, 2][..., _BLOCK_TRANSPOSE]  # (j, i) = (i, j)ᵀ
     maps = frame.maps
-    np.matmul(maps.transpose(0, 1, 3, 2), maps, out=blocks[:, 4 * n_cables :])
-    blocks[:, 4 * n_cables :] *= (state.density @ kernel.abs_incidence)[..., None, None]
-    indices, turn = _reduced_assembly(kernel)
+    nodes = weights[:, 100 * n_cables : 25 * n_blocks].reshape(batch, kernel.n_nodes, 5, 5)
+    np.matmul(maps.transpose(0, 1, 3, 2), maps, out=nodes)
+    nodes *= (state.density @ kernel.abs_incidence)[..., None, None]
+    np.multiply(np.repeat(lam, 2, axis=1), -2.0, out=weights[:, 25 * n_blocks :])
+    indices = _reduced_assembly(kernel)
+    if batch == 1:
+        return np.bincount(indices, weights=weights[0], minlength=size * size).reshape(1, size, size)
     matrix = np.empty((batch, size * size))
     for b in range(batch):  # shape by shape: one batch-wide bincount needs indices and bins B times over
-        matrix[b] = np.bincount(indices, weights=blocks[b].ravel(), minlength=size * size)
-    matrix[:, turn] -= 2.0 * np.repeat(lam, 2, axis=1)
+        matrix[b] = np.bincount(indices, weights=weights[b], minlength=size * size)
     return matrix.reshape(batch, size, size)
 
 
@@ -199,17 +209,22 @@ _CHORD_STEPS = 4  # steps per allowed Newton matrix (`max_steps`), on average, a
 
 
 def _newton_matrix(kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray,
-                   damping: np.ndarray, lift: np.ndarray) -> np.ndarray:  # fmt: skip
-    """(K, m, m) N/m: Tᵀ H T + εI + lift · G Gᵀ (lift (K,) N/m), G the rigid motions in rod coordinates
-    and the free nodes' padding. The equations do not fix rigid motions; away from equilibrium Tᵀ H T is slightly
-    indefinite along the rotations, and the lift (the stiffest cable's k) makes the matrix positive
-    definite at any stable shape, so that it has a Cholesky factor. Internal forces do no work on
-    rigid motions (Tᵀ f ⟂ G), so the step is the least-norm Newton step."""
+                   diagonal: np.ndarray, lift: np.ndarray) -> np.ndarray:  # fmt: skip
+    """(K, m, m) N/m: Tᵀ H T + diagonal · I + lift · G Gᵀ (diagonal, lift (K,) N/m), G the rigid motions
+    in rod coordinates and the free nodes' padding. The equations do not fix rigid motions; away from
+    equilibrium Tᵀ H T is slightly indefinite along the rotations, and the lift (the stiffest cable's k)
+    makes the matrix positive definite at any stable shape, so that it has a Cholesky factor. Internal
+    forces do no work on rigid motions (Tᵀ f ⟂ G), so the step is the least-norm Newton step. `diagonal`:
+    the damping ε, less the mechanism floor where the matrix is to be factorised."""
     matrix = reduced_hessian(kernel, frame, x, slack_length, lam)
-    matrix[:, frame.diagonal, frame.diagonal] += damping[:, None]
+    matrix[:, frame.diagonal, frame.diagonal] += diagonal[:, None]
     if lift.any():
         rigid = reduced_rigid_basis(frame, x, kernel.rod_lengths)
-        matrix += np.matmul(lift[:, None, None] * rigid, rigid.transpose(0, 2, 1))
+        if lift.size == 1:  # one shape: G Gᵀ as a symmetric rank-6 product (BLAS syrk), added in place
+            scaled = np.sqrt(lift[0]) * rigid[0]
+            matrix[0] += scaled @ scaled.T
+        else:
+            matrix += np.matmul(lift[:, None, None] * rigid, rigid.transpose(0, 2, 1))
         matrix[:, frame.padding, frame.padding] += lift[:, None]
     return matrix
 
@@ -273,18 +288,20 @@ def _polish(
         if fresh.any():
             rows = np.nonzero(fresh)[0]
             part = frame if rows.size == work.size else RodFrame(frame.maps[rows], kernel.n_rods)
-            args = (kernel, part, xw[rows], sw[rows], now.compression[rows] / kernel.rod_lengths, damping[work[rows]])
+            args = (kernel, part, xw[rows], sw[rows], now.compression[rows] / kernel.rod_lengths)
+            epsilon = damping[work[rows]]
             lifted = ~direct[work[rows]]  # direct (and all without chord): the plain Newton matrix
-            matrix = _newton_matrix(*args, np.where(lifted, lift, 0.0))
-            if lift:  # factorised only where clearly stable: the matrix less the mechanism floor positive definite
+            # factorised only where clearly stable: the lifted matrix less the mechanism floor positive definite
+            shift = np.where(lifted, floor, 0.0) if lift else 0.0
+            matrix = _newton_matrix(*args, epsilon - shift, np.where(lifted, lift, 0.0))
+            if lift:
                 shifted = matrix if lifted.all() else matrix[lifted]
-                shifted[:, frame.diagonal, frame.diagonal] -= floor
                 direct[work[rows[lifted]]] = ~factors.store(work[rows[lifted]], shifted)
             else:
                 direct[work[rows]] = True
             unfactored = direct[work[rows]]
             if (unfactored & lifted).any():  # not positive definite: plain Newton from now on, as without chord
-                matrix[unfactored] = _newton_matrix(*args, np.zeros(rows.size))[unfactored]
+                matrix[unfactored] = _newton_matrix(*args, epsilon, np.zeros(rows.size))[unfactored]
             if unfactored.any():
                 xi[rows[unfactored]] = _solve(matrix[unfactored], rhs[rows[unfactored]])
         reused = np.nonzero(~direct[work])[0]

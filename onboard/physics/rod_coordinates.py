@@ -42,8 +42,9 @@ def _normals(axes: np.ndarray, reference: np.ndarray | None = None) -> np.ndarra
     out = np.empty((*axes.shape, 2))
     if reference is None:
         first = _cross(axes, _EYE[np.argmin(np.abs(axes), axis=-1)])
-    else:
-        first = _cross(_cross(axes, reference[..., 0]), axes)  # the part of the old normal across the new axis
+    else:  # the part of the old normal across the new axis: n − (n·e) e
+        old = reference[..., 0]
+        first = old - np.einsum("...k,...k->...", old, axes)[..., None] * axes
     first /= np.sqrt(np.einsum("...k,...k->...", first, first))[..., None]
     out[..., 0] = first
     out[..., 1] = _cross(axes, first)
