@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from tensegrity_roll.onboard.physics import newton
+from tensegrity_roll.onboard.physics import mechanics, newton
 from tensegrity_roll.onboard.physics.cholesky import Factors, lower_inverse
 from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
 from tensegrity_roll.onboard.physics.rod_coordinates import RodFrame
@@ -25,6 +25,10 @@ def test_factors_solve_like_numpy_on_any_rows(size):
     assert np.allclose(factors.solve(np.arange(4), rhs), expected, rtol=1e-10, atol=1e-12)
     rows = np.array([3, 1])
     assert np.allclose(factors.solve(rows, rhs[rows]), expected[rows], rtol=1e-10, atol=1e-12)
+    several = rng.normal(size=(4, size, 3))  # three right-hand sides per matrix
+    assert np.allclose(factors.solve(np.arange(4), several), np.linalg.solve(matrix, several), rtol=1e-10, atol=1e-12)
+    assert np.allclose(factors.solve(rows[:1], several[rows[:1]]), np.linalg.solve(matrix[rows[:1]], several[rows[:1]]),
+                       rtol=1e-10, atol=1e-12)  # fmt: skip
 
 
 def test_a_matrix_that_is_not_positive_definite_is_flagged():
@@ -71,3 +75,30 @@ def test_chord_newton_gives_the_answers_of_plain_newton(twelve_rod, monkeypatch,
     chord = relax(robot, lengths, broken=broken, settings=settings)
     assert chord.status == plain.status
     assert np.abs(chord.cable_lengths - plain.cable_lengths).max() <= 1e-9
+
+
+def test_the_flip_correction_solves_with_the_cables_new_stiffness(twelve_rod, twelve_neutral):
+    """A cable that went taut (or slack) since the factorisation: the corrected solve is a solve with the
+    matrix whose cable has its new axial stiffness (Woodbury on the stored factor)."""
+    kernel = mechanics.kernel_for(twelve_rod, np.zeros(twelve_rod.n_cables, dtype=bool), False)
+    x = np.repeat(twelve_neutral.positions[:, kernel.order], 2, axis=0)
+    frame = RodFrame.at(x, kernel.n_rods)
+    vectors = x[:, kernel.cj] - x[:, kernel.ci]
+    lengths = np.sqrt(np.einsum("bck,bck->bc", vectors, vectors))
+    flipped = np.zeros((2, twelve_rod.n_cables), dtype=bool)
+    flipped[0, 3] = flipped[1, [0, 7]] = True  # one cable in the first shape, two in the second
+    slack, taut = lengths.copy(), lengths * (1 - 1e-15)  # zero tension: slack, or taut by a hair
+    lam = np.zeros((2, kernel.n_rods))
+    before = newton._cable_block_hessian(kernel, frame, x, np.where(flipped, slack, taut), lam)
+    after = newton._cable_block_hessian(kernel, frame, x, taut, lam)  # the flipped cables taut now
+    shift = 1e4 * np.eye(frame.size)  # positive definite (the neutral's own matrix lacks the lift)
+    factors = Factors(2, frame.size)
+    assert factors.store(np.arange(2), before + shift).all()
+    rhs = np.random.default_rng(5).normal(size=(2, frame.size))
+    corrected = newton._flip_corrected(kernel, factors, np.arange(2), frame, x, ~flipped | flipped, flipped, rhs)
+    expected = np.linalg.solve(after + shift, rhs[..., None])[..., 0]
+    assert np.allclose(corrected, expected, rtol=1e-8, atol=1e-12)
+    assert not np.allclose(factors.solve(np.arange(2), rhs), expected, rtol=1e-3)  # the correction matters
+    assert factors.store(np.arange(2), after + shift).all()  # and back: the flipped cables gone slack
+    back = newton._flip_corrected(kernel, factors, np.arange(2), frame, x, ~flipped, flipped, rhs)
+    assert np.allclose(back, np.linalg.solve(before + shift, rhs[..., None])[..., 0], rtol=1e-8, atol=1e-12)

@@ -64,12 +64,14 @@ def cholesky(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _matvec(matrix: np.ndarray, vector: np.ndarray, transpose: bool = False) -> np.ndarray:
-    """(B, p, q) · (B, q) → (B, p), or its transpose (B, q, p)ᵀ · (B, p) → (B, q); one shape as a
-    plain 2-d product (BLAS gemv, no stacking)."""
+    """(B, p, q) · (B, q[, r]) → (B, p[, r]), or with the transpose, (B, q, p)ᵀ · (B, p[, r]) → (B, q[, r]);
+    one shape as a plain 2-d product (BLAS gemv or gemm, no stacking)."""
     if transpose:
         matrix = matrix.transpose(0, 2, 1)
     if matrix.shape[0] == 1:
         return (matrix[0] @ vector[0])[None]
+    if vector.ndim == 3:
+        return np.matmul(matrix, vector)
     return np.matmul(matrix, vector[..., None])[..., 0]
 
 
@@ -112,7 +114,8 @@ class Factors:
         return ok
 
     def solve(self, rows: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-        """(K, m): M⁻¹ rhs for the stored matrices `rows` (K,) and right-hand sides rhs (K, m)."""
+        """(K, m[, r]): M⁻¹ rhs for the stored matrices `rows` (K,) and right-hand sides rhs (K, m), or
+        r of them per matrix (K, m, r)."""
         whole = _whole(rows, self.batch)
         panels = self.panels if whole else [p[rows] for p in self.panels]
         inverses = self.inverses if whole else self.inverses[rows]

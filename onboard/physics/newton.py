@@ -7,7 +7,8 @@ at the least-squares λ of the current forces and restricted to the constraints'
 iterates stay on exact rod lengths by projection. Against the constrained (KKT) form in 3N + R
 unknowns this is a symmetric system in 5R, a third fewer unknowns and no multipliers; a tiny εI
 keeps it regular along rigid motions (which the equations do not fix). Large structures reuse one
-Cholesky factorisation over several steps (chord Newton, `_polish`).
+Cholesky factorisation over several steps (chord Newton, `_polish`), updated for cables that went
+taut or slack meanwhile.
 """
 
 from __future__ import annotations
@@ -203,9 +204,10 @@ def polish(
 
 _DAMPING = (1e-9, 1e3)  # Newton's damping: start (× the largest cable stiffness), growth after a failed step
 _CHORD_SIZE = 200  # rod coordinates from which a factorisation is reused (below, a fresh solve costs less)
-_CHORD_RATE = 0.5  # a reused factorisation's step must shrink the residual's 2-norm this much, else refactorise
+_CHORD_RATE = 0.2  # a reused factorisation's step must shrink the residual's 2-norm this much, else refactorise
 _MECHANISM_FRACTION = 1e-7  # a softer mode makes a matrix too near a mechanism to reuse (as `rigidity`)
 _CHORD_STEPS = 4  # steps per allowed Newton matrix (`max_steps`), on average, at most
+_FLIP_RANK = 8  # at most this many cables gone slack or taut since a factorisation are corrected for (Woodbury)
 
 
 def _newton_matrix(kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray,
@@ -227,6 +229,41 @@ def _newton_matrix(kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length:
             matrix += np.matmul(lift[:, None, None] * rigid, rigid.transpose(0, 2, 1))
         matrix[:, frame.padding, frame.padding] += lift[:, None]
     return matrix
+
+
+def _flip_corrected(kernel: Kernel, factors: Factors, rows: np.ndarray, frame: RodFrame, x: np.ndarray,
+                    taut: np.ndarray, flipped: np.ndarray, rhs: np.ndarray) -> np.ndarray:  # fmt: skip
+    """(K, m): M'⁻¹ rhs with M the factorised matrices `rows` (K,) and M' = M + Σ_c Δa_c w_c w_cᵀ over
+    the cables that went taut or slack since (`flipped` (K, C), `taut` (K, C) their state now, at
+    shapes x (K, N, 3) in `frame`): a tension-only cable's axial stiffness jumps by ±k there (Δa_c),
+    along w_c = Tᵀ(e_j − e_i) ⊗ u_c. Woodbury's identity needs the factor only: M'⁻¹ = M⁻¹ − Z (D⁻¹ +
+    Wᵀ Z)⁻¹ Zᵀ with Z = M⁻¹ W, one blocked solve with 1 + r right-hand sides (r ≤ `_FLIP_RANK`)."""
+    count, rank = rows.size, int(flipped.sum(axis=1).max())
+    if count == 1:  # one shape: its flipped cables, no sorting
+        cables, used = np.nonzero(flipped[0])[0][None], np.ones((1, rank), dtype=bool)
+    else:
+        cables = np.argsort(~flipped, axis=1, kind="stable")[:, :rank]  # (K, r): each shape's flipped cables first
+        used = np.take_along_axis(flipped, cables, axis=1)
+    shape = np.arange(count)[:, None]
+    ci, cj = kernel.ci[cables], kernel.cj[cables]
+    unit = x[shape, cj] - x[shape, ci]
+    unit *= (used / np.sqrt(np.einsum("kra,kra->kr", unit, unit)))[..., None]  # padding lanes: zero columns
+    body = body_of_nodes(kernel.n_nodes, kernel.n_rods)
+    columns = np.zeros((count, rank, frame.n_bodies, 5))
+    lane = np.arange(rank)[None, :]
+    columns[shape, lane, body[ci]] = np.einsum("krab,kra->krb", frame.maps[shape, ci], unit)
+    columns[shape, lane, body[cj]] -= np.einsum("krab,kra->krb", frame.maps[shape, cj], unit)  # after: same body adds
+    w = columns.reshape(count, rank, frame.size).transpose(0, 2, 1)  # (K, m, r)
+    jump = np.where(used, np.where(np.take_along_axis(taut, cables, axis=1), 1.0, -1.0) * kernel.keff[cables], 1.0)
+    solved = factors.solve(rows, np.concatenate([rhs[..., None], w], axis=2))
+    y, z = solved[..., 0], solved[..., 1:]
+    small = np.matmul(w.transpose(0, 2, 1), z)
+    small[:, np.arange(rank), np.arange(rank)] += 1.0 / jump
+    try:
+        coefficients = np.linalg.solve(small, np.matmul(w.transpose(0, 2, 1), y[..., None]))
+    except np.linalg.LinAlgError:  # a singular correction: the plain chord step (the rate then asks for a new factor)
+        return y
+    return y - np.matmul(z, coefficients)[..., 0]
 
 
 def _polish(
@@ -252,9 +289,12 @@ def _polish(
 
     Large structures (≥ `_CHORD_SIZE` rod coordinates, no external forces) run chord Newton: the
     matrix, lifted along the rigid motions (`_newton_matrix`), is factorised once (Cholesky,
-    `cholesky.Factors`) and the factor reused while each step at least halves the residual
-    (`_CHORD_RATE`); the rod coordinates turn with the rods meanwhile. A shape whose matrix is not
-    positive definite is solved afresh every step. Returns the new positions (rods exact), a (B,)
+    `cholesky.Factors`) and the factor reused while each step shrinks the residual fivefold
+    (`_CHORD_RATE`); the rod coordinates turn with the rods meanwhile. Cables that went taut or slack
+    since the factorisation (the tension-only kink, where a stale matrix is most wrong) are corrected
+    for by a rank update of the factor (`_flip_corrected`), and a poor step that flipped cables is
+    retried once so before a new factor is made. A shape whose matrix is not positive definite is
+    solved afresh every step. Returns the new positions (rods exact), a (B,)
     bool of shapes that reached tol, the number of steps each took, and the evaluation at the
     returned positions.
     """
@@ -274,6 +314,8 @@ def _polish(
     stale = np.ones(batch, dtype=bool)  # factorise before the next step
     direct = np.zeros(batch, dtype=bool)  # no Cholesky factor: solved afresh every step
     matrices = np.zeros(batch, dtype=np.int64)
+    taut = np.zeros((batch, kernel.ci.size), dtype=bool)  # the cables taut where each shape's factor was made
+    retried = np.zeros(batch, dtype=bool)  # a poor step after cables flipped was given one corrected retry
     for step in range(_CHORD_STEPS * max_steps):
         work = np.nonzero(~solved & ~failed & ~(stale & (matrices >= max_steps)))[0]
         if not work.size:
@@ -297,6 +339,8 @@ def _polish(
             if lift:
                 shifted = matrix if lifted.all() else matrix[lifted]
                 direct[work[rows[lifted]]] = ~factors.store(work[rows[lifted]], shifted)
+                taut[work[rows]] = now.tensions[rows] > 0
+                retried[work[rows]] = False
             else:
                 direct[work[rows]] = True
             unfactored = direct[work[rows]]
@@ -306,7 +350,17 @@ def _polish(
                 xi[rows[unfactored]] = _solve(matrix[unfactored], rhs[rows[unfactored]])
         reused = np.nonzero(~direct[work])[0]
         if reused.size:
-            xi[reused] = factors.solve(work[reused], rhs[reused])
+            taut_now = now.tensions[reused] > 0
+            flipped = taut_now != taut[work[reused]]
+            few = flipped.any(axis=1) & (flipped.sum(axis=1) <= _FLIP_RANK)
+            plain = reused[~few]
+            if plain.size:
+                xi[plain] = factors.solve(work[plain], rhs[plain])
+            if few.any():  # cables gone taut or slack since the factorisation: its rank-r correction
+                corrected = reused[few]
+                part = RodFrame(frame.maps[corrected], kernel.n_rods)
+                xi[corrected] = _flip_corrected(kernel, factors, work[corrected], part, xw[corrected], taut_now[few],
+                                                flipped[few], rhs[corrected])  # fmt: skip
         delta = frame.expand(xi)
         before = np.sqrt(np.einsum("bnk,bnk->b", now.residual, now.residual))
         pending = np.ones(work.size, dtype=bool)
@@ -329,7 +383,13 @@ def _polish(
         kept = damping[work]
         damping[work] = np.where(pending, np.where(fresh, kept * _DAMPING[1], kept),
                                  np.maximum(kept / _DAMPING[1], _DAMPING[0] * stiffest))  # fmt: skip
-        stale[work] = direct[work] | (rate > _CHORD_RATE)
+        poor = rate > _CHORD_RATE
+        if lift:  # a poor step that flipped cables gets one retry with the corrected factor before a new one
+            moved = np.isfinite(rate) & ((current.tensions[work] > 0) != taut[work]).any(axis=1)
+            retry = poor & moved & ~retried[work] & ~direct[work]
+            retried[work] |= retry
+            poor &= ~retry
+        stale[work] = direct[work] | poor
         failed |= damping > stiffest
         solved |= current.worst <= tol
     return x, solved, steps, current
