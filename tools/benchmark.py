@@ -163,7 +163,10 @@ def relaxation_figures(repeat: int) -> dict:
 def sphere_figures(repeat: int) -> dict:
     """Generated spheres of 30 and 60 rods (`tools.robotgen.sphere`): ms per shape for batches of
     1, 24, 100 and 1000 random actuations (six cables each, uniform in range) from the neutral
-    shape, the plain numpy reference on one shape, and batch 1000 per shape over batch 100."""
+    shape, the plain numpy reference on one shape, and batch 1000 per shape over batch 100 per
+    shape on the same 1000 shapes (ten batches of 100, `..._batch100x10_...`: the first 100 alone
+    need more iterations per shape than the 1000, which made the ratio read the shapes, not the
+    batch size)."""
     import numpy as np
     from tensegrity_roll.onboard.model.structure import structure_from_dict
     from tensegrity_roll.onboard.physics.relax import relax
@@ -189,15 +192,18 @@ def sphere_figures(repeat: int) -> dict:
         figures[f"{prefix}relax_single_over_numpy"] = seconds["single"] / seconds["numpy"]
         figures[f"{prefix}relax_single_cpu_ms"] = 1e3 * seconds["single cpu"]
         figures[f"{prefix}relax_single_over_numpy_cpu"] = seconds["single cpu"] / seconds["numpy cpu"]
-        batches = interleaved_medians(
-            {f"batch{size}": lambda s=structure, d=lengths[:size], x=neutral: relax(s, d, start=x)
-             for size in (24, 100, 1000)}, 1 if rods > 30 else 2)  # fmt: skip
+        works = {f"batch{size}": lambda s=structure, d=lengths[:size], x=neutral: relax(s, d, start=x)
+                 for size in (24, 100, 1000)}  # fmt: skip
+        works["batch100x10"] = lambda s=structure, d=lengths, x=neutral: [relax(s, d[k : k + 100], start=x)
+                                                                          for k in range(0, 1000, 100)]  # fmt: skip
+        batches = interleaved_medians(works, 1 if rods > 30 else 2)
         for size in (24, 100, 1000):
             figures[f"{prefix}relax_batch{size}_ms_per_shape"] = 1e3 / size * batches[f"batch{size}"]
             figures[f"{prefix}relax_batch{size}_cpu_ms_per_shape"] = 1e3 / size * batches[f"batch{size} cpu"]
+        figures[f"{prefix}relax_batch100x10_cpu_ms_per_shape"] = batches["batch100x10 cpu"]  # 1e3 ms / 1000 shapes
         result = relax(structure, lengths[:100], start=neutral)
         figures[f"{prefix}converged_of_100"] = float(np.sum(result.converged))
-        figures[f"{prefix}batch1000_over_batch100"] = batches["batch1000 cpu"] / 10 / batches["batch100 cpu"]
+        figures[f"{prefix}batch1000_over_batch100"] = batches["batch1000 cpu"] / batches["batch100x10 cpu"]
     return figures
 
 
