@@ -7,7 +7,8 @@ at the least-squares λ of the current forces and restricted to the constraints'
 iterates stay on exact rod lengths by projection. Against the constrained (KKT) form in 3N + R
 unknowns this is a symmetric system in 5R, a third fewer unknowns and no multipliers; a tiny εI
 keeps it regular along rigid motions (which the equations do not fix). Large structures reuse one
-Cholesky factorisation over several steps (chord Newton, `_polish`).
+Cholesky factorisation over several steps (chord Newton, `_polish`), updated for cables that went
+taut or slack meanwhile.
 """
 
 from __future__ import annotations
@@ -71,21 +72,24 @@ def lagrangian_hessian(
     return flat.reshape(batch, 3 * n, 3 * n)
 
 
+_BLOCK_ROW, _BLOCK_COL = np.divmod(np.arange(25), 5)  # row and column of each entry of a flat 5 × 5 block
+_BLOCK_TRANSPOSE = 5 * _BLOCK_COL + _BLOCK_ROW  # a flat 5 × 5 block's entries in its transpose's order
+
+
 @lru_cache(maxsize=64)
-def _reduced_assembly(kernel: Kernel) -> tuple[np.ndarray, np.ndarray]:
-    """Flat indices into a (m × m) rod-coordinate matrix (m = 5 × bodies) of the 5 × 5 blocks that
-    `_cable_block_hessian` sums — per cable (i, i), (j, j), (i, j), (j, i) of its end bodies, then
-    per node (n, n) of its body — shape ((4C + N) × 25,), and of the two rotation coordinates of
-    every rod on the diagonal, (2R,)."""
+def _reduced_assembly(kernel: Kernel) -> np.ndarray:
+    """Flat indices into a (m × m) rod-coordinate matrix (m = 5 × bodies) of the values that
+    `_cable_block_hessian` sums: the 5 × 5 blocks per cable (i, i), (j, j), (i, j), (j, i) of its end
+    bodies, then per node (n, n) of its body ((4C + N) × 25), then the two rotation coordinates of
+    every rod on the diagonal (2R)."""
     body = body_of_nodes(kernel.n_nodes, kernel.n_rods)
     size = 5 * (kernel.n_rods + kernel.n_nodes - 2 * kernel.n_rods)
     first, second = body[kernel.ci], body[kernel.cj]
     rows = np.concatenate([first, second, first, second, body])
     cols = np.concatenate([first, second, second, first, body])
-    row, col = np.divmod(np.arange(25), 5)
-    blocks = (5 * rows[:, None] + row) * size + 5 * cols[:, None] + col
+    blocks = (5 * rows[:, None] + _BLOCK_ROW) * size + 5 * cols[:, None] + _BLOCK_COL
     turn = 5 * np.arange(kernel.n_rods)[:, None] + np.array([3, 4])
-    return blocks.ravel().astype(np.intp), (turn * (size + 1)).ravel().astype(np.intp)
+    return np.concatenate([blocks.ravel(), (turn * (size + 1)).ravel()]).astype(np.intp)
 
 
 _PROJECTED_SIZE = 96  # up to this many node coordinates (3N), Tᵀ H T is projected from the full H …
@@ -238,25 +242,32 @@ def _cable_block_hessian(
     batch, size, n_cables = x.shape[0], frame.size, kernel.ci.size
     state = cable_state(kernel, x, slack_length)
     unit = state.vectors / state.lengths[..., None]
-    axial = (kernel.keff * (state.tensions > 0) - state.density)[..., None, None]
+    axial = (kernel.keff * (state.tensions > 0) - state.density)[..., None]
     first, second = frame.maps[:, kernel.ci], frame.maps[:, kernel.cj]  # (B, C, 3, 5)
-    p_first = np.matmul(unit[:, :, None, :], first)  # (B, C, 1, 5): uᵀ Q
-    p_second = np.matmul(unit[:, :, None, :], second)
-    blocks = np.empty((batch, 4 * n_cables + kernel.n_nodes, 5, 5))
-    cables = blocks[:, : 4 * n_cables].reshape(batch, 4, n_cables, 5, 5)
-    for slot, (left, right) in enumerate(((p_first, p_first), (p_second, p_second), (p_first, p_second))):
-        np.multiply(axial * left.transpose(0, 1, 3, 2), right, out=cables[:, slot])
-    cables[:, 2] += state.density[..., None, None] * np.matmul(first.transpose(0, 1, 3, 2), second)
+    p_first = np.matmul(unit[:, :, None, :], first)[:, :, 0]  # (B, C, 5): uᵀ Q
+    p_second = np.matmul(unit[:, :, None, :], second)[:, :, 0]
+    n_blocks = 4 * n_cables + kernel.n_nodes
+    weights = np.empty((batch, 25 * n_blocks + 2 * kernel.n_rods))  # in the order of `_reduced_assembly`
+    cables = weights[:, : 100 * n_cables].reshape(batch, 4, n_cables, 25)  # flat 5 × 5 blocks
+    a_first = axial * p_first
+    np.multiply(a_first[..., _BLOCK_ROW], p_first[..., _BLOCK_COL], out=cables[:, 0])  # outer products, flat
+    np.multiply((axial * p_second)[..., _BLOCK_ROW], p_second[..., _BLOCK_COL], out=cables[:, 1])
+    np.multiply(a_first[..., _BLOCK_ROW], p_second[..., _BLOCK_COL], out=cables[:, 2])
+    gram = np.matmul(first.transpose(0, 1, 3, 2), second).reshape(batch, n_cables, 25)
+    cables[:, 2] += state.density[..., None] * gram
     np.negative(cables[:, 2], out=cables[:, 2])
-    cables[:, 3] = cables[:, 2].transpose(0, 1, 3, 2)  # (j, i) = (i, j)ᵀ
+    cables[:, 3] = cables[:, 2][..., _BLOCK_TRANSPOSE]  # (j, i) = (i, j)ᵀ
     maps = frame.maps
-    np.matmul(maps.transpose(0, 1, 3, 2), maps, out=blocks[:, 4 * n_cables :])
-    blocks[:, 4 * n_cables :] *= (state.density @ kernel.abs_incidence)[..., None, None]
-    indices, turn = _reduced_assembly(kernel)
+    nodes = weights[:, 100 * n_cables : 25 * n_blocks].reshape(batch, kernel.n_nodes, 5, 5)
+    np.matmul(maps.transpose(0, 1, 3, 2), maps, out=nodes)
+    nodes *= (state.density @ kernel.abs_incidence)[..., None, None]
+    np.multiply(np.repeat(lam, 2, axis=1), -2.0, out=weights[:, 25 * n_blocks :])
+    indices = _reduced_assembly(kernel)
+    if batch == 1:
+        return np.bincount(indices, weights=weights[0], minlength=size * size).reshape(1, size, size)
     matrix = np.empty((batch, size * size))
     for b in range(batch):  # shape by shape: one batch-wide bincount needs indices and bins B times over
-        matrix[b] = np.bincount(indices, weights=blocks[b].ravel(), minlength=size * size)
-    matrix[:, turn] -= 2.0 * np.repeat(lam, 2, axis=1)
+        matrix[b] = np.bincount(indices, weights=weights[b], minlength=size * size)
     return matrix.reshape(batch, size, size)
 
 
@@ -309,25 +320,66 @@ def polish(
 
 _DAMPING = (1e-9, 1e3)  # Newton's damping: start (× the largest cable stiffness), growth after a failed step
 _CHORD_SIZE = 200  # rod coordinates from which a factorisation is reused (below, a fresh solve costs less)
-_CHORD_RATE = 0.5  # a reused factorisation's step must shrink the residual's 2-norm this much, else refactorise
+_CHORD_RATE = 0.2  # a reused factorisation's step must shrink the residual's 2-norm this much, else refactorise
 _MECHANISM_FRACTION = 1e-7  # a softer mode makes a matrix too near a mechanism to reuse (as `rigidity`)
 _CHORD_STEPS = 4  # steps per allowed Newton matrix (`max_steps`), on average, at most
+_FLIP_RANK = 8  # at most this many cables gone slack or taut since a factorisation are corrected for (Woodbury)
 
 
 def _newton_matrix(kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray,
-                   damping: np.ndarray, lift: np.ndarray) -> np.ndarray:  # fmt: skip
-    """(K, m, m) N/m: Tᵀ H T + εI + lift · G Gᵀ (lift (K,) N/m), G the rigid motions in rod coordinates
-    and the free nodes' padding. The equations do not fix rigid motions; away from equilibrium Tᵀ H T is slightly
-    indefinite along the rotations, and the lift (the stiffest cable's k) makes the matrix positive
-    definite at any stable shape, so that it has a Cholesky factor. Internal forces do no work on
-    rigid motions (Tᵀ f ⟂ G), so the step is the least-norm Newton step."""
+                   diagonal: np.ndarray, lift: np.ndarray) -> np.ndarray:  # fmt: skip
+    """(K, m, m) N/m: Tᵀ H T + diagonal · I + lift · G Gᵀ (diagonal, lift (K,) N/m), G the rigid motions
+    in rod coordinates and the free nodes' padding. The equations do not fix rigid motions; away from
+    equilibrium Tᵀ H T is slightly indefinite along the rotations, and the lift (the stiffest cable's k)
+    makes the matrix positive definite at any stable shape, so that it has a Cholesky factor. Internal
+    forces do no work on rigid motions (Tᵀ f ⟂ G), so the step is the least-norm Newton step. `diagonal`:
+    the damping ε, less the mechanism floor where the matrix is to be factorised."""
     matrix = reduced_hessian(kernel, frame, x, slack_length, lam)
-    matrix[:, frame.diagonal, frame.diagonal] += damping[:, None]
+    matrix[:, frame.diagonal, frame.diagonal] += diagonal[:, None]
     if lift.any():
         rigid = reduced_rigid_basis(frame, x, kernel.rod_lengths)
-        matrix += np.matmul(lift[:, None, None] * rigid, rigid.transpose(0, 2, 1))
+        if lift.size == 1:  # one shape: G Gᵀ as a symmetric rank-6 product (BLAS syrk), added in place
+            scaled = np.sqrt(lift[0]) * rigid[0]
+            matrix[0] += scaled @ scaled.T
+        else:
+            matrix += np.matmul(lift[:, None, None] * rigid, rigid.transpose(0, 2, 1))
         matrix[:, frame.padding, frame.padding] += lift[:, None]
     return matrix
+
+
+def _flip_corrected(kernel: Kernel, factors: Factors, rows: np.ndarray, frame: RodFrame, x: np.ndarray,
+                    taut: np.ndarray, flipped: np.ndarray, rhs: np.ndarray) -> np.ndarray:  # fmt: skip
+    """(K, m): M'⁻¹ rhs with M the factorised matrices `rows` (K,) and M' = M + Σ_c Δa_c w_c w_cᵀ over
+    the cables that went taut or slack since (`flipped` (K, C), `taut` (K, C) their state now, at
+    shapes x (K, N, 3) in `frame`): a tension-only cable's axial stiffness jumps by ±k there (Δa_c),
+    along w_c = Tᵀ(e_j − e_i) ⊗ u_c. Woodbury's identity needs the factor only: M'⁻¹ = M⁻¹ − Z (D⁻¹ +
+    Wᵀ Z)⁻¹ Zᵀ with Z = M⁻¹ W, one blocked solve with 1 + r right-hand sides (r ≤ `_FLIP_RANK`)."""
+    count, rank = rows.size, int(flipped.sum(axis=1).max())
+    if count == 1:  # one shape: its flipped cables, no sorting
+        cables, used = np.nonzero(flipped[0])[0][None], np.ones((1, rank), dtype=bool)
+    else:
+        cables = np.argsort(~flipped, axis=1, kind="stable")[:, :rank]  # (K, r): each shape's flipped cables first
+        used = np.take_along_axis(flipped, cables, axis=1)
+    shape = np.arange(count)[:, None]
+    ci, cj = kernel.ci[cables], kernel.cj[cables]
+    unit = x[shape, cj] - x[shape, ci]
+    unit *= (used / np.sqrt(np.einsum("kra,kra->kr", unit, unit)))[..., None]  # padding lanes: zero columns
+    body = body_of_nodes(kernel.n_nodes, kernel.n_rods)
+    columns = np.zeros((count, rank, frame.n_bodies, 5))
+    lane = np.arange(rank)[None, :]
+    columns[shape, lane, body[ci]] = np.einsum("krab,kra->krb", frame.maps[shape, ci], unit)
+    columns[shape, lane, body[cj]] -= np.einsum("krab,kra->krb", frame.maps[shape, cj], unit)  # after: same body adds
+    w = columns.reshape(count, rank, frame.size).transpose(0, 2, 1)  # (K, m, r)
+    jump = np.where(used, np.where(np.take_along_axis(taut, cables, axis=1), 1.0, -1.0) * kernel.keff[cables], 1.0)
+    solved = factors.solve(rows, np.concatenate([rhs[..., None], w], axis=2))
+    y, z = solved[..., 0], solved[..., 1:]
+    small = np.matmul(w.transpose(0, 2, 1), z)
+    small[:, np.arange(rank), np.arange(rank)] += 1.0 / jump
+    try:
+        coefficients = np.linalg.solve(small, np.matmul(w.transpose(0, 2, 1), y[..., None]))
+    except np.linalg.LinAlgError:  # a singular correction: the plain chord step (the rate then asks for a new factor)
+        return y
+    return y - np.matmul(z, coefficients)[..., 0]
 
 
 def _polish(
@@ -353,9 +405,12 @@ def _polish(
 
     Large structures (≥ `_CHORD_SIZE` rod coordinates, no external forces) run chord Newton: the
     matrix, lifted along the rigid motions (`_newton_matrix`), is factorised once (Cholesky,
-    `cholesky.Factors`) and the factor reused while each step at least halves the residual
-    (`_CHORD_RATE`); the rod coordinates turn with the rods meanwhile. A shape whose matrix is not
-    positive definite is solved afresh every step. Returns the new positions (rods exact), a (B,)
+    `cholesky.Factors`) and the factor reused while each step shrinks the residual fivefold
+    (`_CHORD_RATE`); the rod coordinates turn with the rods meanwhile. Cables that went taut or slack
+    since the factorisation (the tension-only kink, where a stale matrix is most wrong) are corrected
+    for by a rank update of the factor (`_flip_corrected`), and a poor step that flipped cables is
+    retried once so before a new factor is made. A shape whose matrix is not positive definite is
+    solved afresh every step. Returns the new positions (rods exact), a (B,)
     bool of shapes that reached tol, the number of steps each took, and the evaluation at the
     returned positions.
     """
@@ -374,6 +429,8 @@ def _polish(
     stale = np.ones(batch, dtype=bool)  # factorise before the next step (always without chord)
     direct = np.zeros(batch, dtype=bool)  # no Cholesky factor: solved afresh every step
     matrices = np.zeros(batch, dtype=np.int64)
+    taut = np.zeros((batch, kernel.ci.size), dtype=bool)  # the cables taut where each shape's factor was made
+    retried = np.zeros(batch, dtype=bool)  # a poor step after cables flipped was given one corrected retry
     for step in range(_CHORD_STEPS * max_steps):
         work = np.flatnonzero(~solved & ~failed & ~(stale & (matrices >= max_steps)))
         if not work.size:
@@ -392,22 +449,33 @@ def _polish(
             if fresh.any():
                 rows = np.nonzero(fresh)[0]
                 part = frame if rows.size == work.size else RodFrame(frame.maps[rows], kernel.n_rods)
-                args = (kernel, part, xw[rows], sw[rows], now.compression[rows] / kernel.rod_lengths,
-                        damping[work[rows]])  # fmt: skip
+                args = (kernel, part, xw[rows], sw[rows], now.compression[rows] / kernel.rod_lengths)
+                epsilon = damping[work[rows]]
                 lifted = ~direct[work[rows]]  # direct: the plain Newton matrix
-                matrix = _newton_matrix(*args, np.where(lifted, stiffest, 0.0))
-                # factorised only where clearly stable: the matrix less the mechanism floor positive definite
+                # factorised only where clearly stable: the lifted matrix less the mechanism floor positive definite
+                matrix = _newton_matrix(*args, epsilon - np.where(lifted, floor, 0.0), np.where(lifted, stiffest, 0.0))
                 shifted = matrix if lifted.all() else matrix[lifted]
-                shifted[:, frame.diagonal, frame.diagonal] -= floor
                 direct[work[rows[lifted]]] = ~factors.store(work[rows[lifted]], shifted)
+                taut[work[rows]] = now.tensions[rows] > 0
+                retried[work[rows]] = False
                 unfactored = direct[work[rows]]
                 if (unfactored & lifted).any():  # not positive definite: plain Newton from now on, as without chord
-                    matrix[unfactored] = _newton_matrix(*args, np.zeros(rows.size))[unfactored]
+                    matrix[unfactored] = _newton_matrix(*args, epsilon, np.zeros(rows.size))[unfactored]
                 if unfactored.any():
                     xi[rows[unfactored]] = _solve(matrix[unfactored], rhs[rows[unfactored]])
             reused = np.nonzero(~direct[work])[0]
             if reused.size:
-                xi[reused] = factors.solve(work[reused], rhs[reused])
+                taut_now = now.tensions[reused] > 0
+                flipped = taut_now != taut[work[reused]]
+                few = flipped.any(axis=1) & (flipped.sum(axis=1) <= _FLIP_RANK)
+                plain = reused[~few]
+                if plain.size:
+                    xi[plain] = factors.solve(work[plain], rhs[plain])
+                if few.any():  # cables gone taut or slack since the factorisation: its rank-r correction
+                    corrected = reused[few]
+                    part = RodFrame(frame.maps[corrected], kernel.n_rods)
+                    xi[corrected] = _flip_corrected(kernel, factors, work[corrected], part, xw[corrected],
+                                                    taut_now[few], flipped[few], rhs[corrected])  # fmt: skip
         else:  # plain Newton: a fresh matrix every step
             lam = now.compression / kernel.rod_lengths
             xi = _solve(_newton_matrix(kernel, frame, xw, sw, lam, damping[work], np.zeros(work.size)), rhs)
@@ -433,8 +501,12 @@ def _polish(
         kept, missed = damping[work], np.isinf(rate)
         damping[work] = np.where(missed, np.where(fresh, kept * _DAMPING[1], kept),
                                  np.maximum(kept / _DAMPING[1], _DAMPING[0] * stiffest))  # fmt: skip
-        if chord:
-            stale[work] = direct[work] | (rate > _CHORD_RATE)
+        if chord:  # a poor step that flipped cables gets one retry with the corrected factor before a new one
+            poor = rate > _CHORD_RATE
+            moved = np.isfinite(rate) & ((current.tensions[work] > 0) != taut[work]).any(axis=1)
+            retry = poor & moved & ~retried[work] & ~direct[work]
+            retried[work] |= retry
+            stale[work] = direct[work] | (poor & ~retry)
         failed |= damping > stiffest
         solved |= current.worst <= tol
     return x, solved, steps, current
