@@ -93,6 +93,25 @@ def counting_evaluations(monkeypatch) -> list[np.ndarray]:
     return seen
 
 
+@pytest.mark.parametrize("step", ["CO", "OC", "OO"])
+def test_rounding_level_noise_in_the_shapes_does_not_change_the_greedy_pick(six_rod, step, monkeypatch):
+    """Symmetric moves tie up to rounding; another rounding of the solver (1e-12 m) must not change
+    which equivalent step the search returns (docs/numerics.md, "Ties")."""
+    choice = stability.step_choice(six_rod, step)
+    plain = greedy_search(six_rod, choice)
+    rng = np.random.default_rng(7)
+
+    def noisy(*args, **kwargs):
+        result = relax(*args, **kwargs)
+        result.positions += rng.normal(scale=1e-12, size=result.positions.shape)
+        return result
+
+    monkeypatch.setattr(greedy, "relax", noisy)
+    again = greedy_search(six_rod, choice)
+    assert np.array_equal(again.lengths, plain.lengths)
+    assert (again.edge, again.landing, again.evaluations) == (plain.edge, plain.landing, plain.evaluations)
+
+
 def test_greedy_counts_every_relaxation_and_keeps_the_best_h_it_met(six_rod, monkeypatch):
     seen = counting_evaluations(monkeypatch)
     result = greedy_search(six_rod, stability.step_choice(six_rod, "OO"), GreedySettings(max_evaluations=30))

@@ -92,28 +92,20 @@ def _reduced_assembly(kernel: Kernel) -> np.ndarray:
     return np.concatenate([blocks.ravel(), (turn * (size + 1)).ravel()]).astype(np.intp)
 
 
-_PROJECTED_SIZE = 96  # up to this many node coordinates (3N), Tᵀ H T is projected from the full H …
-_DENSE_SIZE = 48  # … up to this many as two products with T itself (six-rod), above by reducing H (twelve-rod)
+_BODY_BLOCK_SIZE = 96  # up to this many node coordinates (3N), Tᵀ H T is summed per body pair (six- and twelve-rod)
 
 
 def reduced_hessian(
     kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray
 ) -> np.ndarray:
-    """(B, m, m) N/m: Tᵀ H T, the Hessian of the Lagrangian in rod coordinates (`frame`).
+    """(B, m, m) N/m: Tᵀ H T, the Hessian of the Lagrangian in rod coordinates (`frame`), for Newton
+    and the rigidity check.
 
-    Small structures (six- and twelve-rod) project the full matrix (`lagrangian_hessian`, a few
-    numpy calls: as Tᵀ (H T) with T itself for the six-rod, by reducing rows and columns for the
-    twelve-rod, whichever measured faster); larger ones assemble the cables' 5 × 5 blocks directly
-    (`_cable_block_hessian`), whose cost grows with the cables rather than with N²."""
-    batch, size = x.shape[0], 3 * kernel.n_nodes
-    if size > _PROJECTED_SIZE:
+    Small structures (six- and twelve-rod) sum it per body pair (`_body_block_hessian`), larger
+    ones assemble the cables' 5 × 5 blocks (`_cable_block_hessian`); neither forms the 3N × 3N H."""
+    if 3 * kernel.n_nodes > _BODY_BLOCK_SIZE:
         return _cable_block_hessian(kernel, frame, x, slack_length, lam)
-    full = lagrangian_hessian(kernel, x, slack_length, lam)
-    if size <= _DENSE_SIZE:
-        t = frame.dense()
-        return np.matmul(t.transpose(0, 2, 1), np.matmul(full, t))
-    rows = frame.reduce(full.reshape(batch, kernel.n_nodes, 3, size))
-    return frame.reduce(rows.transpose(0, 2, 1).reshape(batch, kernel.n_nodes, 3, frame.size))
+    return _body_block_hessian(kernel, frame, x, slack_length, lam)
 
 
 @lru_cache(maxsize=64)
@@ -168,18 +160,6 @@ def _products(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> np.ndarray:
     else:
         np.einsum("kijb,kjlb->kilb", a, b, out=out)
     return out
-
-
-def stiffness_hessian(
-    kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray
-) -> np.ndarray:
-    """(B, m, m) N/m: Tᵀ H T as `reduced_hessian`, for the rigidity check. Small structures (3N ≤ 96)
-    sum it per body pair (`_body_block_hessian`: 2–4× faster for batches, about equal for one
-    shape), which rounds differently from the projection; Newton keeps `reduced_hessian`, since the
-    greedy search breaks its symmetric ties on the last bits of Newton's shapes."""
-    if 3 * kernel.n_nodes > _PROJECTED_SIZE:
-        return reduced_hessian(kernel, frame, x, slack_length, lam)
-    return _body_block_hessian(kernel, frame, x, slack_length, lam)
 
 
 def _body_block_hessian(

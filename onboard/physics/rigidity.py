@@ -14,7 +14,7 @@ import contextlib
 
 import numpy as np
 from tensegrity_roll.onboard.physics.mechanics import Kernel
-from tensegrity_roll.onboard.physics.newton import stiffness_hessian
+from tensegrity_roll.onboard.physics.newton import reduced_hessian
 from tensegrity_roll.onboard.physics.rod_coordinates import RodFrame, reduced_rigid_basis
 
 MECHANISM_FRACTION = 1e-7  # a mode softer than this fraction of the largest cable stiffness
@@ -28,7 +28,7 @@ def stiffness_matrix(kernel: Kernel, x: np.ndarray, slack_length: np.ndarray, la
     rigid motion. `lam` (B, R) is the rod compression divided by the rod length (N/m)."""
     frame = RodFrame.at(x, kernel.n_rods)
     alpha = 1e3 * float(kernel.keff.max())
-    matrix = stiffness_hessian(kernel, frame, x, slack_length, lam)
+    matrix = reduced_hessian(kernel, frame, x, slack_length, lam)
     rigid = reduced_rigid_basis(frame, x, kernel.rod_lengths)
     matrix += np.matmul(alpha * rigid, rigid.transpose(0, 2, 1))
     if frame.n_bodies > kernel.n_rods:

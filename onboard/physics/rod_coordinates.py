@@ -57,14 +57,6 @@ def body_of_nodes(n_nodes: int, n_rods: int) -> np.ndarray:
     return np.concatenate([np.arange(2 * n_rods) // 2, n_rods + np.arange(n_nodes - 2 * n_rods)])
 
 
-@lru_cache(maxsize=64)
-def _dense_index(n_nodes: int, n_rods: int) -> np.ndarray:
-    """Flat indices into T (3N × 5 × bodies) of `RodFrame.maps` (N, 3, 5), in its order."""
-    size = 5 * (n_nodes - n_rods)
-    node, row, col = np.meshgrid(np.arange(n_nodes), np.arange(3), np.arange(5), indexing="ij")
-    return ((3 * node + row) * size + 5 * body_of_nodes(n_nodes, n_rods)[node] + col).ravel().astype(np.intp)
-
-
 @dataclass(frozen=True, eq=False)
 class RodFrame:
     """The rod-coordinate map T at a batch of shapes, as one 3 × 5 map per node."""
@@ -130,14 +122,6 @@ class RodFrame:
             out[:, self.n_rods :, :3] = flat[:, two_r:]
             out[:, self.n_rods :, 3:] = 0.0
         return out.reshape(batch, self.size, *extra)
-
-    def dense(self) -> np.ndarray:
-        """T itself, (B, 3N, 5 × bodies): for small structures, where Tᵀ H T as two matrix products
-        beats reducing H's rows and columns."""
-        batch, n_nodes = self.maps.shape[0], self.maps.shape[1]
-        out = np.zeros((batch, 3 * n_nodes * self.size))
-        out[:, _dense_index(n_nodes, self.n_rods)] = self.maps.reshape(batch, -1)
-        return out.reshape(batch, 3 * n_nodes, self.size)
 
     def expand(self, xi: np.ndarray) -> np.ndarray:
         """T ξ: reduced vectors (B, 5 × bodies) to node displacements (B, N, 3)."""

@@ -328,6 +328,10 @@ def _resting(structure: Structure, positions: np.ndarray, rows: np.ndarray, on_f
     return Resting(diagonal=diagonal, margin=margin)
 
 
+H_DECIMALS = 9  # effective heuristics are rounded to 1e-9 m, so that rounding-level differences between
+# symmetric steps tie exactly and the first in a fixed order wins (docs/numerics.md, "Ties")
+
+
 def effective_heuristic(
     structure: Structure, positions: np.ndarray, rows: np.ndarray, gravity: np.ndarray | None = None,
     com: np.ndarray | None = None, *, frame: Support | None = None,
@@ -338,7 +342,7 @@ def effective_heuristic(
     of a quadrilateral included). The robot tips over the resting facet's edge whose h is
     smallest, so a step is taken only when its own edge is that one. An edge off the resting
     facet scores at least the facet's margin (> 0): the robot is not standing on it. `frame`:
-    `base_support` of these shapes and rows, when the caller has it.
+    `base_support` of these shapes and rows, when the caller has it. Rounded to 1e-9 m (`H_DECIMALS`).
     """
     table = step_table(structure)
     frame = base_support(structure, positions, rows) if frame is None else frame
@@ -357,7 +361,7 @@ def effective_heuristic(
     effective = np.maximum(h, h - others)
     if quads.any():
         effective[:, quads] = np.maximum(effective[:, quads], np.where(rest.margin < 0, -rest.margin, -np.inf))
-    return effective
+    return np.round(effective, H_DECIMALS)
 
 
 LANDING_TIE = 1e-6  # rad: landing angles closer than this are simultaneous
