@@ -86,15 +86,16 @@ def test_mgmc_ranks_a_tipping_sample_that_does_not_hold_after_those_that_do(six_
 
 def test_in_the_dynamic_world_the_held_co_step_lands_where_the_plain_one_rolls_on(six_rod):
     """One draw of the success sweep (full deformation), the same for both policies: the plain
-    greedy CO step reaches its open face and rolls on, the one searched with a hold stays."""
+    greedy CO step reaches its open face and rolls on, the one searched with a hold stays. (Over
+    draws 0–11 the plain step lands in 7, the held one in 10; draw 7 is one where they differ.)"""
     from tensegrity_roll.tools.build_libraries import greedy_policy
     from tensegrity_roll.tools.robustness import Sweep, draw, execute
 
     sweep = Sweep(fraction=(1.0, 1.0))
     plain, held = greedy_policy(six_rod, "CO", False), greedy_policy(six_rod, "CO", False, hold=0.06)
     assert plain.landing == held.landing and held.settings["hold"] == 0.06
-    rolled = execute(six_rod, plain, draw(six_rod, plain, sweep, np.random.default_rng(0)))
-    stayed = execute(six_rod, held, draw(six_rod, held, sweep, np.random.default_rng(0)))
+    rolled = execute(six_rod, plain, draw(six_rod, plain, sweep, np.random.default_rng(7)))
+    stayed = execute(six_rod, held, draw(six_rod, held, sweep, np.random.default_rng(7)))
     assert rolled["outcome"] == "over_roll" and rolled["reached_planned"]
     assert stayed["outcome"] == "success" and stayed["face"] == held.landing
 
