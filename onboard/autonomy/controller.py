@@ -53,7 +53,14 @@ from tensegrity_roll.onboard.autonomy.rest_normals import RestNormals
 from tensegrity_roll.onboard.autonomy.runlog import RunLog
 from tensegrity_roll.onboard.autonomy.sensing import Reading, read
 from tensegrity_roll.onboard.autonomy.step_guard import OTHER_EDGE, StepGuard
-from tensegrity_roll.onboard.autonomy.stepper import STEP_FAILED, Inputs, State, StepMachine, StepperConfig
+from tensegrity_roll.onboard.autonomy.stepper import (
+    STEP_FAILED,
+    STILL_ON_BASE,
+    Inputs,
+    State,
+    StepMachine,
+    StepperConfig,
+)
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics.relax import relax
@@ -166,9 +173,9 @@ class Controller:
         self.link.update(now)  # the HAL's recovery policy, its faults logged
         reading = read(self.actuators, self.imu)
         self._lengths = reading.lengths
-        normals = self.rest_normals.take()
-        if normals is not None:
-            self.detector.set_rest_normals(normals)
+        rest = self.rest_normals.take()
+        if rest is not None:
+            self.detector.set_rest(rest)
         if self.machine.state is State.REST:
             self._confirm_base(now)  # before the tilt is judged against a base that is not the one
         detected = self.detector.update(reading.imu, now)
@@ -252,7 +259,16 @@ class Controller:
         return PlanRequest(base=self.base, world=self.odometry.world(), gcom=self.odometry.gcom(),
                            shape=self.odometry.shape.copy(), broken=frozenset(self.broken),
                            jammed=tuple(sorted(self.jammed.items())), skip=frozenset(self.failed_edges),
-                           margins=tuple(self.guard.margins.items()), blocked=self.guard.blocked())  # fmt: skip
+                           margins=tuple(self.guard.margins.items()), blocked=self.guard.blocked(),
+                           steps=self._steps_out())  # fmt: skip
+
+    def _steps_out(self) -> tuple[tuple[int, int, int], ...] | None:
+        """(face, a, b): the rotation edges out of the support polygon the robot rests on (the rest
+        model's; None before it is there: the base's own edges)."""
+        rest = self.detector.rest
+        if rest is None:
+            return None
+        return tuple((face, *sorted(edge)) for face, edge in rest.steps_from(self.structure, self.base))
 
     def _take_plan(self, now: float, result: PlanResult) -> None:
         for record in result.recomputes:
@@ -292,12 +308,13 @@ class Controller:
         gcom = self.odometry.gcom()[:2].tolist()
         entry = {"time": now, "face": self._face(face), "kind": self.structure.faces[face].kind,
                  "expected": self._face(expected) if expected >= 0 else None,
-                 "as_expected": face == expected, "chained": chained, "gcom": gcom,
+                 "as_expected": expected >= 0 and self.detector.same_rest(expected, face), "chained": chained,
+                 "gcom": gcom,
                  "polygon_world": self.odometry.face_world(face)[:, :2].tolist()}  # fmt: skip
         self.landings.append(entry)
         self.path.append(gcom)
         self.log.write(now, "landing", step=self.steps_attempted, **entry)
-        if face != expected and not chained and expected >= 0:
+        if not entry["as_expected"] and not chained and expected >= 0:
             self.log.write(now, "fault", name="UNEXPECTED_LANDING", detail="landed on another polygon than planned",
                            face=entry["face"], expected=entry["expected"])  # fmt: skip
 
@@ -324,7 +341,8 @@ class Controller:
                 self._step_failed(now, "no tip")
             elif reason == "cable failure":
                 self._step = None  # interrupted by a failure, not failed: replanned for it
-            elif source in (State.ROTATE, State.STRIKE) and reason.startswith("timeout") and not self._landed_this_step:
+            elif source in (State.ROTATE, State.STRIKE) and (reason.startswith("timeout") or reason == STILL_ON_BASE) \
+                    and not self._landed_this_step:
                 self._step_failed(now, f"the tip did not complete ({reason})")
             self.plan = None
             self._released = True
@@ -406,7 +424,10 @@ class Controller:
             return
         self._step_failed_already = True
         key = edge_key(step.base, step.axis, self.failure)
-        then = self.guard.failed(key, max(self.guard.margin_for(key), self.config.margin))
+        policy = step.policy  # the margin it kept (robust h when the recompute is robust): the replan keeps more
+        robust = policy.robust_heuristic if self.config.robust and policy.robust_heuristic is not None else None
+        kept = -(policy.heuristic if robust is None else robust)
+        then = self.guard.failed(key, max(self.guard.margin_for(key), self.config.margin, kept))
         if then == OTHER_EDGE:
             self.failed_edges.add(key)
         self._check_at_rest = True

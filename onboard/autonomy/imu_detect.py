@@ -5,9 +5,10 @@ the accelerometer only when quasi-static (| |a| − g | < `static_accel` and |ω
 with gain `gain` s⁻¹ — a complementary filter. From it and the current shape's face normals:
 
 * tilt: angle between gravity and the current base polygon's outward normal — the nearest of the
-  model shape's, the shape's resting on that face under its weight (`set_rest_normals`, from
+  model shape's, the shape's resting on that face under its weight (`set_rest`, from
   `rest_normals`: after a break the sag tilts the body by 8–14°) and, during a step, the policy
-  shape's;
+  shape's — and of every face that is one rest with the base (`RestModel.same_rest`: a sagging
+  robot on the support polygon of two or more faces; the IMU cannot tell them apart);
 * tipping: |ω| above `tip_gyro` or tilt above `tip_tilt`, held for `tip_debounce`; it holds until
   a landing, or until the robot is at rest again (`landed_rest`) on its base without its tilt
   having reached `tip_tilt` (a tip that did not happen: no tipping flag left over at rest);
@@ -15,7 +16,11 @@ with gain `gain` s⁻¹ — a complementary filter. From it and the current shap
 * landed: at rest for `landed_rest` with gravity within `landed_angle` of some face's normal,
   which is then the new base polygon (the old base only if the tilt reached `tip_tilt`
   meanwhile) — the normals of the shape the robot has now (gravity-free or resting), or during a
-  step of the policy's shape too (`set_step_shape`: it lands deformed);
+  step of the policy's shape too (`set_step_shape`: it lands deformed); a face that is one rest
+  with the base is the base. A slow roll that never reached the tip thresholds (a damaged robot on
+  a flat support polygon: 14° and 0.5 rad/s measured) is a landing too, once the robot lies still
+  with gravity within `landed_angle` of another face's normal and `slow_roll` nearer to it than to
+  the base's;
 * at rest: | |a| − g | < `rest_accel` and |ω| < `rest_gyro` for `rest_time`, both low-passed
   with time constant `rest_filter` so that sensor noise does not restart the timer.
 
@@ -30,7 +35,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 from tensegrity_roll.hal.interfaces import ImuSample
-from tensegrity_roll.onboard.autonomy.rest_normals import face_normals
+from tensegrity_roll.onboard.autonomy.rest_normals import RestModel, face_normals
 from tensegrity_roll.onboard.model.structure import Structure
 
 GRAVITY = 9.80665
@@ -51,6 +56,7 @@ class DetectorConfig:
     strike_refractory: float = 0.25
     landed_angle: float = math.radians(12)
     landed_rest: float = 0.08  # s: with the 0.05 s rest filter, a landing is recognised ~0.25 s after the impact
+    slow_roll: float = math.radians(3)  # rad: at rest this much nearer another face than the base: it rolled there
     rest_filter: float = 0.05  # s
     stale_after: float = 0.05  # s without a sample: the IMU is stale
 
@@ -90,7 +96,8 @@ class TipStrikeDetector:
     def __post_init__(self) -> None:
         self.down: np.ndarray | None = None  # from the first sample's accelerometer unless aligned
         self.normals = np.zeros((len(self.structure.faces), 3))
-        self.rest_normals: np.ndarray | None = None  # (F, 3) of the shape resting on each face
+        self.rest: RestModel | None = None  # the shape resting on each face (normals, support polygons)
+        self._rests: dict[int, list[int]] = {}  # face → the faces that are one rest with it
         self.step_normals: np.ndarray | None = None  # (F, 3) of the policy's shape during a step
         self.peak_tilt = 0.0  # rad, the largest tilt from the base since a landing was armed
         self.last_time: float | None = None
@@ -107,11 +114,21 @@ class TipStrikeDetector:
         """Face normals (body frame) of the shape the robot has now (N, 3); the resting normals of
         an older shape are forgotten."""
         self.normals = face_normals(self.structure, shape)
-        self.rest_normals = None
+        self.rest, self._rests = None, {}
 
-    def set_rest_normals(self, normals: np.ndarray) -> None:
-        """(F, 3) body frame: each face's normal of the shape resting on it under its weight."""
-        self.rest_normals = np.asarray(normals, dtype=float)
+    def set_rest(self, rest: RestModel) -> None:
+        """The shape resting on each face under its weight: its normals (body frame) and which faces
+        are one rest (`rest_normals`)."""
+        self.rest, self._rests = rest, {}
+
+    def same_rest(self, f: int, g: int) -> bool:
+        """Faces f and g are one rest (the same face without a rest model)."""
+        return g in self._rest_of(f)
+
+    def _rest_of(self, face: int) -> list[int]:
+        if face not in self._rests:
+            self._rests[face] = [face] if self.rest is None else self.rest.rest_of(self.structure, face)
+        return self._rests[face]
 
     def set_step_shape(self, shape: np.ndarray | None) -> None:
         """The policy's shape (N, 3) for the step in progress, body frame; None after it."""
@@ -121,16 +138,17 @@ class TipStrikeDetector:
         """(F,) per face the largest cosine between gravity and its normals (every shape's)."""
         assert self.down is not None
         cosine = self.normals @ self.down
-        for normals in (self.rest_normals, self.step_normals):
+        for normals in (None if self.rest is None else self.rest.normals, self.step_normals):
             if normals is not None:
                 cosine = np.maximum(cosine, normals @ self.down)
         return cosine
 
     def _nearest_face(self) -> tuple[int, float]:
-        """(face, cosine) of the face whose normal (any shape's) is closest to gravity."""
+        """(face, cosine) of the face whose normal (any shape's) is closest to gravity; the base for
+        a face that is one rest with it."""
         cosine = self._cosines()
         face = int(np.argmax(cosine))
-        return face, float(cosine[face])
+        return (self.base if self.same_rest(self.base, face) else face), float(cosine[face])
 
     def reset_base(self, base: int) -> None:
         self.base = base
@@ -142,7 +160,7 @@ class TipStrikeDetector:
     def align_to_base(self) -> None:
         """Start the gravity estimate on the current base instead of the first accelerometer
         sample (for a robot known to rest on it)."""
-        self.down = (self.normals if self.rest_normals is None else self.rest_normals)[self.base].copy()
+        self.down = (self.normals if self.rest is None else self.rest.normals)[self.base].copy()
 
     def update(self, samples: list[ImuSample], now: float) -> DetectorOutput:
         c = self.config
@@ -181,11 +199,13 @@ class TipStrikeDetector:
             self.rate_filtered += blend * (rate - self.rate_filtered)
             resting = self.accel_error < c.rest_accel and self.rate_filtered < c.rest_gyro
             self.rest_since = (self.rest_since if self.rest_since is not None else sample.time) if resting else None
-            if self.armed_landing and self.rest_since is not None and sample.time - self.rest_since >= c.landed_rest:
+            if self.rest_since is not None and sample.time - self.rest_since >= c.landed_rest:
                 face, cosine = self._nearest_face()
+                angle = math.acos(min(1.0, cosine))
                 # back on the base only after it really left it (not the slow start of a tip)
-                left = face != self.base or self.peak_tilt >= c.tip_tilt
-                if math.acos(min(1.0, cosine)) < c.landed_angle and left:
+                left = self.armed_landing and (face != self.base or self.peak_tilt >= c.tip_tilt)
+                rolled = face != self.base and tilt >= angle + c.slow_roll
+                if angle < c.landed_angle and (left or rolled):
                     landed = face
                     self.armed_landing = False
                     self.tipping = False
@@ -209,7 +229,8 @@ class TipStrikeDetector:
 
     def _tilt(self) -> float:
         """rad from the base's normal: the nearest of the shape's, the resting shape's and, during a
-        step, the policy's (a deformed or sagging robot lying still on its base is not tilted)."""
+        step, the policy's, of the base and the faces one rest with it (a deformed or sagging robot
+        lying still on its base is not tilted)."""
         if self.down is None:
             return 0.0
-        return math.acos(max(-1.0, min(1.0, float(self._cosines()[self.base]))))
+        return math.acos(max(-1.0, min(1.0, float(self._cosines()[self._rest_of(self.base)].max()))))

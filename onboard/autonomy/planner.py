@@ -8,7 +8,10 @@ until it is done. Inline otherwise (the bench on a simulated clock: the first po
 `cancel()` drops a request whose premise changed (a new failure).
 
 A request is a snapshot (arrays copied, sets frozen), so the search never reads the controller's
-live state. Candidates are the rotation edges of the base polygon, best toward the goal first
+live state. Candidates are the rotation edges out of the support polygon the robot rests on
+(`PlanRequest.steps`, from the controller's rest model: a sagging robot may rest on two faces at
+once, whose shared edge is no step; each edge is tried from the face that holds it), or of the
+base polygon without one, best toward the goal first
 (cosine of the direction base centroid → edge midpoint against the direction to the goal, minus
 0.5 per later step type of the robot: OO costs more than CO). For each, the library answers
 through symmetry; when it has no policy for the failure set, the onboard recompute searches one
@@ -67,6 +70,7 @@ class PlanRequest:
     skip: frozenset[EdgeKey]  # edges known to fail for this failure set
     margins: tuple[tuple[EdgeKey, float], ...] = ()  # failed edges: the margin (m) a replan must keep
     blocked: frozenset[tuple[int, tuple[int, ...]]] = frozenset()  # (base, policy identity) not to repeat
+    steps: tuple[tuple[int, int, int], ...] | None = None  # (face, a, b) out of the rest; None: the base's edges
 
     @property
     def failure(self) -> FailureKey:
@@ -132,50 +136,54 @@ class Planner:
         table = stability.step_table(self.structure)
         result = PlanResult(None)
         for step_type, row in self.candidates(request):
-            axis = (int(table.a[row]), int(table.b[row]))
-            key = edge_key(request.base, axis, request.failure)
+            face, axis = int(table.base[row]), (int(table.a[row]), int(table.b[row]))
+            key = edge_key(face, axis, request.failure)
             if key in request.skip:
                 continue
-            policy = self._policy_for(request, step_type, axis, result)
+            policy = self._policy_for(request, face, step_type, axis, result)
             if policy is not None:
-                result.plan = StepPlan(step_type, request.base, policy.axis, policy, self._held_shape(request, policy))
+                result.plan = StepPlan(step_type, face, policy.axis, policy, self._held_shape(request, policy))
                 return result
             result.infeasible.append(key)
         return result
 
     def candidates(self, request: PlanRequest) -> list[tuple[str, int]]:
-        """(step type, step-table row) from the request's base, best toward the goal first."""
+        """(step type, step-table row) out of the request's rest (`PlanRequest.steps`, else the base's
+        rows), best toward the goal first."""
         table = stability.step_table(self.structure)
-        kind = self.structure.faces[request.base].kind
         world = request.world
         base_centre = world[list(self.structure.faces[request.base].nodes)].mean(axis=0)
         goal = self.goal - request.gcom
         goal /= max(np.linalg.norm(goal), 1e-9)
+        rows = np.flatnonzero(table.base == request.base) if request.steps is None else \
+            np.array([table.find(face, a, b) for face, a, b in request.steps], dtype=np.intp)
         ranked = []
-        for order, step in enumerate(s for s in self.structure.step_types if s.base == kind):
-            for row in table.select(step.base, step.landing):
-                if table.base[row] != request.base:
-                    continue
-                direction = 0.5 * (world[table.a[row]] + world[table.b[row]]) - base_centre
-                direction -= (direction @ GROUND_UP) * GROUND_UP
-                score = float(direction @ goal / max(np.linalg.norm(direction), 1e-9))
-                label = step_type_of(self.structure, int(row), sorted(request.broken))  # a broken base edge: open
-                ranked.append((-score + 0.5 * order, label, int(row)))  # later step types (OO) cost more
+        for row in rows:
+            kinds = [(s.base, s.landing) for s in self.structure.step_types if s.base == table.base_kind[row]]
+            if (table.base_kind[row], table.neighbour_kind[row]) not in kinds:
+                continue
+            order = kinds.index((table.base_kind[row], table.neighbour_kind[row]))  # later step types (OO) cost more
+            direction = 0.5 * (world[table.a[row]] + world[table.b[row]]) - base_centre
+            direction -= (direction @ GROUND_UP) * GROUND_UP
+            score = float(direction @ goal / max(np.linalg.norm(direction), 1e-9))
+            label = step_type_of(self.structure, int(row), sorted(request.broken))  # a broken base edge: open
+            ranked.append((-score + 0.5 * order, label, int(row)))
         return [(name, row) for _, name, row in sorted(ranked)]
 
-    def _policy_for(self, request: PlanRequest, step_type: str, axis: tuple[int, int],
+    def _policy_for(self, request: PlanRequest, face: int, step_type: str, axis: tuple[int, int],
                     result: PlanResult) -> Policy | None:  # fmt: skip
-        replan = dict(request.margins).get(edge_key(request.base, axis, request.failure))
-        policy = None if replan is not None else self.library.find(step_type, request.base, axis, request.failure)
-        if policy is not None and self._allowed(request, policy):
+        """A policy for the step from `face` (the base or a face of its rest) over `axis`."""
+        replan = dict(request.margins).get(edge_key(face, axis, request.failure))
+        policy = None if replan is not None else self.library.find(step_type, face, axis, request.failure)
+        if policy is not None and self._allowed(face, request, policy):
             return policy
         outcome = recompute(self.structure, None if replan is not None else self.library, step_type=None,
-                            base=request.base, edge=axis, broken=sorted(request.broken), jammed=dict(request.jammed),
+                            base=face, edge=axis, broken=sorted(request.broken), jammed=dict(request.jammed),
                             budget=self.recompute_budget, alternatives=False, start_shape=request.shape,
                             margin=max(self.margin, replan or 0.0), robust=self.robust)  # fmt: skip
-        result.recomputes.append(RecomputeRecord(step_type, request.base, axis, outcome))
+        result.recomputes.append(RecomputeRecord(step_type, face, axis, outcome))
         policy = outcome.policy if outcome.ok else None
-        return policy if policy is not None and self._allowed(request, policy) else None
+        return policy if policy is not None and self._allowed(face, request, policy) else None
 
     def _held_shape(self, request: PlanRequest, policy: Policy) -> np.ndarray:
         """The shape the policy holds (body frame of `request.shape`), computed here, off the tick."""
@@ -184,5 +192,5 @@ class Planner:
         return pose.align_shape(held.positions[0], request.shape)
 
     @staticmethod
-    def _allowed(request: PlanRequest, policy: Policy) -> bool:
-        return (request.base, StepGuard.identity(policy.lengths)) not in request.blocked
+    def _allowed(face: int, request: PlanRequest, policy: Policy) -> bool:
+        return (face, StepGuard.identity(policy.lengths)) not in request.blocked

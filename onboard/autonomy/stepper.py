@@ -58,6 +58,7 @@ class Transition:
 NO_TIP = "no tip at the policy"
 TIMEOUT_NO_TIP = "timeout: no tip"
 STEP_FAILED = frozenset({NO_TIP, TIMEOUT_NO_TIP})  # reasons of a DEFORM → RECOVER that mean the step failed
+STILL_ON_BASE = "at rest on its base: no tip"  # ROTATE → RECOVER: the tip the detector saw did not happen
 
 # (source, target, reason, guard), checked in this order for the current state
 TABLE: tuple[Transition, ...] = (
@@ -65,9 +66,11 @@ TABLE: tuple[Transition, ...] = (
     Transition(State.REST, State.DEFORM, "step requested", lambda i: i.step_requested),
     Transition(State.DEFORM, State.ROTATE, "tipping detected", lambda i: i.tipping),
     Transition(State.DEFORM, State.STRIKE, "strike detected", lambda i: i.strike),
+    Transition(State.DEFORM, State.RECOVER, "landed without a detected tip", lambda i: i.landed),
     Transition(State.DEFORM, State.RECOVER, NO_TIP, lambda i: i.settled),
     Transition(State.ROTATE, State.STRIKE, "strike detected", lambda i: i.strike),
     Transition(State.ROTATE, State.RECOVER, "landed without a detected strike", lambda i: i.landed),
+    Transition(State.ROTATE, State.RECOVER, STILL_ON_BASE, lambda i: i.at_rest and not i.tipping),
     Transition(State.STRIKE, State.RECOVER, "landed", lambda i: i.landed),
     Transition(State.RECOVER, State.ROTATE, "tipping detected (chained step)", lambda i: i.tipping),
     Transition(State.RECOVER, State.REST, "recovered to neutral", lambda i: i.at_targets and i.at_rest),
@@ -140,7 +143,7 @@ class StepMachine:
                     break
         if target is None and self._timed_out(inputs, now):
             target = ON_TIMEOUT[self.state]
-        if target is None or target[0] is self.state:
+        if target is None:
             return []
         source, self.state, self.entered = self.state, target[0], now
         return [(source, target[0], target[1])]
