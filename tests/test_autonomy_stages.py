@@ -15,7 +15,7 @@ from tensegrity_roll.onboard.autonomy.controller import Controller, ControllerCo
 from tensegrity_roll.onboard.autonomy.odometry import Odometry
 from tensegrity_roll.onboard.autonomy.planner import Planner, PlanRequest
 from tensegrity_roll.onboard.autonomy.runlog import RunLog, read_log
-from tensegrity_roll.onboard.autonomy.stepper import NO_TIP, Inputs, State, StepMachine, StepperConfig
+from tensegrity_roll.onboard.autonomy.stepper import NO_TIP, STILL_ON_BASE, Inputs, State, StepMachine, StepperConfig
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.policies.library import PolicyLibrary, load_shipped_library
 
@@ -34,10 +34,21 @@ def test_settled_in_deform_goes_through_the_table():
     assert machine.tick(Inputs(settled=True, tipping=True), 0.5)[0][1] is State.ROTATE  # a tip wins
 
 
+def test_a_slow_roll_in_deform_and_a_tip_that_did_not_happen_in_rotate_end_the_state():
+    """Issue 13: a landing the tip thresholds never saw ends DEFORM (not "no tip"); a robot back at
+    rest on its base in ROTATE, the tipping flag cleared, recovers at once (not after the 4 s timeout)."""
+    machine = StepMachine(state=State.DEFORM, entered=0.0)
+    assert machine.tick(Inputs(landed=True, settled=True), 0.5) == [
+        (State.DEFORM, State.RECOVER, "landed without a detected tip")]
+    machine = StepMachine(state=State.ROTATE, entered=0.0)
+    assert machine.tick(Inputs(at_rest=True, tipping=True), 0.5) == []
+    assert machine.tick(Inputs(at_rest=True), 0.52) == [(State.ROTATE, State.RECOVER, STILL_ON_BASE)]
+
+
 def test_stepper_timeouts_come_from_the_config():
     config = StepperConfig.from_dict({"rotate": 1.5})
     machine = StepMachine(state=State.ROTATE, entered=0.0, timeouts=config.timeouts())
-    still = Inputs(at_rest=True)
+    still = Inputs(at_rest=True, tipping=True)  # lying still off its base, the tip not yet judged
     assert machine.tick(still, 1.4) == [] and machine.tick(still, 1.6)[0][1] is State.RECOVER
     for bad, words in [({"spin": 1}, "unknown key 'spin'"), ({"deform": -1}, "deform must be a positive"),
                        ([3], "expected a mapping")]:

@@ -58,14 +58,15 @@ def test_the_face_normals_at_rest_after_a_break_are_the_sagging_robots(six_rod):
     shape = pose.align_shape(free.positions[0], reference)
     normals = RestNormals(structure, reference, background=False)
     normals.request(free, [broken])
-    rest = normals.take()
-    assert rest is not None and not normals.pending
+    model = normals.take()
+    assert model is not None and not normals.pending
+    rest = model.normals
     tilts = []
-    for resting in (None, rest):
+    for resting in (None, model):
         detector = TipStrikeDetector(structure, base)
         detector.set_shape(shape)
         if resting is not None:
-            detector.set_rest_normals(resting)
+            detector.set_rest(resting)
         out = detector.update(samples, world.time)
         tilts.append(np.degrees(out.tilt))
     assert tilts[0] > 5.0 and tilts[1] < 1.0 and detector.resting_face() == base

@@ -1,0 +1,96 @@
+"""The faces a sagging robot rests on together, and landings the tip thresholds never see (issue 13:
+the six-rod break scene in the dynamic world — five steps failed "no tip" after 0-4 broke)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from tensegrity_roll.hal.interfaces import ImuSample
+from tensegrity_roll.onboard.autonomy.imu_detect import GRAVITY, TipStrikeDetector
+from tensegrity_roll.onboard.autonomy.rest_normals import RestModel, rest_model
+from tensegrity_roll.onboard.physics import pose
+from tensegrity_roll.onboard.physics.relax import relax
+from tensegrity_roll.onboard.physics.stability import face_index
+
+RATE = 200.0  # Hz, the IMU
+
+
+def _cable(structure, name):
+    return [f"{a}-{b}" for a, b in structure.cables].index(name)
+
+
+def _steps(structure, model, nodes):
+    return {(tuple(structure.faces[f].nodes), tuple(sorted(e))) for f, e in model.steps_from(structure, face_index(
+        structure, nodes))}  # fmt: skip
+
+
+def test_a_broken_six_rod_rests_on_two_faces_at_once_and_their_shared_edge_is_no_step(six_rod):
+    """0-4 broken: under its weight the robot on [1, 7, 10] has node 3 down too (the dynamic world
+    lies on 1-10-7-3), so [1, 7, 10] and [1, 3, 7] are one rest and 1-7 is no step (two steps over
+    it failed "no tip"); [0, 4, 8] and [0, 2, 4], which the break merges, are one rest. Intact, every
+    face is its own rest and its own edges are the steps."""
+    structure, broken = six_rod, [_cable(six_rod, "0-4")]
+    reference = relax(structure).positions[0]
+    model = rest_model(structure, relax(structure, broken=broken, start=reference), reference, broken)
+    face = face_index(structure, (1, 7, 10))
+    assert model.same_rest(structure, face, face_index(structure, (1, 3, 7)))
+    assert model.same_rest(structure, face_index(structure, (0, 4, 8)), face_index(structure, (0, 2, 4)))
+    assert not model.same_rest(structure, face, face_index(structure, (1, 10, 8)))
+    assert _steps(structure, model, (1, 7, 10)) == {((1, 7, 10), (7, 10)), ((1, 7, 10), (1, 10))}
+    assert _steps(structure, model, (1, 3, 7)) == _steps(structure, model, (1, 7, 10))  # the same rest, either name
+    intact = rest_model(structure, relax(structure, start=reference), reference, [])
+    assert all(intact.rest_of(structure, f) == [f] for f in range(len(structure.faces)))
+    assert _steps(structure, intact, (0, 4, 8)) == {((0, 4, 8), (0, 4)), ((0, 4, 8), (4, 8)), ((0, 4, 8), (0, 8))}
+
+
+def _roll(detector, start, end, rate, rest=1.0):
+    """Feed the detector a robot whose gravity turns from body direction `start` to `end` at `rate`
+    rad/s, then lies still `rest` s; returns the faces it reported landed on."""
+    axis = np.cross(start, end)
+    angle = math.asin(float(np.linalg.norm(axis)))
+    axis /= np.linalg.norm(axis)
+    landed, t = [], 0.0
+    for k in range(int((angle / rate + rest) * RATE)):
+        t = k / RATE
+        turned = min(rate * t, angle)
+        down = pose.rotation(axis, turned) @ start
+        gyro = -rate * axis if rate * t < angle else np.zeros(3)
+        out = detector.update([ImuSample(t, -GRAVITY * down, gyro)], t)
+        if out.landed_face is not None:
+            landed.append(out.landed_face)
+            detector.reset_base(out.landed_face)
+    return landed
+
+
+def _detector(structure, base, other, apart):
+    """A detector on `base` whose faces' normals are far from gravity but for `base` (straight down)
+    and `other` (`apart` rad from it)."""
+    detector = TipStrikeDetector(structure, base)
+    normals = np.tile([0.0, 0.0, 1.0], (len(structure.faces), 1))
+    normals[base] = [0.0, 0.0, -1.0]
+    normals[other] = pose.rotation(np.array([1.0, 0, 0]), apart) @ normals[base]
+    detector.normals = normals
+    return detector, normals
+
+
+def test_a_slow_roll_onto_a_near_face_is_a_landing(six_rod):
+    """A damaged robot rolls onto a face 13° away at 0.2 rad/s: neither the tilt (15°) nor the rate
+    (0.7 rad/s) threshold is reached, so the detector used to see no tip and no landing (the step
+    counted "no tip" while the robot lay on its planned face). At rest nearer that face than the
+    base's, it is a landing."""
+    base, other = face_index(six_rod, (1, 10, 8)), face_index(six_rod, (1, 7, 10))
+    detector, normals = _detector(six_rod, base, other, math.radians(13))
+    assert _roll(detector, normals[base], normals[other], 0.2) == [other]
+
+
+def test_faces_of_one_rest_are_the_base_not_a_landing(six_rod):
+    """The same roll between [0, 4, 8] and [0, 2, 4], one rest (their settled shapes lie on all four
+    nodes): the robot shifting its weight on its base is no landing, and not tilted."""
+    base, other = face_index(six_rod, (0, 4, 8)), face_index(six_rod, (0, 2, 4))
+    detector, normals = _detector(six_rod, base, other, math.radians(13))
+    contacts = [frozenset(f.nodes) for f in six_rod.faces]
+    contacts[base] = contacts[other] = frozenset({0, 2, 4, 8})
+    detector.set_rest(RestModel(normals, tuple(contacts), tuple(True for _ in contacts)))
+    assert _roll(detector, normals[base], normals[other], 0.2) == []
+    assert detector.resting_face() == base and detector._tilt() < 1e-3
