@@ -58,7 +58,9 @@ def test_transitions(start, inputs, end):
 @pytest.mark.parametrize("state, target", [(State.DEFORM, State.RECOVER), (State.ROTATE, State.RECOVER),
                                            (State.STRIKE, State.RECOVER), (State.RECOVER, State.FAULT)])  # fmt: skip
 def test_timeouts(state, target):
-    still = Inputs(at_rest=True)  # ROTATE and STRIKE time out at rest (the next test)
+    # ROTATE and STRIKE time out at rest (the next test); in ROTATE still judged tipping (lying off
+    # its base: at rest on it with the flag cleared, ROTATE ends at once, `STILL_ON_BASE`)
+    still = Inputs(at_rest=True, tipping=state is State.ROTATE)
     machine = StepMachine(state=state, entered=0.0)
     assert machine.tick(still, TIMEOUTS[state] - 0.01) == []
     (_, to, reason), = machine.tick(still, TIMEOUTS[state] + 0.01)
@@ -81,7 +83,7 @@ def test_a_tip_times_out_only_once_the_robot_is_at_rest(state):
     (_, to, reason), = machine.tick(Inputs(landed=True), TIMEOUTS[state] + 1.0)  # it lands meanwhile
     assert to is State.RECOVER and not reason.startswith("timeout")
     machine = StepMachine(state=state, entered=0.0, rest_wait=2.0)
-    (_, to, reason), = machine.tick(Inputs(at_rest=True), TIMEOUTS[state] + 0.5)
+    (_, to, reason), = machine.tick(Inputs(at_rest=True, tipping=True), TIMEOUTS[state] + 0.5)
     assert to is State.RECOVER and reason.startswith("timeout")
     machine = StepMachine(state=state, entered=0.0, rest_wait=2.0)
     (_, to, reason), = machine.tick(rolling, TIMEOUTS[state] + 2.0)  # the bound

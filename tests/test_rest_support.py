@@ -94,3 +94,12 @@ def test_faces_of_one_rest_are_the_base_not_a_landing(six_rod):
     detector.set_rest(RestModel(normals, tuple(contacts), tuple(True for _ in contacts)))
     assert _roll(detector, normals[base], normals[other], 0.2) == []
     assert detector.resting_face() == base and detector._tilt() < 1e-3
+
+
+def test_a_landing_is_matched_to_the_worlds_rest_on_the_same_nodes_whatever_its_name():
+    """The world names the sagging six-rod's rest on 1-10-8-6-3 [1, 10, 8], the controller [1, 8, 6]."""
+    from tensegrity_roll.onboard.app.bench import landing_latency
+
+    world = [{"rested": 1.0, "nodes": [1, 10, 8], "contact": [1, 3, 6, 8, 10]}]
+    assert landing_latency([{"time": 1.25, "face": [1, 8, 6]}], world)["values"] == [0.25]
+    assert landing_latency([{"time": 1.25, "face": [1, 7, 10]}], world)["unmatched"] == 1

@@ -41,7 +41,10 @@ for up to `presettle` s (gravity sag, contact; cable damping at least `PRESETTLE
 the clock is reset to 0. `base` is the face it last settled on, judged whenever the nodes of the
 face it lies on (the one whose normal points most nearly into the ground) stop (each slower than
 `land_speed` for `land_hold`: the actuators may go on deforming the rest of it, as the controller's
-return to the neutral does, while a rolling or rocking robot moves its base nodes); `at_rest`
+return to the neutral does, while a rolling or rocking robot moves its base nodes), unless every
+node of the old base still touches the ground (a sagging robot lying on the nodes of two faces at
+once: which one points most nearly down swaps as it sags, it has not moved); each landing in
+`history` lists the nodes touching the ground (`contact`); `at_rest`
 (and `settle`) wait for every node to be that slow, the shape included.
 Settings and their reasons: docs/dynamic-world.md. Needs the optional `mujoco` package (extra
 `dynamic`); the onboard path never imports this module.
@@ -449,11 +452,15 @@ class DynamicRobot:
         self._still_since = self.time if self._still_since is None else self._still_since
         if self.time - self._still_since >= self.config.land_hold and self.config.ground and not self._judged:
             self._judged = True
-            if face != self.base:
+            touching = self.touching()
+            # a new face only if the old one left the ground: a sagging robot on the nodes of two
+            # faces at once swaps which one points most nearly down without moving
+            if face != self.base and not touching[list(self.structure.faces[self.base].nodes)].all():
                 self.base = face
                 self.landings += 1
                 self.history.append({"time": self.time, "base": face, "gcom": self.gcom_world()[:2].tolist(),
-                                     "rested": self._still_since})  # fmt: skip
+                                     "rested": self._still_since,
+                                     "contact": [int(n) for n in np.flatnonzero(touching)]})  # fmt: skip
 
     # sensors ---------------------------------------------------------------------------------
     def _imu(self, t: float) -> None:

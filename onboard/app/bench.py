@@ -63,12 +63,15 @@ def describe_failure(entry: dict) -> str:
 def landing_latency(landings: list[dict], history: list[dict]) -> dict:
     """How long after the robot came to rest the controller recognised each landing: per landing
     the controller logged (`time` s, `face` nodes), the world's landing on the same face (`history`:
-    `rested` s, `base` face index, nodes resolved by the caller as `nodes`) nearest in time, each
-    used once. {"values": [s ...], "max": s, "mean": s, "unmatched": landings with no world landing
-    on their face}; None for max and mean without a match."""
+    `rested` s, `base` face index, nodes resolved by the caller as `nodes`; or with all the face's
+    nodes among its `contact` nodes, when it has them: a sagging robot lies on two faces at once,
+    which the world and the controller may name differently) nearest in time, each used once.
+    {"values": [s ...], "max": s, "mean": s, "unmatched": landings with no world landing on their
+    face}; None for max and mean without a match."""
     values, unmatched, used = [], 0, set()
     for landing in landings:
-        candidates = [k for k, entry in enumerate(history) if entry["nodes"] == landing["face"] and k not in used]
+        candidates = [k for k, entry in enumerate(history) if k not in used and (
+            entry["nodes"] == landing["face"] or set(landing["face"]) <= set(entry.get("contact", ())))]
         if not candidates:
             unmatched += 1
             continue
