@@ -103,3 +103,33 @@ def test_a_landing_is_matched_to_the_worlds_rest_on_the_same_nodes_whatever_its_
     world = [{"rested": 1.0, "nodes": [1, 10, 8], "contact": [1, 3, 6, 8, 10]}]
     assert landing_latency([{"time": 1.25, "face": [1, 8, 6]}], world)["values"] == [0.25]
     assert landing_latency([{"time": 1.25, "face": [1, 7, 10]}], world)["unmatched"] == 1
+
+
+def test_the_detector_lists_the_faces_gravity_passed_on_a_roll(six_rod):
+    """A roll over two faces and back over one: `rolled` is the way, cut back where it returned."""
+    base, first, second = 0, 1, 2
+    detector, normals = _detector(six_rod, base, first, math.radians(40))
+    normals[second] = pose.rotation(np.array([1.0, 0, 0]), math.radians(80)) @ normals[base]
+    _roll(detector, normals[base], normals[second], 1.0, rest=0.0)
+    assert detector.rolled[:2] == [first, second]
+    _roll(detector, normals[second], normals[first], 1.0, rest=0.0)
+    assert detector.rolled[-1] == first and second not in detector.rolled
+
+
+def test_an_over_roll_moves_the_odometry_over_every_face_the_imu_saw(twelve_rod):
+    """Twelve-rod, dynamic world: a DP step from [0, 16, 18, 6] over 18-16 rolled on to [2, 4, 19, 17],
+    four faces away. Seated in place, the odometry was 1.47 m off after ten such steps; it now
+    tips over each face passed, as that many landings would (a gap of one face filled)."""
+    from tensegrity_roll.onboard.autonomy.odometry import Odometry, chain
+
+    structure = twelve_rod
+    way = [face_index(structure, n) for n in ((16, 22, 20, 18), (1, 7, 20, 22), (1, 22, 10))]
+    start = face_index(structure, (0, 16, 18, 6))
+    assert chain(structure, start, [way[0], way[2]]) == way  # [1, 7, 20, 22] filled in (a shortest chain)
+    assert chain(structure, start, [start]) == []
+    shape = relax(structure).positions[0]
+    once, stepwise = (Odometry(structure, shape, start, (0.0, 0.0)) for _ in range(2))
+    once.land(way[2], rolled=[way[0]])
+    for face in way:
+        stepwise.land(face)
+    assert once.base == way[2] and np.allclose(once.world(), stepwise.world())

@@ -295,7 +295,7 @@ class Controller:
 
     # detector: landings and the base ---------------------------------------------------------
     def _landed(self, now: float, face: int) -> None:
-        self.odometry.land(face)
+        self.odometry.land(face, self.detector.rolled)
         self.detector.reset_base(face)
         self.guard.landed_elsewhere()
         step = self._step or self.plan

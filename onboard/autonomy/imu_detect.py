@@ -22,7 +22,10 @@ with gain `gain` s⁻¹ — a complementary filter. From it and the current shap
   with gravity within `landed_angle` of another face's normal and `slow_roll` nearer to it than to
   the base's;
 * at rest: | |a| − g | < `rest_accel` and |ω| < `rest_gyro` for `rest_time`, both low-passed
-  with time constant `rest_filter` so that sensor noise does not restart the timer.
+  with time constant `rest_filter` so that sensor noise does not restart the timer;
+* rolled: the faces gravity came nearest to, in turn, since the base was set (a face passed a
+  second time cuts the list back to it: the robot rolled back) — the odometry's way over a roll
+  that goes on past the landing face (the twelve-rod's DP steps rolled over four faces).
 
 Thresholds live in `DetectorConfig` (defaults from hal-notes, for both robots; a robot file or
 run config may override them). Times in s, angles in rad, accelerations in m/s².
@@ -107,6 +110,7 @@ class TipStrikeDetector:
         self.was_tipping = False
         self.armed_landing = False
         self.tipping = False
+        self.rolled: list[int] = []  # faces passed since the base was set (module docstring)
         self.accel_error = 0.0  # low-passed | |a| - g |, m/s²
         self.rate_filtered = 0.0  # low-passed |ω|, rad/s
 
@@ -152,6 +156,7 @@ class TipStrikeDetector:
 
     def reset_base(self, base: int) -> None:
         self.base = base
+        self.rolled = []
         self.peak_tilt = 0.0
         self.armed_landing = False
         self.tipping = False
@@ -181,6 +186,7 @@ class TipStrikeDetector:
                 self.down = self.down + min(1.0, c.gain * dt) * (-accel / magnitude - self.down)
             self.down /= np.linalg.norm(self.down)
             tilt = self._tilt()
+            self._passing(self._nearest_face()[0])
             self.peak_tilt = max(self.peak_tilt, tilt) if self.armed_landing else 0.0
             moving = rate > c.tip_gyro or tilt > c.tip_tilt
             if moving:
@@ -218,6 +224,14 @@ class TipStrikeDetector:
         )
         stale = self.last_time is None or now - self.last_time > c.stale_after
         return DetectorOutput(self._tilt(), rate, self.tipping, strike, at_rest, landed, stale)
+
+    def _passing(self, face: int) -> None:
+        """Gravity is nearest to `face` now: extend `rolled` (or cut it back to a face passed before)."""
+        passed = [self.base, *self.rolled]
+        if face in passed:
+            del self.rolled[passed.index(face):]
+        else:
+            self.rolled.append(face)
 
     def resting_face(self) -> int | None:
         """The face whose normal the gravity estimate matches within `landed_angle`, if any."""

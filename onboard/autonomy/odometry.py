@@ -2,8 +2,13 @@
 
 The pose is the model shape (body frame, (N, 3) m) placed in the world by a rotation and a
 translation. A landing on a neighbouring face tips the shape about the shared edge by the
-model's tip angle, then seats it on the new face; a base corrected from gravity (or a landing
-that does not share an edge) is seated in place. The IMU only says which face is down.
+model's tip angle, then seats it on the new face. A roll that goes on past it (the twelve-rod's DP
+steps in the dynamic world roll over two to four faces) tips over each face the IMU saw gravity
+pass (`TipStrikeDetector.rolled`), a gap of up to `BRIDGE` faces filled by the shortest chain of
+neighbours. A base corrected from gravity, or a landing no such chain reaches, is seated in place.
+The IMU only says which face is down. (Seated in place after each over-roll, the twelve-rod's
+odometry was 1.47 m off after ten steps and the planner steered by it; the shortest chain alone,
+without the faces passed, took the wrong way round: 2.80 m.)
 """
 
 from __future__ import annotations
@@ -13,6 +18,31 @@ from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import pose, stability
 
 GROUND_UP = np.array([0.0, 0.0, 1.0])
+BRIDGE = 2  # faces: the longest gap between two faces passed that a chain of neighbours fills
+
+
+def neighbours(structure: Structure) -> list[set[int]]:
+    """Per face, the faces that share an edge with it."""
+    edges = [{frozenset(e) for e in face.edges()} for face in structure.faces]
+    return [{g for g in range(len(edges)) if g != f and edges[f] & edges[g]} for f in range(len(edges))]
+
+
+def chain(structure: Structure, start: int, waypoints: list[int]) -> list[int]:
+    """The faces rolled onto from `start` through `waypoints` in turn, each next to the one before
+    (a gap of up to `BRIDGE` faces filled by a shortest chain; a waypoint further away is skipped)."""
+    near, faces, here = neighbours(structure), [], start
+    for target in waypoints:
+        paths = [[here]]
+        for _ in range(BRIDGE):
+            if target == here:
+                break
+            paths = [[*p, g] for p in paths for g in sorted(near[p[-1]]) if g not in p]
+            found = next((p for p in paths if p[-1] == target), None)
+            if found is not None:
+                faces += found[1:]
+                here = target
+                break
+    return faces
 
 
 class Odometry:
@@ -40,19 +70,23 @@ class Odometry:
         """A new model shape (after a failure), aligned to the old so the body frame does not drift."""
         self.shape = pose.align_shape(shape, self.shape)
 
-    def land(self, face: int) -> None:
-        """The robot landed on `face`: tip about the edge it shares with the base, then seat."""
-        previous = self.base
-        shared = set(self.structure.faces[previous].nodes) & set(self.structure.faces[face].nodes)
-        if len(shared) == 2 and face != previous:
-            table = stability.step_table(self.structure)
-            a, b = sorted(shared)
-            row = table.find(previous, a, b)
-            landed = stability.landing(self.structure, self.shape[None], np.array([row]))
-            angle = float(landed.angle[0, 0])
-            pivot, axis = pose.tip_axis(self.structure, self.world(), row, int(landed.node[0, 0]), angle, GROUND_UP)
-            turn = pose.rotation(axis, angle)
-            self.rotation, self.translation = turn @ self.rotation, turn @ (self.translation - pivot) + pivot
+    def land(self, face: int, rolled: list[int] | tuple[int, ...] = ()) -> None:
+        """The robot landed on `face`, gravity having passed the faces `rolled` on the way: tip
+        over each face of the chain from the base through them to `face`, then seat on `face`."""
+        for step in chain(self.structure, self.base, [*rolled, face]):
+            self._tip(step)
+        self.seat(face)
+
+    def _tip(self, face: int) -> None:
+        """Tip about the edge the base shares with the neighbouring `face`, then seat on it."""
+        table = stability.step_table(self.structure)
+        a, b = sorted(set(self.structure.faces[self.base].nodes) & set(self.structure.faces[face].nodes))
+        row = table.find(self.base, a, b)
+        landed = stability.landing(self.structure, self.shape[None], np.array([row]))
+        angle = float(landed.angle[0, 0])
+        pivot, axis = pose.tip_axis(self.structure, self.world(), row, int(landed.node[0, 0]), angle, GROUND_UP)
+        turn = pose.rotation(axis, angle)
+        self.rotation, self.translation = turn @ self.rotation, turn @ (self.translation - pivot) + pivot
         self.seat(face)
 
     def seat(self, face: int) -> None:
