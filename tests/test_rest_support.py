@@ -44,9 +44,9 @@ def test_a_broken_six_rod_rests_on_two_faces_at_once_and_their_shared_edge_is_no
     assert _steps(structure, intact, (0, 4, 8)) == {((0, 4, 8), (0, 4)), ((0, 4, 8), (4, 8)), ((0, 4, 8), (0, 8))}
 
 
-def _roll(detector, start, end, rate, rest=1.0):
+def _roll(detector, start, end, rate, rest=1.0, t0=0.0):
     """Feed the detector a robot whose gravity turns from body direction `start` to `end` at `rate`
-    rad/s, then lies still `rest` s; returns the faces it reported landed on."""
+    rad/s from `t0` s, then lies still `rest` s; returns the faces it reported landed on."""
     axis = np.cross(start, end)
     angle = math.asin(float(np.linalg.norm(axis)))
     axis /= np.linalg.norm(axis)
@@ -56,7 +56,7 @@ def _roll(detector, start, end, rate, rest=1.0):
         turned = min(rate * t, angle)
         down = pose.rotation(axis, turned) @ start
         gyro = -rate * axis if rate * t < angle else np.zeros(3)
-        out = detector.update([ImuSample(t, -GRAVITY * down, gyro)], t)
+        out = detector.update([ImuSample(t0 + t, -GRAVITY * down, gyro)], t0 + t)
         if out.landed_face is not None:
             landed.append(out.landed_face)
             detector.reset_base(out.landed_face)
@@ -84,16 +84,43 @@ def test_a_slow_roll_onto_a_near_face_is_a_landing(six_rod):
     assert _roll(detector, normals[base], normals[other], 0.2) == [other]
 
 
-def test_faces_of_one_rest_are_the_base_not_a_landing(six_rod):
-    """The same roll between [0, 4, 8] and [0, 2, 4], one rest (their settled shapes lie on all four
-    nodes): the robot shifting its weight on its base is no landing, and not tilted."""
+def _hold(detector, down, start, seconds):
+    """The robot lying still with gravity at body direction `down` from `start` s for `seconds`."""
+    for k in range(int(seconds * RATE)):
+        t = start + k / RATE
+        detector.update([ImuSample(t, -GRAVITY * down, np.zeros(3))], t)
+
+
+def _one_rest(six_rod):
+    """A detector on [0, 4, 8] whose rest model has it and [0, 2, 4] as one rest, their resting
+    normals 13° apart and the base's 6° off its gravity-free normal (the sag)."""
     base, other = face_index(six_rod, (0, 4, 8)), face_index(six_rod, (0, 2, 4))
-    detector, normals = _detector(six_rod, base, other, math.radians(13))
+    detector, rest = _detector(six_rod, base, other, math.radians(13))
+    free = rest.copy()
+    free[base] = pose.rotation(np.array([0.0, 1, 0]), math.radians(6)) @ rest[base]
+    detector.normals = free
     contacts = [frozenset(f.nodes) for f in six_rod.faces]
     contacts[base] = contacts[other] = frozenset({0, 2, 4, 8})
-    detector.set_rest(RestModel(normals, tuple(contacts), tuple(True for _ in contacts)))
-    assert _roll(detector, normals[base], normals[other], 0.2) == []
+    detector.set_rest(RestModel(rest, tuple(contacts), tuple(True for _ in contacts)))
+    return detector, base, other, rest, free
+
+
+def test_faces_of_one_rest_are_the_base_not_a_landing(six_rod):
+    """The same roll between [0, 4, 8] and [0, 2, 4], one rest (their settled shapes lie on all four
+    nodes), once the robot lying still is seen to sag: shifting its weight on its base is no landing."""
+    detector, base, other, rest, _ = _one_rest(six_rod)
+    _hold(detector, rest[base], 0.0, 0.3)
+    assert detector.sags
+    assert _roll(detector, rest[base], rest[other], 0.2, t0=0.3) == []
     assert detector.resting_face() == base and detector._tilt() < 1e-3
+
+
+def test_a_robot_without_weight_is_not_seen_to_sag_and_its_faces_stay_apart(six_rod):
+    """Lying on the gravity-free normal (the quasi-static world): no sag, each face its own rest —
+    the planner steps over the edges a rest's faces share, and such a step is a landing."""
+    detector, base, other, _, free = _one_rest(six_rod)
+    _hold(detector, free[base], 0.0, 0.3)
+    assert not detector.sags and not detector.same_rest(base, other)
 
 
 def test_a_landing_is_matched_to_the_worlds_rest_on_the_same_nodes_whatever_its_name():
@@ -112,7 +139,7 @@ def test_the_detector_lists_the_faces_gravity_passed_on_a_roll(six_rod):
     normals[second] = pose.rotation(np.array([1.0, 0, 0]), math.radians(80)) @ normals[base]
     _roll(detector, normals[base], normals[second], 1.0, rest=0.0)
     assert detector.rolled[:2] == [first, second]
-    _roll(detector, normals[second], normals[first], 1.0, rest=0.0)
+    _roll(detector, normals[second], normals[first], 1.0, rest=0.0, t0=1.5)
     assert detector.rolled[-1] == first and second not in detector.rolled
 
 
@@ -133,3 +160,27 @@ def test_an_over_roll_moves_the_odometry_over_every_face_the_imu_saw(twelve_rod)
     for face in way:
         stepwise.land(face)
     assert once.base == way[2] and np.allclose(once.world(), stepwise.world())
+
+
+def test_a_landed_robot_still_rocking_on_its_face_is_recognised_within_0_3_s(six_rod):
+    """Issue 13: the landing within 0.3 s of the robot coming to rest (its base nodes stopping). In the
+    dynamic world a six-rod landed on [4, 6, 8] rocks and rings for 0.8 s after that (|a| 1–4 m/s²
+    off g, |ω| 0.2–0.5 rad/s, gravity within 4° of the face's normal): waiting for full stillness
+    recognised it 0.79 s late. Synthetic: a tip at 1.5 rad/s onto a face 40° away, then 1.5 s of
+    rocking ±1° at 3 Hz and a ±2 m/s² ring at 8 Hz."""
+    base, other = 0, 1
+    detector, normals = _detector(six_rod, base, other, math.radians(40))
+    axis = np.array([1.0, 0, 0])
+    assert _roll(detector, normals[base], normals[other], 1.5, rest=0.0) == []  # rolling: not yet
+    landed_at, start = None, 40 / 1.5 * math.pi / 180
+    for k in range(int(1.5 * RATE)):
+        t = start + k / RATE
+        phase = 2 * math.pi * 3.0 * (t - start)
+        down = pose.rotation(axis, math.radians(1.0) * math.sin(phase)) @ normals[other]
+        gyro = -math.radians(1.0) * 2 * math.pi * 3.0 * math.cos(phase) * axis
+        ring = 2.0 * math.sin(2 * math.pi * 8.0 * (t - start))
+        out = detector.update([ImuSample(t, -(GRAVITY + ring) * down, gyro)], t)
+        if out.landed_face is not None and landed_at is None:
+            landed_at = t
+            assert out.landed_face == other
+    assert landed_at is not None and landed_at - start < 0.3

@@ -264,9 +264,9 @@ class Controller:
 
     def _steps_out(self) -> tuple[tuple[int, int, int], ...] | None:
         """(face, a, b): the rotation edges out of the support polygon the robot rests on (the rest
-        model's; None before it is there: the base's own edges)."""
+        model's, once the IMU shows the robot sagging on it; None before: the base's own edges)."""
         rest = self.detector.rest
-        if rest is None:
+        if rest is None or not self.detector.sags:
             return None
         return tuple((face, *sorted(edge)) for face, edge in rest.steps_from(self.structure, self.base))
 

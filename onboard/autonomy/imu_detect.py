@@ -8,12 +8,19 @@ with gain `gain` s⁻¹ — a complementary filter. From it and the current shap
   model shape's, the shape's resting on that face under its weight (`set_rest`, from
   `rest_normals`: after a break the sag tilts the body by 8–14°) and, during a step, the policy
   shape's — and of every face that is one rest with the base (`RestModel.same_rest`: a sagging
-  robot on the support polygon of two or more faces; the IMU cannot tell them apart);
+  robot on the support polygon of two or more faces; the IMU cannot tell them apart) once the
+  robot is seen to sag (`sags`: lying still on its base, gravity nearer the resting shape's normal
+  than the gravity-free one's; a world without weight, as the quasi-static one, rests on its faces
+  alone and steps over the edges the faces of a rest share);
 * tipping: |ω| above `tip_gyro` or tilt above `tip_tilt`, held for `tip_debounce`; it holds until
   a landing, or until the robot is at rest again (`landed_rest`) on its base without its tilt
   having reached `tip_tilt` (a tip that did not happen: no tipping flag left over at rest);
 * strike: |a| above `strike_accel` (rising edge), then a `strike_refractory` dead time;
-* landed: at rest for `landed_rest` with gravity within `landed_angle` of some face's normal,
+* landed: at rest for `landed_rest` — or, sooner, with gravity steady within `settle_angle` of a
+  face's normal and the low-passed |ω| below `settle_rate` for `settle_hold` (a landed robot rocks
+  and rings on its base for up to 0.8 s after its base nodes stop, measured in the dynamic world:
+  |a| 1–4 m/s² off g, |ω| 0.2–0.5 rad/s, gravity within 4° of the face's normal; full stillness
+  was recognised 0.65–0.79 s late) — with gravity within `landed_angle` of some face's normal,
   which is then the new base polygon (the old base only if the tilt reached `tip_tilt`
   meanwhile) — the normals of the shape the robot has now (gravity-free or resting), or during a
   step of the policy's shape too (`set_step_shape`: it lands deformed); a face that is one rest
@@ -60,6 +67,9 @@ class DetectorConfig:
     landed_angle: float = math.radians(12)
     landed_rest: float = 0.08  # s: with the 0.05 s rest filter, a landing is recognised ~0.25 s after the impact
     slow_roll: float = math.radians(3)  # rad: at rest this much nearer another face than the base: it rolled there
+    settle_angle: float = math.radians(5)  # rad: gravity this near a face's normal ...
+    settle_rate: float = 0.6  # rad/s: ... the low-passed |ω| below this ...
+    settle_hold: float = 0.1  # s: ... for this long: landed there, rocking or not
     rest_filter: float = 0.05  # s
     stale_after: float = 0.05  # s without a sample: the IMU is stale
 
@@ -101,6 +111,7 @@ class TipStrikeDetector:
         self.normals = np.zeros((len(self.structure.faces), 3))
         self.rest: RestModel | None = None  # the shape resting on each face (normals, support polygons)
         self._rests: dict[int, list[int]] = {}  # face → the faces that are one rest with it
+        self.sags = False  # the robot lying still was seen nearer its resting normals (`_judge_sag`)
         self.step_normals: np.ndarray | None = None  # (F, 3) of the policy's shape during a step
         self.peak_tilt = 0.0  # rad, the largest tilt from the base since a landing was armed
         self.last_time: float | None = None
@@ -111,6 +122,8 @@ class TipStrikeDetector:
         self.armed_landing = False
         self.tipping = False
         self.rolled: list[int] = []  # faces passed since the base was set (module docstring)
+        self.steady_face: int | None = None  # the face gravity has stayed steady on (`settle_*`) ...
+        self.steady_since = 0.0  # ... since, s
         self.accel_error = 0.0  # low-passed | |a| - g |, m/s²
         self.rate_filtered = 0.0  # low-passed |ω|, rad/s
 
@@ -119,20 +132,33 @@ class TipStrikeDetector:
         an older shape are forgotten."""
         self.normals = face_normals(self.structure, shape)
         self.rest, self._rests = None, {}
+        self.sags = False
 
     def set_rest(self, rest: RestModel) -> None:
         """The shape resting on each face under its weight: its normals (body frame) and which faces
         are one rest (`rest_normals`)."""
         self.rest, self._rests = rest, {}
+        self.sags = False
 
     def same_rest(self, f: int, g: int) -> bool:
-        """Faces f and g are one rest (the same face without a rest model)."""
+        """Faces f and g are one rest (the same face without a rest model, or while not seen to sag)."""
         return g in self._rest_of(f)
 
     def _rest_of(self, face: int) -> list[int]:
+        if not self.sags or self.rest is None:
+            return [face]
         if face not in self._rests:
-            self._rests[face] = [face] if self.rest is None else self.rest.rest_of(self.structure, face)
+            self._rests[face] = self.rest.rest_of(self.structure, face)
         return self._rests[face]
+
+    def _judge_sag(self) -> None:
+        """Lying still on its base: does gravity match the resting shape's normal better than the
+        gravity-free one's (`sags`)?"""
+        assert self.down is not None
+        if self.rest is not None:
+            free, resting = self.normals[self.base] @ self.down, self.rest.normals[self.base] @ self.down
+            if max(free, resting) > math.cos(self.config.landed_angle):
+                self.sags = bool(resting > free)
 
     def set_step_shape(self, shape: np.ndarray | None) -> None:
         """The policy's shape (N, 3) for the step in progress, body frame; None after it."""
@@ -186,7 +212,9 @@ class TipStrikeDetector:
                 self.down = self.down + min(1.0, c.gain * dt) * (-accel / magnitude - self.down)
             self.down /= np.linalg.norm(self.down)
             tilt = self._tilt()
-            self._passing(self._nearest_face()[0])
+            face, cosine = self._nearest_face()
+            angle = math.acos(min(1.0, cosine))
+            self._passing(face)
             self.peak_tilt = max(self.peak_tilt, tilt) if self.armed_landing else 0.0
             moving = rate > c.tip_gyro or tilt > c.tip_tilt
             if moving:
@@ -205,12 +233,13 @@ class TipStrikeDetector:
             self.rate_filtered += blend * (rate - self.rate_filtered)
             resting = self.accel_error < c.rest_accel and self.rate_filtered < c.rest_gyro
             self.rest_since = (self.rest_since if self.rest_since is not None else sample.time) if resting else None
-            if self.rest_since is not None and sample.time - self.rest_since >= c.landed_rest:
-                face, cosine = self._nearest_face()
-                angle = math.acos(min(1.0, cosine))
+            still = self.rest_since is not None and sample.time - self.rest_since >= c.landed_rest
+            if still and not self.armed_landing:
+                self._judge_sag()
+            if still or self._steady(face, angle, sample.time):
                 # back on the base only after it really left it (not the slow start of a tip)
                 left = self.armed_landing and (face != self.base or self.peak_tilt >= c.tip_tilt)
-                rolled = face != self.base and tilt >= angle + c.slow_roll
+                rolled = still and face != self.base and tilt >= angle + c.slow_roll
                 if angle < c.landed_angle and (left or rolled):
                     landed = face
                     self.armed_landing = False
@@ -224,6 +253,16 @@ class TipStrikeDetector:
         )
         stale = self.last_time is None or now - self.last_time > c.stale_after
         return DetectorOutput(self._tilt(), rate, self.tipping, strike, at_rest, landed, stale)
+
+    def _steady(self, face: int, angle: float, time: float) -> bool:
+        """Gravity has stayed within `settle_angle` of `face`'s normal, the robot rocking slower than
+        `settle_rate`, for `settle_hold` s (`angle` rad off it now, at `time` s)."""
+        c = self.config
+        if angle >= c.settle_angle or self.rate_filtered >= c.settle_rate:
+            self.steady_face = None
+        elif self.steady_face != face:
+            self.steady_face, self.steady_since = face, time
+        return self.steady_face is not None and time - self.steady_since >= c.settle_hold
 
     def _passing(self, face: int) -> None:
         """Gravity is nearest to `face` now: extend `rolled` (or cut it back to a face passed before)."""
