@@ -22,6 +22,11 @@ class PolicyError(TensegrityError):
     """A policy or library file is malformed or does not fit the robot."""
 
 
+# the controller's release moments, `onboard.autonomy.release.RELEASES` (a layer above this one; a
+# test checks they agree)
+RELEASES = ("tip", "commit", "strike", "settle")
+
+
 @dataclass(frozen=True)
 class Policy:
     """One step's actuation. `broken` and `jammed` are the failures it assumes."""
@@ -46,6 +51,9 @@ class Policy:
     # fraction of the dynamic world's sweep in which the step lands on its planned face and stays,
     # when measured (tools/build_libraries.py --dynamic; tools/robustness.py)
     dynamic_success: float | None = None
+    # when the controller returns this step's cables to the neutral (one of `RELEASES`), when the
+    # policy was measured to land with its own moment; None: the controller's (`ControllerConfig.release`)
+    release: str | None = None
 
     @classmethod
     def create(cls, structure: Structure, **fields: Any) -> Policy:
@@ -90,6 +98,7 @@ class Policy:
             "heuristic": round(self.heuristic, 9),
             **({} if self.robust_heuristic is None else {"robust_heuristic": _rounded(self.robust_heuristic)}),
             **({} if self.dynamic_success is None else {"dynamic_success": round(self.dynamic_success, 4)}),
+            **({} if self.release is None else {"release": self.release}),
             "energy": round(self.energy, 9),
             "method": self.method,
             "settings": dict(self.settings),
@@ -188,7 +197,16 @@ def policy_from_dict(structure: Structure, robot_hash: str, data: Any, where: st
         status=str(data.get("status", "feasible")),
         robust_heuristic=_robust_field(data.get("robust_heuristic"), f"{where}.robust_heuristic"),
         dynamic_success=_rate_field(data.get("dynamic_success"), f"{where}.dynamic_success"),
+        release=_release_field(data.get("release"), f"{where}.release"),
     )
+
+
+def _release_field(value: Any, where: str) -> str | None:
+    if value is None:
+        return None
+    if value not in RELEASES:
+        raise PolicyError(f"{where}: {value!r} is not a release moment ({', '.join(RELEASES)})")
+    return str(value)
 
 
 def _rate_field(value: Any, where: str) -> float | None:

@@ -66,8 +66,8 @@ def test_greedy_with_a_hold_finds_a_co_step_that_rests_on_its_landing_face(six_r
     margins = hold_margin(six_rod, relax(six_rod, np.stack([co_plain.lengths, held.lengths])),
                           np.array([co_plain.row, held.row]), HOLD_GRAVITY)  # fmt: skip
     assert margins[0] < 0.06 <= margins[1]  # the plain search's goal would not have been accepted
-    assert not holds(six_rod, co_plain.equilibrium, choice, 0.06)[0]
-    assert holds(six_rod, held.equilibrium, choice, 0.06)[0]
+    assert not holds(six_rod, co_plain.equilibrium, np.array([co_plain.row]), 0.06)[0]
+    assert holds(six_rod, held.equilibrium, np.array([held.row]), 0.06)[0]
     assert GreedySettings(hold=0.06).as_dict()["hold"] == 0.06
 
 
@@ -78,7 +78,7 @@ def test_mgmc_ranks_a_tipping_sample_that_does_not_hold_after_those_that_do(six_
     choice = stability.step_choice(six_rod, "CO")
     start = relax(six_rod).positions[0]
     lengths = np.stack([six_rod.d_neutral, co_plain.lengths])
-    h, rows, _, _, held = score_chunk(six_rod, lengths, start, choice, [], 1e-6, hold=True)
+    h, rows, _, _, held, _ = score_chunk(six_rod, lengths, start, choice, [], 1e-6, hold=True)
     assert h[0] > 0 and held[0] == np.inf  # not a tip: no hold computed
     expected = hold_margin(six_rod, relax(six_rod, co_plain.lengths), rows[1:], HOLD_GRAVITY)[0]
     assert h[1] <= 0 and held[1] == pytest.approx(expected, abs=1e-6)

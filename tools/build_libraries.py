@@ -2,7 +2,7 @@
 
     python -m tensegrity_roll.tools.build_libraries [six-rod twelve-rod] [--workers 2] [--out DIR]
         [--dynamic TRIALS [--reuse] [--candidates FILE ...] [--deformation LO HI] [--keep N] [--no-margins]
-         [--holds M ...]]
+         [--holds M ...] [--releases MOMENT ...]]
 
 Greedy: binary levels; the twelve-rod moves mirror pairs together (the paper's setting). MGMC:
 the paper's settings (six-rod 30 generations × 500 samples, twelve-rod 25 × 100, δd = 0.01 m,
@@ -24,6 +24,9 @@ what made the six-rod's CO steps land, docs/results/dynamic-world.md), and — f
 type none of whose candidates lands in every screening draw — their deformations scaled down, run
 through `tensegrity robustness`'s sweep with the controller's release; per step type the ones that
 land in ≥ 95 % of TRIALS draws are kept and record `dynamic_success`, which the lookup ranks first.
+With `--releases` every candidate is tried with each of those release moments (when the controller
+returns the cables to the neutral); a kept one records the moment it was measured with
+(`Policy.release`), which the controller and `tensegrity robustness` then use for that step.
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.onboard.physics.robust import ModelError
 from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
 from tensegrity_roll.policies.library import DYNAMIC_SUCCESS, LIBRARY_DIR, PolicyLibrary, load_library, preference
-from tensegrity_roll.policies.policy import Policy
+from tensegrity_roll.policies.policy import RELEASES, Policy
 from tensegrity_roll.policies.verify import robust_policy_h, verify_policy
 from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
 
@@ -163,7 +166,8 @@ def scaled(structure: Structure, policy: Policy, scale: float) -> Policy | None:
 
 def _rate(structure: Structure, candidates: list[Policy], trials: int, workers: int,
           deformation: tuple[float, float]) -> tuple[list[Policy], list[dict]]:  # fmt: skip
-    """The candidates with `dynamic_success` from `trials` draws of the sweep (seed `SELECT_SEED`)."""
+    """The candidates with `dynamic_success` from `trials` draws of the sweep (seed `SELECT_SEED`),
+    each with its own release moment (`Policy.release`, else the controller's)."""
     from dataclasses import replace as changed
 
     from tensegrity_roll.tools import robustness
@@ -171,7 +175,7 @@ def _rate(structure: Structure, candidates: list[Policy], trials: int, workers: 
     sweep = changed(robustness.Sweep(), fraction=deformation)
     config = ControllerConfig()
     rows, _, _ = robustness.robustness(structure, candidates, list(range(len(candidates))), trials, SELECT_SEED,
-                                       sweep, config.release, workers,
+                                       sweep, None, workers,
                                        release_angle=config.release_angle)  # fmt: skip
     rated = [replace(p, dynamic_success=row["success_rate"]) for p, row in zip(candidates, rows, strict=True)]
     return rated, rows
@@ -180,13 +184,15 @@ def _rate(structure: Structure, candidates: list[Policy], trials: int, workers: 
 def select_dynamic(structure: Structure, candidates: Sequence[Policy], trials: int, workers: int,
                    deformation: tuple[float, float], keep: int) -> tuple[list[Policy], list[dict]]:
     """Run the candidates through the dynamic world's sweep (`tools/robustness.py`, seed
-    `SELECT_SEED`, the deformation fraction in `deformation`, the controller's release): a screen
+    `SELECT_SEED`, the deformation fraction in `deformation`, each candidate's release moment, else
+    the controller's): a screen
     of `SCREEN` draws each — where no candidate of a step type lands in all of them, the deformations
     of its three best that roll on × `SCALES` are screened too — then `trials` draws of every candidate that
     landed in all its screen draws. Per step type, up to `keep` of those landing in at least
     `DYNAMIC_SUCCESS` of the trials are kept, best first (success, then robust h) — or the best one
     when none does, up to `keep` of all, by rate (the lookup then ranks them by robust h). Each
-    records its `dynamic_success`. Returns (kept, summary rows)."""
+    records its `dynamic_success`; of one policy tried with several release moments only the best
+    is kept. Returns (kept, summary rows)."""
     rated, rows = _rate(structure, list(candidates), SCREEN, workers, deformation)
     landed = {p.step_type for p in rated if p.dynamic_success == 1.0}
     rolling = sorted(((p, row) for p, row in zip(rated, rows, strict=True)
@@ -206,8 +212,29 @@ def select_dynamic(structure: Structure, candidates: Sequence[Policy], trials: i
         good = [p for p in good if p.dynamic_success >= DYNAMIC_SUCCESS]
         fallback = sorted((p for p in confirmed + screened_only if p.step_type == step.name),
                           key=lambda p: (-p.dynamic_success, preference(p)))  # fmt: skip
-        kept += good[:keep] or fallback[:keep]
+        kept += _distinct(good)[:keep] or _distinct(fallback)[:keep]
     return kept, final_rows
+
+
+def _distinct(ranked: list[Policy]) -> list[Policy]:
+    """The ranked policies without the later ones that differ from an earlier one only in their release moment."""
+    seen, kept = set(), []
+    for policy in ranked:
+        key = (policy.base, policy.axis, policy.lengths)
+        if key not in seen:
+            seen.add(key)
+            kept.append(policy)
+    return kept
+
+
+def with_releases(policies: Sequence[Policy], releases: Sequence[str]) -> list[Policy]:
+    """Each policy once per release moment of `releases` (`Policy.release` set to it, its measured
+    `dynamic_success` dropped: it was measured with another moment); the policies as they are when
+    `releases` is empty."""
+    if not releases:
+        return list(policies)
+    return [replace(p, release=moment, dynamic_success=None) if moment != p.release else p
+            for p in policies for moment in releases]  # fmt: skip
 
 
 def comparison_table(paths: Sequence[Path]) -> str:
@@ -257,6 +284,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                              f"(default {' '.join(map(str, HOLDS))}; none when given no value)")
     parser.add_argument("--candidates", type=Path, action="append", default=[], metavar="FILE",
                         help="with --dynamic: the policies of this library file are candidates too (repeatable)")
+    parser.add_argument("--releases", nargs="+", choices=RELEASES, default=[], metavar="MOMENT",
+                        help="with --dynamic: try every candidate with each of these release moments "
+                             f"({', '.join(RELEASES)}); a kept policy records its moment")
     args = parser.parse_args(argv)
     if args.reuse and not args.dynamic:
         parser.error("--reuse needs --dynamic")
@@ -265,7 +295,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         path = args.out / f"{robot}.yaml" if args.reuse else build(robot, args.workers, args.out)
         if args.dynamic:
             select_into(path, args.dynamic, args.workers, tuple(args.deformation), args.keep,
-                        () if args.no_margins else MARGINS, tuple(args.holds), args.candidates)
+                        () if args.no_margins else MARGINS, tuple(args.holds), args.candidates, args.releases)
         paths.append(path)
     print(comparison_table(paths))
     return 0
@@ -273,9 +303,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def select_into(path: Path, trials: int, workers: int, deformation: tuple[float, float], keep: int,
                 margins: Sequence[float] = MARGINS, holds: Sequence[float] = HOLDS,
-                more: Sequence[Path] = ()) -> None:  # fmt: skip
+                more: Sequence[Path] = (), releases: Sequence[str] = ()) -> None:  # fmt: skip
     """Rewrite the library at `path` (atomically) with the policies `select_dynamic` keeps from it,
-    from the library files `more` and from `extra_candidates` with `margins` and `holds`."""
+    from the library files `more` and from `extra_candidates` with `margins` and `holds` — each
+    with every release moment of `releases` when given (`with_releases`)."""
     from tensegrity_roll.tools.robustness import table
 
     library = load_library(path, load_robot(path.stem))
@@ -283,8 +314,8 @@ def select_into(path: Path, trials: int, workers: int, deformation: tuple[float,
     candidates, seen = [], set()
     extra = extra_candidates(structure, bool(structure.mirror), margins, holds)
     others = [p for file in more for p in load_library(file, structure).policies]
-    for policy in library.policies + others + extra:
-        key = (policy.step_type, policy.base, tuple(round(v, 6) for v in policy.lengths))
+    for policy in with_releases(library.policies + others + extra, releases):
+        key = (policy.step_type, policy.base, tuple(round(v, 6) for v in policy.lengths), policy.release)
         if key not in seen:
             seen.add(key)
             candidates.append(policy)

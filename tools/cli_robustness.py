@@ -35,7 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="only this policy: index in the library or a step type (repeatable)")
     parser.add_argument("--trials", type=int, default=20, help="trials per policy (default 20)")
     parser.add_argument("--release", choices=RELEASES, default=None,
-                        help="when the command returns to the neutral (default: the controller's)")
+                        help="when the command returns to the neutral (default: the policy's own moment when its "
+                             "library records one, else the controller's)")
     parser.add_argument("--release-angle", type=float, default=None, metavar="DEG",
                         help="for --release commit: degrees beyond the edge (default: the controller's)")
     parser.add_argument("--deformation", type=float, nargs=2, default=None, metavar=("LO", "HI"),

@@ -14,7 +14,10 @@ is what the caller asks of the result's objective (robust h, or h): `meets_margi
 
 With `hold` (m), a sample that tips (h ≤ 0) but whose shape would not rest on its landing face with
 at least that margin under its weight (`onboard.physics.landing_hold`) scores hold − its margin
-(> 0): it ranks after every sample that tips and holds, by how far it is from holding.
+(> 0): it ranks after every sample that tips and holds, by how far it is from holding. With `roll`
+(m), likewise for the roll margin (`landing_hold.roll_margin`: the held shape's centre of mass must
+rise that much more to roll on over the far side of its landing face than it fell from its rotation
+edge); with both, the larger shortfall counts.
 
 Reproducible: every sample is drawn in the calling process from `numpy.random.default_rng(seed)`,
 so the result does not depend on the number of workers. Parallel over any
@@ -52,6 +55,7 @@ class MgmcSettings:
     robust_top: int = 8  # samples per generation evaluated under the perturbed models
     gravity: ground.Gravity | None = None  # h judged on the shapes resting on their base under weight
     hold: float | None = None  # m: a tipping sample must rest on its landing face by this much
+    roll: float | None = None  # m: a tipping sample's roll margin (`landing_hold.roll_margin`) at least this
 
     def as_dict(self) -> dict:
         found = {"generations": self.generations, "samples": self.samples, "delta": self.delta,
@@ -63,18 +67,23 @@ class MgmcSettings:
             found["gravity"] = dict(vars(self.gravity))
         if self.hold is not None:
             found["hold"] = self.hold
+        if self.roll is not None:
+            found["roll"] = self.roll
         return found
 
-    def score(self, h: np.ndarray, energy: np.ndarray, held: np.ndarray | None = None) -> np.ndarray:
+    def score(self, h: np.ndarray, energy: np.ndarray, held: np.ndarray | None = None,
+              rolled: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
         """Lower is better: h (+ weight × energy), or, under an h target, energy among those that
         meet it (offset below every sample that does not); with `hold`, a tipping sample whose hold
-        margin `held` (m) is short of it scores hold − held."""
+        margin `held` (m) is short of it scores hold − held; with `roll`, likewise for its roll
+        margin `rolled` (m)."""
         score = h + self.energy_weight * energy
         if self.h_target is not None:
             score = np.where(h <= self.h_target, energy - 1e6, score)
-        if self.hold is not None and held is not None:
-            short = (h <= 0) & (held < self.hold)
-            score = np.where(short, np.maximum(score, self.hold - held), score)
+        for target, margin in ((self.hold, held), (self.roll, rolled)):
+            if target is not None and margin is not None:
+                short = (h <= 0) & (margin < target)
+                score = np.where(short, np.maximum(score, target - margin), score)
         return score
 
 
@@ -102,20 +111,22 @@ class MgmcResult:
 
 def score_chunk(
     structure: Structure, lengths: np.ndarray, start: np.ndarray, choice: stability.StepChoice,
-    broken: list[int], tol: float, gravity: ground.Gravity | None = None, hold: bool = False,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Relax a chunk of samples; (h, best step row, energy, positions, hold margin) per sample (with
-    `gravity`, h of the shapes resting on their base under weight; the hold margin, with `hold`, of
-    the samples that tip, else +inf). Runs in workers."""
+    broken: list[int], tol: float, gravity: ground.Gravity | None = None, hold: bool = False, roll: bool = False,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Relax a chunk of samples; (h, best step row, energy, positions, hold margin, roll margin) per
+    sample (with `gravity`, h of the shapes resting on their base under weight; the hold margin,
+    with `hold`, and the roll margin, with `roll`, of the samples that tip, else +inf). Runs in workers."""
     result = relax(structure, lengths, start=start, broken=broken, settings=RelaxSettings(tol=tol))
     h, best, result = ground.best_step(structure, result, choice, gravity, broken=broken, tol=tol)
     h = np.where(result.converged, h, np.inf)
-    held = np.full(h.shape, np.inf)
-    tips = np.flatnonzero(h <= 0) if hold else np.zeros(0, dtype=np.intp)
-    if tips.size:
+    held, rolled = np.full(h.shape, np.inf), np.full(h.shape, np.inf)
+    tips = np.flatnonzero(h <= 0)
+    if hold and tips.size:
         held[tips] = landing_hold.hold_margin(structure, result.take(tips), best[tips], landing_hold.HOLD_GRAVITY,
                                               broken=broken, tol=tol)  # fmt: skip
-    return h, best, result.energy, result.positions, held
+    if roll and tips.size:
+        rolled[tips] = landing_hold.roll_margin(structure, result.positions[tips], best[tips])
+    return h, best, result.energy, result.positions, held, rolled
 
 
 def _progress(generation: int, total: int, best: float, started: float) -> None:
@@ -169,12 +180,12 @@ def mgmc(
             draws[0] = centre
         lengths = np.tile(template, (settings.samples, 1))
         lengths[:, free] = draws
-        h, rows, energy, positions, held = _score(
+        h, rows, energy, positions, held, rolled = _score(
             structure, lengths, start, choice, broken, settings.tol, executor, workers, settings.gravity,
-            settings.hold is not None,
+            settings.hold is not None, settings.roll is not None,
         )
         finite = h[np.isfinite(h)]
-        score = settings.score(h, energy - neutral.energy[0], held)
+        score = settings.score(h, energy - neutral.energy[0], held, rolled)
         k = int(np.argmin(score))
         if settings.robust is not None and np.isfinite(h[k]):
             k, robust = _most_robust(structure, lengths, positions, rows, score, choice, broken, jammed, settings)
@@ -219,14 +230,15 @@ def _most_robust(
 def _score(
     structure: Structure, lengths: np.ndarray, start: np.ndarray, choice: stability.StepChoice, broken: list[int],
     tol: float, executor: Executor | None, workers: int, gravity: ground.Gravity | None = None, hold: bool = False,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    roll: bool = False,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     if executor is None or workers <= 1:
-        return score_chunk(structure, lengths, start, choice, broken, tol, gravity, hold)
+        return score_chunk(structure, lengths, start, choice, broken, tol, gravity, hold, roll)
     chunks = np.array_split(np.arange(lengths.shape[0]), workers)
-    futures = [executor.submit(score_chunk, structure, lengths[c], start, choice, broken, tol, gravity, hold)
+    futures = [executor.submit(score_chunk, structure, lengths[c], start, choice, broken, tol, gravity, hold, roll)
                for c in chunks]  # fmt: skip
     parts = [f.result() for f in futures]
-    return tuple(np.concatenate([p[i] for p in parts]) for i in range(5))  # type: ignore[return-value]
+    return tuple(np.concatenate([p[i] for p in parts]) for i in range(6))  # type: ignore[return-value]
 
 
 def _finish(

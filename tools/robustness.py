@@ -8,7 +8,8 @@ fraction U(0.6, 1.0) (the command is neutral + fraction × (policy − neutral))
 
 A trial runs as the controller does: every cable ramps on a straight line in length space at the
 controller's `deform_speed`; the IMU detector (`onboard.autonomy.imu_detect`) watches the IMU, and
-the command returns to the neutral at the chosen moment (`--release`): `tip` (the detector's tip),
+the command returns to the neutral at the chosen moment (`--release`; by default the policy's own
+moment when its library records one, else the controller's): `tip` (the detector's tip),
 `commit` (after the tip, once the neutral shape's centre of mass is `--release-angle` beyond the
 rotation edge at the attitude the detector estimates: `onboard/autonomy/release.py`, the
 controller's default), `strike` (its strike), `settle` (once the robot has settled on a new face),
@@ -112,15 +113,15 @@ def _face_reached(structure: Structure, face: int, touching: np.ndarray) -> bool
 def execute(structure: Structure, policy: Policy, trial: Draw, release: str | None = None,
             release_angle: float | None = None) -> dict:  # fmt: skip
     """Run one trial in the dynamic world; the outcome and what happened (see the module docstring).
-    `release` (one of `RELEASES`) and `release_angle` (rad, for `commit`): the controller's
-    defaults when None."""
+    `release` (one of `RELEASES`; when None the policy's own moment, else the controller's) and
+    `release_angle` (rad, for `commit`; the controller's when None)."""
     from tensegrity_roll.hal.world.dynamic import DynamicConfig, DynamicRobot
     from tensegrity_roll.onboard.autonomy.controller import ControllerConfig
     from tensegrity_roll.onboard.autonomy.imu_detect import TipStrikeDetector
     from tensegrity_roll.onboard.autonomy.release import EdgeCrossing
 
     settings = ControllerConfig()
-    release = settings.release if release is None else release
+    release = moment(policy, release)
     angle = settings.release_angle if release_angle is None else release_angle
     world = DynamicRobot(structure, policy.base, DynamicConfig(
         stiffness_scale=trial.stiffness_scale, mass_scale=trial.mass_scale, friction=trial.friction,
@@ -171,6 +172,14 @@ def execute(structure: Structure, policy: Policy, trial: Draw, release: str | No
             "peak_accel": peak}  # fmt: skip
 
 
+def moment(policy: Policy, release: str | None = None) -> str:
+    """The release moment a trial of `policy` runs with: `release` when given, else the policy's own
+    (`Policy.release`), else the controller's (`ControllerConfig.release`)."""
+    from tensegrity_roll.onboard.autonomy.controller import ControllerConfig
+
+    return release or policy.release or ControllerConfig().release
+
+
 @lru_cache(maxsize=64)
 def _shapes(structure: Structure, lengths: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
     """(neutral, policy) shapes (N, 3) m, body frame of the neutral: once per worker and policy."""
@@ -212,8 +221,9 @@ def run_policy_trial(structure: Structure, policy: Policy, index: int, trial: in
 
 
 def summarise(structure: Structure, policies: Sequence[Policy], indices: Sequence[int],
-              results: list[dict]) -> list[dict]:
-    """One row per policy: rates of each outcome and the smallest fraction that still stepped."""
+              results: list[dict], release: str | None = None) -> list[dict]:  # fmt: skip
+    """One row per policy: its release moment (`moment`), rates of each outcome and the smallest
+    fraction that still stepped."""
     rows = []
     for index, policy in zip(indices, policies, strict=True):
         mine = [r for r in results if r["policy"] == index]
@@ -222,6 +232,7 @@ def summarise(structure: Structure, policies: Sequence[Policy], indices: Sequenc
         rows.append({"policy": index, "step_type": policy.step_type, "method": policy.method,
                      "base": list(structure.faces[policy.base].nodes), "axis": list(policy.axis),
                      "landing": list(structure.faces[policy.landing].nodes), "heuristic": policy.heuristic,
+                     "release": moment(policy, release),
                      "trials": len(mine), **{f"{k}_rate": counts[k] / max(len(mine), 1) for k in OUTCOMES},
                      "smallest_fraction": min(stepped) if stepped else None})  # fmt: skip
     return rows
@@ -231,7 +242,8 @@ def robustness(structure: Structure, policies: Sequence[Policy], indices: Sequen
                sweep: Sweep | None = None, release: str | None = None, workers: int = 2, scheduler: str | None = None,
                progress: bool = True,
                release_angle: float | None = None) -> tuple[list[dict], list[dict], float]:  # fmt: skip
-    """(summary rows, per-trial results, wall seconds) of every policy × trial."""
+    """(summary rows, per-trial results, wall seconds) of every policy × trial; `release` None: each
+    policy's own moment (`moment`)."""
     from tensegrity_roll.tools import parallel
 
     began = time.perf_counter()
@@ -241,17 +253,18 @@ def robustness(structure: Structure, policies: Sequence[Policy], indices: Sequen
     results = parallel.run_all(run_policy_trial, calls, f"robustness {structure.name}: trials", scheduler, workers,
                                progress)  # fmt: skip
     results.sort(key=lambda r: (r["policy"], r["trial"]))
-    return summarise(structure, policies, indices, results), results, time.perf_counter() - began
+    return summarise(structure, policies, indices, results, release), results, time.perf_counter() - began
 
 
 def table(rows: list[dict]) -> str:
     """The summary as a Markdown table."""
-    lines = ["| # | step | method | base → landing | h (m) | success | over-roll | wrong edge | no tip | "
-             "unsettled | smallest fraction |", "|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines = ["| # | step | method | base → landing | h (m) | release | success | over-roll | wrong edge | no tip | "
+             "unsettled | smallest fraction |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in rows:
         smallest = "—" if r["smallest_fraction"] is None else f"{r['smallest_fraction']:.2f}"
         lines.append(f"| {r['policy']} | {r['step_type']} | {r['method']} | {r['base']} → {r['landing']} | "
-                     f"{r['heuristic']:+.4f} | " + " | ".join(f"{r[k + '_rate']:.0%}" for k in OUTCOMES)
+                     f"{r['heuristic']:+.4f} | {r['release']} | "
+                     + " | ".join(f"{r[k + '_rate']:.0%}" for k in OUTCOMES)
                      + f" | {smallest} |")  # fmt: skip
     return "\n".join(lines)
 
@@ -312,7 +325,7 @@ def run(args: argparse.Namespace) -> int:
         raise TensegrityError("--trials and --workers must be at least 1")
     if args.deformation is not None and not 0 < args.deformation[0] <= args.deformation[1] <= 1:
         raise TensegrityError("--deformation LO HI: 0 < LO <= HI <= 1")
-    release = args.release or ControllerConfig().release
+    release = args.release or ControllerConfig().release  # for the policies that record no moment of their own
     angle = ControllerConfig().release_angle if args.release_angle is None else math.radians(args.release_angle)
     require_mujoco()
     structure = load_robot(args.robot)
@@ -320,22 +333,23 @@ def run(args: argparse.Namespace) -> int:
     sweep = NOMINAL if args.nominal else Sweep()
     if args.deformation is not None:
         sweep = replace(sweep, fraction=tuple(args.deformation))
-    rows, results, seconds = robustness(structure, policies, indices, args.trials, args.seed, sweep, release,
+    rows, results, seconds = robustness(structure, policies, indices, args.trials, args.seed, sweep, args.release,
                                         args.workers, args.scheduler, progress=not args.json,
                                         release_angle=angle)  # fmt: skip
     report = {"robot": structure.name, "release": release, "release_angle": angle, "trials": args.trials,
               "seed": args.seed, "sweep": asdict(sweep), "seconds": seconds, "policies": rows}  # fmt: skip
+    said = release if args.release or not any(p.release for p in policies) else f"{release} or the policy's own"
     if args.out:
         out = Path(args.out)
         png = plot(rows, out / f"robustness-{structure.name}-{release}.png",
-                   f"{structure.name}: {args.trials} trials per policy, release at {release}")
+                   f"{structure.name}: {args.trials} trials per policy, release at {said}")
         trials_file = out / f"robustness-{structure.name}-{release}.json"
         write_text_atomic(trials_file, json.dumps({**report, "results": results}, indent=1))
         report.update(png=str(png), results_file=str(trials_file))
     if args.json:
         print_json(report)
     else:
-        print(f"{structure.name}: {len(policies)} policies × {args.trials} trials, release at {release}, "
+        print(f"{structure.name}: {len(policies)} policies × {args.trials} trials, release at {said}, "
               f"{seconds:.1f} s")
         print(table(rows))
         if args.out:

@@ -60,9 +60,40 @@ def hold_margin(
 HOLD_GRAVITY = ground.Gravity()  # the hold is judged under weight: without it, held shapes at +0.037 m rolled on
 
 
-def holds(structure: Structure, shapes: Equilibrium, choice: stability.StepChoice, hold: float,
+def holds(structure: Structure, shapes: Equilibrium, rows: np.ndarray, hold: float,
           *, broken: object = None) -> np.ndarray:  # fmt: skip
-    """(B,) bool: each shape's best step of `choice` (`stability.best_step`) has a hold margin under
-    weight (`HOLD_GRAVITY`) of at least `hold` m."""
-    rows = stability.best_step(structure, shapes.positions, choice)[1]
+    """(B,) bool: each shape's step over its step-table row `rows` (B,) (the step the search chose,
+    `stability.best_step`) has a hold margin under weight (`HOLD_GRAVITY`) of at least `hold` m."""
     return hold_margin(structure, shapes, rows, HOLD_GRAVITY, broken=broken) >= hold
+
+
+def roll_margin(structure: Structure, positions: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """(B,) m: how much higher the centre of mass of each shape (B, N, 3), tipped over its step row
+    (B,), must rise to roll on over the far side of its landing face than it fell from the rotation
+    edge: its distance from the far side (a quadrilateral's edge opposite the rotation edge, a
+    triangle's opposite node) less its distance from the rotation edge's line. A rigid body balanced
+    on an edge (or a node) has its centre of mass that high above the ground, so with a margin ≥ 0
+    the energy of the fall cannot carry the held shape on over the far side, however little the
+    impact takes (the tip starts from rest over the rotation edge). −inf where the step lands on no face."""
+    table = stability.step_table(structure)
+    rows = np.asarray(rows, dtype=np.intp)
+    faces = landing_faces(structure, positions, rows)
+    com = stability.centre_of_mass(structure, positions)
+    margin = np.full(positions.shape[0], -np.inf)
+    for k in np.flatnonzero(faces >= 0):
+        a, b = int(table.a[rows[k]]), int(table.b[rows[k]])
+        far = [n for n in structure.faces[faces[k]].nodes if n not in (a, b)]
+        x, centre = positions[k], com[k]
+        if len(far) == 2:
+            across = _line_distance(x[far[0]], x[far[1]], centre)
+        else:
+            across = float(np.linalg.norm(centre - x[far[0]]))
+        margin[k] = across - _line_distance(x[a], x[b], centre)
+    return margin
+
+
+def _line_distance(p: np.ndarray, q: np.ndarray, point: np.ndarray) -> float:
+    """m: distance of `point` (3,) from the line through `p` and `q` (3,)."""
+    edge = (q - p) / np.linalg.norm(q - p)
+    offset = point - p
+    return float(np.linalg.norm(offset - (offset @ edge) * edge))

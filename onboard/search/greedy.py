@@ -214,7 +214,7 @@ def greedy_search(
     frontier = [(float(h_root[0]), counter, (), root.positions[0])]
     seen = {()}
     expansions, status = 0, "exhausted"
-    if goal.met(best[0], root, 0):
+    if goal.met(best[0], best[3], root, 0):
         status = "found"
         frontier = []
     while frontier:
@@ -259,7 +259,7 @@ def greedy_search(
         if h[k] < best[0]:
             best = (float(h[k]), lengths[k], result.take([k]), int(rows[k]))
         hit = next((int(j) for j in np.argsort(h, kind="stable")[:GOAL_CHECKS]
-                    if goal.met(float(h[j]), result, int(j))), None)  # fmt: skip
+                    if goal.met(float(h[j]), int(rows[j]), result, int(j))), None)  # fmt: skip
         if hit is not None:
             best = (float(h[hit]), lengths[hit], result.take([hit]), int(rows[hit]))
             status = "found"
@@ -298,17 +298,18 @@ class _Goal:
         return float(robust_heuristic(self.structure, one, single, self.settings.robust,
                                       broken=self.broken, jammed=self.jammed).robust[0])  # fmt: skip
 
-    def met(self, h: float, result: Equilibrium, k: int) -> bool:
+    def met(self, h: float, row: int, result: Equilibrium, k: int) -> bool:
+        """Shape `k` of `result`, whose h over its best step (step-table `row`) is `h` m, is a goal."""
         margin = self.settings.margin
         if not h <= -margin:
             return False
+        one = result.take([k])
         if self.settings.hold is not None and not landing_hold.holds(
-                self.structure, result.take([k]), self.choice, self.settings.hold, broken=self.broken)[0]:
+                self.structure, one, np.array([row]), self.settings.hold, broken=self.broken)[0]:
             return False
         if self.settings.robust is None:
             return True
-        one = result.take([k])
-        robust = self.robust(one, int(stability.best_step(self.structure, one.positions, self.choice)[1][0]))
+        robust = self.robust(one, row)
         if robust is not None and robust <= -margin:
             self.accepted = robust
             return True

@@ -114,6 +114,8 @@ def run(args: argparse.Namespace) -> int:
                 entry["method"] = policy.method
                 if policy.dynamic_success is not None:
                     entry["dynamic_success"] = policy.dynamic_success
+                if policy.release is not None:
+                    entry["release"] = policy.release
                 entry["actuated"] = cable_names(structure, policy.actuated(structure))
                 if args.action == "check":
                     check = verify_policy(structure, policy, gravity=Gravity() if args.gravity else None)
@@ -132,8 +134,9 @@ def run(args: argparse.Namespace) -> int:
                 if args.action == "check" else ("" if entry["found"] else "no policy")
             h = f" h {entry['heuristic']:+.4f} m" if "heuristic" in entry else ""
             h += f" (robust {entry['robust_heuristic']:+.4f} m)" if "robust_heuristic" in entry else ""
-            h += f" [lands in {entry['dynamic_success']:.0%} of the dynamic sweep]" if "dynamic_success" in entry \
-                else ""
+            h += f" [lands in {entry['dynamic_success']:.0%} of the dynamic sweep" \
+                 f"{', released at the ' + entry['release'] if 'release' in entry else ''}]" \
+                if "dynamic_success" in entry else ""
             print(f"{entry['step_type']} base {entry['base']} axis {entry['axis']}:{h} "
                   f"{len(entry.get('actuated', []))} actuated {state}")
         if args.action == "check":

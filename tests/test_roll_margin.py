@@ -1,0 +1,103 @@
+"""Landing that stays on the twelve-rod: the roll margin (`landing_hold.roll_margin`), MGMC's `roll`,
+a policy's own release moment (`Policy.release`) in the library, `tensegrity robustness` and the
+dynamic selection."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics.landing_hold import roll_margin
+from tensegrity_roll.onboard.physics.relax import relax
+from tensegrity_roll.onboard.physics.robust import ModelError
+from tensegrity_roll.policies.library import PolicyLibrary, load_library
+from tensegrity_roll.policies.policy import PolicyError
+from tensegrity_roll.tools.build_libraries import _distinct, greedy_policy, with_releases
+from tensegrity_roll.tools.mgmc import MgmcSettings, score_chunk
+
+
+@pytest.fixture(scope="module")
+def pd_robust(twelve_rod):
+    """The twelve-rod PD greedy with the robust objective (the shipped PD, 85 % at the controller's
+    commit release, 100 % held to the strike: docs/results/robust-steps.md)."""
+    found = greedy_policy(twelve_rod, "PD", True, ModelError())
+    base = stability.face_index(twelve_rod, [16, 22, 20, 18])  # where the shipped one was measured
+    mapped = PolicyLibrary(twelve_rod, [found]).find("PD", base, (22, 20))
+    assert mapped is not None
+    return mapped
+
+
+def _row(structure, policy):
+    return np.array([stability.step_table(structure).find(policy.base, *policy.axis)])
+
+
+def _rise(shape, com, nodes):
+    """Distance of the centre of mass from the line through two nodes (cross product), or from one node."""
+    if len(nodes) == 1:
+        return float(np.linalg.norm(com - shape[nodes[0]]))
+    p, q = shape[nodes[0]], shape[nodes[1]]
+    return float(np.linalg.norm(np.cross(com - p, q - p)) / np.linalg.norm(q - p))
+
+
+def test_roll_margin_is_the_far_sides_height_less_the_rotation_edges(twelve_rod, pd_robust):
+    shapes = relax(twelve_rod, np.stack([twelve_rod.d_neutral, pd_robust.lengths])).positions
+    rows = np.repeat(_row(twelve_rod, pd_robust), 2)
+    margin = roll_margin(twelve_rod, shapes, rows)
+    far = [n for n in twelve_rod.faces[pd_robust.landing].nodes if n not in pd_robust.axis]
+    for k in range(2):
+        com = stability.centre_of_mass(twelve_rod, shapes[k : k + 1])[0]
+        expected = _rise(shapes[k], com, far) - _rise(shapes[k], com, list(pd_robust.axis))
+        assert margin[k] == pytest.approx(expected, abs=1e-12)
+    assert margin[0] == pytest.approx(0.0, abs=1e-6)  # the neutral: as high over the far edge as over the pivot
+    assert margin[1] > 0.005  # m: measured +0.0064 — the held PD shape stretches its landing face
+
+
+def test_mgmc_with_a_roll_finds_a_dp_step_the_plain_searches_do_not(twelve_rod):
+    plain = greedy_policy(twelve_rod, "DP", True)
+    assert roll_margin(twelve_rod, relax(twelve_rod, np.array(plain.lengths)).positions,
+                       _row(twelve_rod, plain))[0] < -0.02  # fmt: skip  # m: measured −0.046, it rolls on
+    settings = MgmcSettings(roll=0.0)
+    score = settings.score(np.array([-0.03, -0.01, 0.01]), np.zeros(3), rolled=np.array([-0.004, 0.002, np.inf]))
+    assert score[0] == pytest.approx(0.004) and score[1] == -0.01 and score[2] == 0.01
+    assert settings.as_dict()["roll"] == 0.0
+    start = relax(twelve_rod).positions[0]
+    choice = stability.step_choice(twelve_rod, "DP")
+    lengths = np.stack([twelve_rod.d_neutral, plain.lengths])
+    h, rows, _, positions, held, rolled = score_chunk(twelve_rod, lengths, start, choice, [], 1e-6, roll=True)
+    assert np.isinf(rolled[0]) and np.all(np.isinf(held))  # the neutral does not tip; no hold asked
+    assert rolled[1] == pytest.approx(roll_margin(twelve_rod, positions[1:], rows[1:])[0])
+
+
+def test_a_policy_keeps_its_release_moment_in_the_library(twelve_rod, pd_robust, tmp_path):
+    strike = replace(pd_robust, release="strike")
+    path = tmp_path / "twelve-rod.yaml"
+    PolicyLibrary(twelve_rod, [strike, pd_robust]).save(path)
+    loaded = load_library(path, twelve_rod).policies
+    assert [p.release for p in loaded] == ["strike", None]
+    assert "release" not in PolicyLibrary(twelve_rod, [pd_robust]).to_dict()["policies"][0]
+    text = path.read_text().replace("release: strike", "release: later")
+    path.write_text(text)
+    with pytest.raises(PolicyError, match="not a release moment"):
+        load_library(path, twelve_rod)
+
+
+def test_the_selection_tries_each_release_and_keeps_one_of_each_policy(pd_robust):
+    tried = with_releases([pd_robust], ["commit", "strike"])
+    assert [p.release for p in tried] == ["commit", "strike"] and with_releases([pd_robust], []) == [pd_robust]
+    assert _distinct(tried) == tried[:1]
+
+
+def test_held_to_the_strike_the_pd_step_lands_where_the_commit_release_rolls_on(twelve_rod, pd_robust):
+    """One draw of the success sweep (seed 0, trial 2: full deformation) in the dynamic world."""
+    from tensegrity_roll.tools.robustness import Sweep, draw, execute, moment, trial_seed
+
+    trial = draw(twelve_rod, pd_robust, Sweep(fraction=(1.0, 1.0)), np.random.default_rng(trial_seed(0, 0, 2)))
+    assert moment(pd_robust) == "commit" and moment(replace(pd_robust, release="strike")) == "strike"
+    assert moment(replace(pd_robust, release="strike"), "tip") == "tip"
+    rolled = execute(twelve_rod, pd_robust, trial)
+    held = execute(twelve_rod, replace(pd_robust, release="strike"), trial)
+    assert rolled["outcome"] == "over_roll" and rolled["reached_planned"]
+    assert held["outcome"] == "success" and held["face"] == pd_robust.landing
+    assert held["released_at"] > rolled["released_at"]
