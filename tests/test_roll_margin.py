@@ -14,7 +14,7 @@ from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.onboard.physics.robust import ModelError
 from tensegrity_roll.policies.library import PolicyLibrary, load_library
 from tensegrity_roll.policies.policy import PolicyError
-from tensegrity_roll.tools.build_libraries import _distinct, greedy_policy, with_releases
+from tensegrity_roll.tools.build_libraries import _distinct, greedy_policy, meets_roll, with_releases
 from tensegrity_roll.tools.mgmc import MgmcSettings, score_chunk
 
 
@@ -66,7 +66,7 @@ def test_mgmc_with_a_roll_finds_a_dp_step_the_plain_searches_do_not(twelve_rod):
     choice = stability.step_choice(twelve_rod, "DP")
     lengths = np.stack([twelve_rod.d_neutral, plain.lengths])
     h, rows, _, positions, held, rolled = score_chunk(twelve_rod, lengths, start, choice, [], 1e-6, roll=True)
-    assert np.isinf(rolled[0]) and np.all(np.isinf(held))  # the neutral does not tip; no hold asked
+    assert h[0] > 0 >= h[1] and np.isinf(rolled[0]) and np.all(np.isinf(held))  # the neutral does not tip
     assert rolled[1] == pytest.approx(roll_margin(twelve_rod, positions[1:], rows[1:])[0])
 
 
@@ -83,10 +83,12 @@ def test_a_policy_keeps_its_release_moment_in_the_library(twelve_rod, pd_robust,
         load_library(path, twelve_rod)
 
 
-def test_the_selection_tries_each_release_and_keeps_one_of_each_policy(pd_robust):
+def test_the_selection_tries_each_release_and_keeps_one_of_each_policy(twelve_rod, pd_robust):
     tried = with_releases([pd_robust], ["commit", "strike"])
     assert [p.release for p in tried] == ["commit", "strike"] and with_releases([pd_robust], []) == [pd_robust]
     assert _distinct(tried) == tried[:1]
+    assert meets_roll(twelve_rod, pd_robust, None) and meets_roll(twelve_rod, pd_robust, 0.005)  # m: +0.0064
+    assert not meets_roll(twelve_rod, pd_robust, 0.01)
 
 
 def test_held_to_the_strike_the_pd_step_lands_where_the_commit_release_rolls_on(twelve_rod, pd_robust):
@@ -101,3 +103,17 @@ def test_held_to_the_strike_the_pd_step_lands_where_the_commit_release_rolls_on(
     assert rolled["outcome"] == "over_roll" and rolled["reached_planned"]
     assert held["outcome"] == "success" and held["face"] == pd_robust.landing
     assert held["released_at"] > rolled["released_at"]
+
+
+def test_the_controller_releases_a_step_at_its_policys_own_moment(twelve_rod, pd_robust):
+    from types import SimpleNamespace
+
+    from tensegrity_roll.onboard.autonomy.controller import Controller, ControllerConfig
+
+    controller = Controller(twelve_rod, PolicyLibrary(twelve_rod, [pd_robust]), None, None, None, pd_robust.base,
+                            ControllerConfig(release="tip"))  # fmt: skip
+    assert controller._release_moment() == "tip"  # no step: the controller's
+    controller._step = SimpleNamespace(policy=pd_robust)
+    assert controller._release_moment() == "tip"
+    controller._step = SimpleNamespace(policy=replace(pd_robust, release="strike"))
+    assert controller._release_moment() == "strike"

@@ -2,7 +2,7 @@
 
     python -m tensegrity_roll.tools.build_libraries [six-rod twelve-rod] [--workers 2] [--out DIR]
         [--dynamic TRIALS [--reuse] [--candidates FILE ...] [--deformation LO HI] [--keep N] [--no-margins]
-         [--holds M ...] [--releases MOMENT ...]]
+         [--holds M ...] [--mgmc-landing HOLD ROLL ...] [--releases MOMENT ...]]
 
 Greedy: binary levels; the twelve-rod moves mirror pairs together (the paper's setting). MGMC:
 the paper's settings (six-rod 30 generations × 500 samples, twelve-rod 25 × 100, δd = 0.01 m,
@@ -20,7 +20,8 @@ then chosen by their outcome in the dynamic world (`select_dynamic`): the built 
 `--reuse`, those of the library already in --out; with `--candidates`, those of other library
 files too), greedy searches with margins, greedy searches with a landing hold (`--holds`: the held
 shape rests on its landing face by that many metres under its weight, `onboard/physics/landing_hold.py`;
-what made the six-rod's CO steps land, docs/results/dynamic-world.md), and — for a step
+what made the six-rod's CO steps land, docs/results/dynamic-world.md), MGMC runs asked for a hold and a
+roll margin (`--mgmc-landing`: what made the twelve-rod's DP steps land), and — for a step
 type none of whose candidates lands in every screening draw — their deformations scaled down, run
 through `tensegrity robustness`'s sweep with the controller's release; per step type the ones that
 land in ≥ 95 % of TRIALS draws are kept and record `dynamic_success`, which the lookup ranks first.
@@ -69,7 +70,7 @@ def greedy_policy(structure: Structure, step: str, symmetric: bool, robust: Mode
     )  # fmt: skip
 
 
-def mgmc_policy(structure: Structure, step: str, settings: MgmcSettings, executor: ProcessPoolExecutor,
+def mgmc_policy(structure: Structure, step: str, settings: MgmcSettings, executor: ProcessPoolExecutor | None,
                 workers: int, initial: Policy | None = None) -> Policy:  # fmt: skip
     """MGMC as the paper runs it, or (with `initial`) started from that policy and asked for
     less energy once h is below 1.25 × the initial's h."""
@@ -119,17 +120,25 @@ SELECT_SEED = 1  # the selection's draws; `tensegrity robustness` reports with s
 
 
 def extra_candidates(structure: Structure, symmetric: bool, margins: Sequence[float] = MARGINS,
-                     holds: Sequence[float] = HOLDS) -> list[Policy]:  # fmt: skip
+                     holds: Sequence[float] = HOLDS,
+                     landings: Sequence[tuple[float, float]] = ()) -> list[Policy]:  # fmt: skip
     """More candidates for the dynamic selection, per step type: greedy searches with a margin
-    (`margins`, m) and with a landing hold (`holds`, m); those that verify. (A robust greedy under
-    `robust.SWEEP` takes its full 20 000 evaluations and found no CO step:
+    (`margins`, m) and with a landing hold (`holds`, m), and MGMC runs (the paper's settings,
+    uniform start) asked for a landing hold and a roll margin (`landings`: (hold, roll) pairs, m;
+    `onboard/physics/landing_hold.py`); those that verify and meet what they were asked. (A robust
+    greedy under `robust.SWEEP` takes its full 20 000 evaluations and found no CO step:
     docs/results/robust-steps.md.)"""
     found = []
     searches = [{"margin": m} for m in margins] + [{"hold": h} for h in holds]
+    mgmc_settings = PAPER_MGMC.get(structure.name, MgmcSettings(generations=25, samples=100))
     for step in structure.step_types:
-        for options in searches:
-            policy = greedy_policy(structure, step.name, symmetric, **options)
-            if verify_policy(structure, policy).ok and meets_hold(structure, policy, options.get("hold")):
+        policies = [greedy_policy(structure, step.name, symmetric, **options) for options in searches]
+        policies += [mgmc_policy(structure, step.name, replace(mgmc_settings, hold=hold, roll=roll), None, 1)
+                     for hold, roll in landings]  # fmt: skip
+        for policy in policies:
+            asked = policy.settings
+            if verify_policy(structure, policy).ok and meets_hold(structure, policy, asked.get("hold")) \
+                    and meets_roll(structure, policy, asked.get("roll")):
                 found.append(replace(policy, robust_heuristic=robust_policy_h(structure, policy, images=True)))
     return found
 
@@ -143,6 +152,16 @@ def meets_hold(structure: Structure, policy: Policy, hold: float | None) -> bool
     row = stability.step_table(structure).find(policy.base, *policy.axis)
     shape = relax(structure, np.array(policy.lengths))
     return bool(landing_hold.hold_margin(structure, shape, np.array([row]), landing_hold.HOLD_GRAVITY)[0] >= hold)
+
+
+def meets_roll(structure: Structure, policy: Policy, roll: float | None) -> bool:
+    """The policy's held shape has a roll margin (`landing_hold.roll_margin`) of at least `roll` m;
+    True without one."""
+    if roll is None:
+        return True
+    row = stability.step_table(structure).find(policy.base, *policy.axis)
+    shape = relax(structure, np.array(policy.lengths))
+    return bool(landing_hold.roll_margin(structure, shape.positions, np.array([row]))[0] >= roll)
 
 
 SCALES = (0.55, 0.65, 0.75, 0.85)  # deformation scales tried on a step type that over-rolls
@@ -250,9 +269,12 @@ def comparison_table(paths: Sequence[Path]) -> str:
             start = p["settings"].get("init", "")
             target = p["settings"].get("h_target")
             start += f", h ≤ {target:+.4f} then least energy" if target is not None else ""
-            notes = {"robust": "robust objective", "margin": "margin {} m", "scale": "deformation × {}"}
-            start = ", ".join([start] * bool(start) + [text.format(p["settings"][key])
-                                                       for key, text in notes.items() if p["settings"].get(key)])
+            notes = {"robust": "robust objective", "margin": "margin {} m", "scale": "deformation × {}",
+                     "hold": "hold {} m", "roll": "roll {} m"}
+            asked = [text.format(p["settings"][key]) for key, text in notes.items()
+                     if p["settings"].get(key) or (key == "roll" and p["settings"].get(key) is not None)]
+            release = [f"released at the {p['release']}"] if p.get("release") else []
+            start = ", ".join([start] * bool(start) + asked + release)
             landed = p.get("dynamic_success")
             landed = "" if landed is None else f"{landed:.0%}"
             robust = p.get("robust_heuristic")
@@ -284,6 +306,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                              f"(default {' '.join(map(str, HOLDS))}; none when given no value)")
     parser.add_argument("--candidates", type=Path, action="append", default=[], metavar="FILE",
                         help="with --dynamic: the policies of this library file are candidates too (repeatable)")
+    parser.add_argument("--mgmc-landing", nargs=2, type=float, action="append", default=[],
+                        metavar=("HOLD", "ROLL"),
+                        help="with --dynamic: an extra MGMC candidate per step type asked for this landing "
+                             "hold and roll margin, m (repeatable)")
     parser.add_argument("--releases", nargs="+", choices=RELEASES, default=[], metavar="MOMENT",
                         help="with --dynamic: try every candidate with each of these release moments "
                              f"({', '.join(RELEASES)}); a kept policy records its moment")
@@ -295,7 +321,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         path = args.out / f"{robot}.yaml" if args.reuse else build(robot, args.workers, args.out)
         if args.dynamic:
             select_into(path, args.dynamic, args.workers, tuple(args.deformation), args.keep,
-                        () if args.no_margins else MARGINS, tuple(args.holds), args.candidates, args.releases)
+                        () if args.no_margins else MARGINS, tuple(args.holds), args.candidates, args.releases,
+                        [tuple(pair) for pair in args.mgmc_landing])
         paths.append(path)
     print(comparison_table(paths))
     return 0
@@ -303,16 +330,17 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def select_into(path: Path, trials: int, workers: int, deformation: tuple[float, float], keep: int,
                 margins: Sequence[float] = MARGINS, holds: Sequence[float] = HOLDS,
-                more: Sequence[Path] = (), releases: Sequence[str] = ()) -> None:  # fmt: skip
+                more: Sequence[Path] = (), releases: Sequence[str] = (),
+                landings: Sequence[tuple[float, float]] = ()) -> None:  # fmt: skip
     """Rewrite the library at `path` (atomically) with the policies `select_dynamic` keeps from it,
-    from the library files `more` and from `extra_candidates` with `margins` and `holds` — each
-    with every release moment of `releases` when given (`with_releases`)."""
+    from the library files `more` and from `extra_candidates` with `margins`, `holds` and
+    `landings` — each with every release moment of `releases` when given (`with_releases`)."""
     from tensegrity_roll.tools.robustness import table
 
     library = load_library(path, load_robot(path.stem))
     structure = library.structure
     candidates, seen = [], set()
-    extra = extra_candidates(structure, bool(structure.mirror), margins, holds)
+    extra = extra_candidates(structure, bool(structure.mirror), margins, holds, landings)
     others = [p for file in more for p in load_library(file, structure).policies]
     for policy in with_releases(library.policies + others + extra, releases):
         key = (policy.step_type, policy.base, tuple(round(v, 6) for v in policy.lengths), policy.release)

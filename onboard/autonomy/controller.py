@@ -20,7 +20,8 @@ its own module of this folder:
 Return to the neutral (`release`, `ControllerConfig.release`): by default once the step is
 committed — in ROTATE, the neutral shape's centre of mass beyond the rotation edge at the attitude
 the detector estimates — and at the strike at the latest; or at the detected tip, at the strike,
-or only once landed (`settle`). Measured in the dynamic world: docs/results/dynamic-world.md.
+or only once landed (`settle`) — the step's policy's own moment when its library records one
+(`Policy.release`). Measured in the dynamic world: docs/results/dynamic-world.md.
 
 The controller itself only wires the stages, applies each state's entry actions (`_enter`),
 keeps the records (landings, failures, path) and logs every event to a JSON-lines `RunLog`.
@@ -335,7 +336,7 @@ class Controller:
             self._crossing = EdgeCrossing(self.structure, self.odometry.shape, self._step.axis,
                                           self._step.policy.landing)  # fmt: skip
             self._release_in_rotate(now)
-        elif target is State.STRIKE and self.config.release != "settle":
+        elif target is State.STRIKE and self._release_moment() != "settle":
             self._release(now, "strike")  # recovery starts at the strike at the latest
         elif target is State.ESTOP:
             self.actuators.estop()
@@ -358,11 +359,16 @@ class Controller:
         """In ROTATE: back to the neutral at the tip, or once the step is committed (`release`)."""
         if self._released or self._crossing is None:
             return
-        if self.config.release == "tip":
+        moment = self._release_moment()
+        if moment == "tip":
             self._release(now, "tip")
-        elif self.config.release == "commit" and self._crossing.committed(self.detector.down,
-                                                                          self.config.release_angle):
+        elif moment == "commit" and self._crossing.committed(self.detector.down, self.config.release_angle):
             self._release(now, "committed: the neutral's centre of mass is beyond the edge")
+
+    def _release_moment(self) -> str:
+        """The step's release moment: its policy's own (`Policy.release`, measured in the dynamic
+        world), else `ControllerConfig.release`."""
+        return (self._step.policy.release if self._step is not None else None) or self.config.release
 
     def _release(self, now: float, reason: str) -> None:
         if not self._released:
