@@ -76,6 +76,20 @@ def test_a_stopped_emulator_is_stale_feedback_held_then_the_run_goes_on(tmp_path
     assert result["status"] == exit_codes.OK and result["steps"] >= 2
 
 
+def test_a_child_whose_output_ends_before_it_exits_ends_the_wait_at_once():
+    """The output's end is read while the process still runs (it closed stdout, it has not
+    exited): the wait ends there, with what it saw, instead of waiting out its timeout."""
+    code = "import os, time; print('one', flush=True); os.close(1); time.sleep(600)"
+    child = robot_path.Child([sys.executable, "-c", code], "stdout")
+    try:
+        with pytest.raises(RuntimeError, match=r"output ended \(status None\).*'one'"):
+            child.wait_for(lambda line: line == "two", timeout=robot_path.HANG)
+        with pytest.raises(RuntimeError, match="output ended"):  # and every later wait at once
+            child.wait_for(lambda line: True, timeout=robot_path.HANG)
+    finally:
+        child.stop()
+
+
 def test_a_cable_broken_in_the_emulator_is_detected_and_the_run_replans(tmp_path):
     result = robot_path.cable_break(tmp_path, "six-rod", "can", "0-4")
     assert result["broken"] == ["0-4"] and result["recomputes"] >= 1

@@ -88,7 +88,8 @@ class Child:
     def __init__(self, args: list[str], stream: str) -> None:
         self.process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         real_time_priority(self.process.pid)
-        self.lines: queue.Queue[tuple[float, str]] = queue.Queue()
+        self.lines: queue.Queue[tuple[float, str | None]] = queue.Queue()
+        self.ended = False  # the watched output has ended (its end was read)
         self.seen: list[tuple[float, str]] = []
         self.other: list[str] = []
         watched = self.process.stdout if stream == "stdout" else self.process.stderr
@@ -103,22 +104,25 @@ class Child:
             else:
                 self.other.append(line)
         if watched:
-            self.lines.put((time.monotonic(), ""))  # end of output
+            self.lines.put((time.monotonic(), None))  # end of output
 
     def wait_for(self, predicate: Callable[[str], bool], timeout: float) -> tuple[float, str]:
         """(monotonic time, line) of the first line matching; RuntimeError when the output ends or
         `timeout` s pass first."""
         deadline = time.monotonic() + timeout
-        while True:
+        while not self.ended:
             try:
                 at, line = self.lines.get(timeout=max(0.0, deadline - time.monotonic()))
             except queue.Empty:
                 raise RuntimeError(f"no matching line within {timeout} s; seen: {self.seen[-5:]}") from None
+            if line is None:
+                self.ended = True
+                break
             self.seen.append((at, line))
             if predicate(line):
                 return at, line
-            if line == "" and self.process.poll() is not None and self.lines.empty():
-                raise RuntimeError(f"output ended (status {self.process.returncode}); seen: {self.seen[-5:]}")
+        status = self.process.poll()  # the output ends at exit, or just before it
+        raise RuntimeError(f"output ended (status {status}); seen: {self.seen[-5:]}; other: {self.other[-5:]}")
 
     def finish(self, timeout: float) -> int:
         try:
@@ -202,9 +206,11 @@ def drain(child: Child) -> list[tuple[float, str]]:
     lines = []
     while True:
         try:
-            lines.append(child.lines.get_nowait())
+            at, line = child.lines.get_nowait()
         except queue.Empty:
             return lines
+        if line is not None:  # not the end of output
+            lines.append((at, line))
 
 
 def landing_latencies(run_lines: list[tuple[float, str]], emulator_lines: list[tuple[float, str]]) -> list[float]:
@@ -291,7 +297,9 @@ def stalled(folder: Path, robot: str, bus: str, seconds: float = 1.0, timeout: f
         pair.run.wait_for(lambda line: "step 1: landed" in line, timeout)
         os.kill(pair.emulator.process.pid, signal.SIGSTOP)
         stopped_at = time.monotonic()
-        pair.run.wait_for(lambda line: "STALE_FEEDBACK raised" in line, timeout)
+        stale = [line for _, line in pair.run.seen if "fault STALE_FEEDBACK " in line]
+        if not stale or "STALE_FEEDBACK raised" not in stale[-1]:  # not still raised by a stall of the loaded machine
+            pair.run.wait_for(lambda line: "STALE_FEEDBACK raised" in line, timeout)
         time.sleep(max(0.0, stopped_at + seconds - time.monotonic()))  # the stall itself, not a synchronisation
         os.kill(pair.emulator.process.pid, signal.SIGCONT)
         summary = summary_of(pair, timeout)
