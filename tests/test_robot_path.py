@@ -83,9 +83,9 @@ def test_a_child_whose_output_ends_before_it_exits_ends_the_wait_at_once():
     child = robot_path.Child([sys.executable, "-c", code], "stdout")
     try:
         with pytest.raises(RuntimeError, match=r"output ended \(status None\).*'one'"):
-            child.wait_for(lambda line: line == "two", timeout=robot_path.HANG)
+            child.wait_for(lambda line: line == "two", timeout=120.0)  # a regression fails in 2 min, not 10
         with pytest.raises(RuntimeError, match="output ended"):  # and every later wait at once
-            child.wait_for(lambda line: True, timeout=robot_path.HANG)
+            child.wait_for(lambda line: True, timeout=120.0)
     finally:
         child.stop()
 

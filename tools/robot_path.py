@@ -209,7 +209,9 @@ def drain(child: Child) -> list[tuple[float, str]]:
             at, line = child.lines.get_nowait()
         except queue.Empty:
             return lines
-        if line is not None:  # not the end of output
+        if line is None:  # the end of output: a later wait ends at once
+            child.ended = True
+        else:
             lines.append((at, line))
 
 

@@ -329,7 +329,8 @@ def _resting(structure: Structure, positions: np.ndarray, rows: np.ndarray, on_f
 
 
 H_DECIMALS = 9  # effective heuristics are rounded to 1e-9 m, so that rounding-level differences between
-# symmetric steps tie exactly and the first in a fixed order wins (docs/numerics.md, "Ties")
+# symmetric steps (~1e-15 m) tie, bar values astride a rounding boundary, and the first in a fixed order wins
+# (docs/numerics.md, "Ties")
 
 
 def effective_heuristic(
