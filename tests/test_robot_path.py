@@ -79,7 +79,7 @@ def test_a_stopped_emulator_is_stale_feedback_held_then_the_run_goes_on(tmp_path
 def test_a_child_whose_output_ends_before_it_exits_ends_the_wait_at_once():
     """The output's end is read while the process still runs (it closed stdout, it has not
     exited): the wait ends there, with what it saw, instead of waiting out its timeout."""
-    code = "import os, time; print('one', flush=True); os.close(1); time.sleep(600)"
+    code = "import os, signal; print('one', flush=True); os.close(1); signal.pause()"  # alive until stopped
     child = robot_path.Child([sys.executable, "-c", code], "stdout")
     try:
         with pytest.raises(RuntimeError, match=r"output ended \(status None\).*'one'"):
