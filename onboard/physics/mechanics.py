@@ -14,6 +14,17 @@ import numpy as np
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import contact as rod_contact
 
+if hasattr(np, "vecdot"):  # numpy ≥ 2: a ufunc, a third of einsum's call cost on small arrays
+    dot = np.vecdot
+else:  # pragma: no cover - numpy 1.x
+
+    def dot(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None, axis: int = -1) -> np.ndarray:
+        """Σ a·b over `axis` (numpy 1.x stand-in for np.vecdot)."""
+        return np.multiply(a, b).sum(axis=axis, out=out)
+
+
+TINY = float(np.finfo(float).tiny)
+
 
 @dataclass(frozen=True, eq=False)
 class Kernel:
@@ -99,9 +110,10 @@ class CableState:
 def cable_state(kernel: Kernel, x: np.ndarray, slack_length: np.ndarray) -> CableState:
     """Cable vectors, lengths and tensions for positions x (B, N, 3) and slack lengths (B, C)."""
     vectors = x[:, kernel.cj] - x[:, kernel.ci]
-    lengths = np.sqrt(np.einsum("bck,bck->bc", vectors, vectors))
-    tensions = kernel.keff * np.maximum(lengths - slack_length, 0.0)
-    density = tensions / np.maximum(lengths, np.finfo(x.dtype).tiny)
+    lengths = np.sqrt(dot(vectors, vectors))
+    tensions = np.maximum(lengths - slack_length, 0.0)
+    tensions *= kernel.keff
+    density = tensions / np.maximum(lengths, TINY)
     return CableState(vectors, lengths, tensions, density)
 
 
@@ -183,11 +195,12 @@ def evaluate(
     two_r = 2 * kernel.n_rods
     axes = (x[:, 1:two_r:2] - x[:, 0:two_r:2]) / kernel.rod_lengths[:, None]  # exact rods: unit axes
     first, second = forces[:, 0:two_r:2], forces[:, 1:two_r:2]
-    compression = 0.5 * np.einsum("brk,brk->br", first - second, axes)
+    compression = dot(first - second, axes)
+    compression *= 0.5
     push = compression[..., None] * axes
     first -= push
     second += push
-    worst = np.sqrt(np.einsum("bnk,bnk->bn", forces, forces).max(axis=1))
+    worst = np.sqrt(np.maximum.reduce(dot(forces, forces), axis=1))
     return Evaluation(state.lengths, state.tensions, forces, compression, worst)
 
 
@@ -195,7 +208,7 @@ def project_rods(kernel: Kernel, x: np.ndarray) -> None:
     """Move both ends of every rod along it, in place, so that it has exactly its length."""
     ends = x[:, : 2 * kernel.n_rods].reshape(x.shape[0], kernel.n_rods, 2, 3)
     axis = ends[:, :, 1] - ends[:, :, 0]
-    length = np.linalg.norm(axis, axis=-1, keepdims=True)
+    length = np.sqrt(dot(axis, axis))[..., None]
     shift = 0.5 * (length - kernel.rod_lengths[:, None]) / length * axis
     ends[:, :, 0] += shift
     ends[:, :, 1] -= shift

@@ -17,38 +17,50 @@ from dataclasses import dataclass
 from functools import cached_property, lru_cache
 
 import numpy as np
+from tensegrity_roll.onboard.physics.mechanics import dot
 
 _SQRT_HALF = float(np.sqrt(0.5))
-_EYE = np.eye(3)
-_TRANSLATION = np.concatenate([np.eye(3), np.zeros((3, 2))], axis=1)  # (3, 5): a node's share of its body's translation
 
 
-_NEXT, _PREV = np.array([1, 2, 0]), np.array([2, 0, 1])
+_CROSS_A, _CROSS_B = np.array([1, 2, 0, 2, 0, 1]), np.array([2, 0, 1, 1, 2, 0])  # a × b = a₁b₂ − a₂b₁, …
+# a × e_k = S_k a for the coordinate axes e_k: signed permutations (exact, as the cross product with e_k is)
+_AXIS_CROSS = np.array([[[0, 0, 0], [0, 0, 1], [0, -1, 0]], [[0, 0, -1], [0, 0, 0], [1, 0, 0]],
+                        [[0, 1, 0], [-1, 0, 0], [0, 0, 0]]], dtype=float)  # fmt: skip
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b over the last axis (3), by index takes: np.cross costs ten times more on small arrays."""
-    out = a.take(_NEXT, axis=-1) * b.take(_PREV, axis=-1)
-    out -= a.take(_PREV, axis=-1) * b.take(_NEXT, axis=-1)
-    return out
+def _cross(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """a × b over the last axis (3), by index takes (np.cross costs ten times more on small arrays):
+    the six products in one go, then one difference."""
+    products = a.take(_CROSS_A, axis=-1)
+    products *= b.take(_CROSS_B, axis=-1)
+    return np.subtract(products[..., :3], products[..., 3:], out=out)
 
 
-def _normals(axes: np.ndarray, reference: np.ndarray | None = None) -> np.ndarray:
-    """(B, R, 3, 2): two unit vectors normal to each unit rod axis (B, R, 3) and to each other.
+def _normals(axes: np.ndarray, reference: np.ndarray | None, out: np.ndarray) -> np.ndarray:
+    """`out` (B, R, 3, 2): two unit vectors normal to each unit rod axis (B, R, 3) and to each other.
 
     Without `reference` the first is normal to the coordinate axis least along the rod; with
     `reference` (B, R, 3, 2, the normals at a nearby shape) it is the reference's first normal made
     normal to the new axis, so that the rod coordinates turn with the rods instead of jumping."""
-    out = np.empty((*axes.shape, 2))
-    if reference is None:
-        first = _cross(axes, _EYE[np.argmin(np.abs(axes), axis=-1)])
+    if reference is None:  # axes × e_k, k the coordinate least along the rod
+        first = np.matmul(_AXIS_CROSS[np.argmin(np.abs(axes), axis=-1)], axes[..., None])[..., 0]
     else:  # the part of the old normal across the new axis: n − (n·e) e
         old = reference[..., 0]
-        first = old - np.einsum("...k,...k->...", old, axes)[..., None] * axes
-    first /= np.sqrt(np.einsum("...k,...k->...", first, first))[..., None]
+        first = old - dot(old, axes)[..., None] * axes
+    first /= np.sqrt(dot(first, first))[..., None]
     out[..., 0] = first
-    out[..., 1] = _cross(axes, first)
+    _cross(axes, first, out=out[..., 1])
     return out
+
+
+@lru_cache(maxsize=64)
+def _translation_maps(n_nodes: int, n_rods: int) -> np.ndarray:
+    """(N, 3, 5): each node's share of its body's translation (√½ I on a rod, I for a free node), the
+    rotation columns zero."""
+    maps = np.zeros((n_nodes, 3, 5))
+    maps[: 2 * n_rods, :, :3] = _SQRT_HALF * np.eye(3)
+    maps[2 * n_rods :, :, :3] = np.eye(3)
+    return maps
 
 
 @lru_cache(maxsize=64)
@@ -70,15 +82,13 @@ class RodFrame:
         the `normals` of a frame at nearby shapes, whose rotation coordinates this one continues."""
         batch, n_nodes, two_r = x.shape[0], x.shape[1], 2 * n_rods
         maps = np.empty((batch, n_nodes, 3, 5))
-        maps[:, :two_r] = _SQRT_HALF * _TRANSLATION
-        maps[:, two_r:] = _TRANSLATION
+        maps[:] = _translation_maps(n_nodes, n_rods)
         if n_rods:
             axes = x[:, 1:two_r:2] - x[:, 0:two_r:2]
-            axes /= np.sqrt(np.einsum("brk,brk->br", axes, axes))[..., None]
-            turn = _normals(axes, reference)
+            axes /= np.sqrt(dot(axes, axes))[..., None]
+            turn = _normals(axes, reference, maps[:, 1:two_r:2, :, 3:])
             turn *= _SQRT_HALF
             np.negative(turn, out=maps[:, 0:two_r:2, :, 3:])
-            maps[:, 1:two_r:2, :, 3:] = turn
         return cls(maps, n_rods)
 
     @property
