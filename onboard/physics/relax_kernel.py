@@ -8,12 +8,15 @@ order, are added to the cable forces everywhere (relaxation, Newton, report); no
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import lru_cache
 
 import numpy as np
 from tensegrity_roll.onboard.physics import newton, rigidity
 from tensegrity_roll.onboard.physics.equilibrium import Equilibrium, RelaxInputError, RelaxSettings
 from tensegrity_roll.onboard.physics.mechanics import Evaluation, Kernel, chunks, evaluate, project_rods
+from tensegrity_roll.onboard.physics.mechanics import TINY
+from tensegrity_roll.onboard.physics.mechanics import dot as _dot
 
 EXACT_STIFFNESS_BATCH = 8  # batches up to this size get the exact smallest stiffness …
 EXACT_STIFFNESS_UNKNOWNS = 64  # … when the structure has at most this many rod coordinates
@@ -23,12 +26,15 @@ _SQRT_HALF = float(np.sqrt(0.5))
 _STALL_WINDOW = 32  # steps: past the stall guard's start, a residual that does not halve in this many stops
 _DR_ENTRIES = 1 << 16  # (cables + nodes) × shapes per relaxation chunk: keeps the arrays in cache
 
-if hasattr(np, "vecdot"):  # numpy ≥ 2: a ufunc, a third of einsum's call cost on small arrays
-    _dot = np.vecdot
-else:  # pragma: no cover - numpy 1.x
+_EINSUM_BATCH = 4  # from this many shapes, the loop's sums over the middle axis are einsums (long inner loops)
 
-    def _dot(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None, axis: int = -1) -> np.ndarray:
-        return np.multiply(a, b).sum(axis=axis, out=out)
+
+def _middle_sum(count: int) -> Callable[..., np.ndarray]:
+    """f(a, b, out): Σ a·b over the middle axis of (rows, k, B) arrays into out (rows, B) — the same sum
+    either way: `dot` for a few shapes (least call cost), an einsum over the shapes for more."""
+    if count < _EINSUM_BATCH:
+        return lambda a, b, out: _dot(a, b, out=out, axis=1)
+    return lambda a, b, out: np.einsum("rkb,rkb->rb", a, b, out=out)
 
 
 @lru_cache(maxsize=128)
@@ -53,7 +59,7 @@ def _nodal_mass(kernel: Kernel, density: np.ndarray, factor: float) -> np.ndarra
     nodal = kernel.abs_incidence.T @ per_cable
     if kernel.contact is not None:
         nodal = nodal + kernel.contact.stiffness_bound
-    return factor * np.maximum(nodal.max(axis=0), np.finfo(float).tiny)
+    return factor * np.maximum(np.maximum.reduce(nodal, axis=0), TINY)
 
 
 class _Batch:
@@ -168,9 +174,9 @@ def _relaxation(
              rod, rod3, square, worst, going, energy, peak, kinetic, step, v_flat, x2, forces2, kick2, vec2, pull2,
              axes2, push2) = a.views()  # fmt: skip
             count, rebind = a.count, False
-            single = count == 1
+            single, middle = count == 1, _middle_sum(count)
         dot2(incidence, x2, out=vec2)
-        dot(vec, vec, out=length, axis=1)
+        middle(vec, vec, length)
         sqrt(length, out=length)
         subtract(length, rest, out=density)
         np.maximum(density, 0.0, out=density)
@@ -188,11 +194,11 @@ def _relaxation(
         dot2(rod_ends, x2, out=axes2)  # second end − first end
         axes *= inv_rod  # unit axes / √2
         dot2(rod_ends, forces2, out=push2)
-        dot(push, axes, out=compression, axis=1)  # −(f_a − f_b)·e/√2
+        middle(push, axes, compression)  # −(f_a − f_b)·e/√2
         multiply(axes, compression3, out=push)
         forces2 -= dot2(rod_sides, push2, out=kick2)  # f_a −= μe, f_b += μe: the best rod compression μ
-        dot(forces, forces, out=square, axis=1)
-        square.max(axis=0, out=worst)
+        middle(forces, forces, square)
+        np.maximum.reduce(square, axis=0, out=worst)
         np.greater(worst, target_sq, out=going)  # NaN stops too, sorted out below
         stalled = None
         if steps % _STALL_WINDOW == _STALL_WINDOW - 1:
@@ -224,19 +230,20 @@ def _relaxation(
             dot(v_flat, v_flat, out=energy, axis=0)
             np.divide(1.0, a.mass, out=step)
         elif hit:
-            hit = peak.copy()
+            hit = np.flatnonzero(peak)
             batch.resets[a.active[hit]] += 1
-            a.mass[hit] = _nodal_mass(kernel, density[:, hit], settings.mass_factor)
-            restart = (0.5 / a.mass[hit]) * forces[..., hit]  # Eq. 5
+            a.mass[hit] = _nodal_mass(kernel, density.take(hit, axis=1), settings.mass_factor)
+            restart = (0.5 / a.mass[hit]) * forces.take(hit, axis=2)  # Eq. 5
             v[..., hit] = restart
-            energy[hit] = dot(restart.reshape(-1, restart.shape[-1]), restart.reshape(-1, restart.shape[-1]), axis=0)
+            restart = restart.reshape(-1, hit.size)
+            energy[hit] = dot(restart, restart, axis=0)
             np.divide(a.live, a.mass, out=step)  # frozen members keep a zero step
         elif steps == 0:
             np.divide(a.live, a.mass, out=step)
         kinetic[:] = energy
         x += v
         dot2(rod_ends, x2, out=axes2)
-        dot(axes, axes, out=rod, axis=1)
+        middle(axes, axes, rod)
         sqrt(rod, out=rod)
         np.divide(half_rod, rod, out=rod)
         subtract(0.5, rod, out=rod)
@@ -248,28 +255,36 @@ def _relaxation(
 def _finish(batch: _Batch, a: _Arrays, newly: np.ndarray, steps: int, target_sq: float,
             stalled: np.ndarray | None) -> None:  # fmt: skip
     """Record the members that stop at this step (`newly`) and freeze them (zero velocity and
-    step) until the next compaction drops them."""
-    done_ok = newly & (a.worst <= target_sq)
-    diverged = newly & ~np.isfinite(a.worst)
-    keep = newly & ~diverged
-    batch.iterations[a.active[newly]] += steps
-    batch.outcome[a.active[done_ok]] = "ok"
-    batch.outcome[a.active[diverged]] = "diverged"
+    step) until the next compaction drops them. When every shape of the arrays stops (always so for
+    one shape) the arrays are read whole, without gathers."""
+    rows = np.flatnonzero(newly)
+    members, worst = a.active[rows], a.worst[rows]
+    batch.iterations[members] += steps
+    finite = np.isfinite(worst)
+    batch.outcome[members[worst <= target_sq]] = "ok"
     if stalled is not None:
-        batch.reason[a.active[newly & stalled]] = f"stalled: the residual did not halve in {_STALL_WINDOW} steps"
-    stored = a.active[keep]
-    batch.x[stored] = a.x[..., keep].transpose(2, 0, 1)
+        batch.reason[members[stalled[rows]]] = f"stalled: the residual did not halve in {_STALL_WINDOW} steps"
+    if not finite.all():
+        batch.outcome[members[~finite]] = "diverged"
+        rows, members, worst = rows[finite], members[finite], worst[finite]
+    if rows.size == a.count:
+        x, length, density, forces, compression = a.x, a.length, a.density, a.forces, a.compression
+    else:
+        x, length, density, forces = a.x[..., rows], a.length[:, rows], a.density[:, rows], a.forces[..., rows]
+        compression = a.compression[:, rows]
+    batch.x[members] = x.transpose(2, 0, 1)
     evaluation = batch.evaluation
-    evaluation.lengths[stored] = a.length[:, keep].T
-    evaluation.tensions[stored] = (a.density[:, keep] * a.length[:, keep]).T
-    evaluation.residual[stored] = a.forces[..., keep].transpose(2, 0, 1)
-    evaluation.compression[stored] = -_SQRT_HALF * a.compression[:, keep].T  # the loop keeps −√2 × compression
-    evaluation.worst[stored] = np.sqrt(a.worst[keep])
-    batch.fresh[stored] = a.x.dtype == np.float64  # float32 states are evaluated again in float64
+    evaluation.lengths[members] = length.T
+    evaluation.tensions[members] = (density * length).T
+    evaluation.residual[members] = forces.transpose(2, 0, 1)
+    evaluation.compression[members] = -_SQRT_HALF * compression.T  # the loop keeps −√2 × compression
+    evaluation.worst[members] = np.sqrt(worst)
+    batch.fresh[members] = a.x.dtype == np.float64  # float32 states are evaluated again in float64
     a.live &= ~newly
-    a.v[..., newly] = 0.0
-    a.step[newly] = 0.0
-    a.kinetic[newly] = 0.0
+    if a.live.any():
+        a.v[..., newly] = 0.0
+        a.step[newly] = 0.0
+        a.kinetic[newly] = 0.0
 
 
 def _rod_lengths(kernel: Kernel, x: np.ndarray) -> np.ndarray:
