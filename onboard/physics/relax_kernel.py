@@ -155,6 +155,9 @@ def _relaxation(
     rod lengths; rod ends are gathered and scattered by 2-d matrix products; divergence and
     stalling are checked every 32 steps.
     """
+    if members.size == 1 and kernel.contact is None:
+        _relax_one(kernel, batch, int(members[0]), slack_length, settings, target, scale, external)
+        return
     dtype = np.dtype(settings.dtype)
     keff, force_map, incidence, rod_ends, rod_sides, inv_rod, half_rod = _constants(kernel, settings.dtype)
     a = _Arrays(kernel, batch.x[members].astype(dtype), slack_length[members].astype(dtype),
@@ -250,6 +253,103 @@ def _relaxation(
         axes *= rod3
         x2 -= dot2(rod_sides, axes2, out=kick2)  # both ends move along the rod to its exact length
         steps += 1
+
+
+def _relax_one(kernel: Kernel, batch: _Batch, member: int, slack_length: np.ndarray, settings: RelaxSettings,
+               target: float, scale: float, external: np.ndarray | None) -> None:  # fmt: skip
+    """`_relaxation` of one shape without rod contact: the same steps and the same arithmetic on
+    (N, 3) arrays, the shape's scalars (residual, kinetic energy, step) kept as Python floats — no
+    per-shape arrays, masks or compaction, a fifth fewer numpy calls per step (one shape's time is
+    all call overhead)."""
+    dtype = np.dtype(settings.dtype)
+    keff, force_map, incidence, rod_ends, rod_sides, inv_rod, half_rod = _constants(kernel, settings.dtype)
+    keff, inv_rod, half_rod = keff[:, 0], inv_rod[:, :, 0], half_rod[:, 0]
+    x = batch.x[member].astype(dtype)
+    rest = slack_length[member].astype(dtype)
+    ext = None if external is None else external[member].astype(dtype)
+    n_cables, n_rods = rest.size, kernel.n_rods
+    v, forces, kick = np.zeros_like(x), np.empty_like(x), np.empty_like(x)
+    vec, pull = np.empty((n_cables, 3), dtype), np.empty((n_cables, 3), dtype)
+    length, density = np.empty(n_cables, dtype), np.empty(n_cables, dtype)
+    axes, push = np.empty((n_rods, 3), dtype), np.empty((n_rods, 3), dtype)
+    compression, rod, square = np.empty(n_rods, dtype), np.empty(n_rods, dtype), np.empty(x.shape[0], dtype)
+    density_col, compression_col, rod_col, v_flat, x_flat = density[:, None], compression[:, None], rod[:, None], \
+        v.reshape(-1), x.reshape(-1)  # fmt: skip
+    dot2, sqrt, subtract, multiply, dot = np.dot, np.sqrt, np.subtract, np.multiply, _dot
+    target_sq, limit_sq = target * target, (_DIVERGED_SIZE * scale) ** 2 * x.shape[0]
+    budget = settings.max_iterations - int(batch.iterations[member])
+    before = int(batch.iterations[member])
+    kinetic, best, stalled, steps = 0.0, np.inf, False, 0
+    while True:
+        dot2(incidence, x, out=vec)
+        dot(vec, vec, out=length)
+        sqrt(length, out=length)
+        subtract(length, rest, out=density)
+        np.maximum(density, 0.0, out=density)
+        density *= keff
+        density /= length
+        multiply(vec, density_col, out=pull)
+        dot2(force_map, pull, out=forces)
+        if ext is not None:
+            forces += ext
+        if steps == 0:
+            mass = float(_nodal_mass(kernel, density_col, settings.mass_factor)[0])
+            step = 0.5 / mass
+        dot2(rod_ends, x, out=axes)  # second end − first end
+        axes *= inv_rod  # unit axes / √2
+        dot2(rod_ends, forces, out=push)
+        dot(push, axes, out=compression)  # −(f_a − f_b)·e/√2
+        multiply(axes, compression_col, out=push)
+        forces -= dot2(rod_sides, push, out=kick)  # f_a −= μe, f_b += μe: the best rod compression μ
+        dot(forces, forces, out=square)
+        worst = float(np.maximum.reduce(square))
+        going = worst > target_sq  # NaN stops too
+        if steps % _STALL_WINDOW == _STALL_WINDOW - 1:
+            blown = not dot(x_flat, x_flat) < limit_sq
+            improved = worst < 0.5 * best
+            stalled = not improved and before + steps > settings.stall_iterations
+            best = worst if improved else best
+            going = going and not (blown or stalled)
+            worst = np.nan if blown else worst
+        if not going or steps >= budget:
+            break
+        multiply(forces, step, out=kick)
+        v += kick
+        energy = float(dot(v_flat, v_flat))
+        if energy < kinetic:  # the kinetic energy peaked: restart from rest (Eq. 5)
+            batch.resets[member] += 1
+            mass = float(_nodal_mass(kernel, density_col, settings.mass_factor)[0])
+            multiply(forces, 0.5 / mass, out=v)
+            energy = float(dot(v_flat, v_flat))
+            step = 1.0 / mass
+        elif steps == 0:
+            step = 1.0 / mass
+        kinetic = energy
+        x += v
+        dot2(rod_ends, x, out=axes)
+        dot(axes, axes, out=rod)
+        sqrt(rod, out=rod)
+        np.divide(half_rod, rod, out=rod)
+        subtract(0.5, rod, out=rod)
+        axes *= rod_col
+        x -= dot2(rod_sides, axes, out=kick)  # both ends move along the rod to its exact length
+        steps += 1
+    batch.iterations[member] += steps
+    if worst <= target_sq:
+        batch.outcome[member] = "ok"
+    if stalled:
+        batch.reason[member] = f"stalled: the residual did not halve in {_STALL_WINDOW} steps"
+    if not np.isfinite(worst):
+        batch.outcome[member] = "diverged"
+        return
+    batch.x[member] = x
+    evaluation = batch.evaluation
+    evaluation.lengths[member] = length
+    evaluation.tensions[member] = density * length
+    evaluation.residual[member] = forces
+    evaluation.compression[member] = -_SQRT_HALF * compression  # the loop keeps −√2 × compression
+    evaluation.worst[member] = np.sqrt(worst)
+    batch.fresh[member] = dtype == np.float64  # float32 states are evaluated again in float64
 
 
 def _finish(batch: _Batch, a: _Arrays, newly: np.ndarray, steps: int, target_sq: float,
