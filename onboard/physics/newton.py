@@ -223,7 +223,7 @@ def _cable_block_hessian(
     state = cable_state(kernel, x, slack_length)
     unit = state.vectors / state.lengths[..., None]
     axial = (kernel.keff * (state.tensions > 0) - state.density)[..., None]
-    first, second = frame.maps[:, kernel.ci], frame.maps[:, kernel.cj]  # (B, C, 3, 5)
+    first, second = frame.maps.take(kernel.ci, axis=1), frame.maps.take(kernel.cj, axis=1)  # (B, C, 3, 5)
     p_first = np.matmul(unit[:, :, None, :], first)[:, :, 0]  # (B, C, 5): uᵀ Q
     p_second = np.matmul(unit[:, :, None, :], second)[:, :, 0]
     n_blocks = 4 * n_cables + kernel.n_nodes

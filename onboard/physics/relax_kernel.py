@@ -62,6 +62,12 @@ def _nodal_mass(kernel: Kernel, density: np.ndarray, factor: float) -> np.ndarra
     return factor * np.maximum(np.maximum.reduce(nodal, axis=0), TINY)
 
 
+def _nodal_mass_one(kernel: Kernel, density: np.ndarray, factor: float) -> float:
+    """`_nodal_mass` of one shape without rod contact, force densities (C,) N/m."""
+    nodal = kernel.abs_incidence.T @ (kernel.keff + density)
+    return factor * max(float(nodal[nodal.argmax()]), TINY)
+
+
 class _Batch:
     """Bookkeeping of the whole batch while active subsets are iterated."""
 
@@ -293,7 +299,7 @@ def _relax_one(kernel: Kernel, batch: _Batch, member: int, slack_length: np.ndar
         if ext is not None:
             forces += ext
         if steps == 0:
-            mass = float(_nodal_mass(kernel, density_col, settings.mass_factor)[0])
+            mass = _nodal_mass_one(kernel, density, settings.mass_factor)
             step = 0.5 / mass
         dot2(rod_ends, x, out=axes)  # second end − first end
         axes *= inv_rod  # unit axes / √2
@@ -302,7 +308,7 @@ def _relax_one(kernel: Kernel, batch: _Batch, member: int, slack_length: np.ndar
         multiply(axes, compression_col, out=push)
         forces -= dot2(rod_sides, push, out=kick)  # f_a −= μe, f_b += μe: the best rod compression μ
         dot(forces, forces, out=square)
-        worst = float(np.maximum.reduce(square))
+        worst = float(square[square.argmax()])  # argmax: a tenth of max's cost on small arrays; NaN first too
         going = worst > target_sq  # NaN stops too
         if steps % _STALL_WINDOW == _STALL_WINDOW - 1:
             blown = not dot(x_flat, x_flat) < limit_sq
@@ -318,7 +324,7 @@ def _relax_one(kernel: Kernel, batch: _Batch, member: int, slack_length: np.ndar
         energy = float(dot(v_flat, v_flat))
         if energy < kinetic:  # the kinetic energy peaked: restart from rest (Eq. 5)
             batch.resets[member] += 1
-            mass = float(_nodal_mass(kernel, density_col, settings.mass_factor)[0])
+            mass = _nodal_mass_one(kernel, density, settings.mass_factor)
             multiply(forces, 0.5 / mass, out=v)
             energy = float(dot(v_flat, v_flat))
             step = 1.0 / mass
@@ -370,8 +376,9 @@ def _finish(batch: _Batch, a: _Arrays, newly: np.ndarray, steps: int, target_sq:
     if rows.size == a.count:
         x, length, density, forces, compression = a.x, a.length, a.density, a.forces, a.compression
     else:
-        x, length, density, forces = a.x[..., rows], a.length[:, rows], a.density[:, rows], a.forces[..., rows]
-        compression = a.compression[:, rows]
+        x, length, density, forces = a.x.take(rows, axis=2), a.length.take(rows, axis=1), \
+            a.density.take(rows, axis=1), a.forces.take(rows, axis=2)  # fmt: skip
+        compression = a.compression.take(rows, axis=1)
     batch.x[members] = x.transpose(2, 0, 1)
     evaluation = batch.evaluation
     evaluation.lengths[members] = length.T
@@ -403,11 +410,11 @@ def solve(
 ) -> Equilibrium:
     """Relax every shape of the batch; see `onboard.relax.relax`. `positions` (B, N, 3) and
     `external` ((N, 3) or (B, N, 3) N, or None) are in the structure's node order."""
-    x = np.ascontiguousarray(positions[:, kernel.order], dtype=float)
+    x = np.ascontiguousarray(positions.take(kernel.order, axis=1), dtype=float)
     if np.any(_rod_lengths(kernel, x) < 1e-12):
         raise RelaxInputError("start shape has a rod whose two end nodes coincide")
     if external is not None:
-        external = np.ascontiguousarray(np.broadcast_to(external, x.shape)[:, kernel.order], dtype=float)
+        external = np.ascontiguousarray(np.broadcast_to(external, x.shape).take(kernel.order, axis=1), dtype=float)
     project_rods(kernel, x)
     slack_length = actuation + kernel.rest
     scale = float(np.max(kernel.rod_lengths)) if kernel.n_rods else 1.0
@@ -532,7 +539,7 @@ def _report(
                 reason[b] = (f"stalled at {state.worst[b]:.1e} N on a mode of {stiffness[b]:.1e} N/m ({fraction:.0e} "
                              "of the stiffest cable): a near-mechanism, too soft to converge")  # fmt: skip
     return Equilibrium(
-        positions=x[:, kernel.inverse].copy(),
+        positions=x.take(kernel.inverse, axis=1),
         cable_lengths=state.lengths,
         actuation=actuation,
         tensions=state.tensions,

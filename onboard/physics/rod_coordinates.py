@@ -14,7 +14,7 @@ first: 5 unknowns per rod instead of the 3N + R of the constrained (KKT) form.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import lru_cache
 
 import numpy as np
 from tensegrity_roll.onboard.physics.mechanics import dot
@@ -64,6 +64,13 @@ def _translation_maps(n_nodes: int, n_rods: int) -> np.ndarray:
 
 
 @lru_cache(maxsize=64)
+def _indices(n_bodies: int, n_rods: int) -> tuple[np.ndarray, np.ndarray]:
+    """(0 … 5 × bodies − 1, the free nodes' two unused coordinates): `RodFrame.diagonal`, `RodFrame.padding`."""
+    free = 5 * np.arange(n_rods, n_bodies)
+    return np.arange(5 * n_bodies), np.concatenate([free + 3, free + 4])
+
+
+@lru_cache(maxsize=64)
 def body_of_nodes(n_nodes: int, n_rods: int) -> np.ndarray:
     """(N,) the body of each internal node: rod r for nodes 2r, 2r+1, then one per free node."""
     return np.concatenate([np.arange(2 * n_rods) // 2, n_rods + np.arange(n_nodes - 2 * n_rods)])
@@ -96,25 +103,24 @@ class RodFrame:
         """(B, R, 3, 2): each rod's two rotation directions (scaled by 1/√2; `at` takes them as a reference)."""
         return self.maps[:, 1 : 2 * self.n_rods : 2, :, 3:]
 
-    @cached_property
+    @property
     def n_bodies(self) -> int:
-        return self.n_rods + self.maps.shape[1] - 2 * self.n_rods
+        return self.maps.shape[1] - self.n_rods
 
-    @cached_property
+    @property
     def size(self) -> int:
         """Unknowns per shape: 5 per body."""
-        return 5 * self.n_bodies
+        return 5 * (self.maps.shape[1] - self.n_rods)
 
-    @cached_property
+    @property
     def diagonal(self) -> np.ndarray:
         """Indices 0 … size − 1 (for the diagonal of a reduced matrix)."""
-        return np.arange(self.size)
+        return _indices(self.n_bodies, self.n_rods)[0]
 
-    @cached_property
+    @property
     def padding(self) -> np.ndarray:
         """Indices of the two unused coordinates of every free node's body."""
-        free = 5 * np.arange(self.n_rods, self.n_bodies)
-        return np.concatenate([free + 3, free + 4])
+        return _indices(self.n_bodies, self.n_rods)[1]
 
     def reduce(self, f: np.ndarray) -> np.ndarray:
         """Tᵀ f: node vectors (B, N, 3, *K) to reduced vectors (B, 5 × bodies, *K).
@@ -136,7 +142,7 @@ class RodFrame:
     def expand(self, xi: np.ndarray) -> np.ndarray:
         """T ξ: reduced vectors (B, 5 × bodies) to node displacements (B, N, 3)."""
         bodies = xi.reshape(xi.shape[0], self.n_bodies, 5)
-        per_node = bodies[:, body_of_nodes(self.maps.shape[1], self.n_rods)]
+        per_node = bodies.take(body_of_nodes(self.maps.shape[1], self.n_rods), axis=1)
         return np.matmul(self.maps, per_node[..., None])[..., 0]
 
 
