@@ -19,10 +19,12 @@ from functools import lru_cache
 import numpy as np
 from tensegrity_roll.onboard.physics.cholesky import Factors
 from tensegrity_roll.onboard.physics.mechanics import (
+    TINY,
     Evaluation,
     Kernel,
     cable_state,
     chunks,
+    dot,
     evaluate,
     project_rods,
 )
@@ -149,6 +151,7 @@ def _slots(sums: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 _MATMUL_BATCH = 2  # up to this many shapes, the blocks' small products are matrix products, above einsums
+_OUTER_ROW, _OUTER_COL = np.divmod(np.arange(9), 3)  # row and column of each entry of a flat 3 × 3 block
 
 
 def _products(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> np.ndarray:
@@ -179,15 +182,18 @@ def _body_block_hessian(
     n_blocks = left.size
     xt = np.ascontiguousarray(x.transpose(1, 2, 0))  # (N, 3, B)
     vectors = xt.take(kernel.cj, axis=0) - xt.take(kernel.ci, axis=0)  # (C, 3, B)
-    lengths = np.sqrt(np.einsum("ckb,ckb->cb", vectors, vectors))
+    squares = np.einsum("ckb,ckb->cb", vectors, vectors) if batch > _MATMUL_BATCH else dot(vectors, vectors, axis=1)
+    lengths = np.sqrt(squares)
     stretch = lengths - slack_length.T
-    density = kernel.keff[:, None] * np.maximum(stretch, 0.0) / np.maximum(lengths, np.finfo(float).tiny)
-    axial = kernel.keff[:, None] * (stretch > 0) - density
+    keff = kernel.keff[:, None]
+    density = keff * np.maximum(stretch, 0.0) / np.maximum(lengths, TINY)
+    axial = keff * (stretch > 0) - density
     unit = vectors / lengths[:, None]
-    stiffness = np.empty((n_cables + 1, 9 * batch))  # (C + 1, 3 × 3 × B), the last one zero (padding)
-    np.multiply(unit[:, :, None], (axial[:, None] * unit)[:, None], out=stiffness[:n_cables].reshape(-1, 3, 3, batch))
-    stiffness[:n_cables].reshape(n_cables, 9, batch)[:, ::4] += density[:, None]
+    stiffness = np.empty((n_cables + 1, 9, batch))  # (C + 1, 3 × 3, B), the last one zero (padding)
+    np.multiply(unit.take(_OUTER_ROW, axis=1), (axial[:, None] * unit).take(_OUTER_COL, axis=1), out=stiffness[:n_cables])
+    stiffness[:n_cables, ::4] += density[:, None]
     stiffness[n_cables] = 0.0
+    stiffness = stiffness.reshape(n_cables + 1, 9 * batch)
     parts = np.empty((n_blocks, 4, 9 * batch))
     np.matmul(body_sums, stiffness.take(body_cables, axis=0), out=parts[:n_bodies])
     np.matmul(pair_sums, stiffness.take(pair_cables, axis=0), out=parts[n_bodies:])
@@ -263,6 +269,12 @@ def constraint_jacobian(kernel: Kernel, x: np.ndarray) -> np.ndarray:
     return jac.reshape(batch, kernel.n_rods, 3 * n)
 
 
+def _norms(forces: np.ndarray) -> np.ndarray:
+    """(B,) N: the 2-norm of each shape's node forces (B, N, 3)."""
+    flat = forces.reshape(forces.shape[0], -1)
+    return np.sqrt(dot(flat, flat))
+
+
 def _solve(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """Solutions (B, m) of matrix (B, m, m) · ξ = rhs (B, m); zero rows (no step) where a matrix is
     singular."""
@@ -307,8 +319,8 @@ _FLIP_RANK = 8  # at most this many cables gone slack or taut since a factorisat
 
 
 def _newton_matrix(kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray,
-                   diagonal: np.ndarray, lift: np.ndarray) -> np.ndarray:  # fmt: skip
-    """(K, m, m) N/m: Tᵀ H T + diagonal · I + lift · G Gᵀ (diagonal, lift (K,) N/m), G the rigid motions
+                   diagonal: np.ndarray, lift: np.ndarray | None) -> np.ndarray:  # fmt: skip
+    """(K, m, m) N/m: Tᵀ H T + diagonal · I + lift · G Gᵀ (diagonal, lift (K,) N/m; None: no lift), G the rigid motions
     in rod coordinates and the free nodes' padding. The equations do not fix rigid motions; away from
     equilibrium Tᵀ H T is slightly indefinite along the rotations, and the lift (the stiffest cable's k)
     makes the matrix positive definite at any stable shape, so that it has a Cholesky factor. Internal
@@ -316,7 +328,7 @@ def _newton_matrix(kernel: Kernel, frame: RodFrame, x: np.ndarray, slack_length:
     the damping ε, less the mechanism floor where the matrix is to be factorised."""
     matrix = reduced_hessian(kernel, frame, x, slack_length, lam)
     matrix[:, frame.diagonal, frame.diagonal] += diagonal[:, None]
-    if lift.any():
+    if lift is not None and lift.any():
         rigid = reduced_rigid_basis(frame, x, kernel.rod_lengths)
         if lift.size == 1:  # one shape: G Gᵀ as a symmetric rank-6 product (BLAS syrk), added in place
             scaled = np.sqrt(lift[0]) * rigid[0]
@@ -412,7 +424,7 @@ def _polish(
     taut = np.zeros((batch, kernel.ci.size), dtype=bool)  # the cables taut where each shape's factor was made
     retried = np.zeros(batch, dtype=bool)  # a poor step after cables flipped was given one corrected retry
     for step in range(_CHORD_STEPS * max_steps):
-        work = np.flatnonzero(~solved & ~failed & ~(stale & (matrices >= max_steps)))
+        work = (~solved & ~failed & ~(stale & (matrices >= max_steps))).nonzero()[0]
         if not work.size:
             break
         if work.size == batch:  # the whole batch, read in place: the line search writes only rows it is done with
@@ -458,9 +470,9 @@ def _polish(
                                                     taut_now[few], flipped[few], rhs[corrected])  # fmt: skip
         else:  # plain Newton: a fresh matrix every step
             lam = now.compression / kernel.rod_lengths
-            xi = _solve(_newton_matrix(kernel, frame, xw, sw, lam, damping[work], np.zeros(work.size)), rhs)
+            xi = _solve(_newton_matrix(kernel, frame, xw, sw, lam, damping[work], None), rhs)
         delta = frame.expand(xi)
-        before = np.sqrt(np.einsum("bnk,bnk->b", now.residual, now.residual))
+        before = _norms(now.residual)
         rate = np.full(work.size, np.inf)  # residual after / before the accepted step; inf: none accepted
         pending = np.arange(work.size)  # rows without an accepted step
         for fraction in (1.0, 0.5, 0.25, 0.125):
@@ -468,11 +480,14 @@ def _polish(
             trial = xw[rows] + fraction * delta[rows]
             project_rods(kernel, trial)
             after = evaluate(kernel, trial, sw[rows], None if external is None else external[work[rows]])
-            size = np.sqrt(np.einsum("bnk,bnk->b", after.residual, after.residual))
+            size = _norms(after.residual)
             better = np.isfinite(after.worst) & (size < before[rows])
-            take = work[pending[better]]
-            x[take] = trial[better]
-            current.put(take, after, better)
+            if work.size == batch and np.count_nonzero(better) == batch:  # every shape takes its step: whole arrays
+                x, current = trial, after
+            else:
+                take = work[pending[better]]
+                x[take] = trial[better]
+                current.put(take, after, better)
             rate[pending[better]] = size[better] / before[pending[better]]
             pending = pending[~better]
             if not pending.size:
