@@ -184,3 +184,70 @@ def test_a_landed_robot_still_rocking_on_its_face_is_recognised_within_0_3_s(six
             landed_at = t
             assert out.landed_face == other
     assert landed_at is not None and landed_at - start < 0.3
+
+
+def _broken_controller(structure, base_nodes, log_path):
+    """A controller (no HAL, logging to `log_path`) believing it rests on `base_nodes` with 0-4
+    broken, its rest model known and the robot seen to sag (so [1, 3, 7] and [1, 7, 10] are one rest)."""
+    from tensegrity_roll.onboard.autonomy.controller import Controller
+    from tensegrity_roll.onboard.autonomy.runlog import RunLog
+    from tensegrity_roll.policies.library import load_shipped_library
+
+    broken = [_cable(structure, "0-4")]
+    controller = Controller(structure, load_shipped_library(structure), None, None, RunLog(log_path),
+                            face_index(structure, base_nodes))  # fmt: skip
+    controller.monitor.broken.update(broken)
+    controller._relax_neutral()
+    reference = controller.odometry.shape
+    free = relax(structure, broken=broken, start=reference)
+    controller.detector.set_rest(rest_model(structure, free, reference, broken))
+    controller.detector.sags = True
+    return controller
+
+
+def test_a_step_planned_from_the_other_face_of_the_rest_tips_from_that_face(six_rod, tmp_path):
+    """Review: the planner steps out of a two-face rest from the face that holds the edge ([1, 7, 10]
+    over 7-10) while the odometry believes [1, 3, 7]. The landing used to chain [1, 3, 7] → [1, 7, 10]
+    → landing: a tip over 1-7 that never happened moved the pose by centimetres. Now the pose tips
+    from [1, 7, 10] only, as an odometry seated there would."""
+    from types import SimpleNamespace
+
+    from tensegrity_roll.onboard.autonomy.odometry import Odometry
+    from tensegrity_roll.onboard.autonomy.stepper import State
+
+    structure = six_rod
+    controller = _broken_controller(structure, (1, 3, 7), tmp_path / "log.jsonl")
+    holder = face_index(structure, (1, 7, 10))
+    assert controller.detector.same_rest(controller.base, holder)
+    landing = next(f for f, face in enumerate(structure.faces)
+                   if f != holder and {7, 10} <= set(face.nodes))  # fmt: skip
+    shape, start = controller.odometry.shape, controller.odometry.gcom()[:2]
+    expected = Odometry(structure, shape, holder, (0.0, 0.0))
+    expected.rotation, expected.translation = controller.odometry.rotation.copy(), controller.odometry.translation
+    expected.seat(holder)
+    expected.land(landing)
+    phantom = Odometry(structure, shape, controller.base, tuple(start))
+    phantom.rotation, phantom.translation = controller.odometry.rotation.copy(), controller.odometry.translation
+    phantom.land(landing)
+    controller.machine.state = State.ROTATE
+    controller._step = SimpleNamespace(base=holder, policy=SimpleNamespace(landing=landing))
+    controller._landed(1.0, landing)
+    assert controller.base == landing
+    assert np.allclose(controller.odometry.world(), expected.world(), atol=1e-9)
+    assert np.linalg.norm(phantom.gcom() - expected.gcom()) > 0.01  # what the old chain did
+    controller.log.close()
+
+
+def test_a_roll_at_rest_voids_the_plan_made_from_the_old_base(six_rod, tmp_path):
+    """Review: a slow roll seen in REST (or a base corrected from gravity) left the plan, or the
+    search still running, made from the old base: the step then started from the wrong face. The
+    plan and the pending search are dropped; the roll is an unplanned landing, no step made."""
+    controller = _broken_controller(six_rod, (1, 3, 7), tmp_path / "log.jsonl")
+    controller.planner.request(controller._plan_request())  # inline: its result waits to be taken
+    elsewhere = face_index(six_rod, (1, 10, 8))
+    controller._landed(1.0, elsewhere)
+    assert controller.planner.poll() is None and controller.plan is None
+    summary = controller.summary()
+    assert summary["steps_completed"] == 0 and summary["unplanned_landings"] == 1
+    assert controller.base == elsewhere
+    controller.log.close()

@@ -296,12 +296,18 @@ class Controller:
 
     # detector: landings and the base ---------------------------------------------------------
     def _landed(self, now: float, face: int) -> None:
+        """The detector saw the robot land on `face`: move the odometry, record the landing. A roll
+        in REST (no step in progress) is an unplanned landing, no step made."""
+        at_rest = self.machine.state is State.REST
+        step = None if at_rest else self._step or self.plan
+        if step is not None and step.base != self.base and self.detector.same_rest(step.base, self.base):
+            self.odometry.seat(step.base)  # the step left the rest from the face holding its edge: tip from there
         self.odometry.land(face, self.detector.rolled)
         self.detector.reset_base(face)
         self.guard.landed_elsewhere()
-        step = self._step or self.plan
+        self._drop_plan_at_rest()
         expected = step.policy.landing if step else -1
-        chained = self._landed_this_step
+        chained = self._landed_this_step or at_rest
         if not chained:
             self.steps_completed += 1
             self._landed_this_step = True
@@ -327,6 +333,14 @@ class Controller:
                            believed=self._face(self.base), face=self._face(face))  # fmt: skip
             self.detector.reset_base(face)
             self.odometry.seat(face)
+            self._drop_plan_at_rest()
+
+    def _drop_plan_at_rest(self) -> None:
+        """In REST the base changed (a slow roll, a corrected base): a plan made or being made from
+        the old base is void; the next plan starts from the new one."""
+        if self.machine.state is State.REST:
+            self.plan = None
+            self.planner.cancel()
 
     # machine: entry actions ------------------------------------------------------------------
     def _enter(self, now: float, source: State, target: State, reason: str) -> None:
