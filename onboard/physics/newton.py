@@ -190,7 +190,8 @@ def _body_block_hessian(
     axial = keff * (stretch > 0) - density
     unit = vectors / lengths[:, None]
     stiffness = np.empty((n_cables + 1, 9, batch))  # (C + 1, 3 × 3, B), the last one zero (padding)
-    np.multiply(unit.take(_OUTER_ROW, axis=1), (axial[:, None] * unit).take(_OUTER_COL, axis=1), out=stiffness[:n_cables])
+    scaled = axial[:, None] * unit
+    np.multiply(unit.take(_OUTER_ROW, axis=1), scaled.take(_OUTER_COL, axis=1), out=stiffness[:n_cables])
     stiffness[:n_cables, ::4] += density[:, None]
     stiffness[n_cables] = 0.0
     stiffness = stiffness.reshape(n_cables + 1, 9 * batch)

@@ -14,8 +14,7 @@ from functools import lru_cache
 import numpy as np
 from tensegrity_roll.onboard.physics import newton, rigidity
 from tensegrity_roll.onboard.physics.equilibrium import Equilibrium, RelaxInputError, RelaxSettings
-from tensegrity_roll.onboard.physics.mechanics import Evaluation, Kernel, chunks, evaluate, project_rods
-from tensegrity_roll.onboard.physics.mechanics import TINY
+from tensegrity_roll.onboard.physics.mechanics import TINY, Evaluation, Kernel, chunks, evaluate, project_rods
 from tensegrity_roll.onboard.physics.mechanics import dot as _dot
 
 EXACT_STIFFNESS_BATCH = 8  # batches up to this size get the exact smallest stiffness …
@@ -121,17 +120,6 @@ class _Arrays:
         self.worst, self.energy = np.empty(count), np.empty(count)
         self.going, self.peak = np.empty(count, dtype=bool), np.empty(count, dtype=bool)
 
-    def views(self) -> tuple:
-        """The loop's arrays and 2-d views (node-major (rows, 3B); a shape's 3N values (3N, B)),
-        in the order `_relaxation` binds them."""
-        n, c = self.count, self.x.shape[0]
-        flat = [a.reshape(a.shape[0], 3 * n) for a in (self.x, self.forces, self.kick, self.vec, self.pull,
-                                                         self.axes, self.push)]  # fmt: skip
-        return (self.x, self.v, self.rest, self.ext, self.vec, self.pull, self.length, self.density,
-                self.density[:, None], self.forces, self.kick, self.axes, self.push, self.compression,
-                self.compression[:, None], self.rod, self.rod[:, None], self.square, self.worst, self.going,
-                self.energy, self.peak, self.kinetic, self.step, self.v.reshape(3 * c, n), *flat)  # fmt: skip
-
     def keep(self, stay: np.ndarray, n_rods: int) -> None:
         """Compact: only the shapes marked in `stay` (count,) remain, in order."""
         for name in self.STATE:
@@ -140,6 +128,69 @@ class _Arrays:
                 setattr(self, name, np.ascontiguousarray(array[..., stay]))
         self.count = int(stay.sum())
         self._allocate(n_rods)
+
+
+class _Step:
+    """The arithmetic both relaxation loops share, on buffers bound once: node arrays (N, 3[, B]),
+    cable arrays (C, 3[, B]) and (C[, B]), rod arrays (R, 3[, B]) and (R[, B]) — one shape (2-d) or a
+    batch, shape last (`_Arrays`) — and their 2-d views (rows, 3[B]) for the matrix products. The
+    constants are `_constants`' (batch layout; `single` drops their shape axis)."""
+
+    __slots__ = ("axes", "axes2", "compression", "compression3", "density", "density3", "force_map", "forces",
+                 "forces2", "half_rod", "incidence", "inv_rod", "keff", "kick2", "length", "middle", "pull",
+                 "pull2", "push", "push2", "rest", "rod", "rod3", "rod_ends", "rod_sides", "square", "vec", "vec2",
+                 "x", "x2")  # fmt: skip
+
+    def __init__(self, constants: tuple[np.ndarray, ...], single: bool, middle: Callable[..., np.ndarray],
+                 x: np.ndarray, rest: np.ndarray, vec: np.ndarray, pull: np.ndarray, forces: np.ndarray,
+                 axes: np.ndarray, push: np.ndarray, kick: np.ndarray, length: np.ndarray, density: np.ndarray,
+                 compression: np.ndarray, rod: np.ndarray, square: np.ndarray) -> None:  # fmt: skip
+        keff, self.force_map, self.incidence, self.rod_ends, self.rod_sides, inv_rod, half_rod = constants
+        self.keff, self.inv_rod, self.half_rod = (keff[:, 0], inv_rod[:, :, 0], half_rod[:, 0]) if single else \
+            (keff, inv_rod, half_rod)  # fmt: skip
+        self.x, self.rest, self.vec, self.pull, self.forces = x, rest, vec, pull, forces
+        self.axes, self.push = axes, push
+        self.x2, self.vec2, self.pull2, self.forces2, self.axes2, self.push2, self.kick2 = (
+            a.reshape(a.shape[0], -1) for a in (x, vec, pull, forces, axes, push, kick))  # fmt: skip
+        self.length, self.density, self.compression, self.rod, self.square = length, density, compression, rod, square
+        self.density3, self.compression3, self.rod3 = density[:, None], compression[:, None], rod[:, None]
+        self.middle = middle
+
+    def cable_forces(self) -> None:
+        """Cable lengths, force densities T/L (N/m, tension only) and the node forces at x."""
+        np.dot(self.incidence, self.x2, out=self.vec2)
+        self.middle(self.vec, self.vec, self.length)
+        length, density = self.length, self.density
+        np.sqrt(length, out=length)
+        np.subtract(length, self.rest, out=density)
+        np.maximum(density, 0.0, out=density)
+        density *= self.keff
+        density /= length
+        np.multiply(self.vec, self.density3, out=self.pull)
+        np.dot(self.force_map, self.pull2, out=self.forces2)
+
+    def rod_free(self) -> None:
+        """Remove the rod-axial part of the node forces (the rods' constraint force; rods are exact, so
+        their unit axes are the end differences over the lengths); then each node's |f|² into square."""
+        axes, push, forces2 = self.axes, self.push, self.forces2
+        np.dot(self.rod_ends, self.x2, out=self.axes2)  # second end − first end
+        axes *= self.inv_rod  # unit axes / √2
+        np.dot(self.rod_ends, forces2, out=self.push2)
+        self.middle(push, axes, self.compression)  # −(f_a − f_b)·e/√2
+        np.multiply(axes, self.compression3, out=push)
+        forces2 -= np.dot(self.rod_sides, self.push2, out=self.kick2)  # f_a −= μe, f_b += μe: the best compression μ
+        self.middle(self.forces, self.forces, self.square)
+
+    def project(self) -> None:
+        """Move both ends of every rod along it so that it has exactly its length."""
+        axes, rod = self.axes, self.rod
+        np.dot(self.rod_ends, self.x2, out=self.axes2)
+        self.middle(axes, axes, rod)
+        np.sqrt(rod, out=rod)
+        np.divide(self.half_rod, rod, out=rod)
+        np.subtract(0.5, rod, out=rod)
+        axes *= self.rod3
+        self.x2 -= np.dot(self.rod_sides, self.axes2, out=self.kick2)
 
 
 def _relaxation(
@@ -165,11 +216,11 @@ def _relaxation(
         _relax_one(kernel, batch, int(members[0]), slack_length, settings, target, scale, external)
         return
     dtype = np.dtype(settings.dtype)
-    keff, force_map, incidence, rod_ends, rod_sides, inv_rod, half_rod = _constants(kernel, settings.dtype)
+    constants = _constants(kernel, settings.dtype)
     a = _Arrays(kernel, batch.x[members].astype(dtype), slack_length[members].astype(dtype),
                 None if external is None else external[members].astype(dtype),
                 settings.max_iterations - batch.iterations[members], members.copy())  # fmt: skip
-    dot2, sqrt, subtract, multiply, dot = np.dot, np.sqrt, np.subtract, np.multiply, _dot
+    multiply, dot = np.multiply, _dot
     target_sq = target * target
     limit_sq = (_DIVERGED_SIZE * scale) ** 2 * a.x.shape[0]
     first_budget = int(a.budget.min()) if a.count else 0
@@ -179,20 +230,14 @@ def _relaxation(
         if rebind:  # drop the finished members, then bind the current arrays and views to locals
             if not a.live.all():
                 a.keep(a.live.copy(), kernel.n_rods)
-            (x, v, rest, ext, vec, pull, length, density, density3, forces, kick, axes, push, compression, compression3,
-             rod, rod3, square, worst, going, energy, peak, kinetic, step, v_flat, x2, forces2, kick2, vec2, pull2,
-             axes2, push2) = a.views()  # fmt: skip
+            x, v, ext, density, forces, kick, square, worst, going, energy, peak, kinetic, step = (
+                a.x, a.v, a.ext, a.density, a.forces, a.kick, a.square, a.worst, a.going, a.energy, a.peak, a.kinetic,
+                a.step)  # fmt: skip
             count, rebind = a.count, False
-            single, middle = count == 1, _middle_sum(count)
-        dot2(incidence, x2, out=vec2)
-        middle(vec, vec, length)
-        sqrt(length, out=length)
-        subtract(length, rest, out=density)
-        np.maximum(density, 0.0, out=density)
-        density *= keff
-        density /= length
-        multiply(vec, density3, out=pull)
-        dot2(force_map, pull2, out=forces2)
+            single, v_flat, x_flat = count == 1, v.reshape(-1, count), x.reshape(-1, count)
+            s = _Step(constants, False, _middle_sum(count), x, a.rest, a.vec, a.pull, forces, a.axes, a.push, kick,
+                      a.length, density, a.compression, a.rod, square)  # fmt: skip
+        s.cable_forces()
         if ext is not None:
             forces += ext
         if contact is not None:
@@ -200,18 +245,12 @@ def _relaxation(
         if steps == 0:
             a.mass[:] = _nodal_mass(kernel, density, settings.mass_factor)
             step[:] = 0.5 / a.mass
-        dot2(rod_ends, x2, out=axes2)  # second end − first end
-        axes *= inv_rod  # unit axes / √2
-        dot2(rod_ends, forces2, out=push2)
-        middle(push, axes, compression)  # −(f_a − f_b)·e/√2
-        multiply(axes, compression3, out=push)
-        forces2 -= dot2(rod_sides, push2, out=kick2)  # f_a −= μe, f_b += μe: the best rod compression μ
-        middle(forces, forces, square)
+        s.rod_free()
         np.maximum.reduce(square, axis=0, out=worst)
         np.greater(worst, target_sq, out=going)  # NaN stops too, sorted out below
         stalled = None
         if steps % _STALL_WINDOW == _STALL_WINDOW - 1:
-            blown = ~(dot(x2.reshape(-1, count), x2.reshape(-1, count), axis=0) < limit_sq)
+            blown = ~(dot(x_flat, x_flat, axis=0) < limit_sq)
             stalled = ~(worst < 0.5 * a.best) & (batch.iterations[a.active] + steps > settings.stall_iterations)
             np.copyto(a.best, worst, where=worst < 0.5 * a.best)
             going &= ~(blown | stalled)
@@ -251,13 +290,7 @@ def _relaxation(
             np.divide(a.live, a.mass, out=step)
         kinetic[:] = energy
         x += v
-        dot2(rod_ends, x2, out=axes2)
-        middle(axes, axes, rod)
-        sqrt(rod, out=rod)
-        np.divide(half_rod, rod, out=rod)
-        subtract(0.5, rod, out=rod)
-        axes *= rod3
-        x2 -= dot2(rod_sides, axes2, out=kick2)  # both ends move along the rod to its exact length
+        s.project()
         steps += 1
 
 
@@ -268,46 +301,29 @@ def _relax_one(kernel: Kernel, batch: _Batch, member: int, slack_length: np.ndar
     per-shape arrays, masks or compaction, a fifth fewer numpy calls per step (one shape's time is
     all call overhead)."""
     dtype = np.dtype(settings.dtype)
-    keff, force_map, incidence, rod_ends, rod_sides, inv_rod, half_rod = _constants(kernel, settings.dtype)
-    keff, inv_rod, half_rod = keff[:, 0], inv_rod[:, :, 0], half_rod[:, 0]
     x = batch.x[member].astype(dtype)
     rest = slack_length[member].astype(dtype)
     ext = None if external is None else external[member].astype(dtype)
-    n_cables, n_rods = rest.size, kernel.n_rods
+    n_cables, n_rods, n_nodes = rest.size, kernel.n_rods, x.shape[0]
     v, forces, kick = np.zeros_like(x), np.empty_like(x), np.empty_like(x)
-    vec, pull = np.empty((n_cables, 3), dtype), np.empty((n_cables, 3), dtype)
     length, density = np.empty(n_cables, dtype), np.empty(n_cables, dtype)
-    axes, push = np.empty((n_rods, 3), dtype), np.empty((n_rods, 3), dtype)
-    compression, rod, square = np.empty(n_rods, dtype), np.empty(n_rods, dtype), np.empty(x.shape[0], dtype)
-    density_col, compression_col, rod_col, v_flat, x_flat = density[:, None], compression[:, None], rod[:, None], \
-        v.reshape(-1), x.reshape(-1)  # fmt: skip
-    dot2, sqrt, subtract, multiply, dot = np.dot, np.sqrt, np.subtract, np.multiply, _dot
-    target_sq, limit_sq = target * target, (_DIVERGED_SIZE * scale) ** 2 * x.shape[0]
+    s = _Step(_constants(kernel, settings.dtype), True, _middle_sum(1), x, rest, np.empty((n_cables, 3), dtype),
+              np.empty((n_cables, 3), dtype), forces, np.empty((n_rods, 3), dtype), np.empty((n_rods, 3), dtype), kick,
+              length, density, np.empty(n_rods, dtype), np.empty(n_rods, dtype), np.empty(n_nodes, dtype))  # fmt: skip
+    square, compression, v_flat, x_flat = s.square, s.compression, v.reshape(-1), x.reshape(-1)
+    multiply, dot = np.multiply, _dot
+    target_sq, limit_sq = target * target, (_DIVERGED_SIZE * scale) ** 2 * n_nodes
     budget = settings.max_iterations - int(batch.iterations[member])
     before = int(batch.iterations[member])
     kinetic, best, stalled, steps = 0.0, np.inf, False, 0
     while True:
-        dot2(incidence, x, out=vec)
-        dot(vec, vec, out=length)
-        sqrt(length, out=length)
-        subtract(length, rest, out=density)
-        np.maximum(density, 0.0, out=density)
-        density *= keff
-        density /= length
-        multiply(vec, density_col, out=pull)
-        dot2(force_map, pull, out=forces)
+        s.cable_forces()
         if ext is not None:
             forces += ext
         if steps == 0:
             mass = _nodal_mass_one(kernel, density, settings.mass_factor)
             step = 0.5 / mass
-        dot2(rod_ends, x, out=axes)  # second end − first end
-        axes *= inv_rod  # unit axes / √2
-        dot2(rod_ends, forces, out=push)
-        dot(push, axes, out=compression)  # −(f_a − f_b)·e/√2
-        multiply(axes, compression_col, out=push)
-        forces -= dot2(rod_sides, push, out=kick)  # f_a −= μe, f_b += μe: the best rod compression μ
-        dot(forces, forces, out=square)
+        s.rod_free()
         worst = float(square[square.argmax()])  # argmax: a tenth of max's cost on small arrays; NaN first too
         going = worst > target_sq  # NaN stops too
         if steps % _STALL_WINDOW == _STALL_WINDOW - 1:
@@ -332,13 +348,7 @@ def _relax_one(kernel: Kernel, batch: _Batch, member: int, slack_length: np.ndar
             step = 1.0 / mass
         kinetic = energy
         x += v
-        dot2(rod_ends, x, out=axes)
-        dot(axes, axes, out=rod)
-        sqrt(rod, out=rod)
-        np.divide(half_rod, rod, out=rod)
-        subtract(0.5, rod, out=rod)
-        axes *= rod_col
-        x -= dot2(rod_sides, axes, out=kick)  # both ends move along the rod to its exact length
+        s.project()
         steps += 1
     batch.iterations[member] += steps
     if worst <= target_sq:
