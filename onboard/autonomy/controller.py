@@ -13,7 +13,9 @@ its own module of this folder:
    ESTOP), every change through its table, from the `Inputs` the stages above set;
 5. **planner** (`planner`): at rest, the next step — request a plan, poll for the result (before
    the machine tick, which starts the step once a plan is there); with `background` (the robot)
-   the search runs on a worker thread, so the loop keeps its rate while it recomputes;
+   the search runs on a worker thread, so the loop keeps its rate while it recomputes; each plan
+   taken teaches the rest the robot lies on its cost to go (`cost_to_go`: no rocking between two
+   rests whose best steps lead to each other);
 6. **command** (`command`): the phase's lengths — neutral, or a ramp to the policy — every tick,
    so the boards' watchdogs stay fed.
 
@@ -44,6 +46,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from tensegrity_roll.hal.interfaces import Actuators, Imu
 from tensegrity_roll.onboard.autonomy.command import CommandConfig, Commander, with_jams
+from tensegrity_roll.onboard.autonomy.cost_to_go import REST, CostToGo
 from tensegrity_roll.onboard.autonomy.failure_monitor import FailureMonitor, MonitorConfig, NewFailure
 from tensegrity_roll.onboard.autonomy.imu_detect import DetectorConfig, DetectorOutput, TipStrikeDetector
 from tensegrity_roll.onboard.autonomy.link_monitor import LinkMonitor
@@ -118,7 +121,9 @@ class Controller:
         self.planner = Planner(structure, library, config.goal, config.recompute_budget, config.background,
                                config.margin, ModelError() if config.robust else None)  # fmt: skip
         self.guard = StepGuard()
+        self.cost_to_go = CostToGo(config.goal)  # learned at each plan taken (cost_to_go.py)
         self._step: StepPlan | None = None  # the step in progress (kept through RECOVER)
+        self._step_from: tuple[list[int], np.ndarray] = ([start_base], np.zeros(3))  # the rest it left
         self._step_failed_already = False
         self._check_at_rest = False
         self._hold_until = -np.inf  # s: no plan before (the rest check after a failed step)
@@ -261,7 +266,7 @@ class Controller:
                            shape=self.odometry.shape.copy(), broken=frozenset(self.broken),
                            jammed=tuple(sorted(self.jammed.items())), skip=frozenset(self.failed_edges),
                            margins=tuple(self.guard.margins.items()), blocked=self.guard.blocked(),
-                           steps=self._steps_out())  # fmt: skip
+                           steps=self._steps_out(), cost_to_go=self.cost_to_go)  # fmt: skip
 
     def _steps_out(self) -> tuple[tuple[int, int, int], ...] | None:
         """(face, a, b): the rotation edges out of the support polygon the robot rests on (the rest
@@ -282,6 +287,8 @@ class Controller:
                            seconds=outcome.seconds, reason=outcome.reason, broken=sorted(self.broken),
                            jammed=self.jammed)  # fmt: skip
         self.plan = result.plan
+        if result.value is not None:  # the rest the robot lies on costs at least its best step's value
+            self._learn(self._here(), result.value)
         if result.plan is None and not result.proven and self.planner.recompute_budget < self._longest_budget:
             self.planner.recompute_budget *= 4  # not proven: search again, longer, before giving up
             self.log.write(now, "replan", detail="no step found within the budget: searching longer",
@@ -378,6 +385,9 @@ class Controller:
         elif target is State.REST:
             if self._step is not None and not self._landed_this_step:
                 self._step_failed(now, "back at rest on its base without a new landing")
+            if self._step is not None:  # what the step cost: its length plus the cost to go from where it ended
+                cost = self._step.length + self.cost_to_go.estimate(self.base, self.odometry.gcom())
+                self._learn(self._step_from, cost, frozenset(self._step.axis))
             self._step = None
             self._relax_neutral()
             self.detector.set_step_shape(None)
@@ -425,8 +435,19 @@ class Controller:
         self.log.write(now, "transition", **{"from": "ROTATE", "to": self.machine.state.value,
                                               "reason": "tip cycle cut"})  # fmt: skip
 
+    def _here(self) -> tuple[list[int], np.ndarray]:
+        """The rest the robot lies on: the faces of it, and where on the ground (m)."""
+        return self.detector.rest_faces(self.base), self.odometry.gcom()
+
+    def _learn(self, rest: tuple[list[int], np.ndarray], value: float, edge: frozenset[int] = REST) -> None:
+        """The rest (faces, position) — or its step over `edge` — costs at least `value` m (`cost_to_go`)."""
+        faces, position = rest
+        for face in faces:
+            self.cost_to_go = self.cost_to_go.learn(face, position, value, edge)
+
     def _begin_step(self, now: float, plan: StepPlan) -> None:
         self.steps_attempted += 1
+        self._step_from = self._here()
         self._landed_this_step = False
         self._step, self._step_failed_already = plan, False
         self.guard.commanded(plan.base, plan.policy.lengths)

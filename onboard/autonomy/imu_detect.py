@@ -144,6 +144,11 @@ class TipStrikeDetector:
         """Faces f and g are one rest (the same face without a rest model, or while not seen to sag)."""
         return g in self._rest_of(f)
 
+    def rest_faces(self, face: int) -> list[int]:
+        """The faces that are one rest with `face` (`face` alone without a rest model, or while not
+        seen to sag)."""
+        return list(self._rest_of(face))
+
     def _rest_of(self, face: int) -> list[int]:
         if not self.sags or self.rest is None:
             return [face]

@@ -45,6 +45,16 @@ def chain(structure: Structure, start: int, waypoints: list[int]) -> list[int]:
     return faces
 
 
+def tip(structure: Structure, shape: np.ndarray, world: np.ndarray, row: int) -> tuple[np.ndarray, np.ndarray]:
+    """(turn (3, 3), pivot (3,) m): the rigid tip of the robot with model `shape` (N, 3) m, placed
+    at `world` (N, 3) m, over step-table `row` by the model's tip angle; after it a world point
+    p is at turn @ (p - pivot) + pivot."""
+    landed = stability.landing(structure, shape[None], np.array([row]))
+    angle = float(landed.angle[0, 0])
+    pivot, axis = pose.tip_axis(structure, world, row, int(landed.node[0, 0]), angle, GROUND_UP)
+    return pose.rotation(axis, angle), pivot
+
+
 class Odometry:
     """`shape` (N, 3) m body frame; `base` the face it rests on; `rotation` (3, 3), `translation` (3,) m."""
 
@@ -81,11 +91,7 @@ class Odometry:
         """Tip about the edge the base shares with the neighbouring `face`, then seat on it."""
         table = stability.step_table(self.structure)
         a, b = sorted(set(self.structure.faces[self.base].nodes) & set(self.structure.faces[face].nodes))
-        row = table.find(self.base, a, b)
-        landed = stability.landing(self.structure, self.shape[None], np.array([row]))
-        angle = float(landed.angle[0, 0])
-        pivot, axis = pose.tip_axis(self.structure, self.world(), row, int(landed.node[0, 0]), angle, GROUND_UP)
-        turn = pose.rotation(axis, angle)
+        turn, pivot = tip(self.structure, self.shape, self.world(), table.find(self.base, a, b))
         self.rotation, self.translation = turn @ self.rotation, turn @ (self.translation - pivot) + pivot
         self.seat(face)
 

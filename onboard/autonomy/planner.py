@@ -11,9 +11,11 @@ A request is a snapshot (arrays copied, sets frozen), so the search never reads 
 live state. Candidates are the rotation edges out of the support polygon the robot rests on
 (`PlanRequest.steps`, from the controller's rest model: a sagging robot may rest on two faces at
 once, whose shared edge is no step; each edge is tried from the face that holds it), or of the
-base polygon without one, best toward the goal first
-(cosine of the direction base centroid → edge midpoint against the direction to the goal, minus
-0.5 per later step type of the robot: OO costs more than CO). For each, the library answers
+base polygon without one, cheapest first: a step's value is the ground distance its tip moves
+the centre of mass (the model's tip, `odometry.tip`), half of it more per later step type of the
+robot (OO costs more than CO), plus the cost to go from where it lands (`cost_to_go`: the
+straight line to the goal until the controller has learned more; a real-time search that does not
+rock back and forth between two rests). For each, the library answers
 through symmetry; when it has no policy for the failure set, the onboard recompute searches one
 within `recompute_budget` s (with the robust objective and `margin` when the planner has them).
 An edge without a policy is reported back in `infeasible` so that it is not tried again for this
@@ -26,9 +28,12 @@ returned again.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from tensegrity_roll.onboard.autonomy.command import with_jams
+from tensegrity_roll.onboard.autonomy.cost_to_go import CostToGo
+from tensegrity_roll.onboard.autonomy.odometry import tip
 from tensegrity_roll.onboard.autonomy.step_guard import StepGuard
 from tensegrity_roll.onboard.autonomy.worker import Worker
 from tensegrity_roll.onboard.model.structure import Structure
@@ -40,6 +45,7 @@ from tensegrity_roll.policies.library import FailureKey, PolicyLibrary, failure_
 from tensegrity_roll.policies.policy import Policy
 
 GROUND_UP = np.array([0.0, 0.0, 1.0])
+STEP_TYPE_COST = 0.1  # a later step type of the robot costs this fraction of the step's length more
 HELD_SHAPE = RelaxSettings(tol=1e-4, check_rigidity=False)  # the policy's shape, for the landing normals
 EdgeKey = tuple[int, frozenset[int], FailureKey]  # (base face, rotation edge's two nodes, failure set)
 
@@ -55,6 +61,16 @@ class StepPlan:
     axis: tuple[int, int]
     policy: Policy
     shape: np.ndarray | None = None  # (N, 3) m body frame: the policy's shape (the landing normals)
+    length: float = 0.0  # m: how far the planned tip moves the centre of mass on the ground
+
+
+class Candidate(NamedTuple):
+    """A step the planner may take; candidates sort by value (then step type, row)."""
+
+    value: float  # m: length (with the step type's cost) plus the cost to go from where it lands
+    step_type: str
+    row: int  # step-table row
+    length: float  # m: how far the tip moves the centre of mass on the ground
 
 
 @dataclass(frozen=True)
@@ -71,6 +87,7 @@ class PlanRequest:
     margins: tuple[tuple[EdgeKey, float], ...] = ()  # failed edges: the margin (m) a replan must keep
     blocked: frozenset[tuple[int, tuple[int, ...]]] = frozenset()  # (base, policy identity) not to repeat
     steps: tuple[tuple[int, int, int], ...] | None = None  # (face, a, b) out of the rest; None: the base's edges
+    cost_to_go: CostToGo | None = None  # learned costs to go (None: the straight line to the planner's goal)
 
     @property
     def failure(self) -> FailureKey:
@@ -89,9 +106,11 @@ class RecomputeRecord:
 
 @dataclass
 class PlanResult:
-    """`plan` None: no candidate edge has a policy (no step possible from this base)."""
+    """`plan` None: no candidate edge has a policy (no step possible from this base). `value` (m):
+    the planned step's (its length plus the cost to go from where it lands; module docstring)."""
 
     plan: StepPlan | None
+    value: float | None = None
     infeasible: list[EdgeKey] = field(default_factory=list)
     recomputes: list[RecomputeRecord] = field(default_factory=list)
 
@@ -135,40 +154,52 @@ class Planner:
         """The best candidate edge with a policy; see the module docstring."""
         table = stability.step_table(self.structure)
         result = PlanResult(None)
-        for step_type, row in self.candidates(request):
+        for candidate in self.ranked(request):
+            row = candidate.row
             face, axis = int(table.base[row]), (int(table.a[row]), int(table.b[row]))
             key = edge_key(face, axis, request.failure)
             if key in request.skip:
                 continue
-            policy = self._policy_for(request, face, step_type, axis, result)
+            policy = self._policy_for(request, face, candidate.step_type, axis, result)
             if policy is not None:
-                result.plan = StepPlan(step_type, face, policy.axis, policy, self._held_shape(request, policy))
+                result.plan = StepPlan(candidate.step_type, face, policy.axis, policy,
+                                       self._held_shape(request, policy), candidate.length)  # fmt: skip
+                result.value = candidate.value
                 return result
             result.infeasible.append(key)
         return result
 
     def candidates(self, request: PlanRequest) -> list[tuple[str, int]]:
-        """(step type, step-table row) out of the request's rest (`PlanRequest.steps`, else the base's
-        rows), best toward the goal first."""
+        """(step type, step-table row) out of the request's rest, cheapest first (`ranked`)."""
+        return [(candidate.step_type, candidate.row) for candidate in self.ranked(request)]
+
+    def ranked(self, request: PlanRequest) -> list[Candidate]:
+        """The steps out of the request's rest (`PlanRequest.steps`, else the base's rows), cheapest
+        first (module docstring)."""
         table = stability.step_table(self.structure)
-        world = request.world
-        base_centre = world[list(self.structure.faces[request.base].nodes)].mean(axis=0)
-        goal = self.goal - request.gcom
-        goal /= max(np.linalg.norm(goal), 1e-9)
+        cost_to_go = request.cost_to_go or CostToGo((float(self.goal[0]), float(self.goal[1])))
         rows = np.flatnonzero(table.base == request.base) if request.steps is None else \
             np.array([table.find(face, a, b) for face, a, b in request.steps], dtype=np.intp)
-        ranked = []
+        ranked, edges = [], np.stack([table.a, table.b], axis=1)
         for row in rows:
             kinds = [(s.base, s.landing) for s in self.structure.step_types if s.base == table.base_kind[row]]
             if (table.base_kind[row], table.neighbour_kind[row]) not in kinds:
                 continue
             order = kinds.index((table.base_kind[row], table.neighbour_kind[row]))  # later step types (OO) cost more
-            direction = 0.5 * (world[table.a[row]] + world[table.b[row]]) - base_centre
-            direction -= (direction @ GROUND_UP) * GROUND_UP
-            score = float(direction @ goal / max(np.linalg.norm(direction), 1e-9))
+            landed = self._landing_position(request, int(row))
+            length = float(np.linalg.norm(landed - request.gcom[:2]))
+            planned = length * (1.0 + STEP_TYPE_COST * order) + cost_to_go.estimate(int(table.neighbour[row]), landed)
+            taken = cost_to_go.step_value(int(table.base[row]), request.gcom, frozenset(map(int, edges[row])))
+            value = max(planned, taken)  # a step taken before from here costs at least what it cost then
             label = step_type_of(self.structure, int(row), sorted(request.broken))  # a broken base edge: open
-            ranked.append((-score + 0.5 * order, label, int(row)))
-        return [(name, row) for _, name, row in sorted(ranked)]
+            ranked.append(Candidate(round(value, stability.H_DECIMALS), label, int(row), length))  # ties exact
+        return sorted(ranked)
+
+    def _landing_position(self, request: PlanRequest, row: int) -> np.ndarray:
+        """(2,) m: the ground projection of the centre of mass once the model has tipped over `row`."""
+        turn, pivot = tip(self.structure, request.shape, request.world, row)
+        landed = (request.world - pivot) @ turn.T + pivot
+        return stability.centre_of_mass(self.structure, landed[None])[0, :2]
 
     def _policy_for(self, request: PlanRequest, face: int, step_type: str, axis: tuple[int, int],
                     result: PlanResult) -> Policy | None:  # fmt: skip
