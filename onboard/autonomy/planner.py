@@ -12,8 +12,8 @@ live state. Candidates are the rotation edges out of the support polygon the rob
 (`PlanRequest.steps`, from the controller's rest model: a sagging robot may rest on two faces at
 once, whose shared edge is no step; each edge is tried from the face that holds it), or of the
 base polygon without one, cheapest first: a step's value is the ground distance its tip moves
-the centre of mass (the model's tip, `odometry.tip`), half of it more per later step type of the
-robot (OO costs more than CO), plus the cost to go from where it lands (`cost_to_go`: the
+the centre of mass (the model's tip, `odometry.tip`), a tenth of it more per later step type of
+the robot (OO costs more than CO), plus the cost to go from where it lands (`cost_to_go`: the
 straight line to the goal until the controller has learned more; a real-time search that does not
 rock back and forth between two rests). For each, the library answers
 through symmetry; when it has no policy for the failure set, the onboard recompute searches one
@@ -45,7 +45,9 @@ from tensegrity_roll.policies.library import FailureKey, PolicyLibrary, failure_
 from tensegrity_roll.policies.policy import Policy
 
 GROUND_UP = np.array([0.0, 0.0, 1.0])
-STEP_TYPE_COST = 0.1  # a later step type of the robot costs this fraction of the step's length more
+# a later step type of the robot costs this fraction of the step's length more (0.5, the weight the
+# old ranking by direction gave it, made the six-rod zigzag: default bench 1.291 → 1.630 m from the goal)
+STEP_TYPE_COST = 0.1
 HELD_SHAPE = RelaxSettings(tol=1e-4, check_rigidity=False)  # the policy's shape, for the landing normals
 EdgeKey = tuple[int, frozenset[int], FailureKey]  # (base face, rotation edge's two nodes, failure set)
 
@@ -180,7 +182,7 @@ class Planner:
         cost_to_go = request.cost_to_go or CostToGo((float(self.goal[0]), float(self.goal[1])))
         rows = np.flatnonzero(table.base == request.base) if request.steps is None else \
             np.array([table.find(face, a, b) for face, a, b in request.steps], dtype=np.intp)
-        ranked, edges = [], np.stack([table.a, table.b], axis=1)
+        ranked = []
         for row in rows:
             kinds = [(s.base, s.landing) for s in self.structure.step_types if s.base == table.base_kind[row]]
             if (table.base_kind[row], table.neighbour_kind[row]) not in kinds:
@@ -189,7 +191,8 @@ class Planner:
             landed = self._landing_position(request, int(row))
             length = float(np.linalg.norm(landed - request.gcom[:2]))
             planned = length * (1.0 + STEP_TYPE_COST * order) + cost_to_go.estimate(int(table.neighbour[row]), landed)
-            taken = cost_to_go.step_value(int(table.base[row]), request.gcom, frozenset(map(int, edges[row])))
+            edge = frozenset((int(table.a[row]), int(table.b[row])))
+            taken = cost_to_go.step_value(int(table.base[row]), request.gcom, edge)
             value = max(planned, taken)  # a step taken before from here costs at least what it cost then
             label = step_type_of(self.structure, int(row), sorted(request.broken))  # a broken base edge: open
             ranked.append(Candidate(round(value, stability.H_DECIMALS), label, int(row), length))  # ties exact
