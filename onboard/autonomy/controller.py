@@ -383,9 +383,9 @@ class Controller:
             self._fault_entries += 1
             self._fault_from = source
         elif target is State.REST:
-            if self._step is not None and not self._landed_this_step:
+            if self._step is not None and not self._landed_this_step:  # the step guard's: replanned, given up
                 self._step_failed(now, "back at rest on its base without a new landing")
-            if self._step is not None:  # what the step cost: its length plus the cost to go from where it ended
+            elif self._step is not None:  # what the step cost: its length plus the cost to go from where it ended
                 cost = self._step.length + self.cost_to_go.estimate(self.base, self.odometry.gcom())
                 self._learn(self._step_from, cost, frozenset(self._step.axis))
             self._step = None
