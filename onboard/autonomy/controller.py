@@ -123,7 +123,7 @@ class Controller:
         self.guard = StepGuard()
         self.cost_to_go = CostToGo(config.goal)  # learned at each plan taken (cost_to_go.py)
         self._step: StepPlan | None = None  # the step in progress (kept through RECOVER)
-        self._step_from: tuple[list[int], np.ndarray] = ([start_base], np.zeros(3))  # the rest it left
+        self._step_from = self._here()  # the rest the step in progress left
         self._step_failed_already = False
         self._check_at_rest = False
         self._hold_until = -np.inf  # s: no plan before (the rest check after a failed step)
