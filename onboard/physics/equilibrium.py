@@ -6,6 +6,7 @@ the entry point (imports run one way: relax → relax_kernel → equilibrium). U
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
@@ -38,13 +39,13 @@ class RelaxSettings:
 
     def validated(self) -> RelaxSettings:
         """Self, or RelaxInputError naming the first bad setting."""
-        if not (np.isfinite(self.tol) and self.tol > 0):
+        if not (math.isfinite(self.tol) and self.tol > 0):
             raise RelaxInputError(f"tolerance must be a positive number of newtons, got {self.tol}")
         if self.max_iterations < 1:
             raise RelaxInputError(f"max_iterations must be at least 1, got {self.max_iterations}")
         if not self.mass_factor >= 0.5:
             raise RelaxInputError(f"mass_factor must be at least 0.5 for stability, got {self.mass_factor}")
-        if not (np.isfinite(self.newton_switch) and self.newton_switch > 0):
+        if not (math.isfinite(self.newton_switch) and self.newton_switch > 0):
             raise RelaxInputError(f"newton_switch must be a positive number of newtons, got {self.newton_switch}")
         if self.dtype not in ("float32", "float64"):
             raise RelaxInputError(f"dtype must be float32 or float64, got {self.dtype!r}")

@@ -13,6 +13,7 @@ from functools import lru_cache
 import numpy as np
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import contact as rod_contact
+from tensegrity_roll.onboard.physics import heap
 
 if hasattr(np, "vecdot"):  # numpy ≥ 2: a ufunc, a third of einsum's call cost on small arrays
     dot = np.vecdot
@@ -24,6 +25,7 @@ else:  # pragma: no cover - numpy 1.x
 
 
 TINY = float(np.finfo(float).tiny)
+heap.keep_heap()  # the solver's batch arrays from the heap, not on fresh pages at every call (see heap)
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,7 +55,7 @@ class Kernel:
 
 def kernel_for(structure: Structure, broken: np.ndarray, contact: bool) -> Kernel:
     """The (cached) kernel for a structure, a broken-cable mask and the contact switch."""
-    return _kernel(structure, tuple(bool(b) for b in broken), bool(contact))
+    return _kernel(structure, tuple(np.asarray(broken, dtype=bool).tolist()), bool(contact))
 
 
 @lru_cache(maxsize=64)

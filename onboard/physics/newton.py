@@ -198,6 +198,8 @@ def _body_block_hessian(
     parts = np.empty((n_blocks, 4, 9 * batch))
     np.matmul(body_sums, stiffness.take(body_cables, axis=0), out=parts[:n_bodies])
     np.matmul(pair_sums, stiffness.take(pair_cables, axis=0), out=parts[n_bodies:])
+    if batch == 1:
+        return _one_shape_matrix(kernel, frame, parts.reshape(n_blocks, 2, 2, 3, 3), lam[0])
     tt, tr, rt, rr = (parts[:, k].reshape(n_blocks, 3, 3, batch) for k in range(4))
     normals = np.zeros((n_bodies, 3, 2, batch))
     normals[:n_rods] = frame.normals.transpose(1, 2, 3, 0)
@@ -215,6 +217,36 @@ def _body_block_hessian(
     matrix[left, :, right] = blocks.reshape(n_blocks, 5, 5 * batch)
     matrix[right[n_bodies:], :, left[n_bodies:]] = blocks[n_bodies:].transpose(0, 2, 1, 3).reshape(-1, 5, 5 * batch)
     return matrix.reshape(size, size, batch).transpose(2, 0, 1)
+
+
+@lru_cache(maxsize=64)
+def _block_maps(n_blocks: int) -> tuple[np.ndarray, np.ndarray]:
+    """(K, 5, 6) and (K, 6, 5): diag(I, ·) templates whose lower right corner takes a body's Vᵀ (2 × 3) or V (3 × 2)."""
+    left, right = np.zeros((n_blocks, 5, 6)), np.zeros((n_blocks, 6, 5))
+    left[:, :3, :3] = right[:, :3, :3] = np.eye(3)
+    return left, right
+
+
+def _one_shape_matrix(kernel: Kernel, frame: RodFrame, parts: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """`_body_block_hessian`'s blocks and matrix (1, m, m) for one shape from its signed sums `parts`
+    (K, 2, 2, 3, 3: A₀ A₁ / A₂ A₃ per block) and `lam` (R,): each block is diag(I, V_rᵀ) [[A₀, A₁], [A₂, A₃]]
+    diag(I, V_s), two stacked products instead of four, and the matrix is written in its final layout."""
+    left, right = _body_assembly(kernel)[4:]
+    n_blocks, n_rods, n_bodies = left.size, kernel.n_rods, frame.n_bodies
+    whole = parts.transpose(0, 1, 3, 2, 4).reshape(n_blocks, 6, 6)
+    normals = np.zeros((n_bodies, 3, 2))
+    normals[:n_rods] = frame.normals[0]
+    rows, cols = (template.copy() for template in _block_maps(n_blocks))
+    rows[:, 3:, 3:] = normals.take(left, axis=0).transpose(0, 2, 1)
+    cols[:, 3:, 3:] = normals.take(right, axis=0)
+    blocks = np.matmul(np.matmul(rows, whole), cols)
+    twice = 2.0 * lam
+    blocks[:n_rods, 3, 3] -= twice
+    blocks[:n_rods, 4, 4] -= twice
+    matrix = np.zeros((n_bodies, 5, n_bodies, 5))
+    matrix[left, :, right] = blocks
+    matrix[right[n_bodies:], :, left[n_bodies:]] = blocks[n_bodies:].transpose(0, 2, 1)
+    return matrix.reshape(1, frame.size, frame.size)
 
 
 def _cable_block_hessian(
@@ -429,13 +461,13 @@ def _polish(
         if not work.size:
             break
         if work.size == batch:  # the whole batch, read in place: the line search writes only rows it is done with
-            xw, sw, now = x, slack_length, current
+            xw, sw, now, rows_of = x, slack_length, current, slice(None)
         else:
-            xw, sw, now = x[work], slack_length[work], current.take(work)
+            xw, sw, now, rows_of = x[work], slack_length[work], current.take(work), work
         frame = RodFrame.at(xw, kernel.n_rods, normals[work] if chord and step else None)
         rhs = frame.reduce(now.residual)
-        fresh = stale[work]
-        matrices[work] += fresh
+        fresh = stale[rows_of].copy()  # stale changes at the end of the step
+        matrices[rows_of] += fresh
         if chord:
             normals[work] = frame.normals
             xi = np.empty_like(rhs)
@@ -471,7 +503,7 @@ def _polish(
                                                     taut_now[few], flipped[few], rhs[corrected])  # fmt: skip
         else:  # plain Newton: a fresh matrix every step
             lam = now.compression / kernel.rod_lengths
-            xi = _solve(_newton_matrix(kernel, frame, xw, sw, lam, damping[work], None), rhs)
+            xi = _solve(_newton_matrix(kernel, frame, xw, sw, lam, damping[rows_of], None), rhs)
         delta = frame.expand(xi)
         before = _norms(now.residual)
         rate = np.full(work.size, np.inf)  # residual after / before the accepted step; inf: none accepted
@@ -493,9 +525,9 @@ def _polish(
             pending = pending[~better]
             if not pending.size:
                 break
-        steps[work] += 1
-        kept, missed = damping[work], np.isinf(rate)
-        damping[work] = np.where(missed, np.where(fresh, kept * _DAMPING[1], kept),
+        steps[rows_of] += 1
+        kept, missed = damping[rows_of], np.isinf(rate)
+        damping[rows_of] = np.where(missed, np.where(fresh, kept * _DAMPING[1], kept),
                                  np.maximum(kept / _DAMPING[1], _DAMPING[0] * stiffest))  # fmt: skip
         if chord:  # a poor step that flipped cables gets one retry with the corrected factor before a new one
             poor = rate > _CHORD_RATE

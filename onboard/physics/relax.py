@@ -48,9 +48,9 @@ def actuation_matrix(structure: Structure, lengths: np.ndarray | None) -> np.nda
         raise RelaxInputError(
             f"expected {structure.n_cables} cable lengths per shape, got array of shape {np.shape(lengths)}"
         )
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise RelaxInputError("cable lengths must be finite (found NaN or inf)")
-    if np.any(array < 0):
+    if (array < 0).any():
         raise RelaxInputError("cable lengths must not be negative")
     return array
 
@@ -66,7 +66,7 @@ def _start_positions(structure: Structure, start: np.ndarray | None, batch: int)
             f"start positions must be ({structure.n_nodes}, 3) or ({batch}, {structure.n_nodes}, 3), "
             f"got {np.shape(start)}"
         )
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise RelaxInputError("start positions must be finite (found NaN or inf)")
     return array
 

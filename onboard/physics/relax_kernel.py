@@ -421,13 +421,13 @@ def solve(
     """Relax every shape of the batch; see `onboard.relax.relax`. `positions` (B, N, 3) and
     `external` ((N, 3) or (B, N, 3) N, or None) are in the structure's node order."""
     x = np.ascontiguousarray(positions.take(kernel.order, axis=1), dtype=float)
-    if np.any(_rod_lengths(kernel, x) < 1e-12):
+    if (_rod_lengths(kernel, x) < 1e-12).any():
         raise RelaxInputError("start shape has a rod whose two end nodes coincide")
     if external is not None:
         external = np.ascontiguousarray(np.broadcast_to(external, x.shape).take(kernel.order, axis=1), dtype=float)
     project_rods(kernel, x)
     slack_length = actuation + kernel.rest
-    scale = float(np.max(kernel.rod_lengths)) if kernel.n_rods else 1.0
+    scale = float(kernel.rod_lengths.max()) if kernel.n_rods else 1.0
     batch = _Batch(kernel, x)
     use_newton = settings.polish and kernel.contact is None
     switch = settings.newton_switch
@@ -466,12 +466,17 @@ def _polish_with_fallback(
             ready = ready[~finished]
         if not ready.size:
             return
-        known = batch.evaluation.take(ready) if batch.fresh[ready].all() else None
+        whole = ready.size == batch.x.shape[0]  # every shape (in order): the batch's arrays, no gathers
+        rows = slice(None) if whole else ready
+        known = (batch.evaluation if whole else batch.evaluation.take(ready)) if batch.fresh[rows].all() else None
         x, solved, steps, evaluation = newton.polish(
-            kernel, batch.x[ready], slack_length[ready], settings.tol, settings.newton_steps,
-            None if external is None else external[ready], known)  # fmt: skip
-        batch.x[ready] = x
-        batch.evaluation.put(ready, evaluation)
+            kernel, batch.x[rows], slack_length[rows], settings.tol, settings.newton_steps,
+            None if external is None else external[rows], known)  # fmt: skip
+        if whole:
+            batch.x, batch.evaluation = x, evaluation
+        else:
+            batch.x[ready] = x
+            batch.evaluation.put(ready, evaluation)
         batch.fresh[ready] = True
         batch.iterations[ready] += steps
         batch.outcome[ready[solved]] = "done"
@@ -517,7 +522,7 @@ def _report(
 ) -> Equilibrium:
     structure = kernel.structure
     x = batch.x  # rods are exact: every stored shape was projected (start, each step, each Newton trial)
-    stale = np.nonzero(~batch.fresh)[0]
+    stale = (~batch.fresh).nonzero()[0]
     if stale.size:
         batch.evaluation.put(stale, evaluate(kernel, x[stale], slack_length[stale],
                                              None if external is None else external[stale]))  # fmt: skip
@@ -527,19 +532,22 @@ def _report(
     taut = np.maximum(stretch, 0.0) * kernel.alive
     energy = 0.5 * (kernel.springs * structure.stiffness * taut**2).sum(axis=1)
     slack = ~(state.tensions > 0).any(axis=1)
-    converged = (batch.outcome != "diverged") & ~slack & (state.worst <= settings.tol * (1 + 1e-9))
+    diverged = batch.outcome == "diverged"
+    converged = ~diverged & ~slack & (state.worst <= settings.tol * (1 + 1e-9))
     status = np.full(x.shape[0], "cap", dtype=object)
     status[converged] = "converged"
     status[slack] = "slack"
-    status[batch.outcome == "diverged"] = "diverged"
+    status[diverged] = "diverged"
     stiffness = np.zeros(x.shape[0])
-    if settings.check_rigidity and converged.any():
-        candidates = np.nonzero(converged)[0]
+    candidates = converged.nonzero()[0]
+    if settings.check_rigidity and candidates.size:
         rigid, stiffness[candidates] = _rigidity(kernel, x[candidates], slack_length[candidates],
                                                  state.compression[candidates])  # fmt: skip
         status[candidates[~rigid]] = "mechanism"
-    reason = np.where(status == "cap", batch.reason, "")
-    soft = np.nonzero((status == "cap") & (batch.reason != "iteration cap") & (state.worst < settings.newton_switch))[0]
+    cap = status == "cap"
+    reason = np.where(cap, batch.reason, "")
+    soft = (cap & (batch.reason != "iteration cap") & (state.worst < settings.newton_switch)).nonzero()[0] \
+        if cap.any() else cap.nonzero()[0]  # fmt: skip
     if soft.size and kernel.n_rods:
         stiffness[soft] = rigidity.smallest_stiffness(kernel, x[soft], slack_length[soft],
                                                       state.compression[soft] / kernel.rod_lengths)  # fmt: skip
@@ -556,7 +564,7 @@ def _report(
         spring_stretch=stretch,
         rod_compression=state.compression,
         residual=state.worst,
-        rod_length_error=rod_error.max(axis=1) if kernel.n_rods else np.zeros(x.shape[0]),
+        rod_length_error=np.maximum.reduce(rod_error, axis=1) if kernel.n_rods else np.zeros(x.shape[0]),
         iterations=batch.iterations,
         ke_resets=batch.resets,
         energy=energy,
