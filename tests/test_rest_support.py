@@ -9,7 +9,7 @@ import numpy as np
 from tensegrity_roll.hal.interfaces import ImuSample
 from tensegrity_roll.onboard.autonomy.imu_detect import GRAVITY, TipStrikeDetector
 from tensegrity_roll.onboard.autonomy.rest_normals import RestModel, rest_model
-from tensegrity_roll.onboard.physics import pose
+from tensegrity_roll.onboard.physics import pose, stability
 from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.onboard.physics.stability import face_index
 
@@ -229,12 +229,16 @@ def test_a_step_planned_from_the_other_face_of_the_rest_tips_from_that_face(six_
     phantom = Odometry(structure, shape, controller.base, tuple(start))
     phantom.rotation, phantom.translation = controller.odometry.rotation.copy(), controller.odometry.translation
     phantom.land(landing)
+    request = controller._plan_request()
+    row = stability.step_table(structure).find(holder, 7, 10)
+    predicted = controller.planner._landing_position(request, row)  # the planner's view of the same tip
     controller.machine.state = State.ROTATE
     controller._step = SimpleNamespace(base=holder, policy=SimpleNamespace(landing=landing))
     controller._landed(1.0, landing)
     assert controller.base == landing
     assert np.allclose(controller.odometry.world(), expected.world(), atol=1e-9)
     assert np.linalg.norm(phantom.gcom() - expected.gcom()) > 0.01  # what the old chain did
+    assert np.allclose(predicted, controller.odometry.gcom()[:2], atol=1e-9)
     controller.log.close()
 
 
@@ -251,3 +255,45 @@ def test_a_roll_at_rest_voids_the_plan_made_from_the_old_base(six_rod, tmp_path)
     assert summary["steps_completed"] == 0 and summary["unplanned_landings"] == 1
     assert controller.base == elsewhere
     controller.log.close()
+
+
+def test_a_roll_seen_in_the_tick_a_plan_would_be_taken_starts_no_step_without_a_plan(six_rod, tmp_path):
+    """Review: the landing used to be handled after the plan was taken and the machine's inputs were
+    built, so a roll seen at rest in that tick dropped the plan while the machine still went to
+    DEFORM — with no step, commanding the previous step's lengths. Now the landing comes first:
+    the plan, if any, is made from the new base."""
+    from dataclasses import replace
+
+    from tensegrity_roll.hal.rig import make_rig
+    from tensegrity_roll.hal.world.quasi_static import SimulatedRobot
+    from tensegrity_roll.onboard.autonomy.controller import Controller
+    from tensegrity_roll.onboard.autonomy.runlog import RunLog
+    from tensegrity_roll.onboard.autonomy.stepper import State
+    from tensegrity_roll.policies.library import load_shipped_library
+
+    robot = SimulatedRobot(six_rod)
+    rig = make_rig("sim", robot)
+    controller = Controller(six_rod, load_shipped_library(six_rod), rig.actuators, rig.imu,
+                            RunLog(tmp_path / "log.jsonl"), robot.base)  # fmt: skip
+    neighbour = int(stability.step_table(six_rod).neighbour[stability.step_table(six_rod).base == robot.base][0])
+    seen, real = [], controller.detector.update
+
+    def rolled_once(samples, now):
+        out = real(samples, now)
+        if out.at_rest and controller.machine.state is State.REST and controller.plan is None and not seen:
+            seen.append(now)
+            return replace(out, landed_face=neighbour)
+        return out
+
+    controller.detector.update = rolled_once
+    try:
+        while not seen and robot.time < 5.0:
+            rig.advance(0.02)
+            controller.tick(robot.time)
+    finally:
+        rig.close()
+        controller.close()
+        controller.log.close()
+    assert seen and controller.base == neighbour
+    assert controller.machine.state is State.REST or (controller._step is not None and
+                                                      controller._step.base == neighbour)  # fmt: skip

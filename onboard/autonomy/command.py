@@ -60,8 +60,10 @@ class Commander:
         self._ramp = (now, np.array(lengths, dtype=float), self.targets.copy())
 
     def hold(self, lengths: np.ndarray) -> None:
-        """New targets (C,) m at once (the neutral at a strike and in recovery)."""
+        """New targets (C,) m at once (the neutral at a strike and in recovery); the step's ramp is
+        over (a later DEFORM without a new step would hold these, never the old step's lengths)."""
         self.targets = np.array(lengths, dtype=float)
+        self._ramp = None
 
     def at_targets(self, lengths: np.ndarray, broken: np.ndarray) -> bool:
         """Measured `lengths` (C,) m within tolerance of the targets, `broken` (C,) bool ignored."""

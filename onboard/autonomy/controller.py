@@ -14,8 +14,8 @@ its own module of this folder:
 5. **planner** (`planner`): at rest, the next step — request a plan, poll for the result (before
    the machine tick, which starts the step once a plan is there); with `background` (the robot)
    the search runs on a worker thread, so the loop keeps its rate while it recomputes; each plan
-   taken teaches the rest the robot lies on its cost to go (`cost_to_go`: no rocking between two
-   rests whose best steps lead to each other);
+   taken teaches the rest the robot lies on its cost to go, each step that landed what it cost
+   (`cost_to_go`: no rocking between two rests whose best steps lead to each other);
 6. **command** (`command`): the phase's lengths — neutral, or a ramp to the policy — every tick,
    so the boards' watchdogs stay fed.
 
@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from tensegrity_roll.hal.interfaces import Actuators, Imu
 from tensegrity_roll.onboard.autonomy.command import CommandConfig, Commander, with_jams
-from tensegrity_roll.onboard.autonomy.cost_to_go import REST, CostToGo
+from tensegrity_roll.onboard.autonomy.cost_to_go import NO_EDGE, CostToGo, Rest
 from tensegrity_roll.onboard.autonomy.failure_monitor import FailureMonitor, MonitorConfig, NewFailure
 from tensegrity_roll.onboard.autonomy.imu_detect import DetectorConfig, DetectorOutput, TipStrikeDetector
 from tensegrity_roll.onboard.autonomy.link_monitor import LinkMonitor
@@ -121,7 +121,7 @@ class Controller:
         self.planner = Planner(structure, library, config.goal, config.recompute_budget, config.background,
                                config.margin, ModelError() if config.robust else None)  # fmt: skip
         self.guard = StepGuard()
-        self.cost_to_go = CostToGo(config.goal)  # learned at each plan taken (cost_to_go.py)
+        self.cost_to_go = CostToGo(config.goal, config.goal_radius)  # learned at each plan taken and step landed
         self._step: StepPlan | None = None  # the step in progress (kept through RECOVER)
         self._step_from = self._here()  # the rest the step in progress left
         self._step_failed_already = False
@@ -189,11 +189,11 @@ class Controller:
             self._last_strike = now
         new_failure = self._monitor(now, reading, detected.at_rest)
         at_targets = self.commander.at_targets(reading.lengths, self.monitor.broken_mask())
+        if detected.landed_face is not None and detected.landed_face != self.base:
+            self._landed(now, detected.landed_face)  # before planning: a roll at rest voids the old base's plan
         if self.machine.state is State.REST and self.plan is None and self.done is None and not new_failure:
             self._rest(now, detected)
         inputs = self._inputs(now, reading, detected, new_failure, at_targets)
-        if detected.landed_face is not None and detected.landed_face != self.base:
-            self._landed(now, detected.landed_face)
         for source, target, reason in self.machine.tick(inputs, now):
             self._enter(now, source, target, reason)
         if self.machine.state is State.ROTATE:
@@ -266,7 +266,12 @@ class Controller:
                            shape=self.odometry.shape.copy(), broken=frozenset(self.broken),
                            jammed=tuple(sorted(self.jammed.items())), skip=frozenset(self.failed_edges),
                            margins=tuple(self.guard.margins.items()), blocked=self.guard.blocked(),
-                           steps=self._steps_out(), cost_to_go=self.cost_to_go)  # fmt: skip
+                           steps=self._steps_out(), cost_to_go=self.cost_to_go, rests=self._rests())  # fmt: skip
+
+    def _rests(self) -> tuple[frozenset[int], ...]:
+        """Per face, the faces that are one rest with it (the detector's view: each alone until the
+        robot is seen to sag)."""
+        return tuple(frozenset(self.detector.rest_faces(face)) for face in range(len(self.structure.faces)))
 
     def _steps_out(self) -> tuple[tuple[int, int, int], ...] | None:
         """(face, a, b): the rotation edges out of the support polygon the robot rests on (the rest
@@ -307,8 +312,9 @@ class Controller:
         in REST (no step in progress) is an unplanned landing, no step made."""
         at_rest = self.machine.state is State.REST
         step = None if at_rest else self._step or self.plan
-        if step is not None and step.base != self.base and self.detector.same_rest(step.base, self.base):
-            self.odometry.seat(step.base)  # the step left the rest from the face holding its edge: tip from there
+        began = self._step  # a step commanded (not a plan taken just before an unplanned tip)
+        if began is not None and began.base != self.base and self.detector.same_rest(began.base, self.base):
+            self.odometry.seat(began.base)  # the step left the rest from the face holding its edge: tip from there
         self.odometry.land(face, self.detector.rolled)
         self.detector.reset_base(face)
         self.guard.landed_elsewhere()
@@ -385,8 +391,8 @@ class Controller:
         elif target is State.REST:
             if self._step is not None and not self._landed_this_step:  # the step guard's: replanned, given up
                 self._step_failed(now, "back at rest on its base without a new landing")
-            elif self._step is not None:  # what the step cost: its length plus the cost to go from where it ended
-                cost = self._step.length + self.cost_to_go.estimate(self.base, self.odometry.gcom())
+            elif self._step is not None:  # what the step cost: its own plus the cost to go from where it ended
+                cost = self._step.cost + self.cost_to_go.estimate(self._here())
                 self._learn(self._step_from, cost, frozenset(self._step.axis))
             self._step = None
             self._relax_neutral()
@@ -435,15 +441,13 @@ class Controller:
         self.log.write(now, "transition", **{"from": "ROTATE", "to": self.machine.state.value,
                                               "reason": "tip cycle cut"})  # fmt: skip
 
-    def _here(self) -> tuple[list[int], np.ndarray]:
-        """The rest the robot lies on: the faces of it, and where on the ground (m)."""
-        return self.detector.rest_faces(self.base), self.odometry.gcom()
+    def _here(self) -> Rest:
+        """The rest the robot lies on: its faces, and where on the ground (m)."""
+        return Rest(frozenset(self.detector.rest_faces(self.base)), self.odometry.gcom()[:2].copy())
 
-    def _learn(self, rest: tuple[list[int], np.ndarray], value: float, edge: frozenset[int] = REST) -> None:
-        """The rest (faces, position) — or its step over `edge` — costs at least `value` m (`cost_to_go`)."""
-        faces, position = rest
-        for face in faces:
-            self.cost_to_go = self.cost_to_go.learn(face, position, value, edge)
+    def _learn(self, rest: Rest, value: float, edge: frozenset[int] = NO_EDGE) -> None:
+        """The rest — or its step over `edge` — costs at least `value` m (`cost_to_go`)."""
+        self.cost_to_go = self.cost_to_go.learn(rest, value, edge)
 
     def _begin_step(self, now: float, plan: StepPlan) -> None:
         self.steps_attempted += 1

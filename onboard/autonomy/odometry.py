@@ -55,6 +55,14 @@ def tip(structure: Structure, shape: np.ndarray, world: np.ndarray, row: int) ->
     return pose.rotation(axis, angle), pivot
 
 
+def seated(structure: Structure, world: np.ndarray, face: int) -> np.ndarray:
+    """(N, 3) m: the robot at `world` (N, 3) m turned to rest on `face` where it is (the face's
+    centroid stays), as `Odometry.seat` turns it."""
+    keep = world[list(structure.faces[face].nodes)].mean(axis=0)
+    turn, shift = pose.seat(structure, world, face, np.eye(3), keep, GROUND_UP)
+    return world @ turn.T + shift
+
+
 class Odometry:
     """`shape` (N, 3) m body frame; `base` the face it rests on; `rotation` (3, 3), `translation` (3,) m."""
 

@@ -32,8 +32,8 @@ from typing import NamedTuple
 
 import numpy as np
 from tensegrity_roll.onboard.autonomy.command import with_jams
-from tensegrity_roll.onboard.autonomy.cost_to_go import CostToGo
-from tensegrity_roll.onboard.autonomy.odometry import tip
+from tensegrity_roll.onboard.autonomy.cost_to_go import CostToGo, Rest
+from tensegrity_roll.onboard.autonomy.odometry import seated, tip
 from tensegrity_roll.onboard.autonomy.step_guard import StepGuard
 from tensegrity_roll.onboard.autonomy.worker import Worker
 from tensegrity_roll.onboard.model.structure import Structure
@@ -44,7 +44,6 @@ from tensegrity_roll.onboard.search.recompute import Recomputed, recompute, step
 from tensegrity_roll.policies.library import FailureKey, PolicyLibrary, failure_key
 from tensegrity_roll.policies.policy import Policy
 
-GROUND_UP = np.array([0.0, 0.0, 1.0])
 # a later step type of the robot costs this fraction of the step's length more (0.5, the weight the
 # old ranking by direction gave it, made the six-rod zigzag: default bench 1.291 → 1.630 m from the goal)
 STEP_TYPE_COST = 0.1
@@ -63,16 +62,16 @@ class StepPlan:
     axis: tuple[int, int]
     policy: Policy
     shape: np.ndarray | None = None  # (N, 3) m body frame: the policy's shape (the landing normals)
-    length: float = 0.0  # m: how far the planned tip moves the centre of mass on the ground
+    cost: float = 0.0  # m: the step's own cost (`Candidate.cost`)
 
 
 class Candidate(NamedTuple):
     """A step the planner may take; candidates sort by value (then step type, row)."""
 
-    value: float  # m: length (with the step type's cost) plus the cost to go from where it lands
+    value: float  # m: its cost plus the cost to go from where it lands (or what it cost before)
     step_type: str
     row: int  # step-table row
-    length: float  # m: how far the tip moves the centre of mass on the ground
+    cost: float  # m: how far the tip moves the centre of mass on the ground, more for a later step type
 
 
 @dataclass(frozen=True)
@@ -90,6 +89,7 @@ class PlanRequest:
     blocked: frozenset[tuple[int, tuple[int, ...]]] = frozenset()  # (base, policy identity) not to repeat
     steps: tuple[tuple[int, int, int], ...] | None = None  # (face, a, b) out of the rest; None: the base's edges
     cost_to_go: CostToGo | None = None  # learned costs to go (None: the straight line to the planner's goal)
+    rests: tuple[frozenset[int], ...] | None = None  # per face, the faces of its rest (None: each alone)
 
     @property
     def failure(self) -> FailureKey:
@@ -165,7 +165,7 @@ class Planner:
             policy = self._policy_for(request, face, candidate.step_type, axis, result)
             if policy is not None:
                 result.plan = StepPlan(candidate.step_type, face, policy.axis, policy,
-                                       self._held_shape(request, policy), candidate.length)  # fmt: skip
+                                       self._held_shape(request, policy), candidate.cost)  # fmt: skip
                 result.value = candidate.value
                 return result
             result.infeasible.append(key)
@@ -182,6 +182,8 @@ class Planner:
         cost_to_go = request.cost_to_go or CostToGo((float(self.goal[0]), float(self.goal[1])))
         rows = np.flatnonzero(table.base == request.base) if request.steps is None else \
             np.array([table.find(face, a, b) for face, a, b in request.steps], dtype=np.intp)
+        rest_of = (lambda face: request.rests[face]) if request.rests is not None else (lambda face: frozenset({face}))
+        here = Rest(rest_of(request.base), request.gcom)
         ranked = []
         for row in rows:
             kinds = [(s.base, s.landing) for s in self.structure.step_types if s.base == table.base_kind[row]]
@@ -189,19 +191,21 @@ class Planner:
                 continue
             order = kinds.index((table.base_kind[row], table.neighbour_kind[row]))  # later step types (OO) cost more
             landed = self._landing_position(request, int(row))
-            length = float(np.linalg.norm(landed - request.gcom[:2]))
-            planned = length * (1.0 + STEP_TYPE_COST * order) + cost_to_go.estimate(int(table.neighbour[row]), landed)
-            edge = frozenset((int(table.a[row]), int(table.b[row])))
-            taken = cost_to_go.step_value(int(table.base[row]), request.gcom, edge)
+            cost = float(np.linalg.norm(landed - request.gcom[:2])) * (1.0 + STEP_TYPE_COST * order)
+            planned = cost + cost_to_go.estimate(Rest(rest_of(int(table.neighbour[row])), landed))
+            taken = cost_to_go.step_value(here, frozenset((int(table.a[row]), int(table.b[row]))))
             value = max(planned, taken)  # a step taken before from here costs at least what it cost then
             label = step_type_of(self.structure, int(row), sorted(request.broken))  # a broken base edge: open
-            ranked.append(Candidate(round(value, stability.H_DECIMALS), label, int(row), length))  # ties exact
+            ranked.append(Candidate(round(value, stability.H_DECIMALS), label, int(row), cost))  # ties exact
         return sorted(ranked)
 
     def _landing_position(self, request: PlanRequest, row: int) -> np.ndarray:
-        """(2,) m: the ground projection of the centre of mass once the model has tipped over `row`."""
-        turn, pivot = tip(self.structure, request.shape, request.world, row)
-        landed = (request.world - pivot) @ turn.T + pivot
+        """(2,) m: the ground projection of the centre of mass once the model has tipped over `row`
+        (from the face of the rest that holds its edge, as the odometry tips it)."""
+        face = int(stability.step_table(self.structure).base[row])
+        world = request.world if face == request.base else seated(self.structure, request.world, face)
+        turn, pivot = tip(self.structure, request.shape, world, row)
+        landed = (world - pivot) @ turn.T + pivot
         return stability.centre_of_mass(self.structure, landed[None])[0, :2]
 
     def _policy_for(self, request: PlanRequest, face: int, step_type: str, axis: tuple[int, int],
