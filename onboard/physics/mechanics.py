@@ -24,6 +24,20 @@ else:  # pragma: no cover - numpy 1.x
         return np.multiply(a, b).sum(axis=axis, out=out)
 
 
+_DOT3_ROWS = 512  # from this many 3-vectors, `dot3` sums three whole-array products (faster than dot's per-row loop)
+
+
+def dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Σ a·b over a last axis of length 3, a and b of one shape: `dot` for a few vectors (least call cost),
+    three products over the whole arrays for many — the same sum in the same order, so the same bits."""
+    if a.size < 3 * _DOT3_ROWS:
+        return dot(a, b)
+    out = a[..., 0] * b[..., 0]
+    out += a[..., 1] * b[..., 1]
+    out += a[..., 2] * b[..., 2]
+    return out
+
+
 TINY = float(np.finfo(float).tiny)
 heap.keep_heap()  # the solver's batch arrays from the heap, not on fresh pages at every call (see heap)
 
@@ -112,7 +126,7 @@ class CableState:
 def cable_state(kernel: Kernel, x: np.ndarray, slack_length: np.ndarray) -> CableState:
     """Cable vectors, lengths and tensions for positions x (B, N, 3) and slack lengths (B, C)."""
     vectors = x.take(kernel.cj, axis=1) - x.take(kernel.ci, axis=1)  # take: a third of fancy indexing's cost
-    lengths = np.sqrt(dot(vectors, vectors))
+    lengths = np.sqrt(dot3(vectors, vectors))
     tensions = np.maximum(lengths - slack_length, 0.0)
     tensions *= kernel.keff
     density = tensions / np.maximum(lengths, TINY)
@@ -197,12 +211,12 @@ def evaluate(
     two_r = 2 * kernel.n_rods
     axes = (x[:, 1:two_r:2] - x[:, 0:two_r:2]) / kernel.rod_lengths[:, None]  # exact rods: unit axes
     first, second = forces[:, 0:two_r:2], forces[:, 1:two_r:2]
-    compression = dot(first - second, axes)
+    compression = dot3(first - second, axes)
     compression *= 0.5
     push = compression[..., None] * axes
     first -= push
     second += push
-    worst = np.sqrt(np.maximum.reduce(dot(forces, forces), axis=1))
+    worst = np.sqrt(np.maximum.reduce(dot3(forces, forces), axis=1))
     return Evaluation(state.lengths, state.tensions, forces, compression, worst)
 
 
@@ -210,7 +224,7 @@ def project_rods(kernel: Kernel, x: np.ndarray) -> None:
     """Move both ends of every rod along it, in place, so that it has exactly its length."""
     ends = x[:, : 2 * kernel.n_rods].reshape(x.shape[0], kernel.n_rods, 2, 3)
     axis = ends[:, :, 1] - ends[:, :, 0]
-    length = np.sqrt(dot(axis, axis))[..., None]
+    length = np.sqrt(dot3(axis, axis))[..., None]
     shift = 0.5 * (length - kernel.rod_lengths[:, None]) / length * axis
     ends[:, :, 0] += shift
     ends[:, :, 1] -= shift

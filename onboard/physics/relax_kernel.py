@@ -14,7 +14,7 @@ from functools import lru_cache
 import numpy as np
 from tensegrity_roll.onboard.physics import newton, rigidity
 from tensegrity_roll.onboard.physics.equilibrium import Equilibrium, RelaxInputError, RelaxSettings
-from tensegrity_roll.onboard.physics.mechanics import TINY, Evaluation, Kernel, chunks, evaluate, project_rods
+from tensegrity_roll.onboard.physics.mechanics import TINY, Evaluation, Kernel, chunks, dot3, evaluate, project_rods
 from tensegrity_roll.onboard.physics.mechanics import dot as _dot
 
 EXACT_STIFFNESS_BATCH = 8  # batches up to this size get the exact smallest stiffness …
@@ -134,7 +134,8 @@ class _Step:
     """The arithmetic both relaxation loops share, on buffers bound once: node arrays (N, 3[, B]),
     cable arrays (C, 3[, B]) and (C[, B]), rod arrays (R, 3[, B]) and (R[, B]) — one shape (2-d) or a
     batch, shape last (`_Arrays`) — and their 2-d views (rows, 3[B]) for the matrix products. The
-    constants are `_constants`' (batch layout; `single` drops their shape axis)."""
+    constants are `_constants`' (batch layout; `single` drops their shape axis); `middle(a, b, out)`
+    sums a·b over the arrays' second axis (`dot` itself for one shape, `_middle_sum` for a batch)."""
 
     __slots__ = ("axes", "axes2", "compression", "compression3", "density", "density3", "force_map", "forces",
                  "forces2", "half_rod", "incidence", "inv_rod", "keff", "kick2", "length", "middle", "pull",
@@ -307,7 +308,7 @@ def _relax_one(kernel: Kernel, batch: _Batch, member: int, slack_length: np.ndar
     n_cables, n_rods, n_nodes = rest.size, kernel.n_rods, x.shape[0]
     v, forces, kick = np.zeros_like(x), np.empty_like(x), np.empty_like(x)
     length, density = np.empty(n_cables, dtype), np.empty(n_cables, dtype)
-    s = _Step(_constants(kernel, settings.dtype), True, _middle_sum(1), x, rest, np.empty((n_cables, 3), dtype),
+    s = _Step(_constants(kernel, settings.dtype), True, _dot, x, rest, np.empty((n_cables, 3), dtype),
               np.empty((n_cables, 3), dtype), forces, np.empty((n_rods, 3), dtype), np.empty((n_rods, 3), dtype), kick,
               length, density, np.empty(n_rods, dtype), np.empty(n_rods, dtype), np.empty(n_nodes, dtype))  # fmt: skip
     square, compression, v_flat, x_flat = s.square, s.compression, v.reshape(-1), x.reshape(-1)
@@ -408,7 +409,7 @@ def _rod_lengths(kernel: Kernel, x: np.ndarray) -> np.ndarray:
     """(B, R) m: the distance between the two ends of every rod of the shapes x (B, N, 3)."""
     two_r = 2 * kernel.n_rods
     axis = x[:, 1:two_r:2] - x[:, 0:two_r:2]
-    return np.sqrt(_dot(axis, axis))
+    return np.sqrt(dot3(axis, axis))
 
 
 def solve(

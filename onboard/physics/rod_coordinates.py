@@ -17,15 +17,13 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from tensegrity_roll.onboard.physics.mechanics import dot
+from tensegrity_roll.onboard.physics.mechanics import dot3
 
 _SQRT_HALF = float(np.sqrt(0.5))
 
 
 _CROSS_A, _CROSS_B = np.array([1, 2, 0, 2, 0, 1]), np.array([2, 0, 1, 1, 2, 0])  # a × b = a₁b₂ − a₂b₁, …
-# a × e_k = S_k a for the coordinate axes e_k: signed permutations (exact, as the cross product with e_k is)
-_AXIS_CROSS = np.array([[[0, 0, 0], [0, 0, 1], [0, -1, 0]], [[0, 0, -1], [0, 0, 0], [1, 0, 0]],
-                        [[0, 1, 0], [-1, 0, 0], [0, 0, 0]]], dtype=float)  # fmt: skip
+_EYE = np.eye(3)
 
 
 def _cross(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
@@ -43,11 +41,11 @@ def _normals(axes: np.ndarray, reference: np.ndarray | None, out: np.ndarray) ->
     `reference` (B, R, 3, 2, the normals at a nearby shape) it is the reference's first normal made
     normal to the new axis, so that the rod coordinates turn with the rods instead of jumping."""
     if reference is None:  # axes × e_k, k the coordinate least along the rod
-        first = np.matmul(_AXIS_CROSS[np.argmin(np.abs(axes), axis=-1)], axes[..., None])[..., 0]
+        first = _cross(axes, _EYE[np.argmin(np.abs(axes), axis=-1)])
     else:  # the part of the old normal across the new axis: n − (n·e) e
         old = reference[..., 0]
-        first = old - dot(old, axes)[..., None] * axes
-    first /= np.sqrt(dot(first, first))[..., None]
+        first = old - dot3(old, axes)[..., None] * axes
+    first /= np.sqrt(dot3(first, first))[..., None]
     out[..., 0] = first
     _cross(axes, first, out=out[..., 1])
     return out
@@ -92,7 +90,7 @@ class RodFrame:
         maps[:] = _translation_maps(n_nodes, n_rods)
         if n_rods:
             axes = x[:, 1:two_r:2] - x[:, 0:two_r:2]
-            axes /= np.sqrt(dot(axes, axes))[..., None]
+            axes /= np.sqrt(dot3(axes, axes))[..., None]
             turn = _normals(axes, reference, maps[:, 1:two_r:2, :, 3:])
             turn *= _SQRT_HALF
             np.negative(turn, out=maps[:, 0:two_r:2, :, 3:])
