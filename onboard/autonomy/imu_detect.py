@@ -20,7 +20,10 @@ with gain `gain` s⁻¹ — a complementary filter. From it and the current shap
   face's normal and the low-passed |ω| below `settle_rate` for `settle_hold` (a landed robot rocks
   and rings on its base for up to 0.8 s after its base nodes stop, measured in the dynamic world:
   |a| 1–4 m/s² off g, |ω| 0.2–0.5 rad/s, gravity within 4° of the face's normal; full stillness
-  was recognised 0.65–0.79 s late) — with gravity within `landed_angle` of some face's normal,
+  was recognised 0.65–0.79 s late; a landed twelve-rod sways on its still base, its body frame
+  swinging 4–8° off the face's normal in every shape the detector knows, at 0.3–0.7 rad/s for
+  seconds: within 5° it was recognised up to 0.55 s late) — with gravity within `landed_angle`
+  of some face's normal,
   which is then the new base polygon (the old base only if the tilt reached `tip_tilt`
   meanwhile) — the normals of the shape the robot has now (gravity-free or resting), or during a
   step of the policy's shape too (`set_step_shape`: it lands deformed); a face that is one rest
@@ -67,7 +70,7 @@ class DetectorConfig:
     landed_angle: float = math.radians(12)
     landed_rest: float = 0.08  # s: with the 0.05 s rest filter, a landing is recognised ~0.25 s after the impact
     slow_roll: float = math.radians(3)  # rad: at rest this much nearer another face than the base: it rolled there
-    settle_angle: float = math.radians(5)  # rad: gravity this near a face's normal ...
+    settle_angle: float = math.radians(8)  # rad: gravity this near a face's normal (a twelve-rod's sway: 7.7°) ...
     settle_rate: float = 0.6  # rad/s: ... the low-passed |ω| below this ...
     settle_hold: float = 0.1  # s: ... for this long: landed there, rocking or not
     rest_filter: float = 0.05  # s
