@@ -8,12 +8,14 @@ order, are added to the cable forces everywhere (relaxation, Newton, report); no
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import lru_cache
 
 import numpy as np
 from tensegrity_roll.onboard.physics import newton, rigidity
 from tensegrity_roll.onboard.physics.equilibrium import Equilibrium, RelaxInputError, RelaxSettings
-from tensegrity_roll.onboard.physics.mechanics import Evaluation, Kernel, chunks, evaluate, project_rods
+from tensegrity_roll.onboard.physics.mechanics import TINY, Evaluation, Kernel, chunks, evaluate, project_rods
+from tensegrity_roll.onboard.physics.mechanics import dot as _dot
 
 EXACT_STIFFNESS_BATCH = 8  # batches up to this size get the exact smallest stiffness …
 EXACT_STIFFNESS_UNKNOWNS = 64  # … when the structure has at most this many rod coordinates
@@ -23,12 +25,15 @@ _SQRT_HALF = float(np.sqrt(0.5))
 _STALL_WINDOW = 32  # steps: past the stall guard's start, a residual that does not halve in this many stops
 _DR_ENTRIES = 1 << 16  # (cables + nodes) × shapes per relaxation chunk: keeps the arrays in cache
 
-if hasattr(np, "vecdot"):  # numpy ≥ 2: a ufunc, a third of einsum's call cost on small arrays
-    _dot = np.vecdot
-else:  # pragma: no cover - numpy 1.x
+_EINSUM_BATCH = 4  # from this many shapes, the loop's sums over the middle axis are einsums (long inner loops)
 
-    def _dot(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None, axis: int = -1) -> np.ndarray:
-        return np.multiply(a, b).sum(axis=axis, out=out)
+
+def _middle_sum(count: int) -> Callable[..., np.ndarray]:
+    """f(a, b, out): Σ a·b over the middle axis of (rows, k, B) arrays into out (rows, B) — the same sum
+    either way: `dot` for a few shapes (least call cost), an einsum over the shapes for more."""
+    if count < _EINSUM_BATCH:
+        return lambda a, b, out: _dot(a, b, out=out, axis=1)
+    return lambda a, b, out: np.einsum("rkb,rkb->rb", a, b, out=out)
 
 
 @lru_cache(maxsize=128)
@@ -53,7 +58,13 @@ def _nodal_mass(kernel: Kernel, density: np.ndarray, factor: float) -> np.ndarra
     nodal = kernel.abs_incidence.T @ per_cable
     if kernel.contact is not None:
         nodal = nodal + kernel.contact.stiffness_bound
-    return factor * np.maximum(nodal.max(axis=0), np.finfo(float).tiny)
+    return factor * np.maximum(np.maximum.reduce(nodal, axis=0), TINY)
+
+
+def _nodal_mass_one(kernel: Kernel, density: np.ndarray, factor: float) -> float:
+    """`_nodal_mass` of one shape without rod contact, force densities (C,) N/m."""
+    nodal = kernel.abs_incidence.T @ (kernel.keff + density)
+    return factor * max(float(nodal[nodal.argmax()]), TINY)
 
 
 class _Batch:
@@ -109,17 +120,6 @@ class _Arrays:
         self.worst, self.energy = np.empty(count), np.empty(count)
         self.going, self.peak = np.empty(count, dtype=bool), np.empty(count, dtype=bool)
 
-    def views(self) -> tuple:
-        """The loop's arrays and 2-d views (node-major (rows, 3B); a shape's 3N values (3N, B)),
-        in the order `_relaxation` binds them."""
-        n, c = self.count, self.x.shape[0]
-        flat = [a.reshape(a.shape[0], 3 * n) for a in (self.x, self.forces, self.kick, self.vec, self.pull,
-                                                         self.axes, self.push)]  # fmt: skip
-        return (self.x, self.v, self.rest, self.ext, self.vec, self.pull, self.length, self.density,
-                self.density[:, None], self.forces, self.kick, self.axes, self.push, self.compression,
-                self.compression[:, None], self.rod, self.rod[:, None], self.square, self.worst, self.going,
-                self.energy, self.peak, self.kinetic, self.step, self.v.reshape(3 * c, n), *flat)  # fmt: skip
-
     def keep(self, stay: np.ndarray, n_rods: int) -> None:
         """Compact: only the shapes marked in `stay` (count,) remain, in order."""
         for name in self.STATE:
@@ -128,6 +128,69 @@ class _Arrays:
                 setattr(self, name, np.ascontiguousarray(array[..., stay]))
         self.count = int(stay.sum())
         self._allocate(n_rods)
+
+
+class _Step:
+    """The arithmetic both relaxation loops share, on buffers bound once: node arrays (N, 3[, B]),
+    cable arrays (C, 3[, B]) and (C[, B]), rod arrays (R, 3[, B]) and (R[, B]) — one shape (2-d) or a
+    batch, shape last (`_Arrays`) — and their 2-d views (rows, 3[B]) for the matrix products. The
+    constants are `_constants`' (batch layout; `single` drops their shape axis)."""
+
+    __slots__ = ("axes", "axes2", "compression", "compression3", "density", "density3", "force_map", "forces",
+                 "forces2", "half_rod", "incidence", "inv_rod", "keff", "kick2", "length", "middle", "pull",
+                 "pull2", "push", "push2", "rest", "rod", "rod3", "rod_ends", "rod_sides", "square", "vec", "vec2",
+                 "x", "x2")  # fmt: skip
+
+    def __init__(self, constants: tuple[np.ndarray, ...], single: bool, middle: Callable[..., np.ndarray],
+                 x: np.ndarray, rest: np.ndarray, vec: np.ndarray, pull: np.ndarray, forces: np.ndarray,
+                 axes: np.ndarray, push: np.ndarray, kick: np.ndarray, length: np.ndarray, density: np.ndarray,
+                 compression: np.ndarray, rod: np.ndarray, square: np.ndarray) -> None:  # fmt: skip
+        keff, self.force_map, self.incidence, self.rod_ends, self.rod_sides, inv_rod, half_rod = constants
+        self.keff, self.inv_rod, self.half_rod = (keff[:, 0], inv_rod[:, :, 0], half_rod[:, 0]) if single else \
+            (keff, inv_rod, half_rod)  # fmt: skip
+        self.x, self.rest, self.vec, self.pull, self.forces = x, rest, vec, pull, forces
+        self.axes, self.push = axes, push
+        self.x2, self.vec2, self.pull2, self.forces2, self.axes2, self.push2, self.kick2 = (
+            a.reshape(a.shape[0], -1) for a in (x, vec, pull, forces, axes, push, kick))  # fmt: skip
+        self.length, self.density, self.compression, self.rod, self.square = length, density, compression, rod, square
+        self.density3, self.compression3, self.rod3 = density[:, None], compression[:, None], rod[:, None]
+        self.middle = middle
+
+    def cable_forces(self) -> None:
+        """Cable lengths, force densities T/L (N/m, tension only) and the node forces at x."""
+        np.dot(self.incidence, self.x2, out=self.vec2)
+        self.middle(self.vec, self.vec, self.length)
+        length, density = self.length, self.density
+        np.sqrt(length, out=length)
+        np.subtract(length, self.rest, out=density)
+        np.maximum(density, 0.0, out=density)
+        density *= self.keff
+        density /= length
+        np.multiply(self.vec, self.density3, out=self.pull)
+        np.dot(self.force_map, self.pull2, out=self.forces2)
+
+    def rod_free(self) -> None:
+        """Remove the rod-axial part of the node forces (the rods' constraint force; rods are exact, so
+        their unit axes are the end differences over the lengths); then each node's |f|² into square."""
+        axes, push, forces2 = self.axes, self.push, self.forces2
+        np.dot(self.rod_ends, self.x2, out=self.axes2)  # second end − first end
+        axes *= self.inv_rod  # unit axes / √2
+        np.dot(self.rod_ends, forces2, out=self.push2)
+        self.middle(push, axes, self.compression)  # −(f_a − f_b)·e/√2
+        np.multiply(axes, self.compression3, out=push)
+        forces2 -= np.dot(self.rod_sides, self.push2, out=self.kick2)  # f_a −= μe, f_b += μe: the best compression μ
+        self.middle(self.forces, self.forces, self.square)
+
+    def project(self) -> None:
+        """Move both ends of every rod along it so that it has exactly its length."""
+        axes, rod = self.axes, self.rod
+        np.dot(self.rod_ends, self.x2, out=self.axes2)
+        self.middle(axes, axes, rod)
+        np.sqrt(rod, out=rod)
+        np.divide(self.half_rod, rod, out=rod)
+        np.subtract(0.5, rod, out=rod)
+        axes *= self.rod3
+        self.x2 -= np.dot(self.rod_sides, self.axes2, out=self.kick2)
 
 
 def _relaxation(
@@ -149,12 +212,15 @@ def _relaxation(
     rod lengths; rod ends are gathered and scattered by 2-d matrix products; divergence and
     stalling are checked every 32 steps.
     """
+    if members.size == 1 and kernel.contact is None:
+        _relax_one(kernel, batch, int(members[0]), slack_length, settings, target, scale, external)
+        return
     dtype = np.dtype(settings.dtype)
-    keff, force_map, incidence, rod_ends, rod_sides, inv_rod, half_rod = _constants(kernel, settings.dtype)
+    constants = _constants(kernel, settings.dtype)
     a = _Arrays(kernel, batch.x[members].astype(dtype), slack_length[members].astype(dtype),
                 None if external is None else external[members].astype(dtype),
                 settings.max_iterations - batch.iterations[members], members.copy())  # fmt: skip
-    dot2, sqrt, subtract, multiply, dot = np.dot, np.sqrt, np.subtract, np.multiply, _dot
+    multiply, dot = np.multiply, _dot
     target_sq = target * target
     limit_sq = (_DIVERGED_SIZE * scale) ** 2 * a.x.shape[0]
     first_budget = int(a.budget.min()) if a.count else 0
@@ -164,20 +230,14 @@ def _relaxation(
         if rebind:  # drop the finished members, then bind the current arrays and views to locals
             if not a.live.all():
                 a.keep(a.live.copy(), kernel.n_rods)
-            (x, v, rest, ext, vec, pull, length, density, density3, forces, kick, axes, push, compression, compression3,
-             rod, rod3, square, worst, going, energy, peak, kinetic, step, v_flat, x2, forces2, kick2, vec2, pull2,
-             axes2, push2) = a.views()  # fmt: skip
+            x, v, ext, density, forces, kick, square, worst, going, energy, peak, kinetic, step = (
+                a.x, a.v, a.ext, a.density, a.forces, a.kick, a.square, a.worst, a.going, a.energy, a.peak, a.kinetic,
+                a.step)  # fmt: skip
             count, rebind = a.count, False
-            single = count == 1
-        dot2(incidence, x2, out=vec2)
-        dot(vec, vec, out=length, axis=1)
-        sqrt(length, out=length)
-        subtract(length, rest, out=density)
-        np.maximum(density, 0.0, out=density)
-        density *= keff
-        density /= length
-        multiply(vec, density3, out=pull)
-        dot2(force_map, pull2, out=forces2)
+            single, v_flat, x_flat = count == 1, v.reshape(-1, count), x.reshape(-1, count)
+            s = _Step(constants, False, _middle_sum(count), x, a.rest, a.vec, a.pull, forces, a.axes, a.push, kick,
+                      a.length, density, a.compression, a.rod, square)  # fmt: skip
+        s.cable_forces()
         if ext is not None:
             forces += ext
         if contact is not None:
@@ -185,18 +245,12 @@ def _relaxation(
         if steps == 0:
             a.mass[:] = _nodal_mass(kernel, density, settings.mass_factor)
             step[:] = 0.5 / a.mass
-        dot2(rod_ends, x2, out=axes2)  # second end − first end
-        axes *= inv_rod  # unit axes / √2
-        dot2(rod_ends, forces2, out=push2)
-        dot(push, axes, out=compression, axis=1)  # −(f_a − f_b)·e/√2
-        multiply(axes, compression3, out=push)
-        forces2 -= dot2(rod_sides, push2, out=kick2)  # f_a −= μe, f_b += μe: the best rod compression μ
-        dot(forces, forces, out=square, axis=1)
-        square.max(axis=0, out=worst)
+        s.rod_free()
+        np.maximum.reduce(square, axis=0, out=worst)
         np.greater(worst, target_sq, out=going)  # NaN stops too, sorted out below
         stalled = None
         if steps % _STALL_WINDOW == _STALL_WINDOW - 1:
-            blown = ~(dot(x2.reshape(-1, count), x2.reshape(-1, count), axis=0) < limit_sq)
+            blown = ~(dot(x_flat, x_flat, axis=0) < limit_sq)
             stalled = ~(worst < 0.5 * a.best) & (batch.iterations[a.active] + steps > settings.stall_iterations)
             np.copyto(a.best, worst, where=worst < 0.5 * a.best)
             going &= ~(blown | stalled)
@@ -224,52 +278,130 @@ def _relaxation(
             dot(v_flat, v_flat, out=energy, axis=0)
             np.divide(1.0, a.mass, out=step)
         elif hit:
-            hit = peak.copy()
+            hit = np.flatnonzero(peak)
             batch.resets[a.active[hit]] += 1
-            a.mass[hit] = _nodal_mass(kernel, density[:, hit], settings.mass_factor)
-            restart = (0.5 / a.mass[hit]) * forces[..., hit]  # Eq. 5
+            a.mass[hit] = _nodal_mass(kernel, density.take(hit, axis=1), settings.mass_factor)
+            restart = (0.5 / a.mass[hit]) * forces.take(hit, axis=2)  # Eq. 5
             v[..., hit] = restart
-            energy[hit] = dot(restart.reshape(-1, restart.shape[-1]), restart.reshape(-1, restart.shape[-1]), axis=0)
+            restart = restart.reshape(-1, hit.size)
+            energy[hit] = dot(restart, restart, axis=0)
             np.divide(a.live, a.mass, out=step)  # frozen members keep a zero step
         elif steps == 0:
             np.divide(a.live, a.mass, out=step)
         kinetic[:] = energy
         x += v
-        dot2(rod_ends, x2, out=axes2)
-        dot(axes, axes, out=rod, axis=1)
-        sqrt(rod, out=rod)
-        np.divide(half_rod, rod, out=rod)
-        subtract(0.5, rod, out=rod)
-        axes *= rod3
-        x2 -= dot2(rod_sides, axes2, out=kick2)  # both ends move along the rod to its exact length
+        s.project()
         steps += 1
+
+
+def _relax_one(kernel: Kernel, batch: _Batch, member: int, slack_length: np.ndarray, settings: RelaxSettings,
+               target: float, scale: float, external: np.ndarray | None) -> None:  # fmt: skip
+    """`_relaxation` of one shape without rod contact: the same steps and the same arithmetic on
+    (N, 3) arrays, the shape's scalars (residual, kinetic energy, step) kept as Python floats — no
+    per-shape arrays, masks or compaction, a fifth fewer numpy calls per step (one shape's time is
+    all call overhead)."""
+    dtype = np.dtype(settings.dtype)
+    x = batch.x[member].astype(dtype)
+    rest = slack_length[member].astype(dtype)
+    ext = None if external is None else external[member].astype(dtype)
+    n_cables, n_rods, n_nodes = rest.size, kernel.n_rods, x.shape[0]
+    v, forces, kick = np.zeros_like(x), np.empty_like(x), np.empty_like(x)
+    length, density = np.empty(n_cables, dtype), np.empty(n_cables, dtype)
+    s = _Step(_constants(kernel, settings.dtype), True, _middle_sum(1), x, rest, np.empty((n_cables, 3), dtype),
+              np.empty((n_cables, 3), dtype), forces, np.empty((n_rods, 3), dtype), np.empty((n_rods, 3), dtype), kick,
+              length, density, np.empty(n_rods, dtype), np.empty(n_rods, dtype), np.empty(n_nodes, dtype))  # fmt: skip
+    square, compression, v_flat, x_flat = s.square, s.compression, v.reshape(-1), x.reshape(-1)
+    multiply, dot = np.multiply, _dot
+    target_sq, limit_sq = target * target, (_DIVERGED_SIZE * scale) ** 2 * n_nodes
+    budget = settings.max_iterations - int(batch.iterations[member])
+    before = int(batch.iterations[member])
+    kinetic, best, stalled, steps = 0.0, np.inf, False, 0
+    while True:
+        s.cable_forces()
+        if ext is not None:
+            forces += ext
+        if steps == 0:
+            mass = _nodal_mass_one(kernel, density, settings.mass_factor)
+            step = 0.5 / mass
+        s.rod_free()
+        worst = float(square[square.argmax()])  # argmax: a tenth of max's cost on small arrays; NaN first too
+        going = worst > target_sq  # NaN stops too
+        if steps % _STALL_WINDOW == _STALL_WINDOW - 1:
+            blown = not dot(x_flat, x_flat) < limit_sq
+            improved = worst < 0.5 * best
+            stalled = not improved and before + steps > settings.stall_iterations
+            best = worst if improved else best
+            going = going and not (blown or stalled)
+            worst = np.nan if blown else worst
+        if not going or steps >= budget:
+            break
+        multiply(forces, step, out=kick)
+        v += kick
+        energy = float(dot(v_flat, v_flat))
+        if energy < kinetic:  # the kinetic energy peaked: restart from rest (Eq. 5)
+            batch.resets[member] += 1
+            mass = _nodal_mass_one(kernel, density, settings.mass_factor)
+            multiply(forces, 0.5 / mass, out=v)
+            energy = float(dot(v_flat, v_flat))
+            step = 1.0 / mass
+        elif steps == 0:
+            step = 1.0 / mass
+        kinetic = energy
+        x += v
+        s.project()
+        steps += 1
+    batch.iterations[member] += steps
+    if worst <= target_sq:
+        batch.outcome[member] = "ok"
+    if stalled:
+        batch.reason[member] = f"stalled: the residual did not halve in {_STALL_WINDOW} steps"
+    if not np.isfinite(worst):
+        batch.outcome[member] = "diverged"
+        return
+    batch.x[member] = x
+    evaluation = batch.evaluation
+    evaluation.lengths[member] = length
+    evaluation.tensions[member] = density * length
+    evaluation.residual[member] = forces
+    evaluation.compression[member] = -_SQRT_HALF * compression  # the loop keeps −√2 × compression
+    evaluation.worst[member] = np.sqrt(worst)
+    batch.fresh[member] = dtype == np.float64  # float32 states are evaluated again in float64
 
 
 def _finish(batch: _Batch, a: _Arrays, newly: np.ndarray, steps: int, target_sq: float,
             stalled: np.ndarray | None) -> None:  # fmt: skip
     """Record the members that stop at this step (`newly`) and freeze them (zero velocity and
-    step) until the next compaction drops them."""
-    done_ok = newly & (a.worst <= target_sq)
-    diverged = newly & ~np.isfinite(a.worst)
-    keep = newly & ~diverged
-    batch.iterations[a.active[newly]] += steps
-    batch.outcome[a.active[done_ok]] = "ok"
-    batch.outcome[a.active[diverged]] = "diverged"
+    step) until the next compaction drops them. When every shape of the arrays stops (always so for
+    one shape) the arrays are read whole, without gathers."""
+    rows = np.flatnonzero(newly)
+    members, worst = a.active[rows], a.worst[rows]
+    batch.iterations[members] += steps
+    finite = np.isfinite(worst)
+    batch.outcome[members[worst <= target_sq]] = "ok"
     if stalled is not None:
-        batch.reason[a.active[newly & stalled]] = f"stalled: the residual did not halve in {_STALL_WINDOW} steps"
-    stored = a.active[keep]
-    batch.x[stored] = a.x[..., keep].transpose(2, 0, 1)
+        batch.reason[members[stalled[rows]]] = f"stalled: the residual did not halve in {_STALL_WINDOW} steps"
+    if not finite.all():
+        batch.outcome[members[~finite]] = "diverged"
+        rows, members, worst = rows[finite], members[finite], worst[finite]
+    if rows.size == a.count:
+        x, length, density, forces, compression = a.x, a.length, a.density, a.forces, a.compression
+    else:
+        x, length, density, forces = a.x.take(rows, axis=2), a.length.take(rows, axis=1), \
+            a.density.take(rows, axis=1), a.forces.take(rows, axis=2)  # fmt: skip
+        compression = a.compression.take(rows, axis=1)
+    batch.x[members] = x.transpose(2, 0, 1)
     evaluation = batch.evaluation
-    evaluation.lengths[stored] = a.length[:, keep].T
-    evaluation.tensions[stored] = (a.density[:, keep] * a.length[:, keep]).T
-    evaluation.residual[stored] = a.forces[..., keep].transpose(2, 0, 1)
-    evaluation.compression[stored] = -_SQRT_HALF * a.compression[:, keep].T  # the loop keeps −√2 × compression
-    evaluation.worst[stored] = np.sqrt(a.worst[keep])
-    batch.fresh[stored] = a.x.dtype == np.float64  # float32 states are evaluated again in float64
+    evaluation.lengths[members] = length.T
+    evaluation.tensions[members] = (density * length).T
+    evaluation.residual[members] = forces.transpose(2, 0, 1)
+    evaluation.compression[members] = -_SQRT_HALF * compression.T  # the loop keeps −√2 × compression
+    evaluation.worst[members] = np.sqrt(worst)
+    batch.fresh[members] = a.x.dtype == np.float64  # float32 states are evaluated again in float64
     a.live &= ~newly
-    a.v[..., newly] = 0.0
-    a.step[newly] = 0.0
-    a.kinetic[newly] = 0.0
+    if a.live.any():
+        a.v[..., newly] = 0.0
+        a.step[newly] = 0.0
+        a.kinetic[newly] = 0.0
 
 
 def _rod_lengths(kernel: Kernel, x: np.ndarray) -> np.ndarray:
@@ -288,11 +420,11 @@ def solve(
 ) -> Equilibrium:
     """Relax every shape of the batch; see `onboard.relax.relax`. `positions` (B, N, 3) and
     `external` ((N, 3) or (B, N, 3) N, or None) are in the structure's node order."""
-    x = np.ascontiguousarray(positions[:, kernel.order], dtype=float)
+    x = np.ascontiguousarray(positions.take(kernel.order, axis=1), dtype=float)
     if np.any(_rod_lengths(kernel, x) < 1e-12):
         raise RelaxInputError("start shape has a rod whose two end nodes coincide")
     if external is not None:
-        external = np.ascontiguousarray(np.broadcast_to(external, x.shape)[:, kernel.order], dtype=float)
+        external = np.ascontiguousarray(np.broadcast_to(external, x.shape).take(kernel.order, axis=1), dtype=float)
     project_rods(kernel, x)
     slack_length = actuation + kernel.rest
     scale = float(np.max(kernel.rod_lengths)) if kernel.n_rods else 1.0
@@ -417,7 +549,7 @@ def _report(
                 reason[b] = (f"stalled at {state.worst[b]:.1e} N on a mode of {stiffness[b]:.1e} N/m ({fraction:.0e} "
                              "of the stiffest cable): a near-mechanism, too soft to converge")  # fmt: skip
     return Equilibrium(
-        positions=x[:, kernel.inverse].copy(),
+        positions=x.take(kernel.inverse, axis=1),
         cable_lengths=state.lengths,
         actuation=actuation,
         tensions=state.tensions,
