@@ -13,20 +13,9 @@ import numpy as np
 from tensegrity_roll.hal.interfaces import ImuSample
 from tensegrity_roll.onboard.autonomy.imu_detect import GRAVITY, DetectorConfig, TipStrikeDetector
 from tensegrity_roll.onboard.physics import pose
+from test_rest_support import RATE, _detector  # faces far from gravity but the base and one other, apart about x
 
-RATE = 200.0  # Hz, the IMU
-AXIS = np.array([1.0, 0, 0])  # the roll and the sway turn about body x
-
-
-def _detector(structure, base: int, other: int, apart: float) -> tuple[TipStrikeDetector, np.ndarray]:
-    """A detector on `base` whose faces' normals point away from gravity but for `base` (straight
-    down) and `other` (`apart` rad from it about x)."""
-    detector = TipStrikeDetector(structure, base)
-    normals = np.tile([0.0, 0.0, 1.0], (len(structure.faces), 1))
-    normals[base] = [0.0, 0.0, -1.0]
-    normals[other] = pose.rotation(AXIS, apart) @ normals[base]
-    detector.normals = normals
-    return detector, normals
+AXIS = np.array([1.0, 0, 0])  # the roll and the sway turn about body x (as `_detector` places the other face)
 
 
 def _tip(detector: TipStrikeDetector, start: np.ndarray, angle: float, rate: float) -> float:
