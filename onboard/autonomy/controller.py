@@ -255,8 +255,8 @@ class Controller:
             self.done = "steps done"
         elif np.linalg.norm(self.odometry.gcom()[:2] - np.array(self.config.goal)) < self.config.goal_radius:
             self.done = "goal reached"
-        elif detected.at_rest and now >= self._hold_until:
-            self.planner.request(self._plan_request())
+        elif detected.at_rest and now >= self._hold_until and not self.planner.pending:
+            self.planner.request(self._plan_request())  # the snapshot only when the planner takes it
         result = self.planner.poll()
         if result is not None:
             self._take_plan(now, result)

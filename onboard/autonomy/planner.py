@@ -140,6 +140,11 @@ class Planner:
         """Start planning for `request`, unless a search is already pending."""
         self._worker.start(self.plan, request)
 
+    @property
+    def pending(self) -> bool:
+        """A request is being planned, or its result waits to be polled."""
+        return self._worker.pending
+
     def poll(self) -> PlanResult | None:
         """The result of the pending request, once it is there (None until then)."""
         done, result = self._worker.take()

@@ -25,9 +25,14 @@ class Worker:
     def busy(self) -> bool:
         return self._future is not None and not self._future.done()
 
+    @property
+    def pending(self) -> bool:
+        """A job was started whose result has not been taken (running, or done and waiting)."""
+        return self._future is not None or self._inline[0]
+
     def start(self, job: Callable[..., Any], *args: Any) -> bool:
         """Start `job(*args)` unless a job is pending; True if started."""
-        if self._future is not None or self._inline[0]:
+        if self.pending:
             return False
         if self._executor is None:
             self._inline = (True, job(*args))
