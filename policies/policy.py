@@ -22,9 +22,7 @@ class PolicyError(TensegrityError):
     """A policy or library file is malformed or does not fit the robot."""
 
 
-# the controller's release moments, `onboard.autonomy.release.RELEASES` (a layer above this one; a
-# test checks they agree)
-RELEASES = ("tip", "commit", "strike", "settle")
+RELEASES = ("tip", "commit", "strike", "settle")  # when the controller returns a step to the neutral, earliest first
 
 
 @dataclass(frozen=True)

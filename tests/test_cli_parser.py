@@ -94,10 +94,9 @@ def test_subcommand_parsers_import_no_numpy():
 
 
 def test_robustness_parser_offers_the_controllers_release_moments_and_the_trials_description():
-    from tensegrity_roll.onboard.autonomy.release import RELEASES
-    from tensegrity_roll.policies import policy
+    from tensegrity_roll.policies.policy import RELEASES
     from tensegrity_roll.tools import cli_robustness, robustness
 
-    assert cli_robustness.RELEASES == RELEASES == policy.RELEASES
+    assert cli_robustness.RELEASES == RELEASES
     help_text = cli.build_parser(["robustness", "--help"])._subparsers._group_actions[0].choices["robustness"]
     assert help_text.description == robustness.__doc__ and "--release" in help_text.format_help()

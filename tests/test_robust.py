@@ -49,10 +49,11 @@ def test_a_robust_greedy_search_keeps_its_margin_where_the_plain_one_does_not(si
     error = robust.ModelError()
     plain = greedy_search(six_rod, choice, GreedySettings(robust=None))
     plain_robust = robust.robust_heuristic(six_rod, plain.equilibrium, _step(six_rod, plain), error).robust[0]
-    margin = round(max(0.002, -plain_robust + 0.001), 3)  # m: more than the plain pick keeps under the errors
+    margin = 0.004  # m: more than the plain pick keeps under the errors (−0.0031 m measured)
+    assert plain_robust > -margin  # the plain pick does not keep it
     careful = greedy_search(six_rod, choice, GreedySettings(robust=error, margin=margin))
     assert careful.status == "found" and careful.meets_margin
-    assert careful.robust_heuristic <= -margin < plain_robust
+    assert careful.robust_heuristic <= -margin
     assert careful.heuristic <= careful.robust_heuristic  # the worst case includes the nominal
 
 

@@ -54,7 +54,7 @@ def test_roll_margin_is_the_far_sides_height_less_the_rotation_edges(twelve_rod,
     assert margin[1] > 0.005  # m: measured +0.0064 — the held PD shape stretches its landing face
 
 
-def test_mgmc_with_a_roll_finds_a_dp_step_the_plain_searches_do_not(twelve_rod):
+def test_the_plain_dp_step_rolls_on_and_mgmc_scores_the_roll_margin(twelve_rod):
     plain = greedy_policy(twelve_rod, "DP", True)
     assert roll_margin(twelve_rod, relax(twelve_rod, np.array(plain.lengths)).positions,
                        _row(twelve_rod, plain))[0] < -0.02  # fmt: skip  # m: measured −0.046, it rolls on

@@ -12,7 +12,7 @@ import ast
 import importlib.util
 from pathlib import Path
 
-# the release moments of `onboard.autonomy.release.RELEASES` (that module imports numpy; a test
+# the release moments of `policies.policy.RELEASES` (that module imports numpy; a test
 # checks they agree)
 RELEASES = ("tip", "commit", "strike", "settle")
 TRIALS = "tensegrity_roll.tools.robustness"

@@ -124,6 +124,21 @@ class Child:
         status = self.process.poll()  # the output ends at exit, or just before it
         raise RuntimeError(f"output ended (status {status}); seen: {self.seen[-5:]}; other: {self.other[-5:]}")
 
+    def catch_up(self) -> list[tuple[float, str]]:
+        """Take every output line read so far into `seen` (noting the end of output, after which a
+        wait ends at once); returns those lines, (monotonic time, line)."""
+        lines = []
+        while True:
+            try:
+                at, line = self.lines.get_nowait()
+            except queue.Empty:
+                return lines
+            if line is None:
+                self.ended = True
+            else:
+                self.seen.append((at, line))
+                lines.append((at, line))
+
     def finish(self, timeout: float) -> int:
         try:
             return self.process.wait(timeout=timeout)
@@ -201,20 +216,6 @@ def nominal(folder: Path, robot: str, bus: str, steps: int = 5, timeout: float =
             "faults": summary.get("hal_faults_raised")}  # fmt: skip
 
 
-def drain(child: Child) -> list[tuple[float, str]]:
-    """Every output line of `child` not taken yet, (monotonic time, line), after it has ended."""
-    lines = []
-    while True:
-        try:
-            at, line = child.lines.get_nowait()
-        except queue.Empty:
-            return lines
-        if line is None:  # the end of output: a later wait ends at once
-            child.ended = True
-        else:
-            lines.append((at, line))
-
-
 def landing_latencies(run_lines: list[tuple[float, str]], emulator_lines: list[tuple[float, str]]) -> list[float]:
     """s from the world's robot coming to rest on a face (the emulator's `landed on [..] at rest
     since .. (monotonic T)` lines) to the run's `step N: landed on KIND [..]` line for that face,
@@ -244,7 +245,7 @@ def dynamic(folder: Path, robot: str, bus: str, steps: int = 4, timeout: float =
         summary = summary_of(pair, timeout)
     finally:
         pair.stop()
-    latencies = landing_latencies(drain(pair.run), drain(pair.emulator))
+    latencies = landing_latencies(pair.run.catch_up(), pair.emulator.catch_up())
     return {"scenario": f"dynamic world {robot} {bus}", "steps": summary.get("steps_completed"),
             "failed_steps": summary.get("failed_steps"), "unplanned_landings": summary.get("unplanned_landings"),
             "status": summary["status"], "outcome": summary.get("outcome"), "loop": summary.get("loop"),
@@ -299,6 +300,7 @@ def stalled(folder: Path, robot: str, bus: str, seconds: float = 1.0, timeout: f
         pair.run.wait_for(lambda line: "step 1: landed" in line, timeout)
         os.kill(pair.emulator.process.pid, signal.SIGSTOP)
         stopped_at = time.monotonic()
+        pair.run.catch_up()  # every line read before the stop, not only those a wait took
         stale = [line for _, line in pair.run.seen if "fault STALE_FEEDBACK " in line]
         if not stale or "STALE_FEEDBACK raised" not in stale[-1]:  # not still raised by a stall of the loaded machine
             pair.run.wait_for(lambda line: "STALE_FEEDBACK raised" in line, timeout)

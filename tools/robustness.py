@@ -44,9 +44,9 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
-from tensegrity_roll.onboard.autonomy.release import RELEASES
+from tensegrity_roll.onboard.autonomy.release import moment as release_moment
 from tensegrity_roll.onboard.model.structure import Structure
-from tensegrity_roll.policies.policy import Policy
+from tensegrity_roll.policies.policy import RELEASES, Policy
 
 OUTCOMES = ("success", "over_roll", "wrong_edge", "no_tip", "unsettled")
 CONTROL_PERIOD = 0.02  # s, as the bench
@@ -177,7 +177,7 @@ def moment(policy: Policy, release: str | None = None) -> str:
     (`Policy.release`), else the controller's (`ControllerConfig.release`)."""
     from tensegrity_roll.onboard.autonomy.controller import ControllerConfig
 
-    return release or policy.release or ControllerConfig().release
+    return release or release_moment(policy, ControllerConfig().release)
 
 
 @lru_cache(maxsize=64)

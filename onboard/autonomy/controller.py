@@ -52,7 +52,7 @@ from tensegrity_roll.onboard.autonomy.imu_detect import DetectorConfig, Detector
 from tensegrity_roll.onboard.autonomy.link_monitor import LinkMonitor
 from tensegrity_roll.onboard.autonomy.odometry import Odometry
 from tensegrity_roll.onboard.autonomy.planner import EdgeKey, Planner, PlanRequest, PlanResult, StepPlan, edge_key
-from tensegrity_roll.onboard.autonomy.release import RELEASES, EdgeCrossing
+from tensegrity_roll.onboard.autonomy.release import EdgeCrossing, moment
 from tensegrity_roll.onboard.autonomy.rest_normals import RestNormals
 from tensegrity_roll.onboard.autonomy.runlog import RunLog
 from tensegrity_roll.onboard.autonomy.sensing import Reading, read
@@ -70,6 +70,7 @@ from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.onboard.physics.robust import ModelError
 from tensegrity_roll.policies.library import FailureKey, PolicyLibrary, failure_key
+from tensegrity_roll.policies.policy import RELEASES
 
 
 @dataclass(frozen=True)
@@ -416,7 +417,7 @@ class Controller:
     def _release_moment(self) -> str:
         """The step's release moment: its policy's own (`Policy.release`, measured in the dynamic
         world), else `ControllerConfig.release`."""
-        return (self._step.policy.release if self._step is not None else None) or self.config.release
+        return moment(self._step.policy if self._step is not None else None, self.config.release)
 
     def _release(self, now: float, reason: str) -> None:
         if not self._released:

@@ -20,8 +20,13 @@ import math
 import numpy as np
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.policies.policy import Policy
 
-RELEASES = ("tip", "commit", "strike", "settle")  # the moments, earliest first
+
+def moment(policy: Policy | None, default: str) -> str:
+    """The moment a step of `policy` returns to the neutral: the policy's own (`Policy.release`,
+    measured in the dynamic world) when its library records one, else `default`."""
+    return (policy.release if policy is not None else None) or default
 
 
 class EdgeCrossing:

@@ -54,7 +54,8 @@ def _assembly(kernel: Kernel) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nd
 def lagrangian_hessian(
     kernel: Kernel, x: np.ndarray, slack_length: np.ndarray, lam: np.ndarray
 ) -> np.ndarray:
-    """(B, 3N, 3N) N/m: K_T − Σ λ_r ∇²g_r, the tangent stiffness with the rods' geometric term.
+    """(B, 3N, 3N) N/m: K_T − Σ λ_r ∇²g_r, the tangent stiffness with the rods' geometric term — the
+    full-coordinate reference the tests check the reduced assemblies (`reduced_hessian`) against.
 
     Assembled by flat block indices straight into the final layout (no 5-d temporaries)."""
     batch, n = x.shape[0], kernel.n_nodes
@@ -199,7 +200,7 @@ def _body_block_hessian(
     np.matmul(body_sums, stiffness.take(body_cables, axis=0), out=parts[:n_bodies])
     np.matmul(pair_sums, stiffness.take(pair_cables, axis=0), out=parts[n_bodies:])
     if batch == 1:
-        return _one_shape_matrix(kernel, frame, parts.reshape(n_blocks, 2, 2, 3, 3), lam[0])
+        return _one_shape_matrix(kernel, frame, parts.reshape(n_blocks, 2, 2, 3, 3), lam[0], left, right)
     tt, tr, rt, rr = (parts[:, k].reshape(n_blocks, 3, 3, batch) for k in range(4))
     normals = np.zeros((n_bodies, 3, 2, batch))
     normals[:n_rods] = frame.normals.transpose(1, 2, 3, 0)
@@ -227,11 +228,12 @@ def _block_maps(n_blocks: int) -> tuple[np.ndarray, np.ndarray]:
     return left, right
 
 
-def _one_shape_matrix(kernel: Kernel, frame: RodFrame, parts: np.ndarray, lam: np.ndarray) -> np.ndarray:
+def _one_shape_matrix(kernel: Kernel, frame: RodFrame, parts: np.ndarray, lam: np.ndarray, left: np.ndarray,
+                      right: np.ndarray) -> np.ndarray:  # fmt: skip
     """`_body_block_hessian`'s blocks and matrix (1, m, m) for one shape from its signed sums `parts`
     (K, 2, 2, 3, 3: A₀ A₁ / A₂ A₃ per block) and `lam` (R,): each block is diag(I, V_rᵀ) [[A₀, A₁], [A₂, A₃]]
-    diag(I, V_s), two stacked products instead of four, and the matrix is written in its final layout."""
-    left, right = _body_assembly(kernel)[4:]
+    diag(I, V_s), two stacked products instead of four, and the matrix is written in its final layout.
+    `left`, `right` (K,): each block's two bodies (`_body_assembly`)."""
     n_blocks, n_rods, n_bodies = left.size, kernel.n_rods, frame.n_bodies
     whole = parts.transpose(0, 1, 3, 2, 4).reshape(n_blocks, 6, 6)
     normals = np.zeros((n_bodies, 3, 2))

@@ -63,6 +63,7 @@ def _nodal_mass(kernel: Kernel, density: np.ndarray, factor: float) -> np.ndarra
 
 def _nodal_mass_one(kernel: Kernel, density: np.ndarray, factor: float) -> float:
     """`_nodal_mass` of one shape without rod contact, force densities (C,) N/m."""
+    assert kernel.contact is None, "the one-shape loop runs without rod contact"
     nodal = kernel.abs_incidence.T @ (kernel.keff + density)
     return factor * max(float(nodal[nodal.argmax()]), TINY)
 
@@ -547,8 +548,7 @@ def _report(
         status[candidates[~rigid]] = "mechanism"
     cap = status == "cap"
     reason = np.where(cap, batch.reason, "")
-    soft = (cap & (batch.reason != "iteration cap") & (state.worst < settings.newton_switch)).nonzero()[0] \
-        if cap.any() else cap.nonzero()[0]  # fmt: skip
+    soft = (cap & (batch.reason != "iteration cap") & (state.worst < settings.newton_switch)).nonzero()[0]
     if soft.size and kernel.n_rods:
         stiffness[soft] = rigidity.smallest_stiffness(kernel, x[soft], slack_length[soft],
                                                       state.compression[soft] / kernel.rod_lengths)  # fmt: skip

@@ -108,7 +108,7 @@ class RodFrame:
     @property
     def size(self) -> int:
         """Unknowns per shape: 5 per body."""
-        return 5 * (self.maps.shape[1] - self.n_rods)
+        return 5 * self.n_bodies
 
     @property
     def diagonal(self) -> np.ndarray:
