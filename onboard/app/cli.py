@@ -112,6 +112,9 @@ class _Version(argparse.Action):
 def main(argv: Sequence[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser(argv).parse_args(argv)
+    from tensegrity_roll.onboard.physics.heap import keep_heap
+
+    keep_heap()  # the solver's batch arrays from the heap, not on fresh pages at every call (heap.py)
     try:
         return int(args.handler(args))
     except TensegrityError as error:

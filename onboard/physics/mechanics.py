@@ -13,7 +13,6 @@ from functools import lru_cache
 import numpy as np
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import contact as rod_contact
-from tensegrity_roll.onboard.physics import heap
 
 if hasattr(np, "vecdot"):  # numpy ≥ 2: a ufunc, a third of einsum's call cost on small arrays
     dot = np.vecdot
@@ -39,7 +38,6 @@ def dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 TINY = float(np.finfo(float).tiny)
-heap.keep_heap()  # the solver's batch arrays from the heap, not on fresh pages at every call (see heap)
 
 
 @dataclass(frozen=True, eq=False)
