@@ -101,11 +101,11 @@ def test_in_the_dynamic_world_the_held_co_step_lands_where_the_plain_one_rolls_o
 
 
 def test_a_hold_candidate_that_misses_its_hold_is_not_a_candidate(six_rod):
-    from tensegrity_roll.tools.build_libraries import greedy_policy, meets_hold
+    from tensegrity_roll.tools.build_libraries import greedy_policy, meets_landing
 
     held = greedy_policy(six_rod, "CO", False, hold=0.06)  # hold margin +0.061 m under weight
-    assert meets_hold(six_rod, held, None) and meets_hold(six_rod, held, 0.06)
-    assert not meets_hold(six_rod, held, 0.07)
+    assert meets_landing(six_rod, held, None) and meets_landing(six_rod, held, hold=0.06)
+    assert not meets_landing(six_rod, held, hold=0.07)
 
 
 def test_the_six_rod_library_answers_every_step_with_a_policy_measured_to_land(six_rod):

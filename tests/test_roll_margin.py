@@ -14,7 +14,7 @@ from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.onboard.physics.robust import ModelError
 from tensegrity_roll.policies.library import PolicyLibrary, load_library
 from tensegrity_roll.policies.policy import PolicyError
-from tensegrity_roll.tools.build_libraries import _distinct, greedy_policy, meets_roll, with_releases
+from tensegrity_roll.tools.build_libraries import _distinct, greedy_policy, meets_landing, with_releases
 from tensegrity_roll.tools.mgmc import MgmcSettings, score_chunk
 
 
@@ -87,8 +87,9 @@ def test_the_selection_tries_each_release_and_keeps_one_of_each_policy(twelve_ro
     tried = with_releases([pd_robust], ["commit", "strike"])
     assert [p.release for p in tried] == ["commit", "strike"] and with_releases([pd_robust], []) == [pd_robust]
     assert _distinct(tried) == tried[:1]
-    assert meets_roll(twelve_rod, pd_robust, None) and meets_roll(twelve_rod, pd_robust, 0.005)  # m: +0.0064
-    assert not meets_roll(twelve_rod, pd_robust, 0.01)
+    assert meets_landing(twelve_rod, pd_robust, roll=None)
+    assert meets_landing(twelve_rod, pd_robust, roll=0.005)  # m: +0.0064
+    assert not meets_landing(twelve_rod, pd_robust, roll=0.01)
 
 
 def test_held_to_the_strike_the_pd_step_lands_where_the_commit_release_rolls_on(twelve_rod, pd_robust):

@@ -137,31 +137,23 @@ def extra_candidates(structure: Structure, symmetric: bool, margins: Sequence[fl
                      for hold, roll in landings]  # fmt: skip
         for policy in policies:
             asked = policy.settings
-            if verify_policy(structure, policy).ok and meets_hold(structure, policy, asked.get("hold")) \
-                    and meets_roll(structure, policy, asked.get("roll")):
+            if verify_policy(structure, policy).ok and meets_landing(structure, policy, asked.get("hold"),
+                                                                     asked.get("roll")):  # fmt: skip
                 found.append(replace(policy, robust_heuristic=robust_policy_h(structure, policy, images=True)))
     return found
 
 
-def meets_hold(structure: Structure, policy: Policy, hold: float | None) -> bool:
+def meets_landing(structure: Structure, policy: Policy, hold: float | None = None, roll: float | None = None) -> bool:
     """The policy's held shape rests on its landing face by at least `hold` m under its weight
-    (`landing_hold.hold_margin`); True without a hold. A search that ran out of evaluations first
-    returns a policy that does not."""
-    if hold is None:
+    (`landing_hold.hold_margin`) and has a roll margin (`landing_hold.roll_margin`) of at least
+    `roll` m; True for what is not asked. A search that ran out of evaluations first returns a
+    policy that does not."""
+    if hold is None and roll is None:
         return True
-    row = stability.step_table(structure).find(policy.base, *policy.axis)
+    rows = np.array([stability.step_table(structure).find(policy.base, *policy.axis)])
     shape = relax(structure, np.array(policy.lengths))
-    return bool(landing_hold.hold_margin(structure, shape, np.array([row]), landing_hold.HOLD_GRAVITY)[0] >= hold)
-
-
-def meets_roll(structure: Structure, policy: Policy, roll: float | None) -> bool:
-    """The policy's held shape has a roll margin (`landing_hold.roll_margin`) of at least `roll` m;
-    True without one."""
-    if roll is None:
-        return True
-    row = stability.step_table(structure).find(policy.base, *policy.axis)
-    shape = relax(structure, np.array(policy.lengths))
-    return bool(landing_hold.roll_margin(structure, shape.positions, np.array([row]))[0] >= roll)
+    held = hold is None or landing_hold.hold_margin(structure, shape, rows, landing_hold.HOLD_GRAVITY)[0] >= hold
+    return bool(held and (roll is None or landing_hold.roll_margin(structure, shape.positions, rows)[0] >= roll))
 
 
 SCALES = (0.55, 0.65, 0.75, 0.85)  # deformation scales tried on a step type that over-rolls
