@@ -56,6 +56,11 @@ PAPER_MGMC = {"six-rod": MgmcSettings(generations=30, samples=500, delta=0.01),
               "twelve-rod": MgmcSettings(generations=25, samples=100, delta=0.01)}  # fmt: skip
 
 
+def paper_mgmc(robot: str) -> MgmcSettings:
+    """The paper's MGMC settings for `robot` (the twelve-rod's without delta for another robot)."""
+    return PAPER_MGMC.get(robot, MgmcSettings(generations=25, samples=100))
+
+
 def greedy_policy(structure: Structure, step: str, symmetric: bool, robust: ModelError | None = None,
                   margin: float = 0.0, hold: float | None = None) -> Policy:  # fmt: skip
     """A greedy search's policy (binary levels); `robust`, `margin` and `hold` as `GreedySettings`."""
@@ -92,7 +97,7 @@ def build(robot: str, workers: int, out: Path) -> Path:
     structure = load_robot(robot)
     library = PolicyLibrary(structure)
     symmetric = bool(structure.mirror)
-    settings = PAPER_MGMC.get(robot, MgmcSettings(generations=25, samples=100))
+    settings = paper_mgmc(robot)
     robust = replace(settings, robust=ModelError())
     with ProcessPoolExecutor(workers) as executor:
         for step in structure.step_types:
@@ -130,7 +135,7 @@ def extra_candidates(structure: Structure, symmetric: bool, margins: Sequence[fl
     docs/results/robust-steps.md.)"""
     found = []
     searches = [{"margin": m} for m in margins] + [{"hold": h} for h in holds]
-    mgmc_settings = PAPER_MGMC.get(structure.name, MgmcSettings(generations=25, samples=100))
+    mgmc_settings = paper_mgmc(structure.name)
     for step in structure.step_types:
         policies = [greedy_policy(structure, step.name, symmetric, **options) for options in searches]
         policies += [mgmc_policy(structure, step.name, replace(mgmc_settings, hold=hold, roll=roll), None, 1)
