@@ -57,7 +57,7 @@ PAPER_MGMC = {"six-rod": MgmcSettings(generations=30, samples=500, delta=0.01),
 
 
 def paper_mgmc(robot: str) -> MgmcSettings:
-    """The paper's MGMC settings for `robot` (the twelve-rod's without delta for another robot)."""
+    """The paper's MGMC settings for `robot` (25 generations of 100 samples for another robot)."""
     return PAPER_MGMC.get(robot, MgmcSettings(generations=25, samples=100))
 
 
