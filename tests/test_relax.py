@@ -55,6 +55,25 @@ def test_batch_equals_single_runs(six_rod):
         assert np.allclose(single.cable_lengths[0], batch.cable_lengths[b], atol=1e-8)
 
 
+@pytest.mark.parametrize("settings", [RelaxSettings(polish=False), RelaxSettings(polish=False, max_iterations=37),
+                                      RelaxSettings(polish=False, dtype="float32", tol=1e-3)],
+                         ids=["converged", "cap", "float32"])  # fmt: skip
+@pytest.mark.parametrize("robot", ["six_rod", "twelve_rod"])
+def test_one_shapes_loop_takes_the_batched_loops_steps(robot, settings, request):
+    """A single shape relaxes in its own loop (relax_kernel._relax_one), a batch in the batched one:
+    the same steps, restarts, statuses and reasons, shapes equal to rounding (the two loops' matrix
+    products run in different BLAS kernels)."""
+    structure = request.getfixturevalue(robot)
+    lengths = random_actuations(structure, 4, seed=11)
+    batch = relax(structure, np.repeat(lengths, 2, axis=0), settings=settings)
+    for b in range(4):
+        one = relax(structure, lengths[b], settings=settings)
+        for k in (2 * b, 2 * b + 1):
+            assert (one.iterations[0], one.ke_resets[0]) == (batch.iterations[k], batch.ke_resets[k])
+            assert (one.status[0], one.reason[0]) == (batch.status[k], batch.reason[k])
+            assert np.abs(one.positions[0] - batch.positions[k]).max() < (1e-5 if settings.dtype == "float32" else 1e-12)
+
+
 def test_plain_relaxation_agrees_with_polished(twelve_rod):
     lengths = random_actuations(twelve_rod, 3, seed=9)
     plain = relax(twelve_rod, lengths, settings=RelaxSettings(polish=False, tol=1e-8))

@@ -46,6 +46,8 @@ TARGETS = {  # figure: (limit, unit, which issue asks)
     "twelve_relax_batch_over_numpy_cpu": (0.03, "x per shape", "#16 (CPU time)"),
     "sphere60_relax_single_ms": (8.0, "ms", "#16"),
     "sphere60_relax_single_cpu_ms": (8.0, "ms", "#16 (CPU time)"),
+    # issue 16's 8 ms over its machine's plain numpy DR of one six-rod shape, 4.5 ms (as greedy_co_over_numpy)
+    "sphere60_relax_single_over_six_numpy": (8.0 / 4.5, "x", "#16 (8 ms / 4.5 ms there)"),
     "sphere30_batch1000_over_batch100": (1.0, "x", "#16 (per shape, CPU time)"),
     "sphere60_batch1000_over_batch100": (1.0, "x", "#16 (per shape, CPU time)"),
     "help_s": (0.12, "s", "#16"),
@@ -166,13 +168,16 @@ def sphere_figures(repeat: int) -> dict:
     shape, the plain numpy reference on one shape, and batch 1000 per shape over batch 100 per
     shape on the same 1000 shapes (ten batches of 100, `..._batch100x10_...`: the first 100 alone
     need more iterations per shape than the 1000, which made the ratio read the shapes, not the
-    batch size)."""
+    batch size), median of three rounds. The single shape also runs beside the six-rod numpy
+    reference of `relax_single_over_numpy` (`..._over_six_numpy`, CPU time): the yardstick issue 16's
+    absolute targets were set against (4.5 ms on its machine)."""
     import numpy as np
     from tensegrity_roll.onboard.model.structure import structure_from_dict
     from tensegrity_roll.onboard.physics.relax import relax
     from tensegrity_roll.tools.reference_relax import numpy_reference_relax
     from tensegrity_roll.tools.robotgen import sphere
 
+    six_reference = six_numpy_reference()
     figures = {}
     for rods in (30, 60):
         structure = structure_from_dict(sphere(rods))
@@ -185,18 +190,19 @@ def sphere_figures(repeat: int) -> dict:
         prefix = f"sphere{rods}_"
         seconds = interleaved_medians({
             "single": lambda s=structure, d=lengths[0], x=neutral: relax(s, d, start=x),
-            "numpy": lambda s=structure, d=lengths[0], x=neutral: numpy_reference_relax(s, d, x)},
-            max(1, repeat // 3))  # fmt: skip
+            "numpy": lambda s=structure, d=lengths[0], x=neutral: numpy_reference_relax(s, d, x),
+            "six numpy": six_reference}, max(1, repeat // 3))  # fmt: skip
         figures[f"{prefix}relax_single_ms"] = 1e3 * seconds["single"]
         figures[f"{prefix}numpy_reference_single_ms"] = 1e3 * seconds["numpy"]
         figures[f"{prefix}relax_single_over_numpy"] = seconds["single"] / seconds["numpy"]
         figures[f"{prefix}relax_single_cpu_ms"] = 1e3 * seconds["single cpu"]
         figures[f"{prefix}relax_single_over_numpy_cpu"] = seconds["single cpu"] / seconds["numpy cpu"]
+        figures[f"{prefix}relax_single_over_six_numpy"] = seconds["single cpu"] / seconds["six numpy cpu"]
         works = {f"batch{size}": lambda s=structure, d=lengths[:size], x=neutral: relax(s, d, start=x)
                  for size in (24, 100, 1000)}  # fmt: skip
         works["batch100x10"] = lambda s=structure, d=lengths, x=neutral: [relax(s, d[k : k + 100], start=x)
                                                                           for k in range(0, 1000, 100)]  # fmt: skip
-        batches = interleaved_medians(works, 1 if rods > 30 else 2)
+        batches = interleaved_medians(works, 3)
         for size in (24, 100, 1000):
             figures[f"{prefix}relax_batch{size}_ms_per_shape"] = 1e3 / size * batches[f"batch{size}"]
             figures[f"{prefix}relax_batch{size}_cpu_ms_per_shape"] = 1e3 / size * batches[f"batch{size} cpu"]
@@ -207,19 +213,26 @@ def sphere_figures(repeat: int) -> dict:
     return figures
 
 
-def against_numpy_reference(works: dict[str, Callable[[], object]], repeat: int, group: str) -> dict:
-    """Figures of the works (name -> callable) run interleaved with the plain numpy reference of
-    one six-rod relaxation (`tools.reference_relax`, the case of `relax_single_over_numpy`):
-    NAME_ms (wall) and NAME_cpu_ms, NAME_over_numpy (CPU time ÷ the reference's CPU time in the
-    same rounds: the figure that travels between machines and loads), and the reference itself
-    as GROUP_numpy_reference_cpu_ms."""
+def six_numpy_reference() -> Callable[[], object]:
+    """The yardstick of every `*_over_numpy` figure: the plain numpy reference (`tools.reference_relax`)
+    relaxing the six-rod's first benchmark actuation from its neutral shape, the case of
+    `relax_single_over_numpy`."""
     from tensegrity_roll.onboard.model.robot_files import load_robot
     from tensegrity_roll.onboard.physics.relax import relax
     from tensegrity_roll.tools.reference_relax import numpy_reference_relax
 
     six = load_robot("six-rod")
     single, neutral = _deformed(six, 24)[0], relax(six).positions[0]
-    seconds = interleaved_medians({**works, "reference": lambda: numpy_reference_relax(six, single, neutral)}, repeat)
+    return lambda: numpy_reference_relax(six, single, neutral)
+
+
+def against_numpy_reference(works: dict[str, Callable[[], object]], repeat: int, group: str) -> dict:
+    """Figures of the works (name -> callable) run interleaved with the plain numpy reference of
+    one six-rod relaxation (`tools.reference_relax`, the case of `relax_single_over_numpy`):
+    NAME_ms (wall) and NAME_cpu_ms, NAME_over_numpy (CPU time ÷ the reference's CPU time in the
+    same rounds: the figure that travels between machines and loads), and the reference itself
+    as GROUP_numpy_reference_cpu_ms."""
+    seconds = interleaved_medians({**works, "reference": six_numpy_reference()}, repeat)
     figures = {f"{group}_numpy_reference_cpu_ms": 1e3 * seconds["reference cpu"]}
     for name in works:
         figures.update({f"{name}_ms": 1e3 * seconds[name], f"{name}_cpu_ms": 1e3 * seconds[f"{name} cpu"],

@@ -352,22 +352,8 @@ def _relax_one(kernel: Kernel, batch: _Batch, member: int, slack_length: np.ndar
         x += v
         s.project()
         steps += 1
-    batch.iterations[member] += steps
-    if worst <= target_sq:
-        batch.outcome[member] = "ok"
-    if stalled:
-        batch.reason[member] = f"stalled: the residual did not halve in {_STALL_WINDOW} steps"
-    if not np.isfinite(worst):
-        batch.outcome[member] = "diverged"
-        return
-    batch.x[member] = x
-    evaluation = batch.evaluation
-    evaluation.lengths[member] = length
-    evaluation.tensions[member] = density * length
-    evaluation.residual[member] = forces
-    evaluation.compression[member] = -_SQRT_HALF * compression  # the loop keeps −√2 × compression
-    evaluation.worst[member] = np.sqrt(worst)
-    batch.fresh[member] = dtype == np.float64  # float32 states are evaluated again in float64
+    _record(batch, np.array([member]), steps, np.array([worst]), target_sq, np.array([stalled]),
+            (x[None], length[None], density[None], forces[None], compression[None]))  # fmt: skip
 
 
 def _finish(batch: _Batch, a: _Arrays, newly: np.ndarray, steps: int, target_sq: float,
@@ -376,34 +362,42 @@ def _finish(batch: _Batch, a: _Arrays, newly: np.ndarray, steps: int, target_sq:
     step) until the next compaction drops them. When every shape of the arrays stops (always so for
     one shape) the arrays are read whole, without gathers."""
     rows = np.flatnonzero(newly)
-    members, worst = a.active[rows], a.worst[rows]
-    batch.iterations[members] += steps
-    finite = np.isfinite(worst)
-    batch.outcome[members[worst <= target_sq]] = "ok"
-    if stalled is not None:
-        batch.reason[members[stalled[rows]]] = f"stalled: the residual did not halve in {_STALL_WINDOW} steps"
-    if not finite.all():
-        batch.outcome[members[~finite]] = "diverged"
-        rows, members, worst = rows[finite], members[finite], worst[finite]
-    if rows.size == a.count:
-        x, length, density, forces, compression = a.x, a.length, a.density, a.forces, a.compression
-    else:
-        x, length, density, forces = a.x.take(rows, axis=2), a.length.take(rows, axis=1), \
-            a.density.take(rows, axis=1), a.forces.take(rows, axis=2)  # fmt: skip
-        compression = a.compression.take(rows, axis=1)
-    batch.x[members] = x.transpose(2, 0, 1)
-    evaluation = batch.evaluation
-    evaluation.lengths[members] = length.T
-    evaluation.tensions[members] = (density * length).T
-    evaluation.residual[members] = forces.transpose(2, 0, 1)
-    evaluation.compression[members] = -_SQRT_HALF * compression.T  # the loop keeps −√2 × compression
-    evaluation.worst[members] = np.sqrt(worst)
-    batch.fresh[members] = a.x.dtype == np.float64  # float32 states are evaluated again in float64
+    arrays = (a.x, a.length, a.density, a.forces, a.compression)
+    if rows.size < a.count:
+        arrays = tuple(array.take(rows, axis=-1) for array in arrays)
+    _record(batch, a.active[rows], steps, a.worst[rows], target_sq, None if stalled is None else stalled[rows],
+            tuple(np.moveaxis(array, -1, 0) for array in arrays))  # fmt: skip
     a.live &= ~newly
     if a.live.any():
         a.v[..., newly] = 0.0
         a.step[newly] = 0.0
         a.kinetic[newly] = 0.0
+
+
+def _record(batch: _Batch, members: np.ndarray, steps: int, worst: np.ndarray, target_sq: float,
+            stalled: np.ndarray | None, state: tuple[np.ndarray, ...]) -> None:  # fmt: skip
+    """Record in `batch` the members (K,) whose relaxation stops after `steps` steps, with their
+    squared worst residual `worst` (K,) N² (NaN or inf: diverged), which of them stalled (K,) bool or
+    None, and their `state`: positions (K, N, 3) m, cable lengths (K, C) m, force densities (K, C)
+    N/m, node forces (K, N, 3) N and the loop's rod values −√2 × compression (K, R) N. A diverged
+    member keeps its last stored shape (never a NaN)."""
+    batch.iterations[members] += steps
+    batch.outcome[members[worst <= target_sq]] = "ok"
+    if stalled is not None:
+        batch.reason[members[stalled]] = f"stalled: the residual did not halve in {_STALL_WINDOW} steps"
+    finite = np.isfinite(worst)
+    if not finite.all():
+        batch.outcome[members[~finite]] = "diverged"
+        members, worst, state = members[finite], worst[finite], tuple(array[finite] for array in state)
+    x, length, density, forces, compression = state
+    batch.x[members] = x
+    evaluation = batch.evaluation
+    evaluation.lengths[members] = length
+    evaluation.tensions[members] = density * length
+    evaluation.residual[members] = forces
+    evaluation.compression[members] = -_SQRT_HALF * compression  # the loop keeps −√2 × compression
+    evaluation.worst[members] = np.sqrt(worst)
+    batch.fresh[members] = x.dtype == np.float64  # float32 states are evaluated again in float64
 
 
 def _rod_lengths(kernel: Kernel, x: np.ndarray) -> np.ndarray:
