@@ -44,6 +44,7 @@ def test_cli_table_json_and_bad_policy(tmp_path):
     report = json.loads(process.stdout)
     (row,) = report["policies"]
     assert row["policy"] == 4 and row["trials"] == 2
+    assert report["releases"] == [row["release"]]  # the moment the trials ran with, the policy's own or not
     rates = [row[f"{k}_rate"] for k in ("success", "over_roll", "wrong_edge", "no_tip", "unsettled")]
     assert abs(sum(rates) - 1.0) < 1e-9
     assert Path(report["png"]).stat().st_size > 1000

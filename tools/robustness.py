@@ -25,7 +25,9 @@ as resting on it):
 * wrong edge — it tipped elsewhere without reaching the planned face;
 * no tip — it is still on its base; unsettled — still moving 14 s after the command began.
 
-Per policy: the rate of each, and the smallest deformation fraction among the successes. A table,
+Per policy: the rate of each, its release moment, and the smallest deformation fraction among the
+successes. The JSON report's top-level `release` is the moment of the policies that record none of
+their own (`--release`, else the controller's), `releases` every moment the trials ran with. A table,
 a PNG (--out), progress on a terminal (stderr); trials run on local processes (--workers) or a
 Dask cluster (--scheduler ADDRESS), like the atlas. Needs the `dynamic` extra (MuJoCo).
 """
@@ -336,7 +338,8 @@ def run(args: argparse.Namespace) -> int:
     rows, results, seconds = robustness(structure, policies, indices, args.trials, args.seed, sweep, args.release,
                                         args.workers, args.scheduler, progress=not args.json,
                                         release_angle=angle)  # fmt: skip
-    report = {"robot": structure.name, "release": release, "release_angle": angle, "trials": args.trials,
+    report = {"robot": structure.name, "release": release, "releases": sorted({row["release"] for row in rows}),
+              "release_angle": angle, "trials": args.trials,
               "seed": args.seed, "sweep": asdict(sweep), "seconds": seconds, "policies": rows}  # fmt: skip
     said = release if args.release or not any(p.release for p in policies) else f"{release} or the policy's own"
     if args.out:
