@@ -90,6 +90,21 @@ def test_a_child_whose_output_ends_before_it_exits_ends_the_wait_at_once():
         child.stop()
 
 
+def test_a_failed_wait_names_the_other_process_of_the_pair():
+    """When the run's output ends, the message also says how the emulator beside it stands (a
+    run that lost its IMU names the emulator that stopped)."""
+    code = "import os, signal, sys; print(sys.argv[1], flush=True); os.close(1); signal.pause()"
+    run, emulator = (robot_path.Child([sys.executable, "-c", code, word], "stdout") for word in ("ran", "emulated"))
+    run.peer, emulator.peer = emulator, run
+    try:
+        emulator.wait_for(lambda line: line == "emulated", timeout=120.0)
+        with pytest.raises(RuntimeError, match=r"'ran'.*the other process \(status None\).*'emulated'"):
+            run.wait_for(lambda line: line == "never", timeout=120.0)
+    finally:
+        run.stop()
+        emulator.stop()
+
+
 def test_a_cable_broken_in_the_emulator_is_detected_and_the_run_replans(tmp_path):
     result = robot_path.cable_break(tmp_path, "six-rod", "can", "0-4")
     assert result["broken"] == ["0-4"] and result["recomputes"] >= 1

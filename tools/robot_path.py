@@ -65,7 +65,8 @@ def scenario_config(robot: str, bus: str, folder: Path, steps: int, **controller
     if bus == "serial":
         data["hal"]["port"] = str(folder / "board")
     else:
-        data["hal"]["channel"], data["hal"]["options"] = unique_channel()[0], {"port": unique_channel()[1]}
+        group, port = unique_channel()
+        data["hal"]["channel"], data["hal"]["options"] = group, {"port": port}
     path = folder / f"{robot}-{bus}.yaml"
     path.write_text(yaml.safe_dump(data), encoding="utf-8")
     return path
@@ -90,6 +91,7 @@ class Child:
         real_time_priority(self.process.pid)
         self.lines: queue.Queue[tuple[float, str | None]] = queue.Queue()
         self.ended = False  # the watched output has ended (its end was read)
+        self.peer: Child | None = None  # the other process of a pair: its state goes into a failed wait's message
         self.seen: list[tuple[float, str]] = []
         self.other: list[str] = []
         watched = self.process.stdout if stream == "stdout" else self.process.stderr
@@ -114,15 +116,23 @@ class Child:
             try:
                 at, line = self.lines.get(timeout=max(0.0, deadline - time.monotonic()))
             except queue.Empty:
-                raise RuntimeError(f"no matching line within {timeout} s; seen: {self.seen[-5:]}") from None
+                raise RuntimeError(f"no matching line within {timeout} s {self.state()}{self._peer()}") from None
             if line is None:
                 self.ended = True
                 break
             self.seen.append((at, line))
             if predicate(line):
                 return at, line
-        status = self.process.poll()  # the output ends at exit, or just before it
-        raise RuntimeError(f"output ended (status {status}); seen: {self.seen[-5:]}; other: {self.other[-5:]}")
+        raise RuntimeError(f"output ended {self.state()}{self._peer()}")
+
+    def state(self) -> str:
+        """Its exit status (None while it runs: the output ends at exit, or just before it) and the
+        last lines read of both its outputs."""
+        self.catch_up()
+        return f"(status {self.process.poll()}); seen: {self.seen[-5:]}; other: {self.other[-5:]}"
+
+    def _peer(self) -> str:
+        return "" if self.peer is None else f"; the other process {self.peer.state()}"
 
     def catch_up(self) -> list[tuple[float, str]]:
         """Take every output line read so far into `seen` (noting the end of output, after which a
@@ -190,6 +200,7 @@ def start_pair(config: Path, inject: tuple[str, ...] = (), timeout: float = HANG
     except BaseException:
         emulator.stop()
         raise
+    emulator.peer, run.peer = run, emulator
     return Pair(config, emulator, run, json.loads(info.read_text(encoding="utf-8")))
 
 
