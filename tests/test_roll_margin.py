@@ -1,6 +1,6 @@
-"""Landing that stays on the twelve-rod: the roll margin (`landing_hold.roll_margin`), MGMC's `roll`,
-a policy's own release moment (`Policy.release`) in the library, `tensegrity robustness` and the
-dynamic selection."""
+"""Landing that stays on the twelve-rod: the roll margin (`landing_hold.roll_margin`; on a triangle
+landing face too), MGMC's `roll`, a policy's own release moment (`Policy.release`) in the library,
+`tensegrity robustness` and the dynamic selection."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.physics.landing_hold import roll_margin
 from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.onboard.physics.robust import ModelError
-from tensegrity_roll.policies.library import PolicyLibrary, load_library
+from tensegrity_roll.policies.library import PolicyLibrary, load_library, load_shipped_library
 from tensegrity_roll.policies.policy import PolicyError
 from tensegrity_roll.tools.build_libraries import _distinct, greedy_policy, meets_landing, with_releases
 from tensegrity_roll.tools.mgmc import MgmcSettings, score_chunk
@@ -51,7 +51,49 @@ def test_roll_margin_is_the_far_sides_height_less_the_rotation_edges(twelve_rod,
         expected = _rise(shapes[k], com, far) - _rise(shapes[k], com, list(pd_robust.axis))
         assert margin[k] == pytest.approx(expected, abs=1e-12)
     assert margin[0] == pytest.approx(0.0, abs=1e-6)  # the neutral: as high over the far edge as over the pivot
-    assert margin[1] > 0.005  # m: measured +0.0064 — the held PD shape stretches its landing face
+    # m: measured +0.0064 — the held PD shape stretches its landing face. A quadrilateral's far side is its
+    # opposite edge, which the session-6 triangle fix leaves: re-measured +0.0064 after it.
+    assert margin[1] > 0.005
+
+
+def test_a_triangle_rolls_on_over_the_nearer_edge_through_its_far_node(six_rod):
+    """A triangle landing face a-b-c (every six-rod face) rolls on over a-c or b-c: its far side is the
+    nearer of those lines, never farther than node c (which lies on both). The six-rod's neutral is
+    symmetric about its centre of mass: tipped over a closed face's edge onto an open face (CO), it
+    is as high over the open face's other closed-open edge as over the pivot — margin 0 where the
+    distance from node c made it +0.059 m (measured); over an open-open edge (OO) the other two edges
+    are closed-open ones, nearer: −0.021 m (it was +0.038 m)."""
+    shape = relax(six_rod).positions[0]
+    com = stability.centre_of_mass(six_rod, shape[None])[0]
+    table = stability.step_table(six_rod)
+    for step, expected in (("CO", 0.0), ("OO", -0.021)):
+        row = stability.step_choice(six_rod, step).rows[:1]
+        a, b = int(table.a[row[0]]), int(table.b[row[0]])
+        (c,) = [n for n in six_rod.faces[int(table.neighbour[row[0]])].nodes if n not in (a, b)]
+        margin = roll_margin(six_rod, shape[None], row)[0]
+        pivot = _rise(shape, com, [a, b])
+        assert margin == pytest.approx(min(_rise(shape, com, [a, c]), _rise(shape, com, [b, c])) - pivot, abs=1e-12)
+        assert margin == pytest.approx(expected, abs=5e-4)
+        assert _rise(shape, com, [c]) - pivot > margin + 0.03  # the old figure, from node c
+    held = load_shipped_library(six_rod).policies  # deformed shapes: the nearer edge still counts, never node c
+    rows = np.concatenate([_row(six_rod, p) for p in held])
+    shapes = relax(six_rod, np.array([p.lengths for p in held])).positions
+    for k, margin in enumerate(roll_margin(six_rod, shapes, rows)):
+        a, b = int(table.a[rows[k]]), int(table.b[rows[k]])
+        (c,) = [n for n in six_rod.faces[held[k].landing].nodes if n not in (a, b)]
+        com = stability.centre_of_mass(six_rod, shapes[k : k + 1])[0]
+        across = min(_rise(shapes[k], com, [a, c]), _rise(shapes[k], com, [b, c]))
+        assert margin == pytest.approx(across - _rise(shapes[k], com, [a, b]), abs=1e-12)
+        assert across < _rise(shapes[k], com, [c])
+
+
+def test_the_twelve_rods_steps_land_on_quadrilaterals_only(twelve_rod):
+    """Why its roll-margin searches (the shipped DP and TD MGMC) are unchanged by the triangle fix:
+    the landing face of every PD, DP and TD step is a quadrilateral (its 8 triangles are bases only)."""
+    table = stability.step_table(twelve_rod)
+    rows = np.concatenate([stability.step_choice(twelve_rod, step.name).rows for step in twelve_rod.step_types])
+    faces = table.landing_face[rows]
+    assert {len(twelve_rod.faces[f].nodes) for f in faces[faces >= 0]} == {4}
 
 
 def test_the_plain_dp_step_rolls_on_and_mgmc_scores_the_roll_margin(twelve_rod):
@@ -88,7 +130,7 @@ def test_the_selection_tries_each_release_and_keeps_one_of_each_policy(twelve_ro
     assert [p.release for p in tried] == ["commit", "strike"] and with_releases([pd_robust], []) == [pd_robust]
     assert _distinct(tried) == tried[:1]
     assert meets_landing(twelve_rod, pd_robust, roll=None)
-    assert meets_landing(twelve_rod, pd_robust, roll=0.005)  # m: +0.0064
+    assert meets_landing(twelve_rod, pd_robust, roll=0.005)  # m: +0.0064 (a quadrilateral landing: unchanged)
     assert not meets_landing(twelve_rod, pd_robust, roll=0.01)
 
 

@@ -15,6 +15,10 @@ gravity rolled on in the dynamic world). −inf where the step lands on no face 
 not settle.
 
 A search asks `hold_margin ≥ hold` (m) of a goal (`GreedySettings.hold`, `MgmcSettings.hold`).
+
+`roll_margin`: whether the energy of the fall can carry the shape on over the far side of its
+landing face (a quadrilateral's opposite edge; the nearer of a triangle's two edges through its far
+node), asked of a goal by `MgmcSettings.roll` and `build_libraries --mgmc-landing`.
 Shapes (B, N, 3) m; rows (B,) step-table rows; outputs (B,) m. Imports numpy and the standard
 library only.
 """
@@ -70,11 +74,13 @@ def holds(structure: Structure, shapes: Equilibrium, rows: np.ndarray, hold: flo
 def roll_margin(structure: Structure, positions: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """(B,) m: how much higher the centre of mass of each shape (B, N, 3), tipped over its step row
     (B,), must rise to roll on over the far side of its landing face than it fell from the rotation
-    edge: its distance from the far side (a quadrilateral's edge opposite the rotation edge, a
-    triangle's opposite node) less its distance from the rotation edge's line. A rigid body balanced
-    on an edge (or a node) has its centre of mass that high above the ground, so with a margin ≥ 0
-    the energy of the fall cannot carry the held shape on over the far side, however little the
-    impact takes (the tip starts from rest over the rotation edge). −inf where the step lands on no face."""
+    edge a-b: its distance from the far side's line less its distance from the rotation edge's line.
+    The far side of a quadrilateral is its edge opposite a-b; a triangle a-b-c rolls on over one of
+    its two edges through its far node c, a-c or b-c, so its far side is the nearer of those two
+    lines (never farther than node c itself: c lies on both). A rigid body balanced on an edge has
+    its centre of mass that high above the ground, so with a margin ≥ 0 the energy of the fall
+    cannot carry the held shape on over the far side, however little the impact takes (the tip
+    starts from rest over the rotation edge). −inf where the step lands on no face."""
     table = stability.step_table(structure)
     rows = np.asarray(rows, dtype=np.intp)
     faces = landing_faces(structure, positions, rows)
@@ -83,11 +89,12 @@ def roll_margin(structure: Structure, positions: np.ndarray, rows: np.ndarray) -
     for k in np.flatnonzero(faces >= 0):
         a, b = int(table.a[rows[k]]), int(table.b[rows[k]])
         far = [n for n in structure.faces[faces[k]].nodes if n not in (a, b)]
+        assert len(far) in (1, 2), "a landing face is a triangle or a quadrilateral (stability.step_table)"
         x, centre = positions[k], com[k]
         if len(far) == 2:
             across = _line_distance(x[far[0]], x[far[1]], centre)
         else:
-            across = float(np.linalg.norm(centre - x[far[0]]))
+            across = min(_line_distance(x[a], x[far[0]], centre), _line_distance(x[b], x[far[0]], centre))
         margin[k] = across - _line_distance(x[a], x[b], centre)
     return margin
 
