@@ -19,6 +19,7 @@ A search asks `hold_margin ≥ hold` (m) of a goal (`GreedySettings.hold`, `Mgmc
 `roll_margin`: whether the energy of the fall can carry the shape on over the far side of its
 landing face (a quadrilateral's opposite edge; the nearer of a triangle's two edges through its far
 node), asked of a goal by `MgmcSettings.roll` and `build_libraries --mgmc-landing`.
+
 Shapes (B, N, 3) m; rows (B,) step-table rows; outputs (B,) m. Imports numpy and the standard
 library only.
 """
