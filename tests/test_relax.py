@@ -71,7 +71,8 @@ def test_one_shapes_loop_takes_the_batched_loops_steps(robot, settings, request)
         for k in (2 * b, 2 * b + 1):
             assert (one.iterations[0], one.ke_resets[0]) == (batch.iterations[k], batch.ke_resets[k])
             assert (one.status[0], one.reason[0]) == (batch.status[k], batch.reason[k])
-            assert np.abs(one.positions[0] - batch.positions[k]).max() < (1e-5 if settings.dtype == "float32" else 1e-12)
+            rounding = 1e-5 if settings.dtype == "float32" else 1e-12  # m
+            assert np.abs(one.positions[0] - batch.positions[k]).max() < rounding
 
 
 def test_plain_relaxation_agrees_with_polished(twelve_rod):
