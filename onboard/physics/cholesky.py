@@ -95,6 +95,9 @@ class Factors:
         """Factorise matrix (K, m, m) into `rows` (K,); returns a (K,) bool of the positive
         definite ones (the others' rows hold nothing usable)."""
         lower, ok = cholesky(matrix)
+        if self.batch == 1:  # one shape: 2-d views of its factor, no copies
+            self._store_one(lower[0])
+            return ok
         whole = _whole(rows, self.batch)
         diagonal = np.zeros((rows.size, len(self.blocks), self.width, self.width))
         for k, block in enumerate(self.blocks):
@@ -116,6 +119,8 @@ class Factors:
     def solve(self, rows: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         """(K, m[, r]): M⁻¹ rhs for the stored matrices `rows` (K,) and right-hand sides rhs (K, m), or
         r of them per matrix (K, m, r)."""
+        if self.batch == 1:
+            return self._solve_one(rhs[0])[None]
         whole = _whole(rows, self.batch)
         panels = self.panels if whole else [p[rows] for p in self.panels]
         inverses = self.inverses if whole else self.inverses[rows]
@@ -132,6 +137,35 @@ class Factors:
             y[:, block] = _matvec(inverses[:, k, :width, :width], y[:, block], transpose=True)
             if block.start:
                 y[:, : block.start] -= _matvec(panels[k], y[:, block], transpose=True)
+        return y
+
+    def _store_one(self, lower: np.ndarray) -> None:
+        """`store` for a batch of one, lower (m, m) its factor: the panels are views of it (strided
+        rows, as BLAS reads them), the inverted diagonal blocks 2-d."""
+        diagonal = np.zeros((len(self.blocks), self.width, self.width))
+        for k, block in enumerate(self.blocks):
+            diagonal[k, : block.stop - block.start, : block.stop - block.start] = lower[block, block]
+        last = self.blocks[-1].stop - self.blocks[-1].start
+        diagonal[-1, np.arange(last, self.width), np.arange(last, self.width)] = 1.0  # padding: identity
+        inverses = lower_inverse(diagonal)
+        self.one = ([lower[block, : block.start] for block in self.blocks],
+                    [inverses[k, : block.stop - block.start, : block.stop - block.start]
+                     for k, block in enumerate(self.blocks)])  # fmt: skip
+
+    def _solve_one(self, rhs: np.ndarray) -> np.ndarray:
+        """`solve` for a batch of one, rhs (m[, r]): the same substitutions on 2-d arrays."""
+        panels, inverses = self.one
+        y = np.empty_like(rhs)
+        for k, block in enumerate(self.blocks):
+            part = rhs[block]
+            if block.start:
+                part = part - panels[k] @ y[: block.start]
+            y[block] = inverses[k] @ part
+        for k in range(len(self.blocks) - 1, -1, -1):
+            block = self.blocks[k]
+            y[block] = inverses[k].T @ y[block]
+            if block.start:
+                y[: block.start] -= panels[k].T @ y[block]
         return y
 
 
