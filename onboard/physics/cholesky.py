@@ -96,7 +96,8 @@ class Factors:
         definite ones (the others' rows hold nothing usable)."""
         lower, ok = cholesky(matrix)
         if self.batch == 1:  # one shape: 2-d views of its factor, no copies
-            self._store_one(lower[0])
+            if rows.size:
+                self._store_one(lower[0])
             return ok
         whole = _whole(rows, self.batch)
         diagonal = np.zeros((rows.size, len(self.blocks), self.width, self.width))
@@ -148,7 +149,7 @@ class Factors:
         last = self.blocks[-1].stop - self.blocks[-1].start
         diagonal[-1, np.arange(last, self.width), np.arange(last, self.width)] = 1.0  # padding: identity
         inverses = lower_inverse(diagonal)
-        self.one = ([lower[block, : block.start] for block in self.blocks],
+        self.one = ([np.ascontiguousarray(lower[block, : block.start]) for block in self.blocks],
                     [inverses[k, : block.stop - block.start, : block.stop - block.start]
                      for k, block in enumerate(self.blocks)])  # fmt: skip
 

@@ -76,7 +76,6 @@ def lagrangian_hessian(
 
 
 _BLOCK_ROW, _BLOCK_COL = np.divmod(np.arange(25), 5)  # row and column of each entry of a flat 5 × 5 block
-_BLOCK_TRANSPOSE = 5 * _BLOCK_COL + _BLOCK_ROW  # a flat 5 × 5 block's entries in its transpose's order
 
 
 @lru_cache(maxsize=64)
@@ -270,14 +269,15 @@ def _cable_block_hessian(
     n_blocks = 4 * n_cables + kernel.n_nodes
     weights = np.empty((batch, 25 * n_blocks + 2 * kernel.n_rods))  # in the order of `_reduced_assembly`
     cables = weights[:, : 100 * n_cables].reshape(batch, 4, n_cables, 25)  # flat 5 × 5 blocks
-    a_first = axial * p_first
-    np.multiply(a_first[..., _BLOCK_ROW], p_first[..., _BLOCK_COL], out=cables[:, 0])  # outer products, flat
-    np.multiply((axial * p_second)[..., _BLOCK_ROW], p_second[..., _BLOCK_COL], out=cables[:, 1])
-    np.multiply(a_first[..., _BLOCK_ROW], p_second[..., _BLOCK_COL], out=cables[:, 2])
+    a_first = (axial * p_first)[..., :, None]
+    outer = cables.reshape(batch, 4, n_cables, 5, 5)  # the outer products, broadcast into place
+    np.multiply(a_first, p_first[..., None, :], out=outer[:, 0])
+    np.multiply((axial * p_second)[..., :, None], p_second[..., None, :], out=outer[:, 1])
+    np.multiply(a_first, p_second[..., None, :], out=outer[:, 2])
     gram = np.matmul(first.transpose(0, 1, 3, 2), second).reshape(batch, n_cables, 25)
     cables[:, 2] += state.density[..., None] * gram
     np.negative(cables[:, 2], out=cables[:, 2])
-    cables[:, 3] = cables[:, 2][..., _BLOCK_TRANSPOSE]  # (j, i) = (i, j)ᵀ
+    outer[:, 3] = outer[:, 2].transpose(0, 1, 3, 2)  # (j, i) = (i, j)ᵀ
     maps = frame.maps
     nodes = weights[:, 100 * n_cables : 25 * n_blocks].reshape(batch, kernel.n_nodes, 5, 5)
     np.matmul(maps.transpose(0, 1, 3, 2), maps, out=nodes)
@@ -381,29 +381,38 @@ def _flip_corrected(kernel: Kernel, factors: Factors, rows: np.ndarray, frame: R
     shapes x (K, N, 3) in `frame`): a tension-only cable's axial stiffness jumps by ±k there (Δa_c),
     along w_c = Tᵀ(e_j − e_i) ⊗ u_c. Woodbury's identity needs the factor only: M'⁻¹ = M⁻¹ − Z (D⁻¹ +
     Wᵀ Z)⁻¹ Zᵀ with Z = M⁻¹ W, one blocked solve with 1 + r right-hand sides (r ≤ `_FLIP_RANK`)."""
-    count, rank = rows.size, int(flipped.sum(axis=1).max())
-    if count == 1:  # one shape: its flipped cables, no sorting
-        cables, used = np.nonzero(flipped[0])[0][None], np.ones((1, rank), dtype=bool)
+    count, rank, n_nodes = rows.size, int(flipped.sum(axis=1).max()), kernel.n_nodes
+    if count == 1:  # one shape: its flipped cables, no sorting, no padding lanes
+        cables, used = np.flatnonzero(flipped[0])[None], None
     else:
         cables = np.argsort(~flipped, axis=1, kind="stable")[:, :rank]  # (K, r): each shape's flipped cables first
         used = np.take_along_axis(flipped, cables, axis=1)
-    shape = np.arange(count)[:, None]
-    ci, cj = kernel.ci[cables], kernel.cj[cables]
-    unit = x[shape, cj] - x[shape, ci]
-    unit *= (used / np.sqrt(np.einsum("kra,kra->kr", unit, unit)))[..., None]  # padding lanes: zero columns
-    body = body_of_nodes(kernel.n_nodes, kernel.n_rods)
-    columns = np.zeros((count, rank, frame.n_bodies, 5))
-    lane = np.arange(rank)[None, :]
-    columns[shape, lane, body[ci]] = np.einsum("krab,kra->krb", frame.maps[shape, ci], unit)
-    columns[shape, lane, body[cj]] -= np.einsum("krab,kra->krb", frame.maps[shape, cj], unit)  # after: same body adds
-    w = columns.reshape(count, rank, frame.size).transpose(0, 2, 1)  # (K, m, r)
-    jump = np.where(used, np.where(np.take_along_axis(taut, cables, axis=1), 1.0, -1.0) * kernel.keff[cables], 1.0)
-    solved = factors.solve(rows, np.concatenate([rhs[..., None], w], axis=2))
-    y, z = solved[..., 0], solved[..., 1:]
-    small = np.matmul(w.transpose(0, 2, 1), z)
-    small[:, np.arange(rank), np.arange(rank)] += 1.0 / jump
+    offset = n_nodes * np.arange(count)[:, None]  # rows of the shapes' nodes in (K N, 3)
+    ci, cj = kernel.ci[cables] + offset, kernel.cj[cables] + offset
+    points = x.reshape(-1, 3)
+    unit = points.take(cj, axis=0) - points.take(ci, axis=0)
+    scale = 1.0 / np.sqrt(dot(unit, unit))
+    if used is not None:
+        scale *= used  # padding lanes: zero columns
+    unit *= scale[..., None]
+    jump = np.where(np.take_along_axis(taut, cables, axis=1), 1.0, -1.0) * kernel.keff[cables]
+    if used is not None:
+        jump[~used] = 1.0
+    body = np.tile(body_of_nodes(n_nodes, kernel.n_rods), count)
+    maps = frame.maps.reshape(-1, 3, 5)
+    both = np.zeros((count, 1 + rank, frame.n_bodies, 5))  # rows: rhs, then w_1 … w_r
+    both[:, 0] = rhs.reshape(count, frame.n_bodies, 5)
+    shape, lane = np.arange(count)[:, None], np.arange(1, 1 + rank)[None, :]
+    both[shape, lane, body[ci]] = np.einsum("krab,kra->krb", maps.take(ci, axis=0), unit)
+    both[shape, lane, body[cj]] -= np.einsum("krab,kra->krb", maps.take(cj, axis=0), unit)  # after: same body adds
+    both = both.reshape(count, 1 + rank, frame.size)
+    solved = factors.solve(rows, both.transpose(0, 2, 1))
+    y, z, w = solved[..., 0], solved[..., 1:], both[:, 1:]
+    small = np.matmul(w, z)
+    diagonal = np.arange(rank)
+    small[:, diagonal, diagonal] += 1.0 / jump
     try:
-        coefficients = np.linalg.solve(small, np.matmul(w.transpose(0, 2, 1), y[..., None]))
+        coefficients = np.linalg.solve(small, np.matmul(w, y[..., None]))
     except np.linalg.LinAlgError:  # a singular correction: the plain chord step (the rate then asks for a new factor)
         return y
     return y - np.matmul(z, coefficients)[..., 0]
@@ -466,12 +475,12 @@ def _polish(
             xw, sw, now, rows_of = x, slack_length, current, slice(None)
         else:
             xw, sw, now, rows_of = x[work], slack_length[work], current.take(work), work
-        frame = RodFrame.at(xw, kernel.n_rods, normals[work] if chord and step else None)
+        frame = RodFrame.at(xw, kernel.n_rods, normals[rows_of] if chord and step else None)
         rhs = frame.reduce(now.residual)
         fresh = stale[rows_of].copy()  # stale changes at the end of the step
         matrices[rows_of] += fresh
         if chord:
-            normals[work] = frame.normals
+            normals[rows_of] = frame.normals
             xi = np.empty_like(rhs)
             if fresh.any():
                 rows = np.nonzero(fresh)[0]
@@ -490,15 +499,19 @@ def _polish(
                     matrix[unfactored] = _newton_matrix(*args, epsilon, np.zeros(rows.size))[unfactored]
                 if unfactored.any():
                     xi[rows[unfactored]] = _solve(matrix[unfactored], rhs[rows[unfactored]])
-            reused = np.nonzero(~direct[work])[0]
+            reused = np.nonzero(~direct[rows_of])[0]  # the rows of work with a factor
             if reused.size:
-                taut_now = now.tensions[reused] > 0
-                flipped = taut_now != taut[work[reused]]
-                few = flipped.any(axis=1) & (flipped.sum(axis=1) <= _FLIP_RANK)
+                every = reused.size == work.size  # all of them: whole arrays, no gathers
+                taut_now = (now.tensions if every else now.tensions[reused]) > 0
+                flipped = taut_now != (taut[rows_of] if every else taut[work[reused]])
+                counts = np.count_nonzero(flipped, axis=1)
+                few = (counts > 0) & (counts <= _FLIP_RANK)
                 plain = reused[~few]
                 if plain.size:
                     xi[plain] = factors.solve(work[plain], rhs[plain])
-                if few.any():  # cables gone taut or slack since the factorisation: its rank-r correction
+                if every and few.all():  # cables gone taut or slack since the factorisations: their rank-r corrections
+                    xi = _flip_corrected(kernel, factors, work, frame, xw, taut_now, flipped, rhs)
+                elif few.any():
                     corrected = reused[few]
                     part = RodFrame(frame.maps[corrected], kernel.n_rods)
                     xi[corrected] = _flip_corrected(kernel, factors, work[corrected], part, xw[corrected],
@@ -533,10 +546,10 @@ def _polish(
                                  np.maximum(kept / _DAMPING[1], _DAMPING[0] * stiffest))  # fmt: skip
         if chord:  # a poor step that flipped cables gets one retry with the corrected factor before a new one
             poor = rate > _CHORD_RATE
-            moved = np.isfinite(rate) & ((current.tensions[work] > 0) != taut[work]).any(axis=1)
-            retry = poor & moved & ~retried[work] & ~direct[work]
-            retried[work] |= retry
-            stale[work] = direct[work] | (poor & ~retry)
+            moved = np.isfinite(rate) & ((current.tensions[rows_of] > 0) != taut[rows_of]).any(axis=1)
+            retry = poor & moved & ~retried[rows_of] & ~direct[rows_of]
+            retried[rows_of] |= retry
+            stale[rows_of] = direct[rows_of] | (poor & ~retry)
         failed |= damping > stiffest
         solved |= current.worst <= tol
     return x, solved, steps, current
