@@ -149,7 +149,7 @@ class Factors:
         last = self.blocks[-1].stop - self.blocks[-1].start
         diagonal[-1, np.arange(last, self.width), np.arange(last, self.width)] = 1.0  # padding: identity
         inverses = lower_inverse(diagonal)
-        self.one = ([np.ascontiguousarray(lower[block, : block.start]) for block in self.blocks],
+        self.one = ([lower[block, : block.start] for block in self.blocks],
                     [inverses[k, : block.stop - block.start, : block.stop - block.start]
                      for k, block in enumerate(self.blocks)])  # fmt: skip
 

@@ -391,7 +391,7 @@ def _flip_corrected(kernel: Kernel, factors: Factors, rows: np.ndarray, frame: R
     ci, cj = kernel.ci[cables] + offset, kernel.cj[cables] + offset
     points = x.reshape(-1, 3)
     unit = points.take(cj, axis=0) - points.take(ci, axis=0)
-    scale = 1.0 / np.sqrt(dot(unit, unit))
+    scale = 1.0 / np.sqrt(np.einsum("kra,kra->kr", unit, unit))
     if used is not None:
         scale *= used  # padding lanes: zero columns
     unit *= scale[..., None]
@@ -400,14 +400,13 @@ def _flip_corrected(kernel: Kernel, factors: Factors, rows: np.ndarray, frame: R
         jump[~used] = 1.0
     body = np.tile(body_of_nodes(n_nodes, kernel.n_rods), count)
     maps = frame.maps.reshape(-1, 3, 5)
-    both = np.zeros((count, 1 + rank, frame.n_bodies, 5))  # rows: rhs, then w_1 … w_r
-    both[:, 0] = rhs.reshape(count, frame.n_bodies, 5)
-    shape, lane = np.arange(count)[:, None], np.arange(1, 1 + rank)[None, :]
-    both[shape, lane, body[ci]] = np.einsum("krab,kra->krb", maps.take(ci, axis=0), unit)
-    both[shape, lane, body[cj]] -= np.einsum("krab,kra->krb", maps.take(cj, axis=0), unit)  # after: same body adds
-    both = both.reshape(count, 1 + rank, frame.size)
-    solved = factors.solve(rows, both.transpose(0, 2, 1))
-    y, z, w = solved[..., 0], solved[..., 1:], both[:, 1:]
+    columns = np.zeros((count, rank, frame.n_bodies, 5))
+    shape, lane = np.arange(count)[:, None], np.arange(rank)[None, :]
+    columns[shape, lane, body[ci]] = np.einsum("krab,kra->krb", maps.take(ci, axis=0), unit)
+    columns[shape, lane, body[cj]] -= np.einsum("krab,kra->krb", maps.take(cj, axis=0), unit)  # after: same body adds
+    w = columns.reshape(count, rank, frame.size)  # (K, r, m): the w_c as rows
+    solved = factors.solve(rows, np.concatenate([rhs[..., None], w.transpose(0, 2, 1)], axis=2))
+    y, z = solved[..., 0], solved[..., 1:]
     small = np.matmul(w, z)
     diagonal = np.arange(rank)
     small[:, diagonal, diagonal] += 1.0 / jump
