@@ -31,6 +31,19 @@ def test_factors_solve_like_numpy_on_any_rows(size):
                        rtol=1e-10, atol=1e-12)  # fmt: skip
 
 
+@pytest.mark.parametrize("size", [1, 65, 300])
+def test_factors_of_one_shape_solve_like_numpy(size):
+    """A batch of one keeps 2-d views of its factor (`Factors._store_one`): the same solves."""
+    rng = np.random.default_rng(size)
+    matrix, rhs, several = spd(rng, 1, size), rng.normal(size=(1, size)), rng.normal(size=(1, size, 3))
+    factors = Factors(1, size)
+    assert factors.store(np.arange(1), matrix).all()
+    assert np.allclose(factors.solve(np.arange(1), rhs), np.linalg.solve(matrix, rhs[..., None])[..., 0], rtol=1e-10,
+                       atol=1e-12)  # fmt: skip
+    assert np.allclose(factors.solve(np.arange(1), several), np.linalg.solve(matrix, several), rtol=1e-10, atol=1e-12)
+    assert not factors.store(np.arange(1), matrix - 1e6 * np.eye(size)).any()
+
+
 def test_a_matrix_that_is_not_positive_definite_is_flagged():
     rng = np.random.default_rng(1)
     matrix = spd(rng, 3, 20)
