@@ -18,6 +18,7 @@ process).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import platform
@@ -496,11 +497,21 @@ def robustness_figures() -> dict:
     return {"robustness_library_s": seconds}
 
 
+def _processor() -> str:
+    """The CPU's model name (/proc/cpuinfo on Linux, where `platform.processor()` is empty), else
+    what `platform` knows."""
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text(encoding="utf-8", errors="replace").splitlines():
+            if line.startswith("model name"):
+                return line.partition(":")[2].strip()
+    return platform.processor() or "processor unknown"
+
+
 def machine() -> str:
     import numpy as np
 
     load = ", load average {:.1f} {:.1f} {:.1f}".format(*os.getloadavg()) if hasattr(os, "getloadavg") else ""
-    return (f"{platform.machine()}, {os.cpu_count()} cores, {platform.processor() or 'cpu'}, "
+    return (f"{platform.machine()}, {os.cpu_count()} cores, {_processor()}, "
             f"Python {platform.python_version()}, numpy {np.__version__}{load}")
 
 
