@@ -13,6 +13,7 @@ import subprocess
 import sys
 
 import pytest
+from tensegrity_roll.hal.emulators.realtime import EXIT_STATUS
 from tensegrity_roll.onboard.app import exit_codes
 from tensegrity_roll.onboard.app.named import find, shipped
 from tensegrity_roll.onboard.app.run_config import load_run_config
@@ -67,6 +68,18 @@ def test_emulate_refuses_bad_input_in_one_line(tmp_path):
         process = subprocess.run([*CLI, "emulate", *flags], capture_output=True, text=True, timeout=60, cwd=tmp_path)
         assert process.returncode == exit_codes.USAGE and words in process.stderr
         assert "Traceback" not in process.stderr and len(process.stderr.strip().splitlines()) == 1
+
+
+def test_an_emulator_that_vanishes_takes_its_port_paths_with_it(tmp_path):
+    """`--inject exit`: the process ends at once (status 70), and its ports' paths are gone, as an
+    unplugged device's are — a link left behind would lead the next `run` or `hw` to a pty number
+    the system has given to another process."""
+    config = robot_path.scenario_config("six-rod", "serial", tmp_path, 1)
+    process = subprocess.run([*CLI, "emulate", "--config", str(config), "--inject", "exit@0"],
+                             capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert process.returncode == EXIT_STATUS, process.stderr
+    assert "emulate: injected exit" in process.stdout
+    assert not (tmp_path / "imu").is_symlink() and not (tmp_path / "board").is_symlink()
 
 
 def test_a_stopped_emulator_is_stale_feedback_held_then_the_run_goes_on(tmp_path):

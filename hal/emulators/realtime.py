@@ -11,7 +11,8 @@ clock, so a board's watchdog trips on real silence.
 Fault injection (`Injection`), each once the world has landed `after_landings` times and is at
 rest: the world faults (cable_break, jam, imu_dropout) and the device faults `silence` (the
 boards stop talking for `seconds`), `stop_reading` (the boards stop reading the host; their
-watchdog runs on) and `exit` (the process ends at once, without closing anything).
+watchdog runs on) and `exit` (the port paths disappear, as an unplugged device's do, and the
+process ends at once, without closing anything).
 """
 
 from __future__ import annotations
@@ -180,7 +181,16 @@ class DeviceProcess:
             elif injection.kind == "stop_reading":
                 self.reading = False
             elif injection.kind == "exit":
-                os._exit(EXIT_STATUS)  # the device vanishes: nothing closed, nothing said
+                self._vanish()
+
+    def _vanish(self) -> None:
+        """The devices vanish as an unplugged USB device does: their port paths disappear (a link
+        left behind would point at a pty number the system gives to the next process that asks),
+        then the process ends at once, closing nothing and saying nothing."""
+        for pty in self.ptys:
+            with contextlib.suppress(OSError):
+                pty.link.unlink()
+        os._exit(EXIT_STATUS)
 
     def close(self) -> None:
         for board in getattr(self, "boards", []):
