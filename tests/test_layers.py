@@ -136,10 +136,17 @@ def test_relaxation_and_greedy_import_numpy_and_stdlib_only():
 
 
 def test_every_package_folder_is_installed():
-    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    """Every folder with an __init__.py is a listed package; the others listed are data folders
+    whose files package-data names (and which exist)."""
+    setuptools = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    listed = set(setuptools["packages"])
     folders = {
         f"{PACKAGE}." + ".".join(init.parent.relative_to(ROOT).parts)
         for top in ("onboard", "hal", "policies", "tools")
         for init in (ROOT / top).rglob("__init__.py")
     }
-    assert folders == listed
+    assert folders <= listed
+    for data in listed - folders:
+        folder = ROOT.joinpath(*data.split(".")[1:])
+        patterns = setuptools["package-data"][data]
+        assert all(any(folder.glob(pattern)) for pattern in patterns), (data, patterns)
