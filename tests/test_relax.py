@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from tensegrity_roll.onboard.model.structure import structure_from_dict
+from tensegrity_roll.onboard.physics import relax_kernel
 from tensegrity_roll.onboard.physics.relax import RelaxInputError, RelaxSettings, relax
+from tensegrity_roll.tools.robotgen import sphere
 
 
 def random_actuations(structure, count, seed, retract=(1, 8)):
@@ -73,6 +75,32 @@ def test_one_shapes_loop_takes_the_batched_loops_steps(robot, settings, request)
             assert (one.status[0], one.reason[0]) == (batch.status[k], batch.reason[k])
             rounding = 1e-5 if settings.dtype == "float32" else 1e-12  # m
             assert np.abs(one.positions[0] - batch.positions[k]).max() < rounding
+
+
+@pytest.fixture(scope="module")
+def sphere16():
+    """A generated sphere of 16 rods: 32 nodes, the smallest structure whose relaxation gathers by index."""
+    structure = structure_from_dict(sphere(16))
+    assert structure.n_nodes >= relax_kernel._GATHER_NODES
+    return structure
+
+
+@pytest.mark.parametrize("count", [1, 3], ids=["one-shape loop", "batched loop"])
+def test_large_structures_gather_cable_ends_as_the_incidence_product_does(sphere16, monkeypatch, count):
+    """From relax_kernel._GATHER_NODES nodes on, the relaxation takes its cable vectors by index
+    instead of the incidence product: the same differences, so the same shapes to the bit."""
+    structure = sphere16
+    lengths = random_actuations(structure, count, seed=2)
+    settings = RelaxSettings(polish=False, max_iterations=60)
+    gathered = relax(structure, lengths, settings=settings)
+    monkeypatch.setattr(relax_kernel, "_GATHER_NODES", 10**9)  # every structure by the product
+    relax_kernel._constants.cache_clear()
+    try:
+        product = relax(structure, lengths, settings=settings)
+    finally:
+        relax_kernel._constants.cache_clear()
+    assert np.array_equal(gathered.positions, product.positions)
+    assert gathered.iterations.tolist() == product.iterations.tolist()
 
 
 def test_plain_relaxation_agrees_with_polished(twelve_rod):

@@ -25,6 +25,7 @@ _SQRT_HALF = float(np.sqrt(0.5))
 _STALL_WINDOW = 32  # steps: past the stall guard's start, a residual that does not halve in this many stops
 _DR_ENTRIES = 1 << 16  # (cables + nodes) × shapes per relaxation chunk: keeps the arrays in cache
 
+_GATHER_NODES = 32  # from this many nodes the relaxation gathers cable ends by index (six/twelve-rod: products)
 _EINSUM_BATCH = 4  # from this many shapes, the loop's sums over the middle axis are einsums (long inner loops)
 
 
@@ -37,11 +38,14 @@ def _middle_sum(count: int) -> Callable[..., np.ndarray]:
 
 
 @lru_cache(maxsize=128)
-def _constants(kernel: Kernel, dtype: str) -> tuple[np.ndarray, ...]:
+def _constants(kernel: Kernel, dtype: str) -> tuple[np.ndarray | None, ...]:
     """The kernel's arrays the relaxation loop uses, in its precision (cached per kernel), shaped
     for the node-major layout of `_Arrays`: k_eff (C, 1, 1), force map (N, C), incidence (C, N),
     rod incidence (R, N) (−1 at a rod's first end, +1 at its second) and its transpose,
-    1/(√2 L) (R, 1, 1), L/2 (R, 1). Rod ends are gathered and scattered by matrix products."""
+    1/(√2 L) (R, 1, 1), L/2 (R, 1), and from `_GATHER_NODES` nodes on the cables' end nodes (2, C)
+    (None below). Rod ends are gathered and scattered by matrix products, cable ends too in small
+    structures; in large ones the incidence product is mostly zeros (a tenth of its cost by index,
+    the same differences)."""
     kind = np.dtype(dtype)
     rods = np.zeros((kernel.n_rods, kernel.n_nodes))
     rods[np.arange(kernel.n_rods), 2 * np.arange(kernel.n_rods)] = -1.0
@@ -49,7 +53,8 @@ def _constants(kernel: Kernel, dtype: str) -> tuple[np.ndarray, ...]:
     return (kernel.keff.astype(kind)[:, None], kernel.force_map.astype(kind), kernel.incidence.astype(kind),
             rods.astype(kind), rods.T.astype(kind).copy(),
             (_SQRT_HALF / kernel.rod_lengths).astype(kind)[:, None, None],
-            (0.5 * kernel.rod_lengths).astype(kind)[:, None])  # fmt: skip
+            (0.5 * kernel.rod_lengths).astype(kind)[:, None],
+            np.stack([kernel.ci, kernel.cj]) if kernel.n_nodes >= _GATHER_NODES else None)  # fmt: skip
 
 
 def _nodal_mass(kernel: Kernel, density: np.ndarray, factor: float) -> np.ndarray:
@@ -138,16 +143,17 @@ class _Step:
     constants are `_constants`' (batch layout; `single` drops their shape axis); `middle(a, b, out)`
     sums a·b over the arrays' second axis (`dot` itself for one shape, `_middle_sum` for a batch)."""
 
-    __slots__ = ("axes", "axes2", "compression", "compression3", "density", "density3", "force_map", "forces",
-                 "forces2", "half_rod", "incidence", "inv_rod", "keff", "kick2", "length", "middle", "pull",
+    __slots__ = ("axes", "axes2", "cable_ends", "compression", "compression3", "density", "density3", "force_map",
+                 "forces", "forces2", "half_rod", "incidence", "inv_rod", "keff", "kick2", "length", "middle", "pull",
                  "pull2", "push", "push2", "rest", "rod", "rod3", "rod_ends", "rod_sides", "square", "vec", "vec2",
                  "x", "x2")  # fmt: skip
 
-    def __init__(self, constants: tuple[np.ndarray, ...], single: bool, middle: Callable[..., np.ndarray],
+    def __init__(self, constants: tuple[np.ndarray | None, ...], single: bool, middle: Callable[..., np.ndarray],
                  x: np.ndarray, rest: np.ndarray, vec: np.ndarray, pull: np.ndarray, forces: np.ndarray,
                  axes: np.ndarray, push: np.ndarray, kick: np.ndarray, length: np.ndarray, density: np.ndarray,
                  compression: np.ndarray, rod: np.ndarray, square: np.ndarray) -> None:  # fmt: skip
-        keff, self.force_map, self.incidence, self.rod_ends, self.rod_sides, inv_rod, half_rod = constants
+        keff, self.force_map, self.incidence, self.rod_ends, self.rod_sides, inv_rod, half_rod, self.cable_ends = \
+            constants  # fmt: skip
         self.keff, self.inv_rod, self.half_rod = (keff[:, 0], inv_rod[:, :, 0], half_rod[:, 0]) if single else \
             (keff, inv_rod, half_rod)  # fmt: skip
         self.x, self.rest, self.vec, self.pull, self.forces = x, rest, vec, pull, forces
@@ -160,7 +166,10 @@ class _Step:
 
     def cable_forces(self) -> None:
         """Cable lengths, force densities T/L (N/m, tension only) and the node forces at x."""
-        np.dot(self.incidence, self.x2, out=self.vec2)
+        if self.cable_ends is None:
+            np.dot(self.incidence, self.x2, out=self.vec2)
+        else:
+            np.subtract(self.x.take(self.cable_ends[1], axis=0), self.x.take(self.cable_ends[0], axis=0), out=self.vec)
         self.middle(self.vec, self.vec, self.length)
         length, density = self.length, self.density
         np.sqrt(length, out=length)
