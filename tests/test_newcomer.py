@@ -345,3 +345,70 @@ def test_help_speaks_to_the_user_not_of_the_projects_issues():
 
     texts = list(helps(build_parser()))
     assert len(texts) > 20 and not [t.splitlines()[0] for t in texts if re.search(r"\bissues?\b", t, re.I)]
+
+
+# device failures are device faults (exit 3), not bad input ---------------------------------------
+@pytest.fixture
+def silent_port():
+    """A pty nobody answers on: a spool board that is plugged in and silent."""
+    board, host = os.openpty()
+    yield os.ttyname(host)
+    os.close(board)
+    os.close(host)
+
+
+@pytest.mark.parametrize("verb", ["scan", "hold", "clear-faults"])
+def test_a_silent_board_is_a_device_fault(capsys, silent_port, verb):
+    code, out, err = cli(capsys, "hw", verb, "--seconds", "0.05", "--hal", "serial", "--port", silent_port)
+    assert "silent: board serial" in out and code == 3
+    assert err == "tensegrity: device fault: board serial did not answer within 0.05 s\n"
+
+
+def test_a_board_that_does_not_activate_is_a_device_fault(capsys, silent_port, monkeypatch):
+    from tensegrity_roll.hal import interfaces
+
+    monkeypatch.setattr(interfaces, "ACTIVATION_WAIT", 0.05)
+    code, _, err = cli(capsys, "hw", "jog", "0-4", "0.001", "--hal", "serial", "--port", silent_port)
+    assert code == 3 and err.startswith("tensegrity: device fault: activation failed: no feedback from the spool")
+
+
+class _SpinningImu:
+    """An IMU that sends samples, none of them at rest (the robot is being carried)."""
+
+    def __init__(self) -> None:
+        self.time = 0.0
+
+    def samples(self):
+        from tensegrity_roll.hal.interfaces import ImuSample
+
+        self.time += 0.1
+        return [ImuSample(self.time, np.array([0.0, 0.0, 9.81]), np.array([0.0, 0.0, 2.0]))]
+
+    def close(self) -> None:
+        pass
+
+
+@pytest.mark.parametrize("imu", ["silent", "spinning"])
+def test_run_without_start_tells_a_silent_imu_from_one_that_fits_no_face(tmp_path, monkeypatch, imu):
+    from itertools import count
+
+    from tensegrity_roll.onboard.app import robot_run
+    from tensegrity_roll.onboard.app.run_config import load_run_config
+    from tensegrity_roll.onboard.app.stop_signals import StopSignals
+
+    config = tmp_path / "robot.yaml"
+    config.write_text(f"robot: six-rod\nhal: {{kind: can, interface: virtual, channel: imu-{imu}-{os.getpid()}}}\n"
+                      f"imu: {{port: 'loop://'}}\nlog: {tmp_path}\n")  # fmt: skip
+    if imu == "spinning":
+        opened = robot_run.open_hal
+        monkeypatch.setattr(robot_run, "open_hal", lambda *a: (opened(*a)[0], _SpinningImu()))
+    ticks = count()
+    heard = []
+    summary, code = robot_run.RobotRun(load_run_config(str(config)), clock=lambda: 0.25 * next(ticks)).execute(
+        StopSignals(), 10.0, heard.append)  # a clock that runs fast: the 3 s base deadline passes at once
+    if imu == "silent":
+        assert code == 3 and summary["outcome"] == "fault: IMU_SILENT"
+        assert heard == [f"fault IMU_SILENT: no IMU sample within {robot_run.BASE_DEADLINE} s "
+                         "(is the IMU connected and powered?)"]  # fmt: skip
+    else:
+        assert code == 2 and summary["outcome"].startswith("error: cannot identify the base polygon from the IMU")

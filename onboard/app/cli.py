@@ -9,7 +9,8 @@ can's interface table does the same). A command module defines either
   ...`): each verb has its help, its own `add_arguments` (or None) and `run`; a module-level
   `add_arguments`, when present, adds the arguments every verb shares. `args.action` is the verb.
 
-Errors a user can cause print one line, `tensegrity: error: ...`, and exit with status 2.
+Errors a user can cause print one line, `tensegrity: error: ...`, and exit with status 2; a
+device that does not answer (`DeviceFault`) prints `tensegrity: device fault: ...` and exits 3.
 """
 
 from __future__ import annotations
@@ -20,7 +21,8 @@ import sys
 from collections.abc import Sequence
 from types import ModuleType
 
-from tensegrity_roll.onboard.core.errors import TensegrityError
+from tensegrity_roll.onboard.app import exit_codes
+from tensegrity_roll.onboard.core.errors import DeviceFault, TensegrityError
 
 _COMMANDS = "tensegrity_roll.onboard.app.commands"
 COMMANDS: dict[str, tuple[str, str]] = {  # name -> (module, one-line help)
@@ -117,6 +119,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     keep_heap()  # the solver's batch arrays from the heap, not on fresh pages at every call (heap.py)
     try:
         return int(args.handler(args))
+    except DeviceFault as error:
+        print(f"tensegrity: device fault: {error}", file=sys.stderr)
+        return exit_codes.DEVICE_FAULT
     except TensegrityError as error:
         print(f"tensegrity: error: {error}", file=sys.stderr)
         return 2

@@ -73,6 +73,13 @@ class RobotRun:
         try:
             actuators.configure()
             base = config.start if config.start is not None else self._find_base(imu, stop)
+            if base is None and stop.requested is not None:
+                return self._summary(log, None, actuators, "stopped", stop.exit_code), stop.exit_code
+            if base is None:
+                message = f"no IMU sample within {BASE_DEADLINE} s (is the IMU connected and powered?)"
+                log.write(self.clock(), "fault", name="IMU_SILENT", detail=message)
+                progress(f"fault IMU_SILENT: {message}")
+                return self._summary(log, None, actuators, "fault: IMU_SILENT", code), code
             controller = Controller(structure, self.library, actuators, imu, log, base, config.controller)
             try:  # last: from here on the boards' watchdogs want a command every tick
                 actuators.activate()
@@ -99,8 +106,10 @@ class RobotRun:
             imu.close()
         return self._summary(log, controller, actuators, outcome, code), code
 
-    def _find_base(self, imu: Imu, stop: StopSignals) -> int:
-        """The base polygon from the IMU at rest (nothing is commanded yet)."""
+    def _find_base(self, imu: Imu, stop: StopSignals) -> int | None:
+        """The base polygon from the IMU at rest (nothing is commanded yet); None when stopped or
+        when the IMU sent no sample by the deadline (a device fault); TensegrityError when its
+        samples fit no face."""
         structure = self.config.structure
         shape = relax(structure).positions[0]
         samples: list[ImuSample] = []
@@ -113,6 +122,8 @@ class RobotRun:
                     return face
                 samples = samples[len(samples) // 2 :]
             time.sleep(1.0 / self.config.rate_hz)
+        if not samples or stop.requested is not None:
+            return None
         raise TensegrityError("cannot identify the base polygon from the IMU (is the robot at rest on a face?): "
                               "name it as `start` in the run config")  # fmt: skip
 

@@ -6,3 +6,8 @@ The command line prints such errors as one line naming the problem, without a tr
 
 class TensegrityError(ValueError):
     """Bad input or an impossible request, with a message that names the problem."""
+
+
+class DeviceFault(TensegrityError):
+    """A device that does not answer or refuses to start (a silent board or IMU): the command
+    line prints one line naming it and exits with status 3 (`onboard.app.exit_codes.DEVICE_FAULT`)."""

@@ -9,7 +9,8 @@
 
 The bus comes from `--config` (a run config) and/or the bus flags. Every verb prints a table, or
 JSON with `--json`. Exit status: 0 done, 1 a jog that did not arrive or a conformance check that
-failed, 2 bad input or a device that does not answer.
+failed, 2 bad input (a port or bus that cannot be opened included), 3 a device fault: a board that
+does not answer (scan, hold, clear-faults: after the table) or refuses activation (jog, calibrate).
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.app.cli_args import print_json
     from tensegrity_roll.onboard.app.hw import bus_verbs, conformance, hal_verbs
     from tensegrity_roll.onboard.app.hw.setup import cable_arg, lines, reference_arg, setup_from_args
-    from tensegrity_roll.onboard.core.errors import TensegrityError
+    from tensegrity_roll.onboard.core.errors import DeviceFault, TensegrityError
 
     if getattr(args, "seconds", 1.0) <= 0 or getattr(args, "timeout", 1.0) <= 0:
         raise TensegrityError("--seconds and --timeout must be positive")
@@ -72,6 +73,9 @@ def run(args: argparse.Namespace) -> int:
         action = {"scan": bus_verbs.scan, "hold": bus_verbs.hold, "clear-faults": bus_verbs.clear_faults}[args.verb]
         report = action(setup, args.seconds)
         print_json(report) if args.json else print(bus_verbs.table(report))
+        silent = [str(board["board"]) for board in report["boards"] if not board["present"]]
+        if silent:
+            raise DeviceFault(f"board {', '.join(silent)} did not answer within {args.seconds} s")
         return 0
     if args.verb == "jog":
         report = hal_verbs.jog(setup, cable_arg(setup.structure, args.cable), args.metres, args.absolute,

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 from tensegrity_roll.hal.calibration import Calibration, load_calibration, parse_calibration, save_calibration
-from tensegrity_roll.hal.interfaces import RECOVERABLE, Actuators
+from tensegrity_roll.hal.interfaces import RECOVERABLE, Actuators, HalError
 from tensegrity_roll.hal.safety import Fault
 from tensegrity_roll.onboard.app.hw.setup import HwSetup, open_actuators
-from tensegrity_roll.onboard.core.errors import TensegrityError
+from tensegrity_roll.onboard.core.errors import DeviceFault, TensegrityError
 
 PERIOD = 0.02  # s
 REACHED = 2e-4  # m
@@ -28,8 +28,11 @@ def _active(setup: HwSetup, calibration: Calibration | None = None) -> Actuators
     if calibration is not None:
         actuators.calibration = calibration
     try:
-        actuators.configure()
-        actuators.activate()
+        actuators.configure()  # a port that cannot be opened: HalError, bad input
+        try:
+            actuators.activate()
+        except HalError as error:
+            raise DeviceFault(f"activation failed: {error}") from None
     except BaseException:
         actuators.shutdown()
         raise
