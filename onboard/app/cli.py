@@ -10,7 +10,7 @@ can's interface table does the same). A command module defines either
   `add_arguments`, when present, adds the arguments every verb shares. `args.action` is the verb.
 
 Errors a user can cause print one line, `tensegrity: error: ...`, and exit with status 2; a
-device that does not answer (`DeviceFault`) prints `tensegrity: device fault: ...` and exits 3.
+device that does not answer (`DeviceFaultError`) prints `tensegrity: device fault: ...` and exits 3.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from types import ModuleType
 
 from tensegrity_roll.onboard.app import exit_codes
-from tensegrity_roll.onboard.core.errors import DeviceFault, TensegrityError
+from tensegrity_roll.onboard.core.errors import DeviceFaultError, TensegrityError
 
 _COMMANDS = "tensegrity_roll.onboard.app.commands"
 COMMANDS: dict[str, tuple[str, str]] = {  # name -> (module, one-line help)
@@ -119,7 +119,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     keep_heap()  # the solver's batch arrays from the heap, not on fresh pages at every call (heap.py)
     try:
         return int(args.handler(args))
-    except DeviceFault as error:
+    except DeviceFaultError as error:
         print(f"tensegrity: device fault: {error}", file=sys.stderr)
         return exit_codes.DEVICE_FAULT
     except TensegrityError as error:

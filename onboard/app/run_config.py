@@ -48,7 +48,7 @@ from tensegrity_roll.onboard.autonomy.failure_monitor import MonitorConfig
 from tensegrity_roll.onboard.autonomy.imu_detect import DetectorConfig
 from tensegrity_roll.onboard.autonomy.stepper import StepperConfig
 from tensegrity_roll.onboard.core.errors import TensegrityError
-from tensegrity_roll.onboard.core.validate import finite_number
+from tensegrity_roll.onboard.core.validate import finite_number, point
 from tensegrity_roll.onboard.model.structure import Structure
 
 KEYS = {"robot", "library", "atlas", "goal", "steps", "start", "hal", "imu", "rate_hz", "log", "detector",
@@ -162,10 +162,7 @@ def _numbers(cls: type, data: dict, where: str) -> dict[str, float | int]:
 
 
 def _controller(data: dict) -> ControllerConfig:
-    goal = data.get("goal", [3.0, 0.0])
-    if not isinstance(goal, list) or len(goal) != 2:
-        raise TensegrityError("run config: goal must be [x, y] in metres")
-    target = tuple(finite_number(g, f"run config: goal[{i}]", TensegrityError) for i, g in enumerate(goal))
+    target = point(data.get("goal", [3.0, 0.0]), "run config: goal")
     sections = {key: _mapping(data.get(key), key) for key in ("controller", "command", "monitor", "detector")}
     return ControllerConfig(goal=target, max_steps=_integer(data.get("steps", 10), "steps", 1),  # type: ignore[arg-type]
                             detector=DetectorConfig.from_dict(sections["detector"]),

@@ -13,7 +13,8 @@
       - {kind: imu_dropout, at_step: 2, duration: 0.5}
 
 Only what a scene names is modelled: no incline unless `ground` asks, no fault model unless
-`faults` lists one.
+`faults` lists one. Numbers are finite and bounded (goal within ±`COORDINATE_LIMIT` m, noise
+and dropouts below the `MAX_*` figures); TensegrityError names the field otherwise.
 """
 
 from __future__ import annotations
@@ -26,10 +27,13 @@ from typing import Any
 from tensegrity_roll.hal.world import WORLDS
 from tensegrity_roll.onboard.app.cli_args import parse_pair, read_data_file, robot_and_start
 from tensegrity_roll.onboard.core.errors import TensegrityError
-from tensegrity_roll.onboard.core.validate import finite_number, only_known_fields
+from tensegrity_roll.onboard.core.validate import number_in, only_known_fields, point
 from tensegrity_roll.onboard.model.structure import Structure
 
 DEFAULT_SCENE = Path(__file__).resolve().parent / "scenes" / "default.yaml"
+MAX_ACCEL_NOISE = 10.0  # m/s² (1 sigma): about g, beyond any IMU's noise
+MAX_GYRO_NOISE = 1.0  # rad/s (1 sigma)
+MAX_DROPOUT = 60.0  # s of IMU silence in one imu_dropout
 FAULT_KINDS = ("cable_break", "jam", "imu_dropout")
 SCENE_FIELDS = frozenset({"robot", "start", "goal", "steps", "ground", "imu_noise", "faults", "description",
                           "world"})
@@ -63,8 +67,8 @@ class Scene:
     world: str = "quasi-static"
 
 
-def _number(value: Any, where: str) -> float:
-    return finite_number(value, f"scene: {where}")
+def _number(value: Any, where: str, low: float = -math.inf, high: float = math.inf, unit: str = "") -> float:
+    return number_in(value, f"scene: {where}", low, high, unit)
 
 
 def load_scene(path: str | Path | None = None, robot: str | None = None) -> Scene:
@@ -78,9 +82,7 @@ def load_scene(path: str | Path | None = None, robot: str | None = None) -> Scen
     if robot is not None:
         data = {**data, "robot": robot}
     structure, start = robot_and_start(data, "scene")
-    goal = data.get("goal", [3.0, 0.0])
-    if not isinstance(goal, list) or len(goal) != 2:
-        raise TensegrityError("scene: goal must be [x, y] in metres")
+    goal = point(data.get("goal", [3.0, 0.0]), "scene: goal")
     steps = data.get("steps", 10)
     if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
         raise TensegrityError(f"scene: steps must be a whole number ≥ 1, got {steps!r}")
@@ -91,7 +93,7 @@ def load_scene(path: str | Path | None = None, robot: str | None = None) -> Scen
             raise TensegrityError("scene: ground must be 'flat' or {incline_deg: ANGLE, direction_deg: ANGLE}")
         only_known_fields(ground, frozenset({"incline_deg", "direction_deg"}), "scene: ground")
         incline = math.radians(_number(ground["incline_deg"], "ground.incline_deg"))
-        direction = math.radians(_number(ground.get("direction_deg", 0.0), "ground.direction_deg"))
+        direction = math.radians(_number(ground.get("direction_deg", 0.0), "ground.direction_deg", -360, 360, "°"))
         if not 0 <= incline < math.radians(45):
             raise TensegrityError("scene: ground.incline_deg must be in [0, 45)")
     world = data.get("world", "quasi-static")
@@ -120,9 +122,11 @@ def load_scene(path: str | Path | None = None, robot: str | None = None) -> Scen
                 cable = structure.cable_index(*parse_pair(str(entry["cable"])))
             except TensegrityError as error:
                 raise TensegrityError(f"scene: {where}.cable: {error}") from None
-        faults.append(Fault(entry["kind"], at_step, cable, _number(entry.get("duration", 0.5), f"{where}.duration")))
-    return Scene(structure=structure, start=start, goal=(_number(goal[0], "goal[0]"), _number(goal[1], "goal[1]")),
+        duration = _number(entry.get("duration", 0.5), f"{where}.duration", 0, MAX_DROPOUT, " s")
+        faults.append(Fault(entry["kind"], at_step, cable, duration))
+    return Scene(structure=structure, start=start, goal=goal,
                  steps=steps, incline=incline, incline_direction=direction,
-                 accel_noise=_number(noise.get("accel", 0.05), "imu_noise.accel"),
-                 gyro_noise=_number(noise.get("gyro", 0.005), "imu_noise.gyro"), faults=tuple(faults),
+                 accel_noise=_number(noise.get("accel", 0.05), "imu_noise.accel", 0, MAX_ACCEL_NOISE, " m/s²"),
+                 gyro_noise=_number(noise.get("gyro", 0.005), "imu_noise.gyro", 0, MAX_GYRO_NOISE, " rad/s"),
+                 faults=tuple(faults),
                  source=str(file), world=world)  # fmt: skip

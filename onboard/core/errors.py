@@ -8,6 +8,6 @@ class TensegrityError(ValueError):
     """Bad input or an impossible request, with a message that names the problem."""
 
 
-class DeviceFault(TensegrityError):
+class DeviceFaultError(TensegrityError):
     """A device that does not answer or refuses to start (a silent board or IMU): the command
     line prints one line naming it and exits with status 3 (`onboard.app.exit_codes.DEVICE_FAULT`)."""

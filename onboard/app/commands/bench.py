@@ -91,7 +91,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"  path PNG skipped: {report['plot_note']}")
     if stop.exit_code is not None:
         return stop.exit_code
-    if report["steps_completed"] == 0 or report["refused_commands"] > 0:
+    idle = report["steps_completed"] == 0 and report["outcome"] != "goal reached"  # (at the goal from the start)
+    if idle or report["refused_commands"] > 0:
         return exit_codes.INCOMPLETE
     code = exit_codes.for_outcome(report["outcome"])
     return code if code in (exit_codes.DEVICE_FAULT, exit_codes.ESTOP) else exit_codes.OK

@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.app.cli_args import print_json
     from tensegrity_roll.onboard.app.hw import bus_verbs, conformance, hal_verbs
     from tensegrity_roll.onboard.app.hw.setup import cable_arg, lines, reference_arg, setup_from_args
-    from tensegrity_roll.onboard.core.errors import DeviceFault, TensegrityError
+    from tensegrity_roll.onboard.core.errors import DeviceFaultError, TensegrityError
 
     if getattr(args, "seconds", 1.0) <= 0 or getattr(args, "timeout", 1.0) <= 0:
         raise TensegrityError("--seconds and --timeout must be positive")
@@ -75,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
         print_json(report) if args.json else print(bus_verbs.table(report))
         silent = [str(board["board"]) for board in report["boards"] if not board["present"]]
         if silent:
-            raise DeviceFault(f"board {', '.join(silent)} did not answer within {args.seconds} s")
+            raise DeviceFaultError(f"board {', '.join(silent)} did not answer within {args.seconds} s")
         return 0
     if args.verb == "jog":
         report = hal_verbs.jog(setup, cable_arg(setup.structure, args.cable), args.metres, args.absolute,

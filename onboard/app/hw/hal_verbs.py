@@ -15,7 +15,7 @@ from tensegrity_roll.hal.calibration import Calibration, load_calibration, parse
 from tensegrity_roll.hal.interfaces import RECOVERABLE, Actuators, HalError
 from tensegrity_roll.hal.safety import Fault
 from tensegrity_roll.onboard.app.hw.setup import HwSetup, open_actuators
-from tensegrity_roll.onboard.core.errors import DeviceFault, TensegrityError
+from tensegrity_roll.onboard.core.errors import DeviceFaultError, TensegrityError
 
 PERIOD = 0.02  # s
 REACHED = 2e-4  # m
@@ -32,7 +32,7 @@ def _active(setup: HwSetup, calibration: Calibration | None = None) -> Actuators
         try:
             actuators.activate()
         except HalError as error:
-            raise DeviceFault(f"activation failed: {error}") from None
+            raise DeviceFaultError(f"activation failed: {error}") from None
     except BaseException:
         actuators.shutdown()
         raise
