@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import argparse
 
+EXIT_STATUS = ("exit status: 0 a policy that tips (h ≤ −margin) was found, 1 none found within the generations "
+               "(the line says 'not found'), 2 bad input (one line names the problem)")
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from tensegrity_roll.onboard.app.commands.greedy import add_robust_arguments, add_step_arguments
 
+    parser.epilog = EXIT_STATUS
     add_step_arguments(parser)
     add_robust_arguments(parser)
     parser.add_argument("--generations", type=int, default=30, metavar="G",
@@ -38,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
         step_fields,
     )
     from tensegrity_roll.onboard.core.errors import TensegrityError
+    from tensegrity_roll.onboard.core.validate import number_in
     from tensegrity_roll.onboard.model.robot_files import load_robot
     from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
     from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
@@ -46,6 +51,9 @@ def run(args: argparse.Namespace) -> int:
         raise TensegrityError("--generations, --samples and --workers must be at least 1")
     if not args.delta > 0:
         raise TensegrityError(f"--delta must be a positive length in metres, got {args.delta}")
+    number_in(args.energy_weight, "--energy-weight", 0, 1e3, " m/J")
+    if args.h_target is not None:
+        number_in(args.h_target, "--h-target", -1, 1, " m")
     plot_folder = output_folder(args.plot, "--plot") if args.plot else None
     structure = load_robot(args.robot)
     choice, _, _ = parse_step(structure, args)
@@ -88,12 +96,17 @@ def run(args: argparse.Namespace) -> int:
             str(plot_mgmc_history(result.history, plot_folder, f"{structure.name} {choice.step_type} MGMC")),
             str(plot_shape(structure, result.positions, result.base, plot_folder, f"{structure.name}-best-shape")),
         ]
+    found = result.heuristic <= 0 and result.meets_margin  # EXIT_STATUS
     if args.json:
         print_json(report)
     else:
         robust = "" if result.robust_heuristic is None else f", robust h = {result.robust_heuristic:+.4f} m"
-        print(f"{structure.name} {choice.step_type}: h = {result.heuristic:+.4f} m{robust}, "
+        verdict = "found"
+        if not found:
+            why = "no sample tips" if result.heuristic > 0 else f"misses the margin {result.margin} m"
+            verdict = f"not found ({why})"
+        print(f"{structure.name} {choice.step_type}: {verdict}, h = {result.heuristic:+.4f} m{robust}, "
               f"energy {result.energy:.3f} J, {result.evaluations} evaluations in {result.seconds:.2f} s")
         for png in report.get("plots", []):
             print(f"  wrote {png}")
-    return 0 if result.heuristic <= 0 and result.meets_margin else 1
+    return 0 if found else 1

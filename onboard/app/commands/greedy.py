@@ -16,7 +16,7 @@ if TYPE_CHECKING:
 def add_step_arguments(parser: argparse.ArgumentParser) -> None:
     """--step/--base/--axis and the failure options, shared with `recompute`."""
     parser.add_argument("robot", help="shipped robot name or YAML file")
-    parser.add_argument("--step", help="step type (six-rod CO/OC/OO, twelve-rod PD/DP)")
+    parser.add_argument("--step", help="step type (six-rod CO/OC/OO, twelve-rod PD/DP/TD)")
     parser.add_argument("--base", help="base polygon as node indices I,J,K[,L]")
     parser.add_argument("--axis", help="rotation edge I-J of the base polygon")
     parser.add_argument("--broken", action="append", default=[], metavar="I-J", help="a broken cable (repeatable)")
@@ -57,7 +57,12 @@ def robust_options(args: argparse.Namespace) -> tuple[float, ModelError | None]:
     return float(args.margin), ModelError() if args.robust else None
 
 
+EXIT_STATUS = ("exit status: 0 a policy that tips (h ≤ 0) was found, 1 none within the budget (the line says "
+               "why), 2 bad input (one line names the problem)")
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.epilog = EXIT_STATUS
     add_step_arguments(parser)
     add_robust_arguments(parser)
     parser.add_argument("--levels", type=int, default=2, help="length levels per actuator (default 2: binary)")
@@ -104,7 +109,19 @@ def parse_failures(structure: Structure, args: argparse.Namespace) -> tuple[list
 
     broken = [cable_of(structure, text) for text in args.broken]
     jammed = dict(parse_assignment(structure, text) for text in args.jammed)
+    check_failures(structure, broken, jammed)
     return broken, jammed
+
+
+def check_failures(structure: Structure, broken: list[int], jammed: dict[int, float]) -> None:
+    """TensegrityError when one cable is both broken and jammed."""
+    from tensegrity_roll.onboard.app.cli_args import cable_names
+    from tensegrity_roll.onboard.core.errors import TensegrityError
+
+    both = sorted(set(broken) & set(jammed))
+    if both:
+        raise TensegrityError(f"cable {', '.join(cable_names(structure, both))} is both --broken and --jammed: "
+                              "a broken cable carries nothing to jam")  # fmt: skip
 
 
 def search_mirror(structure: Structure, base: int | None, edge: tuple[int, int] | None) -> tuple[int, ...]:
@@ -156,9 +173,17 @@ def result_report(structure: Structure, result: GreedyResult, step_type: str | N
 
 
 def print_summary(report: dict) -> None:
-    robust = "" if report.get("robust_heuristic") is None else f", robust h = {report['robust_heuristic']:.4f} m"
-    print(f"{report['robot']} {report['step_type'] or ''}: {report['status']}, h = {report['heuristic']:.4f} m"
+    from tensegrity_roll.onboard.core import results
+
+    status = report["status"]
+    verdict = "found"
+    if status != "found":
+        verdict = f"{'not found' if report['heuristic'] > 0 else 'tips, goal not met'} ({results.message(status)})"
+    robust = "" if report.get("robust_heuristic") is None else f", robust h = {report['robust_heuristic']:+.4f} m"
+    print(f"{report['robot']} {report['step_type'] or ''}: {verdict}, h = {report['heuristic']:+.4f} m"
           f"{robust} after {report['evaluations']} evaluations in {report['seconds'] * 1e3:.1f} ms")
+    if report.get("neutral_prestress"):
+        print(f"  at neutral lengths {report['neutral_prestress']}")
     print(f"  base {report['base']} over {report['axis']} -> lands on {report['landing']} ({report['landing_kind']})")
     print(f"  actuated {report['actuated']}, energy {report['energy']:.4f} J")
 
@@ -185,6 +210,10 @@ def run(args: argparse.Namespace) -> int:
                               gravity=gravity_option(args))  # fmt: skip
     result = greedy_search(structure, choice, settings, broken=broken, jammed=jammed, mirror=mirror)
     report = result_report(structure, result, choice.step_type)
+    if not result.feasible and (broken or jammed):  # why nothing tips: say what the relaxation says (0.4 s)
+        from tensegrity_roll.onboard.search.recompute import prestress_check
+
+        report["neutral_prestress"] = prestress_check(structure, broken, jammed)[1] or None
     if args.json:
         print_json(report)
     else:

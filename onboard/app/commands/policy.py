@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     library = open_library(args.library, args.robot)
     structure = library.structure
     errors = SWEEP if args.sweep else ModelError()
-    steps = [s.name for s in structure.step_types if not args.step or s.name.upper() == args.step.upper()]
+    steps = [structure.step_type(args.step).name] if args.step else [s.name for s in structure.step_types]
     if args.action == "show":
         rows = [{"index": k, **p.to_dict(structure)} for k, p in enumerate(library.policies)
                 if p.step_type in steps]  # fmt: skip

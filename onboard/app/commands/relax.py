@@ -43,6 +43,7 @@ def run(args: argparse.Namespace) -> int:
         print_json,
         read_data_file,
     )
+    from tensegrity_roll.onboard.app.commands.greedy import check_failures
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.model.robot_files import load_robot
     from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
@@ -56,6 +57,9 @@ def run(args: argparse.Namespace) -> int:
         lengths[cable] = value
     jammed = dict(parse_assignment(structure, text, args.allow_out_of_limits) for text in args.jammed)
     broken = [cable_of(structure, text) for text in args.broken]
+    check_failures(structure, broken, jammed)
+    if (args.base or args.friction != "slide") and not args.gravity:
+        raise TensegrityError("--base and --friction need --gravity (without it no ground is modelled)")
     if not args.tol > 0:
         raise TensegrityError(f"--tol must be a positive number of newtons, got {args.tol}")
     settings = RelaxSettings(
