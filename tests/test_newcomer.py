@@ -440,3 +440,70 @@ def test_a_bench_that_starts_at_its_goal_is_done(capsys, tmp_path):
     scene.write_text("robot: six-rod\nsteps: 2\ngoal: [0, 0]\n")
     code, out, _ = cli(capsys, "bench", "--scene", str(scene), "--out", str(tmp_path), "--no-plot")
     assert "done (goal reached): 0/0 steps" in out and code == 0
+
+
+@pytest.mark.parametrize(("flag", "value", "message"), [
+    ("--energy-weight", "nan", "--energy-weight: must be finite"),
+    ("--energy-weight", "-1", "--energy-weight: -1 m/J is outside [0, 1000] m/J"),
+    ("--h-target", "nan", "--h-target: must be finite"),
+    ("--h-target", "5", "--h-target: 5 m is outside [-1, 1] m"),
+])  # fmt: skip
+def test_mgmc_refuses_absurd_weights_and_targets(capsys, flag, value, message):
+    assert message in one_line_error(capsys, "mgmc", "six-rod", "--step", "CO", flag, value)
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--rod-length", "nan"], "--rod-length must be a positive number, got nan"),
+    (["--rod-length", "-0.4"], "--rod-length must be a positive number, got -0.4"),
+    (["--mass", "inf"], "--mass must be a positive number, got inf"),
+    (["--d-min", "0.5"], "cables[0]: d_min 0.5 m is greater than d_max 0.3 m"),
+    (["--out", "{dir}"], "is a directory, not a file"),
+])  # fmt: skip
+def test_robotgen_refuses_absurd_robots_in_one_line(capsys, tmp_path, args, message):
+    from tensegrity_roll.tools import robotgen
+
+    out = ["--out", str(tmp_path / "robot.yaml")] if "--out" not in args else []
+    code = robotgen.main(["six-rod", *[a.format(dir=tmp_path) for a in args], *out])
+    captured = capsys.readouterr()
+    assert code == 2 and captured.err.count("\n") == 1 and message in captured.err, captured.err
+    assert not (tmp_path / "robot.yaml").exists()
+
+
+def test_robotgen_shipped_says_what_it_wrote(capsys, monkeypatch):
+    from tensegrity_roll.tools import robotgen
+
+    written = []
+    monkeypatch.setattr(robotgen, "write_yaml", lambda document, path: written.append(path))
+    assert robotgen.main(["shipped"]) == 0
+    assert capsys.readouterr().out.splitlines() == [f"wrote {path}" for path in written] and len(written) == 3
+
+
+def test_greedy_and_mgmc_say_not_found(capsys):
+    code, out, _ = cli(capsys, "mgmc", "six-rod", "--step", "CO", "--generations", "1", "--samples", "3")
+    assert code == 1 and out.startswith("six-rod CO: not found (no sample tips), h = +")
+    code, out, _ = cli(capsys, "greedy", "six-rod", "--step", "CO", "--max-evaluations", "2")
+    assert code == 1 and out.startswith("six-rod CO: not found (the evaluation budget ran out before the goal was "
+                                        "met), h = +")  # fmt: skip
+
+
+def test_greedy_says_when_the_damaged_structure_has_no_prestress(capsys):
+    broken = [a for cable in ("0-4", "0-8", "4-8", "0-10", "0-5") for a in ("--broken", cable)]
+    code, out, _ = cli(capsys, "greedy", "six-rod", "--step", "CO", *broken, "--max-evaluations", "3")
+    assert code == 1 and "\n  at neutral lengths the damaged structure is a mechanism" in out
+
+
+@pytest.mark.parametrize("command", ["greedy", "mgmc", "recompute"])
+def test_step_help_names_every_step_type(command):
+    parser = build_parser([command])._subparsers._group_actions[0].choices[command]
+    assert "twelve-rod PD/DP/TD" in parser.format_help()
+    assert command == "recompute" or "exit status: 0" in parser.format_help()
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["policy", "show", "six-rod", "--step", "XX"], "robot 'six-rod' has no step type 'XX' (choices: CO, OC, OO)"),
+    (["relax", "six-rod", "--base", "0,4,8"], "--base and --friction need --gravity"),
+    (["relax", "six-rod", "--broken", "0-8", "--jammed", "0-8=0.25"], "cable 0-8 is both --broken and --jammed"),
+    (["greedy", "six-rod", "--step", "CO", "--broken", "0-8", "--jammed", "0-8=0.25"], "is both --broken and"),
+])  # fmt: skip
+def test_options_that_would_be_ignored_are_refused(capsys, args, message):
+    assert message in one_line_error(capsys, *args)

@@ -14,11 +14,13 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
+from tensegrity_roll.onboard.core.errors import TensegrityError
 
 SIX_ROD_CABLES_1_BASED = [
     (1, 5), (1, 6), (1, 9), (1, 11), (2, 7), (2, 8), (2, 9), (2, 11), (3, 5), (3, 6), (3, 10),
@@ -342,8 +344,30 @@ def main(argv: Sequence[str] | None = None) -> int:
         folder = Path(__file__).resolve().parent.parent / "onboard" / "model" / "robots"
         for name, make in SHIPPED.items():
             write_yaml(make(), folder / f"{name}.yaml")
+            print(f"wrote {folder / name}.yaml")
         return 0
     options = {k: v for k, v in vars(args).items() if k not in ("family", "out", "rods") and v is not None}
+    try:
+        return _generate(parser, args, options)
+    except TensegrityError as error:
+        print(f"{parser.prog}: error: {error}", file=sys.stderr)
+        return 2
+
+
+def _generate(parser: argparse.ArgumentParser, args: argparse.Namespace, options: dict) -> int:
+    """Build, check (as `load_robot` would) and write or print the robot file `args` ask for."""
+    from tensegrity_roll.onboard.model.structure import structure_from_dict
+
+    for key, value in options.items():
+        if not isinstance(value, float):
+            continue
+        low_ok = value >= 0 if key == "rest_length" else value > 0  # a spring may have no free length
+        if not (math.isfinite(value) and low_ok):
+            flag = {"total_mass": "mass"}.get(key, key).replace("_", "-")
+            kind = "non-negative" if key == "rest_length" else "positive"
+            raise TensegrityError(f"--{flag} must be a {kind} number, got {value}")
+    if args.out is not None and args.out.is_dir():
+        raise TensegrityError(f"--out {str(args.out)!r} is a directory, not a file")
     if args.family == "sphere":
         if args.rods < 3:
             parser.error(f"--rods must be at least 3, got {args.rods}")
@@ -353,6 +377,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         document = sphere(args.rods, **options)
     else:
         document = (six_rod if args.family == "six-rod" else twelve_rod)(**options)
+    structure_from_dict(document)  # the robot file's own checks (d_min < d_max, ...): StructureError
     if args.out:
         write_yaml(document, args.out)
     else:
