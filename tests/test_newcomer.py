@@ -415,24 +415,24 @@ def test_run_without_start_tells_a_silent_imu_from_one_that_fits_no_face(tmp_pat
 
 
 # absurd numbers are refused, one line each -------------------------------------------------------
-@pytest.mark.parametrize(("line", "message"), [
-    ("goal: [1.0e300, 0]", "scene: goal[0]: 1e+300 m is outside [-1000, 1000] m"),
-    ("goal: [0, .nan]", "scene: goal[1]: must be finite"),
-    ("imu_noise: {accel: -1}", "scene: imu_noise.accel: -1 m/s² is outside [0, 10] m/s²"),
-    ("ground: {incline_deg: 5, direction_deg: 1.0e300}", "scene: ground.direction_deg: 1e+300° is outside"),
-    ("faults: [{kind: imu_dropout, at_step: 1, duration: -5}]", "scene: faults[0].duration: -5 s is outside"),
+@pytest.mark.parametrize(("kind", "line", "message"), [
+    ("scene", "goal: [1.0e300, 0]", "scene: goal[0]: 1e+300 m is outside [-1000, 1000] m"),
+    ("scene", "goal: [0, .nan]", "scene: goal[1]: must be finite"),
+    ("scene", "imu_noise: {accel: -1}", "scene: imu_noise.accel: -1 m/s² is outside [0, 10] m/s²"),
+    ("scene", "ground: {incline_deg: 5, direction_deg: 1.0e300}", "scene: ground.direction_deg: 1e+300° is outside"),
+    ("scene", "faults: [{kind: imu_dropout, at_step: 1, duration: -5}]", "scene: faults[0].duration: -5 s is outside"),
+    ("config", "goal: [-1.0e300, 0]", "run config: goal[0]: -1e+300 m is outside [-1000, 1000] m"),
+    ("config", "controller: {goal_radius: 1.0e300}", "run config: controller.goal_radius must be positive and at most"),
 ])  # fmt: skip
-def test_absurd_scene_numbers_are_one_line_errors(capsys, tmp_path, line, message):
-    scene = tmp_path / "scene.yaml"
-    scene.write_text(f"robot: six-rod\nsteps: 1\n{line}\n")
-    assert message in one_line_error(capsys, "bench", "--scene", str(scene), "--out", str(tmp_path))
-
-
-def test_an_absurd_run_config_goal_is_a_one_line_error(capsys, tmp_path):
-    config = tmp_path / "robot.yaml"
-    config.write_text("robot: six-rod\nstart: [0, 4, 8]\ngoal: [-1.0e300, 0]\nhal: {kind: can}\n")
-    assert "run config: goal[0]: -1e+300 m is outside [-1000, 1000] m" in one_line_error(capsys, "run", "--config",
-                                                                                          str(config))  # fmt: skip
+def test_absurd_scene_and_run_config_numbers_are_one_line_errors(capsys, tmp_path, kind, line, message):
+    file = tmp_path / f"{kind}.yaml"
+    if kind == "scene":
+        file.write_text(f"robot: six-rod\nsteps: 1\n{line}\n")
+        args = ["bench", "--scene", str(file), "--out", str(tmp_path)]
+    else:
+        file.write_text(f"robot: six-rod\nstart: [0, 4, 8]\n{line}\nhal: {{kind: can}}\n")
+        args = ["run", "--config", str(file)]
+    assert message in one_line_error(capsys, *args)
 
 
 def test_a_bench_that_starts_at_its_goal_is_done(capsys, tmp_path):

@@ -3,7 +3,7 @@
     robot: six-rod                     # shipped name or robot file
     library: my-library.yaml           # optional; default the shipped one
     atlas: [atlas/six-rod.yaml]        # optional failure atlases, looked up before any recompute
-    goal: [3.0, 0.0]                   # m
+    goal: [3.0, 0.0]                   # m, each within ±1000
     steps: 10
     start: [0, 4, 8]                   # optional: the base polygon; default identified from the IMU at rest
     hal:                               # a backend of hal.backends.registry
@@ -51,6 +51,7 @@ from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.core.validate import finite_number, point
 from tensegrity_roll.onboard.model.structure import Structure
 
+MAX_SETTING = 1e6  # the largest number a controller, command or monitor setting takes (SI): beyond, a typo
 KEYS = {"robot", "library", "atlas", "goal", "steps", "start", "hal", "imu", "rate_hz", "log", "detector",
         "stepper", "controller", "command", "monitor", "description", "calibration"}  # fmt: skip
 
@@ -156,8 +157,9 @@ def _numbers(cls: type, data: dict, where: str) -> dict[str, float | int]:
             values[key] = _integer(value, f"{where}.{key}", 1)
             continue
         values[key] = finite_number(value, f"run config: {where}.{key}", TensegrityError)
-        if values[key] <= 0:
-            raise TensegrityError(f"run config: {where}.{key} must be positive, got {value!r}")
+        if not 0 < values[key] <= MAX_SETTING:
+            raise TensegrityError(f"run config: {where}.{key} must be positive and at most {MAX_SETTING:g}, "
+                                  f"got {value!r}")  # fmt: skip
     return values
 
 

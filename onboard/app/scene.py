@@ -2,7 +2,7 @@
 
     robot: six-rod               # shipped name or robot file
     start: [0, 4, 8]             # base polygon (node indices), optional
-    goal: [3.0, 0.0]             # m
+    goal: [3.0, 0.0]             # m, each within ±1000
     steps: 10
     ground: flat                 # or {incline_deg: 5, direction_deg: 0}
     world: quasi-static          # or dynamic (MuJoCo; needs the `dynamic` extra)
@@ -13,8 +13,9 @@
       - {kind: imu_dropout, at_step: 2, duration: 0.5}
 
 Only what a scene names is modelled: no incline unless `ground` asks, no fault model unless
-`faults` lists one. Numbers are finite and bounded (goal within ±`COORDINATE_LIMIT` m, noise
-and dropouts below the `MAX_*` figures); TensegrityError names the field otherwise.
+`faults` lists one. Numbers are finite and bounded (the goal within ±1000 m,
+`validate.COORDINATE_LIMIT`; noise and dropouts below the `MAX_*` figures); TensegrityError
+names the field otherwise.
 """
 
 from __future__ import annotations
