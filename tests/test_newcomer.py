@@ -507,3 +507,13 @@ def test_step_help_names_every_step_type(command):
 ])  # fmt: skip
 def test_options_that_would_be_ignored_are_refused(capsys, args, message):
     assert message in one_line_error(capsys, *args)
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["hw", "scan", "--hal", "serial", "--port", "loop://", "--seconds", "nan"], "--seconds and --timeout must be"),
+    (["hw", "jog", "0-4", "0.01", "--hal", "serial", "--port", "loop://", "--timeout", "inf"], "must be positive and"),
+    (["hw", "conformance", "--emulated", "--hal", "serial", "--step", "nan"], "--step must be a length in metres"),
+    (["robustness", "six-rod", "--release-angle", "nan"], "--release-angle must be in [0, 90] degrees, got nan"),
+])  # fmt: skip
+def test_nan_times_and_lengths_are_one_line_errors(capsys, args, message):
+    assert message in one_line_error(capsys, *args)

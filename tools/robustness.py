@@ -327,6 +327,8 @@ def run(args: argparse.Namespace) -> int:
         raise TensegrityError("--trials and --workers must be at least 1")
     if args.deformation is not None and not 0 < args.deformation[0] <= args.deformation[1] <= 1:
         raise TensegrityError("--deformation LO HI: 0 < LO <= HI <= 1")
+    if args.release_angle is not None and not 0 <= args.release_angle <= 90:
+        raise TensegrityError(f"--release-angle must be in [0, 90] degrees, got {args.release_angle}")
     release = args.release or ControllerConfig().release  # for the policies that record no moment of their own
     angle = ControllerConfig().release_angle if args.release_angle is None else math.radians(args.release_angle)
     require_mujoco()

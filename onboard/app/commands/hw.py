@@ -57,13 +57,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import math
+
     from tensegrity_roll.onboard.app.cli_args import print_json
     from tensegrity_roll.onboard.app.hw import bus_verbs, conformance, hal_verbs
     from tensegrity_roll.onboard.app.hw.setup import cable_arg, lines, reference_arg, setup_from_args
     from tensegrity_roll.onboard.core.errors import DeviceFaultError, TensegrityError
 
-    if getattr(args, "seconds", 1.0) <= 0 or getattr(args, "timeout", 1.0) <= 0:
-        raise TensegrityError("--seconds and --timeout must be positive")
+    if not all(0 < getattr(args, name, 1.0) < math.inf for name in ("seconds", "timeout")):
+        raise TensegrityError("--seconds and --timeout must be positive and finite")
+    if args.verb == "conformance" and not (math.isfinite(args.step) and 0 < abs(args.step) <= 0.05):
+        raise TensegrityError(f"--step must be a length in metres, nonzero and within ±0.05, got {args.step}")
     if args.verb == "conformance":
         report = conformance.conformance(args)
         print_json(report) if args.json else print(conformance.table(report))
