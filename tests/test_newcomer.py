@@ -517,3 +517,14 @@ def test_options_that_would_be_ignored_are_refused(capsys, args, message):
 ])  # fmt: skip
 def test_nan_times_and_lengths_are_one_line_errors(capsys, args, message):
     assert message in one_line_error(capsys, *args)
+
+
+@pytest.mark.parametrize("args", [["--deformation", "nan", "1"], ["--deformation", "0.9", "0.5"], ["--holds", "nan"],
+                                  ["--mgmc-landing", "0.01", "-1"]])  # fmt: skip
+def test_build_libraries_refuses_absurd_ranges_before_searching(capsys, monkeypatch, args):
+    from tensegrity_roll.tools import build_libraries
+
+    monkeypatch.setattr(build_libraries, "build", lambda *a: pytest.fail("searched with an absurd range"))
+    with pytest.raises(SystemExit) as done:
+        build_libraries.main(["six-rod", "--dynamic", "1", *args])
+    assert done.value.code == 2 and "error: --" in capsys.readouterr().err

@@ -313,6 +313,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.reuse and not args.dynamic:
         parser.error("--reuse needs --dynamic")
+    if not 0 < args.deformation[0] <= args.deformation[1] <= 1:
+        parser.error(f"--deformation LO HI: 0 < LO <= HI <= 1, got {args.deformation[0]} {args.deformation[1]}")
+    if not all(0 <= m < 1 for m in [*args.holds, *(m for pair in args.mgmc_landing for m in pair)]):
+        parser.error("--holds and --mgmc-landing take lengths in metres in [0, 1)")
     paths = []
     for robot in args.robots:
         path = args.out / f"{robot}.yaml" if args.reuse else build(robot, args.workers, args.out)
