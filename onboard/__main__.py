@@ -1,5 +1,5 @@
 """`python -m tensegrity_roll.onboard` is the `tensegrity` command."""
 
-from tensegrity_roll.onboard.app.cli import main
+from tensegrity_roll.onboard.app.console import main
 
 raise SystemExit(main())

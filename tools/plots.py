@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from tensegrity_roll.onboard.core.atomic import write_atomic
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
@@ -21,13 +22,20 @@ def _pyplot():
     return plt
 
 
+def png_path(path: str | Path) -> Path:
+    """`path`, with '.png' added when its name does not end in it (every plot is a PNG)."""
+    path = Path(path)
+    return path if path.suffix.lower() == ".png" else path.with_name(path.name + ".png")
+
+
 def _save(plt, figure, path: Path) -> Path:
-    """Write a figure as PNG (folders made as needed) and release it."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
-    return path
+    """Write a figure as PNG, atomically (folders made as needed), and release it; the path
+    written (`png_path`). TensegrityError when it cannot be written."""
+    try:
+        figure.tight_layout()
+        return write_atomic(png_path(path), lambda stream: figure.savefig(stream, format="png", dpi=110))
+    finally:
+        plt.close(figure)
 
 
 def plot_mgmc_history(history: list[dict], folder: str | Path, title: str) -> Path:

@@ -317,7 +317,7 @@ def select(structure: Structure, library_path: str | None, wanted: Sequence[str]
 
 def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.hal.world.dynamic import require_mujoco
-    from tensegrity_roll.onboard.app.cli_args import print_json
+    from tensegrity_roll.onboard.app.cli_args import output_folder, print_json
     from tensegrity_roll.onboard.autonomy.controller import ControllerConfig
     from tensegrity_roll.onboard.core.atomic import write_text_atomic
     from tensegrity_roll.onboard.core.errors import TensegrityError
@@ -329,6 +329,7 @@ def run(args: argparse.Namespace) -> int:
         raise TensegrityError("--deformation LO HI: 0 < LO <= HI <= 1")
     release = args.release or ControllerConfig().release  # for the policies that record no moment of their own
     angle = ControllerConfig().release_angle if args.release_angle is None else math.radians(args.release_angle)
+    out = output_folder(args.out, "--out") if args.out else None
     require_mujoco()
     structure = load_robot(args.robot)
     policies, indices = select(structure, args.library, args.policy)
@@ -342,8 +343,7 @@ def run(args: argparse.Namespace) -> int:
               "release_angle": angle, "trials": args.trials,
               "seed": args.seed, "sweep": asdict(sweep), "seconds": seconds, "policies": rows}  # fmt: skip
     said = release if args.release or not any(p.release for p in policies) else f"{release} or the policy's own"
-    if args.out:
-        out = Path(args.out)
+    if out is not None:
         png = plot(rows, out / f"robustness-{structure.name}-{release}.png",
                    f"{structure.name}: {args.trials} trials per policy, release at {said}")
         trials_file = out / f"robustness-{structure.name}-{release}.json"

@@ -31,8 +31,9 @@ BOARD = "the spool board"
 def open_port(url: str, baudrate: int = 921_600) -> serial.SerialBase:
     try:
         return serial.serial_for_url(url, baudrate=baudrate, timeout=0, write_timeout=0.05)
-    except (serial.SerialException, OSError, ValueError) as error:
-        raise HalError(f"cannot open serial port {url!r}: {error}") from None
+    except (serial.SerialException, OSError, ValueError) as error:  # the OS's reason once, not pyserial's twice
+        reason = os.strerror(error.errno) if getattr(error, "errno", None) else str(error)
+        raise HalError(f"cannot open serial port {url!r}: {reason}") from None
 
 
 class _Link:

@@ -20,6 +20,8 @@ import sys
 from collections.abc import Sequence
 from types import ModuleType
 
+from tensegrity_roll.onboard.app.console import interrupted
+from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 from tensegrity_roll.onboard.core.errors import TensegrityError
 
 _COMMANDS = "tensegrity_roll.onboard.app.commands"
@@ -74,7 +76,7 @@ def _fill(parser: argparse.ArgumentParser, module: ModuleType) -> None:
 def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     """The parser; with `argv`, only the subcommand it names is imported and filled in (the others
     are listed with their help), without, every subcommand is."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="tensegrity", description="Rolling spherical tensegrity robots: shapes, policies, hardware."
     )
     parser.add_argument("--version", action=_Version, help="print the version and exit")
@@ -110,19 +112,21 @@ class _Version(argparse.Action):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Parse `argv` (default `sys.argv[1:]`) and run the subcommand; its exit status. A Ctrl-C while
+    the subcommand is imported or runs exits 130 (the console script, `console.main`, guards the
+    import of this module too)."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = build_parser(argv).parse_args(argv)
-    from tensegrity_roll.onboard.physics.heap import keep_heap
-
-    keep_heap()  # the solver's batch arrays from the heap, not on fresh pages at every call (heap.py)
     try:
+        args = build_parser(argv).parse_args(argv)
+        from tensegrity_roll.onboard.physics.heap import keep_heap
+
+        keep_heap()  # the solver's batch arrays from the heap, not on fresh pages at every call (heap.py)
         return int(args.handler(args))
     except TensegrityError as error:
         print(f"tensegrity: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("tensegrity: interrupted", file=sys.stderr)
-        return 130
+        return interrupted()
     except BrokenPipeError:
         return 0
 

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tensegrity_roll.onboard.core.atomic import writable_folder
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.core.jsonable import jsonable
 from tensegrity_roll.onboard.core.text_files import read_text
@@ -75,16 +76,9 @@ def parse_metres(text: Any, what: str) -> float:
 
 
 def output_folder(path: str | Path, option: str) -> Path:
-    """The folder `path` for an output option (created if missing); TensegrityError when it names
-    a file, or cannot be made."""
-    folder = Path(path)
-    if folder.exists() and not folder.is_dir():
-        raise TensegrityError(f"{option} {str(folder)!r} is a file, not a folder")
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise TensegrityError(f"{option} {str(folder)!r}: cannot make the folder ({error.strerror or error})") from None
-    return folder
+    """The folder `path` for an output option, made if missing and checked writable before the
+    work starts; TensegrityError ('OPTION: cannot write PATH: reason') when it is not."""
+    return writable_folder(path, option)
 
 
 def read_data_file(path: str | Path) -> Any:

@@ -63,7 +63,7 @@ class RobotRun:
 
     def execute(self, stop: StopSignals, max_seconds: float, progress: Callable[[str], None]) -> tuple[dict, int]:
         config, structure = self.config, self.config.structure
-        actuators, imu = open_hal(config.bus, structure, self.clock)
+        actuators, imu = open_hal(config.bus, structure, self.clock, config.source)
         if config.calibration is not None:
             actuators.calibration = load_calibration(config.calibration, structure.name, structure.n_cables)
         stamp = time.strftime("%Y%m%d-%H%M%S")

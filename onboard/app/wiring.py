@@ -3,14 +3,27 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 
 from tensegrity_roll.hal.backends.registry import actuators_from_config, imu_from_config
-from tensegrity_roll.hal.interfaces import Actuators, Imu
+from tensegrity_roll.hal.interfaces import Actuators, HalError, Imu
+from tensegrity_roll.onboard.app.named import FOLDERS
 from tensegrity_roll.onboard.app.run_config import BusSpec
 from tensegrity_roll.onboard.model.structure import Structure
 
 
-def open_hal(bus: BusSpec, structure: Structure, clock: Callable[[], float]) -> tuple[Actuators, Imu]:
-    """Unconfigured actuators and an open IMU; HalError names a port or bus that cannot be opened."""
-    return (actuators_from_config(bus.hal, structure, clock, where="run config: hal"),
-            imu_from_config(bus.imu, where="run config: imu"))  # fmt: skip
+def open_hal(bus: BusSpec, structure: Structure, clock: Callable[[], float],
+             source: str = "") -> tuple[Actuators, Imu]:  # fmt: skip
+    """Unconfigured actuators and an open IMU; HalError names a port or bus that cannot be opened
+    and says to start the devices first (for the run config file `source`)."""
+    try:
+        return (actuators_from_config(bus.hal, structure, clock, where="run config: hal"),
+                imu_from_config(bus.imu, where="run config: imu"))  # fmt: skip
+    except HalError as error:
+        raise HalError(f"{error}; {start_hint(source)}") from None
+
+
+def start_hint(source: str) -> str:
+    """How to start the devices of the run config file `source` (a shipped one by its name)."""
+    name = Path(source).stem if Path(source).parent == FOLDERS["config"] else source
+    return f"are the robot's devices on? (emulated: start `tensegrity emulate --config {name}` first)"

@@ -93,13 +93,15 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.app.run_config import load_run_config
     from tensegrity_roll.onboard.app.scene import load_scene
     from tensegrity_roll.onboard.app.stop_signals import StopSignals
-    from tensegrity_roll.onboard.core.atomic import write_text_atomic
+    from tensegrity_roll.onboard.core.atomic import writable_file, write_text_atomic
     from tensegrity_roll.onboard.core.errors import TensegrityError
 
     if not (math.isfinite(args.actuator_speed) and 0 < args.actuator_speed <= 1.0):
         raise TensegrityError(f"--actuator-speed must be in (0, 1] m/s, got {args.actuator_speed}")
     if not (math.isfinite(args.max_seconds) and args.max_seconds > 0):
         raise TensegrityError(f"--max-seconds must be a positive number, got {args.max_seconds}")
+    if args.info:
+        writable_file(args.info, "--info")  # before the devices start
     config = load_run_config(args.config)
     structure = config.structure
     scene = load_scene(find("scene", args.scene)) if args.scene else None

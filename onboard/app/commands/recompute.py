@@ -19,8 +19,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from tensegrity_roll.onboard.app.cli_args import cable_name, cable_names, print_json
     from tensegrity_roll.onboard.app.commands.greedy import (
         gravity_option,
@@ -28,6 +26,7 @@ def run(args: argparse.Namespace) -> int:
         parse_step,
         robust_options,
     )
+    from tensegrity_roll.onboard.core.atomic import writable_file
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.model.robot_files import load_robot
     from tensegrity_roll.onboard.search.recompute import CACHED, recompute
@@ -41,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     margin, error = robust_options(args)
     library = None
     if args.library:
-        path = Path(args.library)
+        path = writable_file(args.library, "--library")  # before the search, whose result it keeps
         library = load_library(path, structure) if path.exists() else PolicyLibrary(structure)
         held = len(library.policies)
     outcome = recompute(structure, library, step_type=args.step, base=base, edge=edge, broken=broken,
