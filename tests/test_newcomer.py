@@ -4,9 +4,14 @@ must not pass silently, messages in the user's terms, the small tools and output
 from __future__ import annotations
 
 import argparse
+import contextlib
+import errno
 import json
 import os
 import re
+import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -345,3 +350,156 @@ def test_help_speaks_to_the_user_not_of_the_projects_issues():
 
     texts = list(helps(build_parser()))
     assert len(texts) > 20 and not [t.splitlines()[0] for t in texts if re.search(r"\bissues?\b", t, re.I)]
+
+
+# outputs that cannot be written, parser errors, an early Ctrl-C, a run without devices ---------------
+@pytest.fixture
+def read_only(tmp_path, monkeypatch):
+    """A folder in which the OS refuses to create files (EROFS), as on a read-only mount; chmod
+    cannot make one when the tests run as root."""
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    real_open = os.open
+
+    def refusing(path, flags, *args, **kwargs):
+        if flags & (os.O_CREAT | os.O_WRONLY | os.O_RDWR) and Path(os.fsdecode(path)).parent == folder:
+            raise OSError(errno.EROFS, os.strerror(errno.EROFS), os.fsdecode(path))
+        return real_open(path, flags, *args, **kwargs)
+
+    monkeypatch.setattr(os, "open", refusing)
+    return folder
+
+
+CO_STEP = ["--step", "CO", "--lengths", "{neutral}"]
+
+
+@pytest.mark.parametrize(("args", "work", "message"), [
+    (["bench", "--out", "{ro}", "--steps", "1"], "onboard.app.bench:run_bench", "--out: cannot write '{ro}': "
+     "Read-only file system"),
+    (["tradeoff", "six-rod", "--out", "{ro}", "--no-search"], "tools.tradeoff:_relax_rows", "--out: cannot write"),
+    (["mgmc", "six-rod", "--step", "CO", "--samples", "2", "--plot", "{ro}"], "tools.mgmc:mgmc",
+     "--plot: cannot write '{ro}': Read-only file system"),
+    (["robustness", "six-rod", "--out", "{file}", "--trials", "1"], "tools.robustness:robustness",
+     "--out: cannot write '{file}': it is a file, not a folder"),
+    (["recompute", "six-rod", "--broken", "0-8", "--base", "0,4,8", "--axis", "0-4", "--library",
+      "{file}/sub/cache.yaml"], "onboard.search.recompute:recompute",
+     "--library: cannot write '{file}/sub/cache.yaml': '{file}' is a file, not a folder"),
+    (["recompute", "six-rod", "--broken", "0-8", "--base", "0,4,8", "--axis", "0-4", "--library",
+      "{ro}/cache.yaml"], "onboard.search.recompute:recompute", "--library: cannot write '{ro}/cache.yaml'"),
+    (["emulate", "--config", "six-rod-serial", "--info", "{dir}"], "hal.emulators.realtime:DeviceProcess",
+     "--info: cannot write '{dir}': it is a folder, not a file"),
+    (["policy", "show", "six-rod", "--png", "{file}/x.png"], None, "cannot write '{file}/x.png': '{file}' is a file"),
+    (["policy", "show", "six-rod", "--png", "{ro}/x.png"], None, "cannot write '{ro}/x.png': Read-only file system"),
+    (["evaluate", "six-rod", *CO_STEP, "--png", "{dir}"], None, "cannot write '{dir}.png': "),
+    (["evaluate", "six-rod", *CO_STEP, "--png", "{file}/x"], None, "cannot write '{file}/x.png': '{file}' is a"),
+])  # fmt: skip
+def test_an_unwritable_output_is_one_line_and_checked_before_the_work(capsys, tmp_path, read_only, monkeypatch,
+                                                                      args, work, message):  # fmt: skip
+    places = {"ro": read_only, "file": tmp_path / "taken", "dir": tmp_path / "folder", "neutral": tmp_path / "n.yaml"}
+    places["file"].write_text("x")
+    places["dir"].mkdir()
+    (places["dir"].parent / "folder.png").mkdir()  # `--png folder` writes folder.png: a folder too
+    places["neutral"].write_text("{}\n")
+    if work is not None:
+        module, name = work.split(":")
+
+        def started(*args, **kwargs):
+            raise AssertionError(f"{name} started before the output was checked")
+
+        monkeypatch.setattr(f"tensegrity_roll.{module}.{name}", started)
+    error = one_line_error(capsys, *[a.format(**places) for a in args])
+    assert message.format(**places) in error
+    assert sorted(p.name for p in read_only.iterdir()) == []
+
+
+def test_a_png_is_replaced_whole_or_not_at_all(tmp_path):
+    plt = plots._pyplot()
+    target = tmp_path / "x.png"
+    target.write_bytes(b"the old plot")
+    figure = plt.figure()
+
+    def dying(file, **kwargs):  # writes half a PNG, then the renderer fails
+        with open(file, "wb") if isinstance(file, (str, os.PathLike)) else contextlib.nullcontext(file) as stream:
+            stream.write(b"\x89PNG half")
+        raise RuntimeError("renderer failed")
+
+    figure.savefig = dying
+    with pytest.raises(RuntimeError):
+        plots._save(plt, figure, target)
+    assert target.read_bytes() == b"the old plot" and [p.name for p in tmp_path.iterdir()] == ["x.png"]
+
+
+def test_a_png_named_without_its_suffix_is_reported_as_written(capsys, tmp_path):
+    (tmp_path / "n.yaml").write_text("{}\n")
+    code, out, _ = cli(capsys, "evaluate", "six-rod", "--step", "CO", "--lengths", str(tmp_path / "n.yaml"),
+                       "--png", str(tmp_path / "shape"))  # fmt: skip
+    assert code == 0 and f"wrote {tmp_path / 'shape.png'}\n" in out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["n.yaml", "shape.png"]
+
+
+@pytest.mark.parametrize(("args", "line"), [
+    (["bench", "--steps", "nan"], "tensegrity bench: error: argument --steps: invalid int value: 'nan'"),
+    (["relax", "six-rod", "--frobnicate"], "tensegrity relax: error: unrecognized arguments: --frobnicate"),
+    (["policy", "show", "six-rod", "--frob"], "tensegrity policy show: error: unrecognized arguments: --frob"),
+    (["policy"], "tensegrity policy: error: the following arguments are required: VERB"),
+    ([], "tensegrity: error: the following arguments are required: COMMAND"),
+])  # fmt: skip
+def test_parser_errors_are_one_line_naming_the_command_and_its_help(capsys, args, line):
+    with pytest.raises(SystemExit) as leave:
+        main(args)
+    command = line.split(": error")[0]
+    assert leave.value.code == 2 and capsys.readouterr().err == f"{line} ({command} --help for usage)\n"
+
+
+def test_the_tools_parser_errors_are_one_line_too(capsys, monkeypatch):
+    from tensegrity_roll.tools import benchmark
+
+    monkeypatch.setattr(sys, "argv", ["benchmark", "--repeat", "x"])
+    with pytest.raises(SystemExit) as leave:
+        benchmark.main()
+    prog = "python -m tensegrity_roll.tools.benchmark"
+    assert leave.value.code == 2 and capsys.readouterr().err == (
+        f"{prog}: error: argument --repeat: invalid int value: 'x' ({prog} --help for usage)\n")
+
+
+EARLY_CTRL_C = """
+import sys
+class Blocked:
+    def find_spec(self, name, path=None, target=None):
+        if name == {module!r}:
+            print("importing", flush=True)
+            sys.stdin.read()  # until the parent's SIGINT
+        return None
+sys.meta_path.insert(0, Blocked())
+sys.argv = ["tensegrity", "bench", "--steps", "1"]
+from tensegrity_roll.onboard.app.console import main
+raise SystemExit(main())
+"""
+
+
+@pytest.mark.parametrize("module", ["tensegrity_roll.onboard.app.cli", "tensegrity_roll.onboard.app.commands.bench"])
+def test_ctrl_c_while_the_command_line_is_imported_is_one_line_and_130(module):
+    """The console script's main, interrupted while it imports the command line or the subcommand
+    (the child waits there for the signal: no timing)."""
+    child = subprocess.Popen([sys.executable, "-c", EARLY_CTRL_C.format(module=module)], cwd=REPO, text=True,
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+    try:
+        assert child.stdout.readline() == "importing\n"
+        child.send_signal(signal.SIGINT)
+        _, err = child.communicate(timeout=120)
+    finally:
+        child.kill()
+    assert child.returncode == 130 and err == "tensegrity: interrupted\n"
+    assert 'tensegrity = "tensegrity_roll.onboard.app.console:main"' in (REPO / "pyproject.toml").read_text()
+
+
+def test_a_run_without_its_devices_names_the_port_once_and_says_to_start_them(capsys, tmp_path):
+    from tensegrity_roll.onboard.app import named, wiring
+
+    config = (named.FOLDERS["config"] / "six-rod-serial.yaml").read_text()
+    config = config.replace("/tmp/tensegrity-six-rod-serial", str(tmp_path / "absent"))
+    (tmp_path / "robot.yaml").write_text(config)
+    error = one_line_error(capsys, "run", "--config", str(tmp_path / "robot.yaml"))
+    assert f"cannot open serial port '{tmp_path / 'absent'}/imu': No such file or directory; " in error
+    assert "Errno" not in error and f"start `tensegrity emulate --config {tmp_path / 'robot.yaml'}` first" in error
+    assert "--config six-rod-serial`" in wiring.start_hint(str(named.FOLDERS["config"] / "six-rod-serial.yaml"))

@@ -18,7 +18,6 @@ library loads and answers for every equivalent failure, base and edge by diction
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import itertools
 import json
@@ -29,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
@@ -195,7 +195,7 @@ def write_library(structure: Structure, entries: Iterable[dict], path: Path) -> 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tensegrity_roll.tools.atlas", description=__doc__.split("\n")[0])
+    parser = OneLineParser(prog="python -m tensegrity_roll.tools.atlas", description=__doc__.split("\n")[0])
     parser.add_argument("robot")
     parser.add_argument("--out", type=Path, default=Path("atlas"))
     parser.add_argument("--pairs", choices=["none", "adjacent", "all"], default="adjacent")

@@ -29,6 +29,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
+
 if TYPE_CHECKING:  # numpy is imported where it is used: `tensegrity benchmark --help` stays light
     import numpy as np
 
@@ -564,7 +566,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(prog="python -m tensegrity_roll.tools.benchmark")
+    parser = OneLineParser(prog="python -m tensegrity_roll.tools.benchmark")
     add_arguments(parser)
     return run(parser.parse_args())
 

@@ -32,13 +32,13 @@ returns the cables to the neutral); a kept one records the moment it was measure
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 from tensegrity_roll.onboard.autonomy.controller import ControllerConfig
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.model.robot_files import load_robot
@@ -282,7 +282,7 @@ def comparison_table(paths: Sequence[Path]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="python -m tensegrity_roll.tools.build_libraries", description=__doc__.split("\n")[0]
     )
     parser.add_argument("robots", nargs="*", default=["six-rod", "twelve-rod"])

@@ -14,13 +14,13 @@
 
 from __future__ import annotations
 
-import argparse
 import time
 from collections.abc import Sequence
 
 import numpy as np
 from tensegrity_roll.hal.world.dynamic import DynamicConfig, DynamicRobot
 from tensegrity_roll.onboard.app.cli_args import print_json
+from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
@@ -111,8 +111,8 @@ def check(parts: Sequence[str] = tuple(PARTS)) -> dict:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tensegrity_roll.tools.dynamic_check",
-                                     description=__doc__.split("\n")[0])  # fmt: skip
+    parser = OneLineParser(prog="python -m tensegrity_roll.tools.dynamic_check",
+                           description=__doc__.split("\n")[0])  # fmt: skip
     parser.add_argument("--only", choices=list(PARTS), action="append",
                         help="only this check (repeatable; e.g. --only sag prints the sag figures in ~20 s)")
     parser.add_argument("--json", action="store_true")

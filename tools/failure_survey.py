@@ -13,7 +13,6 @@ are the computed case's; `computed: false` marks them). Default budget 1 s per s
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import json
 import time
@@ -21,6 +20,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 from tensegrity_roll.onboard.core.atomic import write_text_atomic
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
@@ -154,7 +154,7 @@ def run_survey(robots: dict[str, tuple[int | None, int]], budget: float, seed: i
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="python -m tensegrity_roll.tools.failure_survey", description=__doc__.split("\n")[0]
     )
     parser.add_argument("--six-pairs", type=int, default=6, help="sampled cable pairs of the six-rod")

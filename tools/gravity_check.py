@@ -14,11 +14,11 @@
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Sequence
 
 import numpy as np
 from tensegrity_roll.onboard.app.cli_args import print_json
+from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import ground, stability
@@ -95,8 +95,8 @@ def policies(structure: Structure) -> list[dict]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tensegrity_roll.tools.gravity_check",
-                                     description=__doc__.split("\n")[0])  # fmt: skip
+    parser = OneLineParser(prog="python -m tensegrity_roll.tools.gravity_check",
+                           description=__doc__.split("\n")[0])  # fmt: skip
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--seconds", type=float, default=10.0, help="simulated settling time (default 10 s)")
     parser.add_argument("--skip-dynamic", action="store_true", help="policies only (no MuJoCo)")

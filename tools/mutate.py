@@ -29,6 +29,8 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
+
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = "tensegrity_roll"
 
@@ -260,8 +262,8 @@ def _run_seeded(groups: list[str], timeout: float, as_json: bool) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tensegrity_roll.tools.mutate", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    parser = OneLineParser(prog="python -m tensegrity_roll.tools.mutate", description=__doc__,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     parser.add_argument("--group", action="append", choices=sorted(GROUPS), help="a group to run (default: all)")
     parser.add_argument("--list", action="store_true", help="list the mutants without running the tests")
     parser.add_argument("--seeded", action="store_true",

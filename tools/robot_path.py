@@ -13,7 +13,6 @@ standard error; latencies are measured on the monotonic clock, which both proces
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import itertools
 import json
@@ -31,6 +30,7 @@ from typing import IO
 
 import yaml
 from tensegrity_roll.onboard.app.named import find
+from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 from tensegrity_roll.onboard.autonomy.runlog import read_log
 
 CLI = [sys.executable, "-m", "tensegrity_roll.onboard"]
@@ -365,8 +365,8 @@ def injected(folder: Path, robot: str, bus: str, injection: str, timeout: float 
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tensegrity_roll.tools.robot_path",
-                                     description=__doc__.split("\n\n")[0])  # fmt: skip
+    parser = OneLineParser(prog="python -m tensegrity_roll.tools.robot_path",
+                           description=__doc__.split("\n\n")[0])  # fmt: skip
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--folder", default="runs/robot-path", help="work folder (configs, logs)")
     parser.add_argument("--only", action="append", metavar="SCENARIO",

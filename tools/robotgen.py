@@ -12,13 +12,13 @@ convex hull of the start positions, and classified by `classify_face`.
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
+from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 
 SIX_ROD_CABLES_1_BASED = [
     (1, 5), (1, 6), (1, 9), (1, 11), (2, 7), (2, 8), (2, 9), (2, 11), (3, 5), (3, 6), (3, 10),
@@ -322,7 +322,7 @@ def write_yaml(document: dict, path: Path) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="python -m tensegrity_roll.tools.robotgen", description=__doc__.split("\n")[0]
     )
     parser.add_argument("family", choices=["six-rod", "twelve-rod", "sphere", "shipped"])

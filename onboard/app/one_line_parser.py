@@ -4,24 +4,23 @@ exit status 2, instead of argparse's usage block followed by the error.
 `OneLineParser` is the top level (`tensegrity`, `python -m tensegrity_roll.tools.NAME`); its
 subcommands' parsers are `CommandParser`s, which report arguments they do not know themselves, so
 `tensegrity relax six-rod --frobnicate` names `tensegrity relax`, not the top level. Standard
-library only: `tensegrity --help` imports it.
+library only, and not even `typing` (6 ms here): `tensegrity --help` imports it.
 """
 
 from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
-from typing import Any, NoReturn
 
 
 class OneLineParser(argparse.ArgumentParser):
     """`argparse.ArgumentParser` whose errors are one line naming the command and its --help."""
 
-    def add_subparsers(self, **kwargs: Any) -> Any:
+    def add_subparsers(self, **kwargs: object) -> argparse._SubParsersAction:
         """As argparse's, its parsers CommandParsers."""
         return super().add_subparsers(**{"parser_class": CommandParser, **kwargs})
 
-    def error(self, message: str) -> NoReturn:
+    def error(self, message: str) -> None:  # never returns: exits 2
         self.exit(2, f"{self.prog}: error: {message} ({self.prog} --help for usage)\n")
 
 
