@@ -20,7 +20,7 @@ import sys
 from collections.abc import Sequence
 from types import ModuleType
 
-from tensegrity_roll.onboard.app.console import interrupted
+from tensegrity_roll.onboard.app.exit_codes import interrupted
 from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 from tensegrity_roll.onboard.core.errors import TensegrityError
 

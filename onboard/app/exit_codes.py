@@ -3,6 +3,8 @@ and in the README."""
 
 from __future__ import annotations
 
+import sys
+
 OK = 0  # the run ended as asked: its steps done, or the goal reached
 INCOMPLETE = 1  # ended early without a device fault: no step possible, the time limit, (bench) no step made
 USAGE = 2  # bad input (config, scene, flags): one line naming the problem
@@ -36,3 +38,10 @@ def for_outcome(outcome: str) -> int:
 def table_text() -> str:
     """The table as plain text lines, for --help."""
     return "exit status:\n" + "\n".join(f"  {code:3d}  {meaning}" for code, meaning in TABLE)
+
+
+def interrupted() -> int:
+    """Say so on standard error, in one line; the exit status of a Ctrl-C (the command line's, when
+    no run summary is written)."""
+    print("tensegrity: interrupted", file=sys.stderr)
+    return SIGINT
