@@ -503,3 +503,165 @@ def test_a_run_without_its_devices_names_the_port_once_and_says_to_start_them(ca
     assert f"cannot open serial port '{tmp_path / 'absent'}/imu': No such file or directory; " in error
     assert "Errno" not in error and f"start `tensegrity emulate --config {tmp_path / 'robot.yaml'}` first" in error
     assert "--config six-rod-serial`" in wiring.start_hint(str(named.FOLDERS["config"] / "six-rod-serial.yaml"))
+
+
+# device failures are device faults (exit 3), not bad input ---------------------------------------
+@pytest.fixture
+def silent_port():
+    """A pty nobody answers on: a spool board that is plugged in and silent."""
+    board, host = os.openpty()
+    yield os.ttyname(host)
+    os.close(board)
+    os.close(host)
+
+
+@pytest.mark.parametrize("verb", ["scan", "hold", "clear-faults"])
+def test_a_silent_board_is_a_device_fault(capsys, silent_port, verb):
+    code, out, err = cli(capsys, "hw", verb, "--seconds", "0.05", "--hal", "serial", "--port", silent_port)
+    assert "silent: board serial" in out and code == 3
+    assert err == "tensegrity: device fault: board serial did not answer within 0.05 s\n"
+
+
+def test_a_board_that_does_not_activate_is_a_device_fault(capsys, silent_port, monkeypatch):
+    from tensegrity_roll.hal import interfaces
+
+    monkeypatch.setattr(interfaces, "ACTIVATION_WAIT", 0.05)
+    code, _, err = cli(capsys, "hw", "jog", "0-4", "0.001", "--hal", "serial", "--port", silent_port)
+    assert code == 3 and err.startswith("tensegrity: device fault: activation failed: no feedback from the spool")
+
+
+class _SpinningImu:
+    """An IMU that sends samples, none of them at rest (the robot is being carried)."""
+
+    def __init__(self) -> None:
+        self.time = 0.0
+
+    def samples(self):
+        from tensegrity_roll.hal.interfaces import ImuSample
+
+        self.time += 0.1
+        return [ImuSample(self.time, np.array([0.0, 0.0, 9.81]), np.array([0.0, 0.0, 2.0]))]
+
+    def close(self) -> None:
+        pass
+
+
+@pytest.mark.parametrize("imu", ["silent", "spinning"])
+def test_run_without_start_tells_a_silent_imu_from_one_that_fits_no_face(tmp_path, monkeypatch, imu):
+    from itertools import count
+
+    from tensegrity_roll.onboard.app import robot_run
+    from tensegrity_roll.onboard.app.run_config import load_run_config
+    from tensegrity_roll.onboard.app.stop_signals import StopSignals
+
+    config = tmp_path / "robot.yaml"
+    config.write_text(f"robot: six-rod\nhal: {{kind: can, interface: virtual, channel: imu-{imu}-{os.getpid()}}}\n"
+                      f"imu: {{port: 'loop://'}}\nlog: {tmp_path}\n")  # fmt: skip
+    if imu == "spinning":
+        opened = robot_run.open_hal
+        monkeypatch.setattr(robot_run, "open_hal", lambda *a: (opened(*a)[0], _SpinningImu()))
+    ticks = count()
+    heard = []
+    summary, code = robot_run.RobotRun(load_run_config(str(config)), clock=lambda: 0.25 * next(ticks)).execute(
+        StopSignals(), 10.0, heard.append)  # a clock that runs fast: the 3 s base deadline passes at once
+    if imu == "silent":
+        assert code == 3 and summary["outcome"] == "fault: IMU_SILENT"
+        assert heard == [f"fault IMU_SILENT: no IMU sample within {robot_run.BASE_DEADLINE} s "
+                         "(is the IMU connected and powered?)"]  # fmt: skip
+    else:
+        assert code == 2 and summary["outcome"].startswith("error: cannot identify the base polygon from the IMU")
+
+
+# absurd numbers are refused, one line each -------------------------------------------------------
+@pytest.mark.parametrize(("kind", "line", "message"), [
+    ("scene", "goal: [1.0e300, 0]", "scene: goal[0]: 1e+300 m is outside [-1000, 1000] m"),
+    ("scene", "goal: [0, .nan]", "scene: goal[1]: must be finite"),
+    ("scene", "imu_noise: {accel: -1}", "scene: imu_noise.accel: -1 m/s² is outside [0, 10] m/s²"),
+    ("scene", "ground: {incline_deg: 5, direction_deg: 1.0e300}", "scene: ground.direction_deg: 1e+300° is outside"),
+    ("scene", "faults: [{kind: imu_dropout, at_step: 1, duration: -5}]", "scene: faults[0].duration: -5 s is outside"),
+    ("config", "goal: [-1.0e300, 0]", "run config: goal[0]: -1e+300 m is outside [-1000, 1000] m"),
+    ("config", "controller: {goal_radius: 1.0e300}", "run config: controller.goal_radius must be positive and at most"),
+])  # fmt: skip
+def test_absurd_scene_and_run_config_numbers_are_one_line_errors(capsys, tmp_path, kind, line, message):
+    file = tmp_path / f"{kind}.yaml"
+    if kind == "scene":
+        file.write_text(f"robot: six-rod\nsteps: 1\n{line}\n")
+        args = ["bench", "--scene", str(file), "--out", str(tmp_path)]
+    else:
+        file.write_text(f"robot: six-rod\nstart: [0, 4, 8]\n{line}\nhal: {{kind: can}}\n")
+        args = ["run", "--config", str(file)]
+    assert message in one_line_error(capsys, *args)
+
+
+def test_a_bench_that_starts_at_its_goal_is_done(capsys, tmp_path):
+    scene = tmp_path / "scene.yaml"
+    scene.write_text("robot: six-rod\nsteps: 2\ngoal: [0, 0]\n")
+    code, out, _ = cli(capsys, "bench", "--scene", str(scene), "--out", str(tmp_path), "--no-plot")
+    assert "done (goal reached): 0/0 steps" in out and code == 0
+
+
+@pytest.mark.parametrize(("flag", "value", "message"), [
+    ("--energy-weight", "nan", "--energy-weight: must be finite"),
+    ("--energy-weight", "-1", "--energy-weight: -1 m/J is outside [0, 1000] m/J"),
+    ("--h-target", "nan", "--h-target: must be finite"),
+    ("--h-target", "5", "--h-target: 5 m is outside [-1, 1] m"),
+])  # fmt: skip
+def test_mgmc_refuses_absurd_weights_and_targets(capsys, flag, value, message):
+    assert message in one_line_error(capsys, "mgmc", "six-rod", "--step", "CO", flag, value)
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--rod-length", "nan"], "--rod-length must be a positive number, got nan"),
+    (["--rod-length", "-0.4"], "--rod-length must be a positive number, got -0.4"),
+    (["--mass", "inf"], "--mass must be a positive number, got inf"),
+    (["--d-min", "0.5"], "cables[0]: d_min 0.5 m is greater than d_max 0.3 m"),
+    (["--out", "{dir}"], "is a directory, not a file"),
+])  # fmt: skip
+def test_robotgen_refuses_absurd_robots_in_one_line(capsys, tmp_path, args, message):
+    from tensegrity_roll.tools import robotgen
+
+    out = ["--out", str(tmp_path / "robot.yaml")] if "--out" not in args else []
+    code = robotgen.main(["six-rod", *[a.format(dir=tmp_path) for a in args], *out])
+    captured = capsys.readouterr()
+    assert code == 2 and captured.err.count("\n") == 1 and message in captured.err, captured.err
+    assert not (tmp_path / "robot.yaml").exists()
+
+
+def test_robotgen_shipped_says_what_it_wrote(capsys, monkeypatch):
+    from tensegrity_roll.tools import robotgen
+
+    written = []
+    monkeypatch.setattr(robotgen, "write_yaml", lambda document, path: written.append(path))
+    assert robotgen.main(["shipped"]) == 0
+    assert capsys.readouterr().out.splitlines() == [f"wrote {path}" for path in written] and len(written) == 3
+
+
+def test_greedy_and_mgmc_say_not_found(capsys):
+    code, out, _ = cli(capsys, "mgmc", "six-rod", "--step", "CO", "--generations", "1", "--samples", "3")
+    assert code == 1 and out.startswith("six-rod CO: not found (no sample tips), h = +")
+    code, out, _ = cli(capsys, "greedy", "six-rod", "--step", "CO", "--max-evaluations", "2")
+    assert code == 1 and out.startswith("six-rod CO: not found (the evaluation budget ran out before the goal was "
+                                        "met), h = +")  # fmt: skip
+
+
+def test_greedy_says_when_the_damaged_structure_has_no_prestress(capsys):
+    broken = [a for cable in ("0-4", "0-8", "4-8", "0-10", "0-5") for a in ("--broken", cable)]
+    code, out, _ = cli(capsys, "greedy", "six-rod", "--step", "CO", *broken, "--max-evaluations", "3")
+    assert code == 1 and "\n  at neutral lengths the damaged structure is a mechanism" in out
+
+
+@pytest.mark.parametrize("command", ["greedy", "mgmc", "recompute"])
+def test_step_help_names_every_step_type(command):
+    parser = build_parser([command])._subparsers._group_actions[0].choices[command]
+    assert "twelve-rod PD/DP/TD" in parser.format_help()
+    assert command == "recompute" or "exit status: 0" in parser.format_help()
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["policy", "show", "six-rod", "--step", "XX"], "robot 'six-rod' has no step type 'XX' (choices: CO, OC, OO)"),
+    (["relax", "six-rod", "--base", "0,4,8"], "--base and --friction need --gravity"),
+    (["relax", "six-rod", "--broken", "0-8", "--jammed", "0-8=0.25"], "cable 0-8 is both --broken and --jammed"),
+    (["greedy", "six-rod", "--step", "CO", "--broken", "0-8", "--jammed", "0-8=0.25"], "is both --broken and"),
+])  # fmt: skip
+def test_options_that_would_be_ignored_are_refused(capsys, args, message):
+    assert message in one_line_error(capsys, *args)
