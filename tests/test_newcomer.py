@@ -665,3 +665,24 @@ def test_step_help_names_every_step_type(command):
 ])  # fmt: skip
 def test_options_that_would_be_ignored_are_refused(capsys, args, message):
     assert message in one_line_error(capsys, *args)
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["hw", "scan", "--hal", "serial", "--port", "loop://", "--seconds", "nan"], "--seconds and --timeout must be"),
+    (["hw", "jog", "0-4", "0.01", "--hal", "serial", "--port", "loop://", "--timeout", "inf"], "must be positive and"),
+    (["hw", "conformance", "--emulated", "--hal", "serial", "--step", "nan"], "--step must be a length in metres"),
+    (["robustness", "six-rod", "--release-angle", "nan"], "--release-angle must be in [0, 90] degrees, got nan"),
+])  # fmt: skip
+def test_nan_times_and_lengths_are_one_line_errors(capsys, args, message):
+    assert message in one_line_error(capsys, *args)
+
+
+@pytest.mark.parametrize("args", [["--deformation", "nan", "1"], ["--deformation", "0.9", "0.5"], ["--holds", "nan"],
+                                  ["--mgmc-landing", "0.01", "-1"]])  # fmt: skip
+def test_build_libraries_refuses_absurd_ranges_before_searching(capsys, monkeypatch, args):
+    from tensegrity_roll.tools import build_libraries
+
+    monkeypatch.setattr(build_libraries, "build", lambda *a: pytest.fail("searched with an absurd range"))
+    with pytest.raises(SystemExit) as done:
+        build_libraries.main(["six-rod", "--dynamic", "1", *args])
+    assert done.value.code == 2 and "error: --" in capsys.readouterr().err
