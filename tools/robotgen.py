@@ -20,6 +20,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
+from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 from tensegrity_roll.onboard.core.errors import TensegrityError
 
 SIX_ROD_CABLES_1_BASED = [
@@ -324,7 +325,7 @@ def write_yaml(document: dict, path: Path) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="python -m tensegrity_roll.tools.robotgen", description=__doc__.split("\n")[0]
     )
     parser.add_argument("family", choices=["six-rod", "twelve-rod", "sphere", "shipped"])
