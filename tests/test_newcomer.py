@@ -412,6 +412,25 @@ def test_an_unwritable_output_is_one_line_and_checked_before_the_work(capsys, tm
     assert sorted(p.name for p in read_only.iterdir()) == []
 
 
+def test_a_read_only_library_still_answers_a_cached_recompute(capsys, tmp_path, read_only):
+    """A library on a read-only root (onboard) answers the lookups it holds; only a new policy needs
+    writing, and that is written after the report (so a failed write loses no policy)."""
+    step = ["recompute", "six-rod", "--broken", "0-8", "--base", "0,4,8", "--axis", "0-4", "--json", "--library"]
+    code, out, _ = cli(capsys, *step, str(tmp_path / "cache.yaml"))
+    assert code == 0 and json.loads(out)["cached"] is False
+    (read_only / "cache.yaml").write_bytes((tmp_path / "cache.yaml").read_bytes())  # `open` is not refused
+    code, out, _ = cli(capsys, *step, str(read_only / "cache.yaml"))
+    assert code == 0 and json.loads(out)["cached"] is True
+
+
+def test_greedy_exits_1_when_its_margin_is_not_met(capsys):
+    """The exit status follows the search's goal (h ≤ −margin), not only the tip (h ≤ 0)."""
+    code, out, _ = cli(capsys, "greedy", "six-rod", "--step", "CO", "--margin", "0.3", "--max-evaluations", "400",
+                       "--json")  # fmt: skip
+    report = json.loads(out)
+    assert report["heuristic"] <= 0 and report["status"] != "found" and code == 1
+
+
 def test_a_png_is_replaced_whole_or_not_at_all(tmp_path):
     plt = plots._pyplot()
     target = tmp_path / "x.png"
@@ -489,6 +508,7 @@ def test_ctrl_c_while_the_command_line_is_imported_is_one_line_and_130(module):
         _, err = child.communicate(timeout=120)
     finally:
         child.kill()
+        child.wait()
     assert child.returncode == 130 and err == "tensegrity: interrupted\n"
     assert 'tensegrity = "tensegrity_roll.onboard.app.console:main"' in (REPO / "pyproject.toml").read_text()
 

@@ -72,9 +72,14 @@ class _Pty:
         temporary.symlink_to(self.path)
         os.replace(temporary, self.link)
 
+    def unlink(self) -> None:
+        """Remove the link if it still leads to this pty (another emulator may have taken the path since)."""
+        with contextlib.suppress(OSError):
+            if self.link.is_symlink() and os.readlink(self.link) == self.path:
+                self.link.unlink()
+
     def close(self) -> None:
-        if self.link.is_symlink() and os.readlink(self.link) == self.path:
-            self.link.unlink()
+        self.unlink()
         for fd in (self.master, self.slave):
             with contextlib.suppress(OSError):
                 os.close(fd)
@@ -188,8 +193,7 @@ class DeviceProcess:
         left behind would point at a pty number the system gives to the next process that asks),
         then the process ends at once, closing nothing and saying nothing."""
         for pty in self.ptys:
-            with contextlib.suppress(OSError):
-                pty.link.unlink()
+            pty.unlink()
         os._exit(EXIT_STATUS)
 
     def close(self) -> None:

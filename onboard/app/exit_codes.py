@@ -19,7 +19,7 @@ TABLE = (
     (USAGE, "bad input: config, scene or flags (one line names the problem)"),
     (DEVICE_FAULT, "a device fault ended the run (named in the summary's outcome and in the log)"),
     (ESTOP, "e-stop"),
-    (SIGINT, "SIGINT (Ctrl-C): summary written, actuators holding"),
+    (SIGINT, "SIGINT (Ctrl-C): summary written, actuators holding (neither yet before the run has started)"),
     (SIGTERM, "SIGTERM: summary written, actuators holding"),
 )
 

@@ -26,7 +26,7 @@ from tensegrity_roll.onboard.app.wiring import open_hal
 from tensegrity_roll.onboard.autonomy.base_finder import resting_base
 from tensegrity_roll.onboard.autonomy.controller import Controller
 from tensegrity_roll.onboard.autonomy.runlog import RunLog
-from tensegrity_roll.onboard.core.errors import TensegrityError
+from tensegrity_roll.onboard.core.errors import DeviceFaultError, TensegrityError
 from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.policies.library import PolicyLibrary, load_libraries, load_library
 
@@ -96,6 +96,9 @@ class RobotRun:
             self._loop(controller, stop, max_seconds, progress)
             outcome = controller.done or ("stopped" if stop.requested else "time limit")
             code = stop.exit_code or exit_codes.for_outcome(outcome)
+        except DeviceFaultError as error:  # a device that does not answer: a fault, not bad input
+            outcome, code = f"fault: {error}", exit_codes.DEVICE_FAULT
+            progress(f"fault: {error}")
         except TensegrityError as error:
             outcome, code = f"error: {error}", exit_codes.USAGE
             progress(f"error: {error}")

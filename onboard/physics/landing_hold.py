@@ -90,7 +90,8 @@ def roll_margin(structure: Structure, positions: np.ndarray, rows: np.ndarray) -
     for k in np.flatnonzero(faces >= 0):
         a, b = int(table.a[rows[k]]), int(table.b[rows[k]])
         far = [n for n in structure.faces[faces[k]].nodes if n not in (a, b)]
-        assert len(far) in (1, 2), "a landing face is a triangle or a quadrilateral (stability.step_table)"
+        if len(far) not in (1, 2):
+            raise ValueError(f"landing face {faces[k]} is not a triangle or a quadrilateral (stability.step_table)")
         x, centre = positions[k], com[k]
         if len(far) == 2:
             across = _line_distance(x[far[0]], x[far[1]], centre)

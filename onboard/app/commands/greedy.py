@@ -57,8 +57,8 @@ def robust_options(args: argparse.Namespace) -> tuple[float, ModelError | None]:
     return float(args.margin), ModelError() if args.robust else None
 
 
-EXIT_STATUS = ("exit status: 0 a policy that tips (h ≤ 0) was found, 1 none within the budget (the line says "
-               "why), 2 bad input (one line names the problem)")
+EXIT_STATUS = ("exit status: 0 a policy that meets the goal was found (h ≤ −margin, and the robust h too with "
+               "--robust), 1 none within the budget (the line says why), 2 bad input (one line names the problem)")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -218,4 +218,4 @@ def run(args: argparse.Namespace) -> int:
         print_json(report)
     else:
         print_summary(report)
-    return 0 if result.feasible else 1
+    return 0 if result.ok else 1

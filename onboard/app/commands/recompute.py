@@ -19,6 +19,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from tensegrity_roll.onboard.app.cli_args import cable_name, cable_names, print_json
     from tensegrity_roll.onboard.app.commands.greedy import (
         gravity_option,
@@ -40,14 +42,16 @@ def run(args: argparse.Namespace) -> int:
     margin, error = robust_options(args)
     library = None
     if args.library:
-        path = writable_file(args.library, "--library")  # before the search, whose result it keeps
-        library = load_library(path, structure) if path.exists() else PolicyLibrary(structure)
+        path = Path(args.library)
+        if path.is_file():  # read-only answers cached lookups (an onboard library on a read-only root)
+            library = load_library(path, structure)
+        else:  # made by the search: checked before it
+            writable_file(path, "--library")
+            library = PolicyLibrary(structure)
         held = len(library.policies)
     outcome = recompute(structure, library, step_type=args.step, base=base, edge=edge, broken=broken,
                         jammed=jammed, budget=args.budget, max_evaluations=args.max_evaluations, margin=margin,
                         robust=error, gravity=gravity_option(args))  # fmt: skip
-    if library is not None and len(library.policies) > held:
-        library.save(args.library)
     policy = outcome.policy
     report = {
         "robot": structure.name,
@@ -87,4 +91,6 @@ def run(args: argparse.Namespace) -> int:
                   f"{outcome.seconds * 1e3:.0f} ms")
         for other in outcome.alternatives:
             print(f"  alternative: {other['step_type']} over {other['axis']} h {other['heuristic']:+.4f} m")
+    if library is not None and len(library.policies) > held:  # after the report: a failed write loses no policy
+        library.save(path)
     return 0 if outcome.ok else 1
