@@ -482,7 +482,10 @@ def test_the_tools_parser_errors_are_one_line_too(capsys, monkeypatch):
 
 
 EARLY_CTRL_C = """
-import sys
+import signal, sys
+# as from a terminal: a shell without job control starts its background commands with SIGINT
+# ignored, and a child inherits that (a suite started with `make test &` would never see the signal)
+signal.signal(signal.SIGINT, signal.default_int_handler)
 class Blocked:
     def find_spec(self, name, path=None, target=None):
         if name == {module!r}:
