@@ -39,6 +39,7 @@ from tensegrity_roll.policies.policy import Policy
 from tensegrity_roll.policies.symmetry import face_image, symmetry_group
 from tensegrity_roll.tools import parallel
 from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
+from tensegrity_roll.tools.tool_main import at_least, one_line_errors
 
 Case = tuple[tuple[int, ...], str, int, tuple[int, int]]  # (broken cables, step type, base face, edge)
 
@@ -194,17 +195,21 @@ def write_library(structure: Structure, entries: Iterable[dict], path: Path) -> 
     return path
 
 
+PROG = "python -m tensegrity_roll.tools.atlas"
+
+
+@one_line_errors(PROG)
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = OneLineParser(prog="python -m tensegrity_roll.tools.atlas", description=__doc__.split("\n")[0])
+    parser = OneLineParser(prog=PROG, description=__doc__.split("\n")[0])
     parser.add_argument("robot")
     parser.add_argument("--out", type=Path, default=Path("atlas"))
     parser.add_argument("--pairs", choices=["none", "adjacent", "all"], default="adjacent")
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--workers", type=at_least(1), default=2)
     parser.add_argument("--scheduler", help="Dask scheduler address (default: local processes)")
-    parser.add_argument("--generations", type=int, default=10)
-    parser.add_argument("--samples", type=int, default=100)
+    parser.add_argument("--generations", type=at_least(1), default=10)
+    parser.add_argument("--samples", type=at_least(1), default=100)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--limit", type=int, help="stop after this many new cases (resume later)")
+    parser.add_argument("--limit", type=at_least(0), help="stop after this many new cases (resume later)")
     parser.add_argument("--step", action="append", default=[], help="only this step type (repeatable)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)

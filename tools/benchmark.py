@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
+from tensegrity_roll.tools.tool_main import one_line_errors
 
 if TYPE_CHECKING:  # numpy is imported where it is used: `tensegrity benchmark --help` stays light
     import numpy as np
@@ -576,8 +577,12 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+PROG = "python -m tensegrity_roll.tools.benchmark"
+
+
+@one_line_errors(PROG)
 def main() -> int:
-    parser = OneLineParser(prog="python -m tensegrity_roll.tools.benchmark")
+    parser = OneLineParser(prog=PROG)
     add_arguments(parser)
     return run(parser.parse_args())
 

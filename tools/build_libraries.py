@@ -51,6 +51,7 @@ from tensegrity_roll.policies.library import DYNAMIC_SUCCESS, LIBRARY_DIR, Polic
 from tensegrity_roll.policies.policy import RELEASES, Policy
 from tensegrity_roll.policies.verify import robust_policy_h, verify_policy
 from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
+from tensegrity_roll.tools.tool_main import at_least, one_line_errors
 
 PAPER_MGMC = {"six-rod": MgmcSettings(generations=30, samples=500, delta=0.01),
               "twelve-rod": MgmcSettings(generations=25, samples=100, delta=0.01)}  # fmt: skip
@@ -281,21 +282,23 @@ def comparison_table(paths: Sequence[Path]) -> str:
     return "\n".join(lines) + "\n"
 
 
+PROG = "python -m tensegrity_roll.tools.build_libraries"
+
+
+@one_line_errors(PROG)
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = OneLineParser(
-        prog="python -m tensegrity_roll.tools.build_libraries", description=__doc__.split("\n")[0]
-    )
+    parser = OneLineParser(prog=PROG, description=__doc__.split("\n")[0])
     parser.add_argument("robots", nargs="*", default=["six-rod", "twelve-rod"])
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--workers", type=at_least(1), default=2)
     parser.add_argument("--out", type=Path, default=LIBRARY_DIR)
-    parser.add_argument("--dynamic", type=int, default=0, metavar="TRIALS",
+    parser.add_argument("--dynamic", type=at_least(0), default=0, metavar="TRIALS",
                         help="then keep only the policies that land in the dynamic world (needs MuJoCo): "
                              "TRIALS draws of the sweep per candidate")
     parser.add_argument("--reuse", action="store_true",
                         help="with --dynamic: take the candidates from the library in --out instead of searching")
     parser.add_argument("--deformation", type=float, nargs=2, default=(0.6, 1.0), metavar=("LO", "HI"),
                         help="with --dynamic: the sweep's deformation fraction range (default 0.6 1.0)")
-    parser.add_argument("--keep", type=int, default=5, help="with --dynamic: at most this many per step type")
+    parser.add_argument("--keep", type=at_least(1), default=5, help="with --dynamic: at most this many per step type")
     parser.add_argument("--no-margins", action="store_true",
                         help="with --dynamic: no extra greedy candidates with margins")
     parser.add_argument("--holds", type=float, nargs="*", default=list(HOLDS), metavar="M",

@@ -26,6 +26,7 @@ from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.policies.library import load_shipped_library
+from tensegrity_roll.tools.tool_main import one_line_errors
 
 ROBOTS = ("six-rod", "twelve-rod")
 STEPS = (0.001, 0.002, 0.004)  # s
@@ -110,9 +111,12 @@ def check(parts: Sequence[str] = tuple(PARTS)) -> dict:
     return report
 
 
+PROG = "python -m tensegrity_roll.tools.dynamic_check"
+
+
+@one_line_errors(PROG)
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = OneLineParser(prog="python -m tensegrity_roll.tools.dynamic_check",
-                           description=__doc__.split("\n")[0])  # fmt: skip
+    parser = OneLineParser(prog=PROG, description=__doc__.split("\n")[0])
     parser.add_argument("--only", choices=list(PARTS), action="append",
                         help="only this check (repeatable; e.g. --only sag prints the sag figures in ~20 s)")
     parser.add_argument("--json", action="store_true")

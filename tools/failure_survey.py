@@ -27,6 +27,7 @@ from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.search.recompute import recompute
 from tensegrity_roll.policies.symmetry import face_image, symmetry_group
+from tensegrity_roll.tools.tool_main import at_least, one_line_errors, positive
 
 
 def survey_failure(structure: Structure, broken: list[int], budget: float) -> list[dict]:
@@ -153,14 +154,16 @@ def run_survey(robots: dict[str, tuple[int | None, int]], budget: float, seed: i
     return report
 
 
+PROG = "python -m tensegrity_roll.tools.failure_survey"
+
+
+@one_line_errors(PROG)
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = OneLineParser(
-        prog="python -m tensegrity_roll.tools.failure_survey", description=__doc__.split("\n")[0]
-    )
-    parser.add_argument("--six-pairs", type=int, default=6, help="sampled cable pairs of the six-rod")
-    parser.add_argument("--twelve-cables", type=int, default=6, help="sampled single cables of the twelve-rod")
-    parser.add_argument("--twelve-pairs", type=int, default=3, help="sampled cable pairs of the twelve-rod")
-    parser.add_argument("--budget", type=float, default=1.0, help="recompute time budget, s")
+    parser = OneLineParser(prog=PROG, description=__doc__.split("\n")[0])
+    parser.add_argument("--six-pairs", type=at_least(0), default=6, help="sampled cable pairs of the six-rod")
+    parser.add_argument("--twelve-cables", type=at_least(0), default=6, help="sampled single cables of the twelve-rod")
+    parser.add_argument("--twelve-pairs", type=at_least(0), default=3, help="sampled cable pairs of the twelve-rod")
+    parser.add_argument("--budget", type=positive, default=1.0, help="recompute time budget, s")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("out"))
     args = parser.parse_args(argv)

@@ -25,6 +25,7 @@ from tensegrity_roll.onboard.physics import ground, stability
 from tensegrity_roll.onboard.physics.pose import align_shape
 from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.policies.library import load_shipped_library
+from tensegrity_roll.tools.tool_main import one_line_errors, positive
 
 ROBOTS = ("six-rod", "twelve-rod")
 FRICTIONS = (0.0, 0.8, 2.0)
@@ -94,11 +95,14 @@ def policies(structure: Structure) -> list[dict]:
     return rows
 
 
+PROG = "python -m tensegrity_roll.tools.gravity_check"
+
+
+@one_line_errors(PROG)
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = OneLineParser(prog="python -m tensegrity_roll.tools.gravity_check",
-                           description=__doc__.split("\n")[0])  # fmt: skip
+    parser = OneLineParser(prog=PROG, description=__doc__.split("\n")[0])
     parser.add_argument("--json", action="store_true")
-    parser.add_argument("--seconds", type=float, default=10.0, help="simulated settling time (default 10 s)")
+    parser.add_argument("--seconds", type=positive, default=10.0, help="simulated settling time (default 10 s)")
     parser.add_argument("--skip-dynamic", action="store_true", help="policies only (no MuJoCo)")
     args = parser.parse_args(argv)
     report = {}

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
+from tensegrity_roll.tools.tool_main import one_line_errors
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = "tensegrity_roll"
@@ -261,8 +262,12 @@ def _run_seeded(groups: list[str], timeout: float, as_json: bool) -> int:
     return 0
 
 
+PROG = "python -m tensegrity_roll.tools.mutate"
+
+
+@one_line_errors(PROG)
 def main(argv: list[str] | None = None) -> int:
-    parser = OneLineParser(prog="python -m tensegrity_roll.tools.mutate", description=__doc__,
+    parser = OneLineParser(prog=PROG, description=__doc__,
                            formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     parser.add_argument("--group", action="append", choices=sorted(GROUPS), help="a group to run (default: all)")
     parser.add_argument("--list", action="store_true", help="list the mutants without running the tests")

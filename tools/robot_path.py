@@ -32,6 +32,7 @@ import yaml
 from tensegrity_roll.onboard.app.named import find
 from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 from tensegrity_roll.onboard.autonomy.runlog import read_log
+from tensegrity_roll.tools.tool_main import one_line_errors
 
 CLI = [sys.executable, "-m", "tensegrity_roll.onboard"]
 SPEED = 0.12  # m/s: actuators and deformation in these runs (the shipped default is slower)
@@ -364,9 +365,12 @@ def injected(folder: Path, robot: str, bus: str, injection: str, timeout: float 
             "traceback": "Traceback" in "".join(pair.run.other)}  # fmt: skip
 
 
+PROG = "python -m tensegrity_roll.tools.robot_path"
+
+
+@one_line_errors(PROG)
 def main(argv: list[str] | None = None) -> int:
-    parser = OneLineParser(prog="python -m tensegrity_roll.tools.robot_path",
-                           description=__doc__.split("\n\n")[0])  # fmt: skip
+    parser = OneLineParser(prog=PROG, description=__doc__.split("\n\n")[0])
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--folder", default="runs/robot-path", help="work folder (configs, logs)")
     parser.add_argument("--only", action="append", metavar="SCENARIO",

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 from tensegrity_roll.onboard.core.errors import TensegrityError
+from tensegrity_roll.tools.tool_main import one_line_errors
 
 SIX_ROD_CABLES_1_BASED = [
     (1, 5), (1, 6), (1, 9), (1, 11), (2, 7), (2, 8), (2, 9), (2, 11), (3, 5), (3, 6), (3, 10),
@@ -324,10 +325,12 @@ def write_yaml(document: dict, path: Path) -> None:
     write_text_atomic(path, header + dump_yaml(document))
 
 
+PROG = "python -m tensegrity_roll.tools.robotgen"
+
+
+@one_line_errors(PROG)
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = OneLineParser(
-        prog="python -m tensegrity_roll.tools.robotgen", description=__doc__.split("\n")[0]
-    )
+    parser = OneLineParser(prog=PROG, description=__doc__.split("\n")[0])
     parser.add_argument("family", choices=["six-rod", "twelve-rod", "sphere", "shipped"])
     parser.add_argument("--rods", type=int, default=30, help="sphere: number of rods (at least 3)")
     parser.add_argument("--rod-length", type=float)
@@ -348,11 +351,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"wrote {folder / name}.yaml")
         return 0
     options = {k: v for k, v in vars(args).items() if k not in ("family", "out", "rods") and v is not None}
-    try:
-        return _generate(parser, args, options)
-    except TensegrityError as error:
-        print(f"{parser.prog}: error: {error}", file=sys.stderr)
-        return 2
+    return _generate(parser, args, options)
 
 
 def _generate(parser: argparse.ArgumentParser, args: argparse.Namespace, options: dict) -> int:

@@ -1,0 +1,77 @@
+"""The workstation tools' own command lines (`python -m tensegrity_roll.tools.NAME`): bad input is
+one line and exit status 2, never a traceback, and an output that cannot be written is refused
+before the long computation starts."""
+
+from __future__ import annotations
+
+import ast
+import importlib
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from tensegrity_roll.tools import atlas, benchmark, build_libraries, failure_survey
+
+TOOLS = Path(build_libraries.__file__).parent
+
+
+def with_main() -> list[str]:
+    """The tools modules that define a top-level `main` (found in their source, not imported)."""
+    return sorted(path.stem for path in TOOLS.glob("*.py")
+                  if any(isinstance(node, ast.FunctionDef) and node.name == "main"
+                         for node in ast.parse(path.read_text(encoding="utf-8")).body))  # fmt: skip
+
+
+def one_line(capsys, code: int) -> str:
+    """The one line of standard error of a main that returned `code`, checked to be a one-line error."""
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "Traceback" not in err, err
+    return err
+
+
+def test_every_tools_main_ends_bad_input_the_one_shared_way():
+    names = with_main()
+    assert {"atlas", "build_libraries", "failure_survey", "robotgen", "benchmark"} <= set(names)
+    for name in names:
+        main = importlib.import_module(f"tensegrity_roll.tools.{name}").main
+        assert getattr(main, "one_line_errors", None) == f"python -m tensegrity_roll.tools.{name}", name
+
+
+@pytest.mark.parametrize(("module", "args", "line"), [
+    (atlas, ["nosuch"], "python -m tensegrity_roll.tools.atlas: error: unknown robot 'nosuch'"),
+    (build_libraries, ["nosuch", "--out", "{tmp}"],
+     "python -m tensegrity_roll.tools.build_libraries: error: unknown robot 'nosuch'"),
+])  # fmt: skip
+def test_a_tools_error_is_one_line_naming_the_tool(capsys, tmp_path, module, args, line):
+    code = module.main([a.format(tmp=tmp_path) for a in args])
+    assert one_line(capsys, code).startswith(line)
+
+
+def test_the_benchmarks_own_main_turns_its_error_into_one_line(capsys, monkeypatch):
+    monkeypatch.setattr(sys, "argv", ["benchmark", "--repeat", "0"])
+    assert one_line(capsys, benchmark.main()) == (
+        "python -m tensegrity_roll.tools.benchmark: error: --repeat must be at least 1, got 0\n")
+
+
+@pytest.mark.parametrize(("module", "args", "message"), [
+    (atlas, ["six-rod", "--workers", "0"], "argument --workers: must be at least 1, got 0"),
+    (build_libraries, ["six-rod", "--workers", "0"], "argument --workers: must be at least 1, got 0"),
+    (failure_survey, ["--six-pairs", "-3"], "argument --six-pairs: must be at least 0, got -3"),
+    (failure_survey, ["--budget", "-1"], "argument --budget: must be a finite number greater than 0, got -1"),
+    (failure_survey, ["--budget", "nan"], "argument --budget: must be a finite number greater than 0, got nan"),
+])  # fmt: skip
+def test_counts_no_computation_can_use_are_parser_errors(capsys, module, args, message):
+    """Once a traceback from the process pool or numpy (or, for a budget ≤ 0, a survey of nothing)."""
+    with pytest.raises(SystemExit) as leave:
+        module.main(args)
+    err = capsys.readouterr().err
+    assert leave.value.code == 2 and err.count("\n") == 1 and f"error: {message} (" in err
+
+
+def test_run_as_a_module_a_tools_error_is_one_line_and_status_2():
+    done = subprocess.run([sys.executable, "-m", "tensegrity_roll.tools.atlas", "nosuch"], capture_output=True,
+                          text=True, timeout=120)  # fmt: skip
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr.startswith("python -m tensegrity_roll.tools.atlas: error: unknown robot 'nosuch'")
+    assert done.stderr.count("\n") == 1

@@ -1,0 +1,74 @@
+"""What every `python -m tensegrity_roll.tools.NAME` main shares with the `tensegrity` command line:
+bad input ends with one line naming the problem and exit status 2, never a traceback.
+
+`one_line_errors(PROG)` wraps a main: a `TensegrityError` prints `PROG: error: MESSAGE` (a
+`DeviceFaultError` `PROG: device fault: MESSAGE`, status 3), a Ctrl-C `tensegrity: interrupted`
+(130), as `onboard.app.cli.main` does for `tensegrity`. Its parser is a `OneLineParser`, whose
+errors are one line too; `at_least` and `positive` are argparse types that refuse, in that one
+line, a count or an amount no computation could use (`--workers 0` would otherwise end in a
+traceback from the process pool).
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import math
+import sys
+from collections.abc import Callable
+from typing import TypeVar
+
+from tensegrity_roll.onboard.app import exit_codes
+from tensegrity_roll.onboard.core.errors import DeviceFaultError, TensegrityError
+
+Main = TypeVar("Main", bound=Callable[..., int])
+
+
+def one_line_errors(prog: str) -> Callable[[Main], Main]:
+    """A decorator for a tool's `main`: its exit status, or that of the one line it prints for
+    an error the user caused (see the module's docstring). `prog` is the name the line starts with."""
+
+    def wrap(main: Main) -> Main:
+        @functools.wraps(main)
+        def guarded(*args: object, **kwargs: object) -> int:
+            try:
+                return main(*args, **kwargs)
+            except DeviceFaultError as error:
+                print(f"{prog}: device fault: {error}", file=sys.stderr)
+                return exit_codes.DEVICE_FAULT
+            except TensegrityError as error:
+                print(f"{prog}: error: {error}", file=sys.stderr)
+                return exit_codes.USAGE
+            except KeyboardInterrupt:
+                return exit_codes.interrupted()
+
+        guarded.one_line_errors = prog  # type: ignore[attr-defined]  # marks a guarded main (tests check all are)
+        return guarded  # type: ignore[return-value]
+
+    return wrap
+
+
+def at_least(minimum: int) -> Callable[[str], int]:
+    """An argparse type: an int ≥ `minimum`, else the parser's one-line error."""
+
+    def count(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be at least {minimum}, got {value}")
+        return value
+
+    return count
+
+
+def positive(text: str) -> float:
+    """An argparse type: a finite number > 0 (seconds, metres, ...), else the parser's one-line error."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid number: {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number greater than 0, got {text}")
+    return value
