@@ -75,3 +75,28 @@ def test_run_as_a_module_a_tools_error_is_one_line_and_status_2():
     assert done.returncode == 2 and done.stdout == ""
     assert done.stderr.startswith("python -m tensegrity_roll.tools.atlas: error: unknown robot 'nosuch'")
     assert done.stderr.count("\n") == 1
+
+
+@pytest.mark.parametrize(("module", "work", "args", "message"), [
+    (build_libraries, "build", ["six-rod", "--out", "{file}"],
+     "--out: cannot write '{file}/six-rod.yaml': '{file}' is a file, not a folder"),
+    (build_libraries, "select_into", ["six-rod", "twelve-rod", "--reuse", "--dynamic", "1", "--out", "{dir}"],
+     "--out: cannot write '{dir}/twelve-rod.yaml': it is a folder, not a file"),
+    (failure_survey, "run_survey", ["--out", "{file}"],
+     "--out: cannot write '{file}/failure-survey.json': '{file}' is a file, not a folder"),
+    (failure_survey, "run_survey", ["--out", "{dir}"],
+     "--out: cannot write '{dir}/failure-survey.md': it is a folder, not a file"),
+])  # fmt: skip
+def test_an_unwritable_output_is_refused_before_the_work_starts(capsys, tmp_path, monkeypatch, module, work, args,
+                                                                 message):  # fmt: skip
+    places = {"file": tmp_path / "taken", "dir": tmp_path / "out"}
+    places["file"].write_text("x")
+    for name in ("twelve-rod.yaml", "failure-survey.md"):  # a folder where an output file should be
+        (places["dir"] / name).mkdir(parents=True)
+
+    def started(*args, **kwargs):
+        raise AssertionError(f"{work} started before the output was checked")
+
+    monkeypatch.setattr(module, work, started)
+    code = module.main([a.format(**places) for a in args])
+    assert one_line(capsys, code) == f"{module.PROG}: error: {message.format(**places)}\n"

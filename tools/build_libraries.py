@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 from tensegrity_roll.onboard.autonomy.controller import ControllerConfig
+from tensegrity_roll.onboard.core.atomic import writable_file
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
@@ -320,6 +321,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--deformation LO HI: 0 < LO <= HI <= 1, got {args.deformation[0]} {args.deformation[1]}")
     if not all(0 <= m < 1 for m in [*args.holds, *(m for pair in args.mgmc_landing for m in pair)]):
         parser.error("--holds and --mgmc-landing take lengths in metres in [0, 1)")
+    for robot in args.robots:  # before hours of searching whose libraries could not then be written
+        writable_file(args.out / f"{robot}.yaml", "--out")
     paths = []
     for robot in args.robots:
         path = args.out / f"{robot}.yaml" if args.reuse else build(robot, args.workers, args.out)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
-from tensegrity_roll.onboard.core.atomic import write_text_atomic
+from tensegrity_roll.onboard.core.atomic import writable_file, write_text_atomic
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
@@ -167,10 +167,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("out"))
     args = parser.parse_args(argv)
+    outputs = [writable_file(args.out / name, "--out") for name in ("failure-survey.json", "failure-survey.md")]
     report = run_survey({"six-rod": (None, args.six_pairs), "twelve-rod": (args.twelve_cables, args.twelve_pairs)},
                         args.budget, args.seed)  # fmt: skip
-    write_text_atomic(args.out / "failure-survey.json", json.dumps(report, indent=1))
-    write_text_atomic(args.out / "failure-survey.md", markdown(report))
+    write_text_atomic(outputs[0], json.dumps(report, indent=1))
+    write_text_atomic(outputs[1], markdown(report))
     for robot in report["robots"]:
         print(robot["robot"], robot["summary"])
     print(f"wrote {args.out / 'failure-survey.md'} and .json")
