@@ -100,3 +100,27 @@ def test_an_unwritable_output_is_refused_before_the_work_starts(capsys, tmp_path
     monkeypatch.setattr(module, work, started)
     code = module.main([a.format(**places) for a in args])
     assert one_line(capsys, code) == f"{module.PROG}: error: {message.format(**places)}\n"
+
+
+def relax_row(setting: str, seconds: float, length_error: float) -> dict:
+    return {"kind": "relax", "setting": setting, "seconds": seconds, "iterations": 20.0, "length_error": length_error,
+            "h_error": 1e-9, "converged": 1.0}  # fmt: skip
+
+
+def test_tradeoff_says_in_words_what_it_did_not_recommend_and_its_json_keeps_null():
+    from tensegrity_roll.tools.tradeoff import markdown, recommend
+
+    rows = [relax_row("tol 1e-6 N", 1e-3, 1e-9), relax_row("tol 1e-2 N", 1e-4, 1e-3)]
+    advice = recommend(rows)  # as `tensegrity tradeoff --no-search` has it
+    assert advice == {"onboard_relax": "tol 1e-6 N", "workstation_relax": "tol 1e-6 N", "onboard_search": None,
+                      "workstation_search": None}  # fmt: skip
+    text = markdown("six-rod (CO)", rows, advice, "test machine")
+    assert "None" not in text
+    assert "- onboard search: not searched (--no-search)\n" in text and "- onboard relax: tol 1e-6 N\n" in text
+    searched = [*rows, {"kind": "search", "setting": "greedy", "seconds": 0.1, "iterations": 91, "h": 0.01,
+                        "energy": 3.0, "lands_as_intended": False}]  # fmt: skip
+    assert "- workstation search: no search found a policy that verifies\n" in markdown(
+        "six-rod (CO)", searched, recommend(searched), "test machine")
+    too_coarse = [relax_row("tol 1e-2 N", 1e-4, 1e-3)]
+    assert "- onboard relax: no relaxation setting of the paper's model converged" in markdown(
+        "six-rod (CO)", too_coarse, recommend(too_coarse), "test machine")

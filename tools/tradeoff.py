@@ -198,8 +198,18 @@ def markdown(name: str, rows: list[dict], advice: dict, machine: str) -> str:
                      f"{cell(r, 'length_error', '.2e')} | {cell(r, 'h_error', '.2e')} | {cell(r, 'h', '+.4f')} | "
                      f"{cell(r, 'energy', '.3f')} | {verifies} |")
     lines += ["", "Recommended (from these rows):", ""]
-    lines += [f"- {key.replace('_', ' ')}: {value}" for key, value in advice.items()]
+    lines += [f"- {key.replace('_', ' ')}: {value if value is not None else _none_recommended(key, rows)}"
+              for key, value in advice.items()]  # fmt: skip
     return "\n".join(lines) + "\n"
+
+
+def _none_recommended(key: str, rows: list[dict]) -> str:
+    """Why `recommend` names no setting for `key` (its JSON says null), in the reader's terms."""
+    if key.endswith("_search"):
+        searched = any(r["kind"] == "search" for r in rows)
+        return "no search found a policy that verifies" if searched else "not searched (--no-search)"
+    return ("no relaxation setting of the paper's model converged on every shape within 10 µm of cable length "
+            "and 0.1 mm of h")
 
 
 def plot(rows: list[dict], path: Path, title: str) -> Path:
