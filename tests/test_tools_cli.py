@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from tensegrity_roll.tools import atlas, benchmark, build_libraries, failure_survey
 
@@ -124,3 +125,79 @@ def test_tradeoff_says_in_words_what_it_did_not_recommend_and_its_json_keeps_nul
     too_coarse = [relax_row("tol 1e-2 N", 1e-4, 1e-3)]
     assert "- onboard relax: no relaxation setting of the paper's model converged" in markdown(
         "six-rod (CO)", too_coarse, recommend(too_coarse), "test machine")
+
+
+# the PNGs: every mark named in a legend, and no legend over the data --------------------------------------
+@pytest.fixture
+def drawn(monkeypatch):
+    """The figures the plots would save, laid out and drawn as `plots._save` does, not written."""
+    from tensegrity_roll.tools import plots
+
+    pyplot, figures = plots._pyplot(), []
+
+    def keep(plt, figure, path):
+        figure.tight_layout()
+        figure.canvas.draw()
+        figures.append(figure)
+        return path
+
+    monkeypatch.setattr(plots, "_save", keep)
+    yield figures
+    for figure in figures:
+        pyplot.close(figure)
+
+
+def legend_texts(axes) -> list[str]:
+    legend = axes.get_legend()
+    return [] if legend is None else [text.get_text() for text in legend.get_texts()]
+
+
+def test_the_mgmc_best_shape_plot_names_what_it_draws(six_rod, six_neutral, tmp_path, drawn):
+    from tensegrity_roll.tools.plots import plot_shape
+
+    plot_shape(six_rod, six_neutral.positions[0], 0, tmp_path, "six-rod-best-shape")
+    perspective, above = drawn[0].axes
+    assert set(legend_texts(perspective)) == {"rod", "cable", "base polygon", "centre of mass", "GCoM (on the ground)"}
+    assert all(label.endswith("(m)") for label in (perspective.get_xlabel(), perspective.get_ylabel(),
+                                                   perspective.get_zlabel(), above.get_xlabel()))  # fmt: skip
+    assert list(above.get_zticks()) == []  # seen from above, the height ticks would pile up on one spot
+
+
+def test_the_tradeoff_plot_names_every_row_and_says_which_policy_does_not_verify(tmp_path, drawn):
+    from tensegrity_roll.tools.tradeoff import plot
+
+    search = [{"kind": "search", "setting": name, "seconds": seconds, "iterations": 10, "h": h, "energy": 1.0,
+               "lands_as_intended": ok} for name, seconds, h, ok in
+              [("greedy, 2 levels", 0.07, -0.009, True), ("MGMC 5 × 100", 0.4, 0.006, False)]]  # fmt: skip
+    plot([relax_row("tol 1e-6 N", 1e-3, 1e-9), relax_row("float32, tol 1e-3", 1e-3, 1e-6), *search],
+         tmp_path / "t.png", "six-rod")  # fmt: skip
+    left, right = drawn[0].axes
+    assert legend_texts(left) == ["tol 1e-6 N", "float32, tol 1e-3"]
+    assert legend_texts(right)[:2] == ["greedy, 2 levels", "MGMC 5 × 100 (hollow: does not verify)"]
+    assert right.lines[1].get_markerfacecolor() == "none" and right.lines[0].get_markerfacecolor() != "none"
+
+
+def overlaps(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+def test_the_robustness_legend_stands_beside_the_bars_not_over_them(tmp_path, drawn):
+    from tensegrity_roll.tools.robustness import OUTCOMES, plot
+
+    rows = [{"policy": k, "step_type": "CO", "method": "greedy", **{f"{o}_rate": float(o == "success") for o in
+                                                                   OUTCOMES}} for k in range(3)]  # fmt: skip
+    plot(rows, tmp_path / "r.png", "six-rod")
+    axes = drawn[0].axes[0]
+    assert legend_texts(axes) == ["success", "over roll", "wrong edge", "no tip", "unsettled"]
+    assert not overlaps(axes.get_legend().get_window_extent(), axes.get_window_extent())
+
+
+def test_the_bench_path_legend_does_not_hide_the_goal(six_rod, tmp_path, drawn):
+    from tensegrity_roll.tools.plots import plot_path
+
+    path = [[0.19 * k, 0.05 * (-1) ** k - 0.03 * k] for k in range(11)]  # `make bench`: 10 steps toward (3, 0)
+    triangles = [np.array([[x - 0.1, y - 0.1], [x + 0.1, y - 0.1], [x, y + 0.1]]) for x, y in path[1:]]
+    plot_path(six_rod, path, triangles, (3.0, 0.0), tmp_path / "p.png", "bench")
+    axes = drawn[0].axes[0]
+    legend, goal = axes.get_legend().get_window_extent(), axes.transData.transform((3.0, 0.0))
+    assert not legend.contains(*goal) and not overlaps(legend, axes.get_window_extent())

@@ -47,7 +47,7 @@ def plot_mgmc_history(history: list[dict], folder: str | Path, title: str) -> Pa
     axes.errorbar(generations, [h["mean"] for h in rows], yerr=[h["std"] for h in rows], fmt="o-", ms=3,
                   capsize=2, label="mean ± std")  # fmt: skip
     axes.plot(generations, [h["min"] for h in rows], "s-", ms=3, label="minimum")
-    axes.axhline(0.0, color="k", lw=0.8)
+    axes.axhline(0.0, color="k", lw=0.8, label="h = 0 (below it the shape tips over its edge)")
     axes.set_xlabel("generation")
     axes.set_ylabel("heuristic h (m)")
     axes.set_title(title)
@@ -56,7 +56,8 @@ def plot_mgmc_history(history: list[dict], folder: str | Path, title: str) -> Pa
 
 
 def plot_shape(structure: Structure, positions: np.ndarray, base: int, folder: str | Path, name: str) -> Path:
-    """A shape in its base's ground frame: rods, cables, base polygon, centre of mass and GCoM (Fig. 9)."""
+    """A shape in its base's ground frame, in perspective and from above, with a legend: rods,
+    cables, base polygon, centre of mass and GCoM (as the paper's Fig. 9); axes in m."""
     plt = _pyplot()
     face = structure.faces[base].nodes
     row = stability.step_table(structure).find(base, face[0], face[1])
@@ -66,20 +67,28 @@ def plot_shape(structure: Structure, positions: np.ndarray, base: int, folder: s
     x = (positions - frame.origin[0, 0]) @ np.stack([axis, side, -down], axis=1)
     com = stability.centre_of_mass(structure, positions[None])[0]
     com = (com - frame.origin[0, 0]) @ np.stack([axis, side, -down], axis=1)
-    figure = plt.figure(figsize=(10, 5))
-    for k, (elevation, azimuth, label) in enumerate([(20, -60, "perspective"), (90, -90, "top")]):
+    figure = plt.figure(figsize=(11, 5.5))
+    for k, (elevation, azimuth, label) in enumerate([(20, -60, "perspective"), (90, -90, "from above")]):
         axes = figure.add_subplot(1, 2, k + 1, projection="3d")
-        for i, j in structure.rods:
-            axes.plot(*x[[i, j]].T, color="k", lw=2.5)
-        for i, j in structure.cables:
-            axes.plot(*x[[i, j]].T, color="tab:gray", lw=0.8, ls="--")
+        for n, (i, j) in enumerate(structure.rods):
+            axes.plot(*x[[i, j]].T, color="k", lw=2.5, label="rod" if n == 0 else None)
+        for n, (i, j) in enumerate(structure.cables):
+            axes.plot(*x[[i, j]].T, color="tab:gray", lw=0.8, ls="--", label="cable" if n == 0 else None)
         polygon = x[[*face, face[0]]]
-        axes.plot(*polygon.T, color="tab:green", lw=2)
-        axes.scatter(*com, color="tab:blue", marker="*", s=80)
-        axes.scatter(com[0], com[1], 0.0, color="tab:blue", marker="x", s=60)
+        axes.plot(*polygon.T, color="tab:green", lw=2, label="base polygon")
+        axes.scatter(*com, color="tab:blue", marker="*", s=80, label="centre of mass")
+        axes.scatter(com[0], com[1], 0.0, color="tab:blue", marker="x", s=60, label="GCoM (on the ground)")
         axes.view_init(elevation, azimuth)
         axes.set_title(label)
         axes.set_box_aspect((1, 1, 1))
+        axes.set_xlabel(f"along edge {face[0]}-{face[1]} (m)")
+        axes.set_ylabel("into the base (m)")
+        if elevation < 90:
+            axes.set_zlabel("up (m)")
+            axes.legend(loc="upper left", fontsize=8)
+        else:  # seen from above, the height axis is a line: no ticks to overlap
+            axes.set_zticks([])
+    figure.suptitle(name.replace("-", " "))
     return _save(plt, figure, Path(folder) / f"{name}.png")
 
 
@@ -92,7 +101,7 @@ def plot_path(structure: Structure, path: list[list[float]], faces_world: list[n
     """GCoM positions and the landed polygons on the ground (as the paper's Fig. 7): the start,
     each landing numbered, and the faults seen (`events`: kind, label, at = (x, y) m)."""
     plt = _pyplot()
-    figure, axes = plt.subplots(figsize=(7, 5))
+    figure, axes = plt.subplots(figsize=(8.5, 5))
     for k, polygon in enumerate(faces_world):
         closed = np.vstack([polygon, polygon[:1]])
         axes.fill(closed[:, 0], closed[:, 1], alpha=0.15, color="tab:green", label="landed polygon" if k == 0 else None)
@@ -112,7 +121,7 @@ def plot_path(structure: Structure, path: list[list[float]], faces_world: list[n
     axes.set_xlabel("x (m)")
     axes.set_ylabel("y (m)")
     axes.set_title(title)
-    axes.legend()
+    axes.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)  # beside the path, not over the goal
     return _save(plt, figure, Path(file))
 
 

@@ -276,7 +276,7 @@ def plot(rows: list[dict], path: Path, title: str) -> Path:
     from tensegrity_roll.tools.plots import _pyplot, _save
 
     plt = _pyplot()
-    figure, axes = plt.subplots(figsize=(max(6, 0.6 * len(rows) + 2), 4))
+    figure, axes = plt.subplots(figsize=(max(7, 0.6 * len(rows) + 3), 4))
     labels = [f"{r['policy']} {r['step_type']}\n{r['method']}" for r in rows]
     bottom = np.zeros(len(rows))
     colours = {"success": "tab:green", "over_roll": "tab:orange", "wrong_edge": "tab:red", "no_tip": "tab:grey",
@@ -288,7 +288,7 @@ def plot(rows: list[dict], path: Path, title: str) -> Path:
     axes.set_ylabel("fraction of trials")
     axes.set_ylim(0, 1)
     axes.set_title(title)
-    axes.legend(fontsize=7, loc="upper right")
+    axes.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)  # beside the bars
     axes.tick_params(axis="x", labelsize=7)
     return _save(plt, figure, path)
 

@@ -212,24 +212,40 @@ def _none_recommended(key: str, rows: list[dict]) -> str:
             "and 0.1 mm of h")
 
 
+MARKERS = "osD^v<>pPXh*"  # with the ten default colours: a distinct symbol for each of up to 60 rows
+
+
 def plot(rows: list[dict], path: Path, title: str) -> Path:
+    """The relaxation rows (time per shape against cable-length error) and the search rows (time
+    against the policy's h), each row a symbol named in its panel's legend; a search row whose
+    policy does not verify is drawn hollow and says so."""
     from tensegrity_roll.tools.plots import _pyplot, _save
 
     plt = _pyplot()
-    figure, (left, right) = plt.subplots(1, 2, figsize=(11, 4.5))
+    figure, (left, right) = plt.subplots(1, 2, figsize=(12, 7))
     relax = [r for r in rows if r["kind"] == "relax"]
-    for r in relax:
-        left.loglog(r["seconds"] * 1e3, max(r["length_error"], 1e-16), "o", color="tab:blue")
-        left.annotate(r["setting"], (r["seconds"] * 1e3, max(r["length_error"], 1e-16)), fontsize=6)
+    for k, r in enumerate(relax):
+        left.loglog(r["seconds"] * 1e3, max(r["length_error"], 1e-16), MARKERS[k % len(MARKERS)],
+                    color=f"C{k % 10}", ms=7, label=r["setting"])  # fmt: skip
     left.set_xlabel("ms per shape")
     left.set_ylabel("largest cable-length error (m)")
     left.set_title("relaxation")
-    for r in (r for r in rows if r["kind"] == "search"):
-        right.semilogx(r["seconds"], r["h"], "s", color="tab:green" if r["lands_as_intended"] else "tab:red")
-        right.annotate(r["setting"], (r["seconds"], r["h"]), fontsize=7)
+    search = [r for r in rows if r["kind"] == "search"]
+    for k, r in enumerate(search):
+        verifies = r["lands_as_intended"]
+        right.semilogx(r["seconds"], r["h"], MARKERS[k % len(MARKERS)], color=f"C{k % 10}", ms=8,
+                       mfc=None if verifies else "none",
+                       label=r["setting"] + ("" if verifies else " (hollow: does not verify)"))  # fmt: skip
     right.set_xlabel("seconds")
     right.set_ylabel("policy h (m), lower is more reliable")
     right.set_title("search")
+    if search:
+        right.axhline(0.0, color="k", lw=0.8, label="h = 0 (below it the step tips over its edge)")
+    else:
+        right.text(0.5, 0.5, "not searched (--no-search)", transform=right.transAxes, ha="center", va="center")
+    for axes in (left, right):
+        if axes.get_legend_handles_labels()[0]:
+            axes.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     figure.suptitle(title)
     return _save(plt, figure, path)
 
