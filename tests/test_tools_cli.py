@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -116,7 +117,7 @@ def test_tradeoff_says_in_words_what_it_did_not_recommend_and_its_json_keeps_nul
     assert advice == {"onboard_relax": "tol 1e-6 N", "workstation_relax": "tol 1e-6 N", "onboard_search": None,
                       "workstation_search": None}  # fmt: skip
     text = markdown("six-rod (CO)", rows, advice, "test machine")
-    assert "None" not in text
+    assert "None" not in text and "| elastic energy over the neutral (J) |" in text
     assert "- onboard search: not searched (--no-search)\n" in text and "- onboard relax: tol 1e-6 N\n" in text
     searched = [*rows, {"kind": "search", "setting": "greedy", "seconds": 0.1, "iterations": 91, "h": 0.01,
                         "energy": 3.0, "lands_as_intended": False}]  # fmt: skip
@@ -201,3 +202,13 @@ def test_the_bench_path_legend_does_not_hide_the_goal(six_rod, tmp_path, drawn):
     axes = drawn[0].axes[0]
     legend, goal = axes.get_legend().get_window_extent(), axes.transData.transform((3.0, 0.0))
     assert not legend.contains(*goal) and not overlaps(legend, axes.get_window_extent())
+
+
+def test_the_mgmc_line_says_which_energy_it_prints_and_in_what_unit(capsys):
+    from tensegrity_roll.onboard.app.cli import main
+
+    search = ["mgmc", "six-rod", "--step", "CO", "--generations", "1", "--samples", "4", "--seed", "0"]
+    main([*search, "--json"])
+    energy = json.loads(capsys.readouterr().out)["energy"]  # J: the cables' elastic energy less the neutral's
+    main(search)
+    assert f"elastic energy in the cables {energy:+.3f} J over the neutral shape" in capsys.readouterr().out

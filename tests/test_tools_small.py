@@ -50,6 +50,8 @@ def test_build_libraries_writes_a_verified_loadable_library(six_rod, tmp_path, m
     assert all(verify_policy(six_rod, p).ok and p.robust_heuristic is not None for p in library.policies)
     table = capsys.readouterr().out
     assert table.count("| six-rod |") == len(library.policies) and "| CO | greedy |" in table
+    assert table.count(" J over the neutral  ") == len(library.policies)  # each policy's line names its energy
+    assert "| elastic energy over the neutral (J) |" in table
 
 
 def test_mgmc_policy_from_the_greedy_keeps_at_least_the_greedys_h(six_rod):

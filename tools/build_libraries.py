@@ -114,7 +114,8 @@ def build(robot: str, workers: int, out: Path) -> Path:
                 policy = replace(policy, robust_heuristic=robust_policy_h(structure, policy, images=True))
                 library.add(policy)
                 print(f"{robot} {step.name} {policy.method:6s} h {policy.heuristic:+.4f} m  "
-                      f"robust {policy.robust_heuristic:+.4f} m  energy {policy.energy:7.3f} J  "
+                      f"robust {policy.robust_heuristic:+.4f} m  "
+                      f"elastic energy {policy.energy:+8.3f} J over the neutral  "
                       f"{policy.evaluations:6d} evaluations  {policy.seconds:6.2f} s")
     path = out / f"{robot}.yaml"
     library.save(path)
@@ -256,12 +257,13 @@ def with_releases(policies: Sequence[Policy], releases: Sequence[str]) -> list[P
 
 
 def comparison_table(paths: Sequence[Path]) -> str:
-    """Markdown: per robot and step type, method, evaluations, seconds, h and energy (from the
-    libraries' recorded metadata)."""
+    """Markdown: per robot and step type, method, evaluations, seconds, h and the elastic energy in the
+    cables over the neutral shape's (from the libraries' recorded metadata)."""
     import yaml
 
-    lines = ["| robot | step | method | start | evaluations | seconds | h (m) | robust h (m) | energy (J) | "
-             "dynamic success |", "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines = ["| robot | step | method | start | evaluations | seconds | h (m) | robust h (m) "
+             "| elastic energy over the neutral (J) | dynamic success |",
+             "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for path in paths:
         data = yaml.safe_load(Path(path).read_text())
         for p in data["policies"]:

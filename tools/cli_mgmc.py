@@ -106,7 +106,8 @@ def run(args: argparse.Namespace) -> int:
             why = "no sample tips" if result.heuristic > 0 else f"misses the margin {result.margin} m"
             verdict = f"not found ({why})"
         print(f"{structure.name} {choice.step_type}: {verdict}, h = {result.heuristic:+.4f} m{robust}, "
-              f"energy {result.energy:.3f} J, {result.evaluations} evaluations in {result.seconds:.2f} s")
+              f"elastic energy in the cables {result.energy:+.3f} J over the neutral shape, {result.evaluations} "
+              f"evaluations in {result.seconds:.2f} s")
         for png in report.get("plots", []):
             print(f"  wrote {png}")
     return 0 if found else 1

@@ -4,12 +4,13 @@ Relaxation rows: a batch of deformed actuations relaxed under each setting (tole
 factor, float32/float64, warm start, Newton polish); time per shape, mean iterations, the largest
 cable-length error (m) and heuristic error (m) against a tight reference (1e-11 N, float64,
 polished). Search rows: greedy binary vs three levels, MGMC over generations × samples; time,
-evaluations, the policy's h and energy, and whether it verifies (tips over its edge and lands on
-the intended kind). With `--gravity`, the modelling option gravity and the ground
-(`onboard.physics.ground`): relaxation rows of the shapes resting on the base of their reference
-step under their weight, against a gravity reference (1e-11 N), and the row of the paper's model
-(no gravity) against that reference — the modelling error gravity removes; a greedy row judged on
-the ground, verified with gravity. Writes `tradeoff-NAME.md`, `tradeoff-NAME.json` and a PNG of the Pareto fronts,
+evaluations, the policy's h and elastic energy (in the cables, over the neutral shape's), and
+whether it verifies (tips over its edge and lands on the intended kind). With `--gravity`, the
+modelling option gravity and the ground (`onboard.physics.ground`): relaxation rows of the shapes
+resting on the base of their reference step under their weight, against a gravity reference
+(1e-11 N), and the row of the paper's model (no gravity) against that reference — the modelling
+error gravity removes; a greedy row judged on the ground, verified with gravity.
+Writes `tradeoff-NAME.md`, `tradeoff-NAME.json` and a PNG of the Pareto fronts,
 and recommends onboard and workstation settings from the data.
 """
 
@@ -186,7 +187,7 @@ def recommend(rows: list[dict]) -> dict:
 def markdown(name: str, rows: list[dict], advice: dict, machine: str) -> str:
     lines = [f"# Speed–accuracy trade: {name}", "", f"Machine: {machine}.", "",
              "| setting | s per shape / s | iterations or evaluations | length error (m) | h error (m) | h (m) "
-             "| energy (J) | verifies |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+             "| elastic energy over the neutral (J) | verifies |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
 
     def cell(row: dict, key: str, fmt: str) -> str:
         value = row.get(key)
