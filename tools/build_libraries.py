@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 from tensegrity_roll.onboard.autonomy.controller import ControllerConfig
+from tensegrity_roll.onboard.core.atomic import writable_file
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
@@ -51,6 +52,7 @@ from tensegrity_roll.policies.library import DYNAMIC_SUCCESS, LIBRARY_DIR, Polic
 from tensegrity_roll.policies.policy import RELEASES, Policy
 from tensegrity_roll.policies.verify import robust_policy_h, verify_policy
 from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
+from tensegrity_roll.tools.tool_main import at_least, one_line_errors
 
 PAPER_MGMC = {"six-rod": MgmcSettings(generations=30, samples=500, delta=0.01),
               "twelve-rod": MgmcSettings(generations=25, samples=100, delta=0.01)}  # fmt: skip
@@ -112,7 +114,8 @@ def build(robot: str, workers: int, out: Path) -> Path:
                 policy = replace(policy, robust_heuristic=robust_policy_h(structure, policy, images=True))
                 library.add(policy)
                 print(f"{robot} {step.name} {policy.method:6s} h {policy.heuristic:+.4f} m  "
-                      f"robust {policy.robust_heuristic:+.4f} m  energy {policy.energy:7.3f} J  "
+                      f"robust {policy.robust_heuristic:+.4f} m  "
+                      f"elastic energy {policy.energy:+8.3f} J over the neutral  "
                       f"{policy.evaluations:6d} evaluations  {policy.seconds:6.2f} s")
     path = out / f"{robot}.yaml"
     library.save(path)
@@ -254,12 +257,13 @@ def with_releases(policies: Sequence[Policy], releases: Sequence[str]) -> list[P
 
 
 def comparison_table(paths: Sequence[Path]) -> str:
-    """Markdown: per robot and step type, method, evaluations, seconds, h and energy (from the
-    libraries' recorded metadata)."""
+    """Markdown: per robot and step type, method, evaluations, seconds, h and the elastic energy in the
+    cables over the neutral shape's (from the libraries' recorded metadata)."""
     import yaml
 
-    lines = ["| robot | step | method | start | evaluations | seconds | h (m) | robust h (m) | energy (J) | "
-             "dynamic success |", "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines = ["| robot | step | method | start | evaluations | seconds | h (m) | robust h (m) "
+             "| elastic energy over the neutral (J) | dynamic success |",
+             "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for path in paths:
         data = yaml.safe_load(Path(path).read_text())
         for p in data["policies"]:
@@ -281,21 +285,23 @@ def comparison_table(paths: Sequence[Path]) -> str:
     return "\n".join(lines) + "\n"
 
 
+PROG = "python -m tensegrity_roll.tools.build_libraries"
+
+
+@one_line_errors(PROG)
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = OneLineParser(
-        prog="python -m tensegrity_roll.tools.build_libraries", description=__doc__.split("\n")[0]
-    )
+    parser = OneLineParser(prog=PROG, description=__doc__.split("\n")[0])
     parser.add_argument("robots", nargs="*", default=["six-rod", "twelve-rod"])
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--workers", type=at_least(1), default=2)
     parser.add_argument("--out", type=Path, default=LIBRARY_DIR)
-    parser.add_argument("--dynamic", type=int, default=0, metavar="TRIALS",
+    parser.add_argument("--dynamic", type=at_least(0), default=0, metavar="TRIALS",
                         help="then keep only the policies that land in the dynamic world (needs MuJoCo): "
                              "TRIALS draws of the sweep per candidate")
     parser.add_argument("--reuse", action="store_true",
                         help="with --dynamic: take the candidates from the library in --out instead of searching")
     parser.add_argument("--deformation", type=float, nargs=2, default=(0.6, 1.0), metavar=("LO", "HI"),
                         help="with --dynamic: the sweep's deformation fraction range (default 0.6 1.0)")
-    parser.add_argument("--keep", type=int, default=5, help="with --dynamic: at most this many per step type")
+    parser.add_argument("--keep", type=at_least(1), default=5, help="with --dynamic: at most this many per step type")
     parser.add_argument("--no-margins", action="store_true",
                         help="with --dynamic: no extra greedy candidates with margins")
     parser.add_argument("--holds", type=float, nargs="*", default=list(HOLDS), metavar="M",
@@ -317,6 +323,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--deformation LO HI: 0 < LO <= HI <= 1, got {args.deformation[0]} {args.deformation[1]}")
     if not all(0 <= m < 1 for m in [*args.holds, *(m for pair in args.mgmc_landing for m in pair)]):
         parser.error("--holds and --mgmc-landing take lengths in metres in [0, 1)")
+    for robot in args.robots:  # before hours of searching whose libraries could not then be written
+        writable_file(args.out / f"{robot}.yaml", "--out")
     paths = []
     for robot in args.robots:
         path = args.out / f"{robot}.yaml" if args.reuse else build(robot, args.workers, args.out)

@@ -21,12 +21,13 @@ from pathlib import Path
 
 import numpy as np
 from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
-from tensegrity_roll.onboard.core.atomic import write_text_atomic
+from tensegrity_roll.onboard.core.atomic import writable_file, write_text_atomic
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.search.recompute import recompute
 from tensegrity_roll.policies.symmetry import face_image, symmetry_group
+from tensegrity_roll.tools.tool_main import at_least, one_line_errors, positive
 
 
 def survey_failure(structure: Structure, broken: list[int], budget: float) -> list[dict]:
@@ -153,21 +154,24 @@ def run_survey(robots: dict[str, tuple[int | None, int]], budget: float, seed: i
     return report
 
 
+PROG = "python -m tensegrity_roll.tools.failure_survey"
+
+
+@one_line_errors(PROG)
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = OneLineParser(
-        prog="python -m tensegrity_roll.tools.failure_survey", description=__doc__.split("\n")[0]
-    )
-    parser.add_argument("--six-pairs", type=int, default=6, help="sampled cable pairs of the six-rod")
-    parser.add_argument("--twelve-cables", type=int, default=6, help="sampled single cables of the twelve-rod")
-    parser.add_argument("--twelve-pairs", type=int, default=3, help="sampled cable pairs of the twelve-rod")
-    parser.add_argument("--budget", type=float, default=1.0, help="recompute time budget, s")
+    parser = OneLineParser(prog=PROG, description=__doc__.split("\n")[0])
+    parser.add_argument("--six-pairs", type=at_least(0), default=6, help="sampled cable pairs of the six-rod")
+    parser.add_argument("--twelve-cables", type=at_least(0), default=6, help="sampled single cables of the twelve-rod")
+    parser.add_argument("--twelve-pairs", type=at_least(0), default=3, help="sampled cable pairs of the twelve-rod")
+    parser.add_argument("--budget", type=positive, default=1.0, help="recompute time budget, s")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("out"))
     args = parser.parse_args(argv)
+    outputs = [writable_file(args.out / name, "--out") for name in ("failure-survey.json", "failure-survey.md")]
     report = run_survey({"six-rod": (None, args.six_pairs), "twelve-rod": (args.twelve_cables, args.twelve_pairs)},
                         args.budget, args.seed)  # fmt: skip
-    write_text_atomic(args.out / "failure-survey.json", json.dumps(report, indent=1))
-    write_text_atomic(args.out / "failure-survey.md", markdown(report))
+    write_text_atomic(outputs[0], json.dumps(report, indent=1))
+    write_text_atomic(outputs[1], markdown(report))
     for robot in report["robots"]:
         print(robot["robot"], robot["summary"])
     print(f"wrote {args.out / 'failure-survey.md'} and .json")

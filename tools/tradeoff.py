@@ -4,12 +4,13 @@ Relaxation rows: a batch of deformed actuations relaxed under each setting (tole
 factor, float32/float64, warm start, Newton polish); time per shape, mean iterations, the largest
 cable-length error (m) and heuristic error (m) against a tight reference (1e-11 N, float64,
 polished). Search rows: greedy binary vs three levels, MGMC over generations × samples; time,
-evaluations, the policy's h and energy, and whether it verifies (tips over its edge and lands on
-the intended kind). With `--gravity`, the modelling option gravity and the ground
-(`onboard.physics.ground`): relaxation rows of the shapes resting on the base of their reference
-step under their weight, against a gravity reference (1e-11 N), and the row of the paper's model
-(no gravity) against that reference — the modelling error gravity removes; a greedy row judged on
-the ground, verified with gravity. Writes `tradeoff-NAME.md`, `tradeoff-NAME.json` and a PNG of the Pareto fronts,
+evaluations, the policy's h and elastic energy (in the cables, over the neutral shape's), and
+whether it verifies (tips over its edge and lands on the intended kind). With `--gravity`, the
+modelling option gravity and the ground (`onboard.physics.ground`): relaxation rows of the shapes
+resting on the base of their reference step under their weight, against a gravity reference
+(1e-11 N), and the row of the paper's model (no gravity) against that reference — the modelling
+error gravity removes; a greedy row judged on the ground, verified with gravity.
+Writes `tradeoff-NAME.md`, `tradeoff-NAME.json` and a PNG of the Pareto fronts,
 and recommends onboard and workstation settings from the data.
 """
 
@@ -186,7 +187,7 @@ def recommend(rows: list[dict]) -> dict:
 def markdown(name: str, rows: list[dict], advice: dict, machine: str) -> str:
     lines = [f"# Speed–accuracy trade: {name}", "", f"Machine: {machine}.", "",
              "| setting | s per shape / s | iterations or evaluations | length error (m) | h error (m) | h (m) "
-             "| energy (J) | verifies |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+             "| elastic energy over the neutral (J) | verifies |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
 
     def cell(row: dict, key: str, fmt: str) -> str:
         value = row.get(key)
@@ -198,28 +199,54 @@ def markdown(name: str, rows: list[dict], advice: dict, machine: str) -> str:
                      f"{cell(r, 'length_error', '.2e')} | {cell(r, 'h_error', '.2e')} | {cell(r, 'h', '+.4f')} | "
                      f"{cell(r, 'energy', '.3f')} | {verifies} |")
     lines += ["", "Recommended (from these rows):", ""]
-    lines += [f"- {key.replace('_', ' ')}: {value}" for key, value in advice.items()]
+    lines += [f"- {key.replace('_', ' ')}: {value if value is not None else _none_recommended(key, rows)}"
+              for key, value in advice.items()]  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
+def _none_recommended(key: str, rows: list[dict]) -> str:
+    """Why `recommend` names no setting for `key` (its JSON says null), in the reader's terms."""
+    if key.endswith("_search"):
+        searched = any(r["kind"] == "search" for r in rows)
+        return "no search found a policy that verifies" if searched else "not searched (--no-search)"
+    return ("no relaxation setting of the paper's model converged on every shape within 10 µm of cable length "
+            "and 0.1 mm of h")
+
+
+MARKERS = "osD^v<>pPXh*"  # with the ten default colours: a distinct symbol for each of up to 60 rows
+
+
 def plot(rows: list[dict], path: Path, title: str) -> Path:
+    """The relaxation rows (time per shape against cable-length error) and the search rows (time
+    against the policy's h), each row a symbol named in its panel's legend; a search row whose
+    policy does not verify is drawn hollow and says so."""
     from tensegrity_roll.tools.plots import _pyplot, _save
 
     plt = _pyplot()
-    figure, (left, right) = plt.subplots(1, 2, figsize=(11, 4.5))
+    figure, (left, right) = plt.subplots(1, 2, figsize=(12, 7))
     relax = [r for r in rows if r["kind"] == "relax"]
-    for r in relax:
-        left.loglog(r["seconds"] * 1e3, max(r["length_error"], 1e-16), "o", color="tab:blue")
-        left.annotate(r["setting"], (r["seconds"] * 1e3, max(r["length_error"], 1e-16)), fontsize=6)
+    for k, r in enumerate(relax):
+        left.loglog(r["seconds"] * 1e3, max(r["length_error"], 1e-16), MARKERS[k % len(MARKERS)],
+                    color=f"C{k % 10}", ms=7, label=r["setting"])  # fmt: skip
     left.set_xlabel("ms per shape")
     left.set_ylabel("largest cable-length error (m)")
     left.set_title("relaxation")
-    for r in (r for r in rows if r["kind"] == "search"):
-        right.semilogx(r["seconds"], r["h"], "s", color="tab:green" if r["lands_as_intended"] else "tab:red")
-        right.annotate(r["setting"], (r["seconds"], r["h"]), fontsize=7)
+    search = [r for r in rows if r["kind"] == "search"]
+    for k, r in enumerate(search):
+        verifies = r["lands_as_intended"]
+        right.semilogx(r["seconds"], r["h"], MARKERS[k % len(MARKERS)], color=f"C{k % 10}", ms=8,
+                       mfc=None if verifies else "none",
+                       label=r["setting"] + ("" if verifies else " (hollow: does not verify)"))  # fmt: skip
     right.set_xlabel("seconds")
     right.set_ylabel("policy h (m), lower is more reliable")
     right.set_title("search")
+    if search:
+        right.axhline(0.0, color="k", lw=0.8, label="h = 0 (below it the step tips over its edge)")
+    else:
+        right.text(0.5, 0.5, "not searched (--no-search)", transform=right.transAxes, ha="center", va="center")
+    for axes in (left, right):
+        if axes.get_legend_handles_labels()[0]:
+            axes.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     figure.suptitle(title)
     return _save(plt, figure, path)
 
