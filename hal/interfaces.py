@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import abc
 import enum
+import errno
 import signal
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -71,6 +72,19 @@ class Lifecycle(enum.Enum):
 class HalError(TensegrityError):
     """A HAL call made in the wrong lifecycle state, a link that cannot be opened, or a device
     that does not answer. The command line prints it as one line."""
+
+
+class PortAbsentError(HalError):
+    """A port or bus whose device is not there at all (ENOENT: no such path; ENODEV: no such
+    interface), so nothing is running behind it — unlike one that exists and refuses (permission,
+    busy, not a serial device). Only this case says to start the devices (`onboard.app.wiring`)."""
+
+
+def open_error(message: str, error: BaseException) -> HalError:
+    """The error for a port or bus that failed to open with `error`: PortAbsentError when its
+    errno says no device is there (ENOENT, ENODEV), else HalError; `message` names it."""
+    absent = getattr(error, "errno", None) in (errno.ENOENT, errno.ENODEV)
+    return (PortAbsentError if absent else HalError)(message)
 
 
 @dataclass(frozen=True)

@@ -528,6 +528,34 @@ def test_a_run_without_its_devices_names_the_port_once_and_says_to_start_them(ca
     assert "--config six-rod-serial`" in wiring.start_hint(str(named.FOLDERS["config"] / "six-rod-serial.yaml"))
 
 
+def test_a_port_that_is_there_but_refuses_gets_no_start_hint(capsys, tmp_path):
+    """Only a port that does not exist means nothing is running there; one that exists and
+    refuses (here a folder: not a serial device) is named with the OS's reason, no emulate hint."""
+    from tensegrity_roll.onboard.app import named
+
+    (tmp_path / "there" / "imu").mkdir(parents=True)
+    config = (named.FOLDERS["config"] / "six-rod-serial.yaml").read_text()
+    (tmp_path / "robot.yaml").write_text(config.replace("/tmp/tensegrity-six-rod-serial", str(tmp_path / "there")))
+    error = one_line_error(capsys, "run", "--config", str(tmp_path / "robot.yaml"))
+    assert error == f"tensegrity: error: cannot open serial port '{tmp_path / 'there'}/imu': Is a directory\n"
+
+
+@pytest.mark.parametrize(("number", "absent"), [(errno.ENODEV, True), (errno.EACCES, False)])
+def test_a_can_interface_that_is_not_there_is_absent_one_that_refuses_is_not(monkeypatch, number, absent):
+    import can
+    from tensegrity_roll.hal.backends.can_backend import CanActuators
+    from tensegrity_roll.hal.interfaces import HalError, PortAbsentError
+
+    def refuse(**options):
+        raise OSError(number, os.strerror(number))
+
+    monkeypatch.setattr(can, "Bus", refuse)
+    actuators = CanActuators(np.full(24, 0.2), np.full(24, 0.3), channel="can9", interface="socketcan",
+                             clock=lambda: 0.0)  # fmt: skip
+    with pytest.raises(HalError, match=f"cannot open CAN bus socketcan can9: .*{os.strerror(number)}") as raised:
+        actuators.configure()
+    assert isinstance(raised.value, PortAbsentError) is absent
+
 # device failures are device faults (exit 3), not bad input ---------------------------------------
 @pytest.fixture
 def silent_port():

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import can
 import numpy as np
-from tensegrity_roll.hal.interfaces import Actuators, ActuatorState, HalError
+from tensegrity_roll.hal.interfaces import Actuators, ActuatorState, open_error
 from tensegrity_roll.hal.safety import Fault
 from tensegrity_roll.hal.wire import can_protocol as proto
 
@@ -102,8 +102,8 @@ class CanActuators(Actuators):
         try:
             self.bus = can.Bus(interface=self.interface, channel=self.channel, bitrate=self.bitrate,
                                **self.bus_options)  # fmt: skip
-        except (can.CanError, OSError, ImportError, RuntimeError, ValueError) as error:
-            raise HalError(f"cannot open CAN bus {self.interface} {self.channel}: {error}") from None
+        except (can.CanError, OSError, ImportError, RuntimeError, ValueError) as error:  # ENODEV: no such interface
+            raise open_error(f"cannot open CAN bus {self.interface} {self.channel}: {error}", error) from None
         widen_receive_queue(self.bus)
 
     def _close(self) -> None:

@@ -21,7 +21,7 @@ from collections.abc import Callable
 
 import numpy as np
 import serial
-from tensegrity_roll.hal.interfaces import Actuators, ActuatorState, HalError, Imu, ImuSample
+from tensegrity_roll.hal.interfaces import Actuators, ActuatorState, Imu, ImuSample, open_error
 from tensegrity_roll.hal.wire import serial_protocol as sp
 from tensegrity_roll.hal.wire.can_protocol import MODE_HOLD, MODE_TRACK
 
@@ -29,11 +29,13 @@ BOARD = "the spool board"
 
 
 def open_port(url: str, baudrate: int = 921_600) -> serial.SerialBase:
+    """The port at `url` (device path or pyserial URL), non-blocking; PortAbsentError when the
+    path does not exist (nothing is running there), HalError for any other refusal."""
     try:
         return serial.serial_for_url(url, baudrate=baudrate, timeout=0, write_timeout=0.05)
     except (serial.SerialException, OSError, ValueError) as error:  # the OS's reason once, not pyserial's twice
         reason = os.strerror(error.errno) if getattr(error, "errno", None) else str(error)
-        raise HalError(f"cannot open serial port {url!r}: {reason}") from None
+        raise open_error(f"cannot open serial port {url!r}: {reason}", error) from None
 
 
 class _Link:

@@ -6,7 +6,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from tensegrity_roll.hal.backends.registry import actuators_from_config, imu_from_config
-from tensegrity_roll.hal.interfaces import Actuators, HalError, Imu
+from tensegrity_roll.hal.interfaces import Actuators, Imu, PortAbsentError
 from tensegrity_roll.onboard.app.named import FOLDERS
 from tensegrity_roll.onboard.app.run_config import BusSpec
 from tensegrity_roll.onboard.model.structure import Structure
@@ -14,13 +14,14 @@ from tensegrity_roll.onboard.model.structure import Structure
 
 def open_hal(bus: BusSpec, structure: Structure, clock: Callable[[], float],
              source: str = "") -> tuple[Actuators, Imu]:  # fmt: skip
-    """Unconfigured actuators and an open IMU; HalError names a port or bus that cannot be opened
-    and says to start the devices first (for the run config file `source`)."""
+    """Unconfigured actuators and an open IMU; HalError names a port or bus that cannot be opened,
+    and one that is not there at all (PortAbsentError, decided where it is opened) also says to
+    start the devices first (for the run config file `source`)."""
     try:
         return (actuators_from_config(bus.hal, structure, clock, where="run config: hal"),
                 imu_from_config(bus.imu, where="run config: imu"))  # fmt: skip
-    except HalError as error:
-        raise HalError(f"{error}; {start_hint(source)}") from None
+    except PortAbsentError as error:
+        raise PortAbsentError(f"{error}; {start_hint(source)}") from None
 
 
 def start_hint(source: str) -> str:
