@@ -150,3 +150,14 @@ def test_every_package_folder_is_installed():
         folder = ROOT.joinpath(*data.split(".")[1:])
         patterns = setuptools["package-data"][data]
         assert all(any(folder.glob(pattern)) for pattern in patterns), (data, patterns)
+
+
+def test_shared_argument_checks_live_in_cli_args():
+    """A command takes shared argument checks from `onboard.app.cli_args`, not from another
+    command's module: `relax` (no search) imports nothing of `commands.greedy`."""
+    from tensegrity_roll.onboard.app import cli_args
+
+    relax = imports_of(ROOT / "onboard" / "app" / "commands" / "relax.py")
+    assert not [name for name in relax if name.startswith(f"{PACKAGE}.onboard.app.commands")], relax
+    assert {f"{PACKAGE}.onboard.app.cli_args.check_failures", f"{PACKAGE}.onboard.app.cli_args.parse_base"} <= relax
+    assert callable(cli_args.check_failures) and callable(cli_args.parse_base)

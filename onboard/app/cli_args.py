@@ -44,6 +44,24 @@ def cable_names(structure: Structure, cables: Iterable[int]) -> list[str]:
     return [cable_name(structure, int(c)) for c in cables]
 
 
+def check_failures(structure: Structure, broken: list[int], jammed: dict[int, float]) -> None:
+    """TensegrityError when one cable is both broken and jammed (`broken`: cable indices;
+    `jammed`: cable index → length, m)."""
+    both = sorted(set(broken) & set(jammed))
+    if both:
+        raise TensegrityError(f"cable {', '.join(cable_names(structure, both))} is both --broken and --jammed: "
+                              "a broken cable carries nothing to jam")  # fmt: skip
+
+
+def parse_base(structure: Structure, text: str) -> int:
+    """The face index of --base I,J,K[,L]; TensegrityError when it is not a list of nodes or not a face."""
+    try:
+        nodes = [int(v) for v in text.split(",")]
+    except ValueError:
+        raise TensegrityError(f"--base {text!r} is not a list of node indices I,J,K[,L]") from None
+    return face_index(structure, nodes)
+
+
 def within_limits(structure: Structure, cable: int, value: float, where: str, allow: bool = False) -> float:
     """`value` (m), or TensegrityError when it lies outside the cable's [d_min, d_max] and `allow`
     (`--allow-out-of-limits`, for studies) is not given."""

@@ -75,7 +75,7 @@ def parse_step(
     structure: Structure, args: argparse.Namespace
 ) -> tuple[StepChoice, int | None, tuple[int, int] | None]:
     """(StepChoice, base face or None, edge or None) from --step/--base/--axis."""
-    from tensegrity_roll.onboard.app.cli_args import parse_pair
+    from tensegrity_roll.onboard.app.cli_args import parse_base, parse_pair
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.physics import stability
 
@@ -92,36 +92,13 @@ def parse_step(
     return stability.step_choice(structure, args.step, base, edge), base, edge
 
 
-def parse_base(structure: Structure, text: str) -> int:
-    """The face index of --base I,J,K[,L]; TensegrityError when it is not a list of nodes or not a face."""
-    from tensegrity_roll.onboard.core.errors import TensegrityError
-    from tensegrity_roll.onboard.physics import stability
-
-    try:
-        nodes = [int(v) for v in text.split(",")]
-    except ValueError:
-        raise TensegrityError(f"--base {text!r} is not a list of node indices I,J,K[,L]") from None
-    return stability.face_index(structure, nodes)
-
-
 def parse_failures(structure: Structure, args: argparse.Namespace) -> tuple[list[int], dict[int, float]]:
-    from tensegrity_roll.onboard.app.cli_args import cable_of, parse_assignment
+    from tensegrity_roll.onboard.app.cli_args import cable_of, check_failures, parse_assignment
 
     broken = [cable_of(structure, text) for text in args.broken]
     jammed = dict(parse_assignment(structure, text) for text in args.jammed)
     check_failures(structure, broken, jammed)
     return broken, jammed
-
-
-def check_failures(structure: Structure, broken: list[int], jammed: dict[int, float]) -> None:
-    """TensegrityError when one cable is both broken and jammed."""
-    from tensegrity_roll.onboard.app.cli_args import cable_names
-    from tensegrity_roll.onboard.core.errors import TensegrityError
-
-    both = sorted(set(broken) & set(jammed))
-    if both:
-        raise TensegrityError(f"cable {', '.join(cable_names(structure, both))} is both --broken and --jammed: "
-                              "a broken cable carries nothing to jam")  # fmt: skip
 
 
 def search_mirror(structure: Structure, base: int | None, edge: tuple[int, int] | None) -> tuple[int, ...]:

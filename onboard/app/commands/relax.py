@@ -38,12 +38,12 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.app.cli_args import (
         cable_names,
         cable_of,
+        check_failures,
         lengths_from_data,
         parse_assignment,
         print_json,
         read_data_file,
     )
-    from tensegrity_roll.onboard.app.commands.greedy import check_failures
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.model.robot_files import load_robot
     from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
@@ -105,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _on_ground(structure, result, args: argparse.Namespace, broken: list[int]):
     """`ground.settle` of the relaxed shape on --base (default: the first base of the first step type)."""
-    from tensegrity_roll.onboard.app.commands.greedy import parse_base
+    from tensegrity_roll.onboard.app.cli_args import parse_base
     from tensegrity_roll.onboard.physics import ground
 
     if args.base:
