@@ -114,6 +114,24 @@ def test_calibration_is_written_and_applied_by_the_hal(capsys, boards, six_rod, 
     assert boards.robot.lengths[cable] == pytest.approx(truth - 0.006 - 0.003, abs=3e-4)  # the wire is offset back
 
 
+@pytest.mark.parametrize("given", ["--out", "config"])
+def test_calibrate_checks_its_file_is_writable_before_it_opens_the_bus(capsys, tmp_path, monkeypatch, given):
+    """No boards on the bus: opening it would be a device fault (3); the unwritable file is found first (2)."""
+    from tensegrity_roll.hal import interfaces
+
+    monkeypatch.setattr(interfaces, "ACTIVATION_WAIT", 0.05)  # were the bus opened, fail fast
+    (tmp_path / "afile").write_text("")
+    target = tmp_path / "afile" / "cal.yaml"
+    config = tmp_path / "robot.yaml"
+    config.write_text(yaml.safe_dump({"robot": "six-rod", "calibration": "afile/cal.yaml", "hal": {
+        "kind": "can", "interface": "virtual", "channel": f"nobody-{uuid.uuid4().hex[:8]}"}}))  # fmt: skip
+    out = ["--out", str(target)] if given == "--out" else []
+    code = main(["hw", "calibrate", "--config", str(config), "--zero-tension", "--seconds", "0.05", *out])
+    option = "--out" if given == "--out" else "calibration"
+    assert (code, capsys.readouterr().err) == (2, f"tensegrity: error: {option}: cannot write '{target}': "
+                                                  f"'{tmp_path / 'afile'}' is a file, not a folder\n")  # fmt: skip
+
+
 def test_bad_input_is_one_line_and_status_2(capsys):
     assert main(["hw", "jog", "0-1", "0.01", "--hal", "can", "--interface", "virtual", "--channel", "x"]) == 2
     assert "no cable joins nodes 0 and 1" in capsys.readouterr().err

@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import math
 import time
-from pathlib import Path
 
 import numpy as np
 from tensegrity_roll.hal.calibration import Calibration, load_calibration, parse_calibration, save_calibration
 from tensegrity_roll.hal.interfaces import RECOVERABLE, Actuators, HalError
 from tensegrity_roll.hal.safety import Fault
 from tensegrity_roll.onboard.app.hw.setup import HwSetup, open_actuators
+from tensegrity_roll.onboard.core.atomic import writable_file
 from tensegrity_roll.onboard.core.errors import DeviceFaultError, TensegrityError
 
 PERIOD = 0.02  # s
@@ -86,11 +86,12 @@ def calibrate(setup: HwSetup, out: str | None, references: dict[int, float], zer
               seconds: float) -> dict:  # fmt: skip
     """Average `seconds` of feedback; set length offsets so that each referenced cable reads its
     measured length (m), and, with `zero_tension`, every current zero to the mean current (cables
-    unloaded). Writes the calibration file atomically and returns what changed."""
+    unloaded). Writes the calibration file atomically (checked writable before the bus is
+    opened) and returns what changed."""
     structure = setup.structure
     if not references and not zero_tension:
         raise TensegrityError("calibrate: give --length CABLE=METRES and/or --zero-tension")
-    path = Path(out or setup.calibration or "calibration.yaml")
+    path = writable_file(out or setup.calibration or "calibration.yaml", "--out" if out else "calibration")
     old = (load_calibration(path, structure.name, structure.n_cables) if path.is_file()
            else Calibration.identity(structure.n_cables))  # fmt: skip
     actuators = _active(setup, old)  # measured in the file's own terms
