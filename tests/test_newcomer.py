@@ -520,7 +520,7 @@ def test_a_run_without_its_devices_names_the_port_once_and_says_to_start_them(ca
     from tensegrity_roll.onboard.app import named, wiring
 
     config = (named.FOLDERS["config"] / "six-rod-serial.yaml").read_text()
-    config = config.replace("/tmp/tensegrity-six-rod-serial", str(tmp_path / "absent"))
+    config = config.replace("{runtime}/six-rod-serial", str(tmp_path / "absent"))
     (tmp_path / "robot.yaml").write_text(config)
     error = one_line_error(capsys, "run", "--config", str(tmp_path / "robot.yaml"))
     assert f"cannot open serial port '{tmp_path / 'absent'}/imu': No such file or directory; " in error
@@ -535,7 +535,7 @@ def test_a_port_that_is_there_but_refuses_gets_no_start_hint(capsys, tmp_path):
 
     (tmp_path / "there" / "imu").mkdir(parents=True)
     config = (named.FOLDERS["config"] / "six-rod-serial.yaml").read_text()
-    (tmp_path / "robot.yaml").write_text(config.replace("/tmp/tensegrity-six-rod-serial", str(tmp_path / "there")))
+    (tmp_path / "robot.yaml").write_text(config.replace("{runtime}/six-rod-serial", str(tmp_path / "there")))
     error = one_line_error(capsys, "run", "--config", str(tmp_path / "robot.yaml"))
     assert error == f"tensegrity: error: cannot open serial port '{tmp_path / 'there'}/imu': Is a directory\n"
 

@@ -29,7 +29,9 @@
     monitor: {jam_time: 0.6}           # optional numbers of MonitorConfig (predict_period, jam_time, …)
 
 Shipped configs (`onboard/app/configs/`, found by name: `--config six-rod-serial`) run as they
-are against `tensegrity emulate --config` of the same name. Unknown keys are an error naming them.
+are against `tensegrity emulate --config` of the same name; their ports are `{runtime}/NAME`, in
+this user's own folder (`runtime_dir`: $TENSEGRITY_RUNTIME_DIR, $XDG_RUNTIME_DIR/tensegrity or
+/tmp/tensegrity-UID), resolved here. Unknown keys are an error naming them.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ from typing import Any
 from tensegrity_roll.hal.backends.registry import ACTUATORS, IMUS, parse
 from tensegrity_roll.onboard.app.cli_args import read_data_file, robot_and_start
 from tensegrity_roll.onboard.app.named import find
+from tensegrity_roll.onboard.app.runtime_dir import resolve_ports
 from tensegrity_roll.onboard.autonomy.command import CommandConfig
 from tensegrity_roll.onboard.autonomy.controller import ControllerConfig
 from tensegrity_roll.onboard.autonomy.failure_monitor import MonitorConfig
@@ -140,8 +143,8 @@ def _integer(value: Any, where: str, low: int) -> int:
 
 
 def _bus(hal: Any, imu: Any) -> BusSpec:
-    actuators, hal_options = parse(hal, ACTUATORS, "run config: hal")
-    sensor, imu_options = parse(imu, IMUS, "run config: imu", default_kind="serial")
+    actuators, hal_options = parse(resolve_ports(hal), ACTUATORS, "run config: hal")
+    sensor, imu_options = parse(resolve_ports(imu), IMUS, "run config: imu", default_kind="serial")
     return BusSpec({"kind": actuators.kind, **hal_options}, {"kind": sensor.kind, **imu_options})
 
 

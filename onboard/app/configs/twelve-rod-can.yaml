@@ -1,7 +1,8 @@
 # twelve-rod on CAN: 16 actuator boards on the bus, the IMU on its own serial port. As shipped it
 # drives `tensegrity emulate --config twelve-rod-can` over python-can's udp_multicast (between
 # processes on one machine; needs the `can-udp` extra). On the robot: interface socketcan,
-# channel can0, no options, and the IMU's real port.
+# channel can0, no options, and the IMU's real port. {runtime}: this user's own folder, resolved
+# when the config is loaded (onboard/app/runtime_dir.py).
 robot: twelve-rod
 goal: [3.0, 0.0]
 steps: 10
@@ -11,6 +12,6 @@ hal:
   channel: 239.74.163.1
   options: {port: 43162}
   bitrate: 1000000
-imu: {port: /tmp/tensegrity-twelve-rod-can/imu, baudrate: 921600}
+imu: {port: "{runtime}/twelve-rod-can/imu", baudrate: 921600}
 rate_hz: 50
 log: runs/

@@ -20,6 +20,7 @@ from tensegrity_roll.hal.interfaces import Actuators, HalError
 from tensegrity_roll.hal.wire import can_protocol as cp
 from tensegrity_roll.onboard.app.cli_args import cable_of, parse_metres, read_data_file
 from tensegrity_roll.onboard.app.named import find
+from tensegrity_roll.onboard.app.runtime_dir import resolve_ports
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
@@ -62,7 +63,7 @@ def setup_from_args(args: argparse.Namespace) -> HwSetup:
     if hal.get("kind") not in ("can", "serial"):
         raise TensegrityError("name the bus: --hal can|serial, or a run config with hal.kind")
     calibration = config.get("calibration")
-    return HwSetup(structure, hal, str(config_dir / calibration) if calibration else None, config_dir)
+    return HwSetup(structure, resolve_ports(hal), str(config_dir / calibration) if calibration else None, config_dir)
 
 
 def bus_options(setup: HwSetup) -> dict:
