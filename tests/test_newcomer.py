@@ -648,7 +648,34 @@ def test_a_bench_that_starts_at_its_goal_is_done(capsys, tmp_path):
     scene = tmp_path / "scene.yaml"
     scene.write_text("robot: six-rod\nsteps: 2\ngoal: [0, 0]\n")
     code, out, _ = cli(capsys, "bench", "--scene", str(scene), "--out", str(tmp_path), "--no-plot")
-    assert "done (goal reached): 0/0 steps" in out and code == 0
+    assert "goal reached before the first of 2 steps: 0 landings" in out and code == 0
+
+
+@pytest.mark.parametrize(("outcome", "counts", "stop", "line"), [
+    ("stopped", (2, 3, 10), signal.SIGINT, "stopped by Ctrl-C after 2 of 10 steps (1 more begun, not completed)"),
+    ("stopped", (2, 2, 3), signal.SIGTERM, "stopped by SIGTERM after 2 of 3 steps"),
+    ("steps done", (3, 3, 3), None, "done after 3 of 3 steps"),
+    ("time limit", (4, 4, 10), None, "time limit reached after 4 of 10 steps"),
+    ("fault: LINK_LOST", (1, 1, 10), None, "device fault (LINK_LOST) after 1 of 10 steps"),
+    ("activation failed", (0, 0, 10), None, "the boards did not activate before the first of 10 steps"),
+    ("something new", (0, 0, 1), None, "something new before the first of 1 steps"),
+])  # fmt: skip
+def test_the_last_line_of_run_and_bench_says_what_happened_in_words(outcome, counts, stop, line):
+    from tensegrity_roll.onboard.app.ending import ending
+
+    assert ending(outcome, *counts, stop_signal=stop) == line
+
+
+def test_run_ends_with_its_outcome_in_words(capsys, tmp_path, monkeypatch):
+    from tensegrity_roll.hal import interfaces
+
+    monkeypatch.setattr(interfaces, "ACTIVATION_WAIT", 0.05)
+    config = tmp_path / "robot.yaml"
+    config.write_text(f"robot: six-rod\nstart: [0, 4, 8]\nsteps: 4\nimu: {{port: 'loop://'}}\nlog: {tmp_path}\n"
+                      f"hal: {{kind: can, interface: virtual, channel: nobody-{os.getpid()}}}\n")  # fmt: skip
+    code, out, err = cli(capsys, "run", "--config", str(config))
+    assert code == 3 and json.loads(out)["outcome"] == "activation failed"
+    assert err.splitlines()[-1] == "run: the boards did not activate before the first of 4 steps, exit status 3"
 
 
 @pytest.mark.parametrize(("flag", "value", "message"), [

@@ -134,7 +134,7 @@ def test_bench_ends_on_sigterm_with_its_summary(tmp_path):
         out, err = process.communicate(timeout=60)
     finally:
         process.kill()
-    assert process.returncode == exit_codes.SIGTERM and "done (stopped)" in out and "Traceback" not in err
+    assert process.returncode == exit_codes.SIGTERM and "stopped by SIGTERM after " in out and "Traceback" not in err
     log = next(tmp_path.glob("run-*.jsonl")).read_text().splitlines()
     assert json.loads(log[-1])["event"] == "summary"
 

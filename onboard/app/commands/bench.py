@@ -45,6 +45,7 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.app import exit_codes
     from tensegrity_roll.onboard.app.bench import run_bench
     from tensegrity_roll.onboard.app.cli_args import output_folder, print_json
+    from tensegrity_roll.onboard.app.ending import ending
     from tensegrity_roll.onboard.app.named import find
     from tensegrity_roll.onboard.app.scene import load_scene
     from tensegrity_roll.onboard.app.stop_signals import StopSignals
@@ -79,8 +80,9 @@ def run(args: argparse.Namespace) -> int:
         print_json({k: v for k, v in report.items()})
     else:
         x, y = report["final_position"]
-        print(f"done ({report['outcome']}): {report['steps_completed']}/{report['steps_attempted']} steps, "
-              f"{report['landings']} landings, {report['failures_detected']} failures, "
+        words = ending(report["outcome"], report["steps_completed"], report["steps_attempted"],
+                       args.steps or scene.steps, stop.requested)  # fmt: skip
+        print(f"{words}: {report['landings']} landings, {report['failures_detected']} failures detected, "
               f"{report['recomputes']} recomputes")
         print(f"  final GCoM ({x:+.3f}, {y:+.3f}) m, travelled {report['distance_travelled']:.3f} m, "
               f"{result.simulated:.1f} s simulated in {result.seconds:.2f} s")

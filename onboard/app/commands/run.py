@@ -44,6 +44,7 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from tensegrity_roll.onboard.app.cli_args import print_json
+    from tensegrity_roll.onboard.app.ending import ending
     from tensegrity_roll.onboard.app.robot_run import RobotRun
     from tensegrity_roll.onboard.app.run_config import load_run_config
     from tensegrity_roll.onboard.app.stop_signals import StopSignals
@@ -59,6 +60,8 @@ def run(args: argparse.Namespace) -> int:
 
     with StopSignals() as stop:
         summary, code = RobotRun(config).execute(stop, args.max_seconds, progress)
-    progress(f"done ({summary['outcome']}), exit status {code}")
+    words = ending(summary["outcome"], summary.get("steps_completed", 0), summary.get("steps_attempted", 0),
+                   config.controller.max_steps, stop.requested)  # fmt: skip
+    progress(f"{words}, exit status {code}")
     print_json(summary)
     return code
