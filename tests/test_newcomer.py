@@ -651,6 +651,21 @@ def test_a_bench_that_starts_at_its_goal_is_done(capsys, tmp_path):
     assert "goal reached before the first of 2 steps: 0 landings" in out and code == 0
 
 
+@pytest.mark.parametrize("flags", [["--max-iterations", "30", "--no-polish"], ["--tol", "1e-15"]])
+def test_relax_at_its_cap_says_why(capsys, flags):
+    """The result's reason for `cap` (the iteration cap, or a stall) is printed, not only the status."""
+    code, out, _ = cli(capsys, "relax", "six-rod", "--set", "0-4=0.2", *flags, "--json")
+    report = json.loads(out)
+    assert code == 1 and report["status"] == "cap" and report["reason"]
+    code, out, _ = cli(capsys, "relax", "six-rod", "--set", "0-4=0.2", *flags)
+    why = out.splitlines()[1]
+    if report["reason"] == "iteration cap":
+        assert why == "  why: the iteration cap (--max-iterations 30) was reached before every node force was " \
+                      "within --tol 1e-06 N"
+    else:
+        assert why == f"  why: {report['reason']}" and report["reason"].startswith("stalled")
+
+
 @pytest.mark.parametrize(("outcome", "counts", "stop", "line"), [
     ("stopped", (2, 3, 10), signal.SIGINT, "stopped by Ctrl-C after 2 of 10 steps (1 more begun, not completed)"),
     ("stopped", (2, 2, 3), signal.SIGTERM, "stopped by SIGTERM after 2 of 3 steps"),

@@ -78,6 +78,7 @@ def run(args: argparse.Namespace) -> int:
         "robot": structure.name,
         "converged": bool(shape.converged[0]),
         "status": shape.status[0],
+        "reason": shape.reason[0] if shape.reason else "",  # why a shape is `cap` (onboard/physics/equilibrium.py)
         **{name: getattr(shape, name)[0] for name in fields},
         "broken": cable_names(structure, broken),
         "slack": cable_names(structure, np.nonzero(shape.tensions[0] <= 0)[0]),
@@ -94,6 +95,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"{structure.name}: {report['status']} after {report['iterations']} iterations "
               f"({report['ke_resets']} kinetic-energy resets)")
+        if report["status"] == "cap":
+            print(f"  why: {cap_reason(report['reason'], args)}")
         print(f"  residual {report['residual']:.3g} N, rod-length error {report['rod_length_error']:.3g} m")
         low, high = shape.tensions[0].min(), shape.tensions[0].max()
         print(f"  energy {report['energy']:.6g} J, tensions {low:.4g}..{high:.4g} N")
@@ -101,6 +104,15 @@ def run(args: argparse.Namespace) -> int:
             print(f"  on the ground (resting facet {report['base']}): centre of mass {report['com_height']:.6f} m "
                   f"high, nodes {report['contact']} in contact")  # fmt: skip
     return 0 if report["converged"] else 1
+
+
+def cap_reason(reason: str, args: argparse.Namespace) -> str:
+    """Why a relaxation stopped at `cap`, in the terms of the flags: the result's `reason` ("stalled:
+    …" or "iteration cap")."""
+    if reason in ("", "iteration cap"):
+        return (f"the iteration cap (--max-iterations {args.max_iterations}) was reached before every node "
+                f"force was within --tol {args.tol:g} N")  # fmt: skip
+    return reason
 
 
 def _on_ground(structure, result, args: argparse.Namespace, broken: list[int]):
