@@ -144,3 +144,25 @@ def test_greedy_with_one_free_actuator_is_exhausted_after_its_one_move(six_rod, 
 def test_greedy_stops_at_its_time_budget(six_rod):
     result = greedy_search(six_rod, stability.step_choice(six_rod, "OO"), GreedySettings(time_budget=1e-9))
     assert result.status == "time" and result.expansions == 0 and result.evaluations == 1
+
+
+MECHANISM = ("0-4", "0-8", "4-8", "0-10", "0-5")  # five cables broken: the six-rod's shape is not determined
+
+
+@pytest.mark.parametrize("gravity", [False, True])
+def test_greedy_on_a_mechanism_answers_at_once_with_the_reason(six_rod, monkeypatch, gravity):
+    from tensegrity_roll.onboard.physics.ground import Gravity
+
+    seen = counting_evaluations(monkeypatch)
+    broken = [six_rod.cable_index(*map(int, name.split("-"))) for name in MECHANISM]
+    settings = GreedySettings(max_evaluations=2_000, gravity=Gravity() if gravity else None)
+    result = greedy_search(six_rod, stability.step_choice(six_rod, "CO"), settings, broken=broken)
+    assert result.status == "no_prestress" and not result.ok and result.evaluations == 1 and result.expansions == 0
+    assert len(seen) == 1 and result.moved == []  # the root only: nothing searched
+    assert result.reason.startswith("the damaged structure is a mechanism (smallest stiffness ")
+    assert result.message.startswith("no prestress: ") and result.message.endswith(result.reason)
+
+
+def test_greedy_on_a_damaged_but_rigid_structure_still_searches(six_rod):
+    result = greedy_search(six_rod, stability.step_choice(six_rod, "OO"), broken=[six_rod.cable_index(0, 4)])
+    assert result.status == "found" and result.ok and result.reason == ""  # not refused: it tips

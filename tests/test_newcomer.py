@@ -737,10 +737,16 @@ def test_greedy_and_mgmc_say_not_found(capsys):
                                         "met), h = +")  # fmt: skip
 
 
-def test_greedy_says_when_the_damaged_structure_has_no_prestress(capsys):
+def test_greedy_says_at_once_when_the_damaged_structure_has_no_prestress(capsys):
+    """A mechanism: not found and why, after the root alone (it used to spend its whole budget)."""
     broken = [a for cable in ("0-4", "0-8", "4-8", "0-10", "0-5") for a in ("--broken", cable)]
-    code, out, _ = cli(capsys, "greedy", "six-rod", "--step", "CO", *broken, "--max-evaluations", "3")
-    assert code == 1 and "\n  at neutral lengths the damaged structure is a mechanism" in out
+    code, out, _ = cli(capsys, "greedy", "six-rod", "--step", "CO", *broken, "--max-evaluations", "200", "--json")
+    report = json.loads(out)
+    assert code == 1 and report["status"] == "no_prestress" and report["evaluations"] == 1
+    assert report["reason"].startswith("the damaged structure is a mechanism") and report["neutral_prestress"]
+    code, out, _ = cli(capsys, "greedy", "six-rod", "--step", "CO", *broken, "--max-evaluations", "200")
+    assert code == 1 and out.startswith(f"six-rod CO: not found ({report['reason']}), nothing searched (")
+    assert out.count("\n") == 1
 
 
 @pytest.mark.parametrize("command", ["greedy", "mgmc", "recompute"])

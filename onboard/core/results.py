@@ -31,7 +31,7 @@ CODES: dict[str, Code] = {code.name: code for code in (
     Code("evaluations", False, "the evaluation budget ran out before the goal was met"),
     Code("time", False, "the time budget ran out before the goal was met"),
     Code("exhausted", False, "every reachable actuation was tried without meeting the goal"),
-    # onboard recompute (onboard.search.recompute)
+    # onboard recompute (onboard.search.recompute); no_prestress also the search's (its root)
     Code("cached", True, "a verified policy for this failure set was in the library"),
     Code("not_feasible", False, "not feasible within budget"),
     Code("no_prestress", False, "no prestress: the damaged structure has no prestressed, rigid equilibrium"),

@@ -27,14 +27,20 @@ policy's shape held there, its centre of mass at least `hold` inside the face un
 
 Budgets: `max_evaluations` (relaxations) and `time_budget` (s). The search is anytime: when a
 budget runs out it returns the best node found, with status "evaluations" or "time". Broken and
-jammed cables are never actuated. Imports numpy and the standard library only.
+jammed cables are never actuated.
+
+No prestress: the root (the start actuation) is relaxed with the rigidity check on. When it is no
+prestressed, rigid equilibrium (a mechanism or every cable slack, e.g. enough broken cables that
+the shape is not determined; or no equilibrium reached), no actuation is searched: the result is
+the root at once, with status "no_prestress" and the reason (`onboard.search.prestress`, the
+recompute's own rule). Imports numpy and the standard library only.
 """
 
 from __future__ import annotations
 
 import heapq
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from tensegrity_roll.onboard.core import results
@@ -43,6 +49,7 @@ from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import ground, landing_hold, stability
 from tensegrity_roll.onboard.physics.relax import Equilibrium, RelaxSettings, relax
 from tensegrity_roll.onboard.physics.robust import ModelError, robust_heuristic
+from tensegrity_roll.onboard.search.prestress import prestress_reason
 
 # Onboard search accuracy, from `tensegrity tradeoff six-rod`: 1e-4 N keeps cable lengths within
 # ~1e-7 m and h within ~1e-7 m of a 1e-11 N reference, and is the fastest such setting.
@@ -93,11 +100,12 @@ class GreedyResult:
     evaluations: int  # relaxations run
     expansions: int
     seconds: float
-    status: str  # found | evaluations | time | exhausted
+    status: str  # found | evaluations | time | exhausted | no_prestress
     equilibrium: Equilibrium = field(repr=False)
     robust_heuristic: float | None = None  # m, when the search was robust (the worst case)
     margin: float = 0.0  # m, asked for
     gravity: bool = False  # h was judged on the shape resting on its base under its weight
+    reason: str = ""  # no_prestress: why the root is no prestressed, rigid equilibrium
 
     @property
     def feasible(self) -> bool:
@@ -111,7 +119,8 @@ class GreedyResult:
 
     @property
     def message(self) -> str:
-        return results.message(self.status, f"best h {self.heuristic:+.4f} m after {self.evaluations} evaluations")
+        detail = self.reason or f"best h {self.heuristic:+.4f} m after {self.evaluations} evaluations"
+        return results.message(self.status, detail)
 
     @property
     def objective(self) -> float:
@@ -201,12 +210,16 @@ def greedy_search(
     groups = actuator_groups(structure, set(broken) | set(jammed), mirror if settings.symmetric else None)
     # the neutral the robot really has: continued from `start_shape` (its current shape) when given,
     # since a damaged structure can have more than one equilibrium
-    neutral = relax(structure, structure.d_neutral, start=start_shape, broken=broken, settings=settings.relax)
-    if neutral.converged[0] and np.array_equal(base_lengths, structure.d_neutral):  # the root is the neutral
-        root, h_root, row_root = _scored(structure, neutral, choice, settings.gravity, broken, settings.relax.tol)
+    rigid = replace(settings.relax, check_rigidity=True)  # the root: a mechanism ends the search at once
+    neutral = relax(structure, structure.d_neutral, start=start_shape, broken=broken, settings=rigid)
+    settled = neutral.converged[0] or neutral.status[0] in ("slack", "mechanism")  # no more to relax there
+    if settled and np.array_equal(base_lengths, structure.d_neutral):  # the root is the neutral
+        first = neutral
     else:
-        root, h_root, row_root = _evaluate(structure, base_lengths, neutral.positions[0], choice, broken,
-                                           settings.relax, settings.gravity)  # fmt: skip
+        first = relax(structure, base_lengths, start=neutral.positions[0], broken=broken, settings=rigid)
+    reason = prestress_reason(first, damaged=bool(broken or jammed))  # "" for a prestressed, rigid root
+    root, h_root, row_root = _scored(structure, first, choice, None if reason else settings.gravity, broken,
+                                     settings.relax.tol)  # fmt: skip
     evaluations = 1
     counter = 0
     goal = _Goal(structure, choice, settings, broken, jammed)
@@ -214,7 +227,10 @@ def greedy_search(
     frontier = [(float(h_root[0]), counter, (), root.positions[0])]
     seen = {()}
     expansions, status = 0, "exhausted"
-    if goal.met(best[0], best[3], root, 0):
+    if reason:
+        status = "no_prestress"
+        frontier = []
+    elif goal.met(best[0], best[3], root, 0):
         status = "found"
         frontier = []
     while frontier:
@@ -265,7 +281,7 @@ def greedy_search(
             status = "found"
             break
     return _result(structure, choice, best, neutral, evaluations, expansions, time.perf_counter() - began,
-                   status, base_lengths, broken, goal)  # fmt: skip
+                   status, base_lengths, broken, goal, reason)  # fmt: skip
 
 
 def _moved_lengths(base_lengths: np.ndarray, moves: tuple, groups: list[tuple[int, ...]],
@@ -319,7 +335,7 @@ class _Goal:
 def _result(
     structure: Structure, choice: stability.StepChoice, best: tuple, neutral: Equilibrium,
     evaluations: int, expansions: int, seconds: float, status: str, base_lengths: np.ndarray,
-    broken: list[int], goal: _Goal,
+    broken: list[int], goal: _Goal, reason: str = "",
 ) -> GreedyResult:
     h, lengths, equilibrium, row = best
     robust = goal.accepted if status == "found" and goal.accepted is not None else goal.robust(equilibrium, row)
@@ -343,4 +359,5 @@ def _result(
         robust_heuristic=robust,
         margin=goal.settings.margin,
         gravity=goal.settings.gravity is not None,
+        reason=reason,
     )

@@ -34,10 +34,10 @@ from tensegrity_roll.onboard.core import results
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.physics.ground import Gravity
-from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.onboard.physics.robust import ModelError
 from tensegrity_roll.onboard.search import DEFAULT_BUDGET
 from tensegrity_roll.onboard.search.greedy import GreedyResult, GreedySettings, greedy_search
+from tensegrity_roll.onboard.search.prestress import prestress_check
 from tensegrity_roll.policies.library import PolicyLibrary, failure_key
 from tensegrity_roll.policies.policy import Policy
 from tensegrity_roll.policies.verify import verify_policy
@@ -72,24 +72,6 @@ class Recomputed:
     def label(self) -> str:
         """The status as `tensegrity recompute` and the run log print it ("not feasible within budget")."""
         return LABELS[self.status]
-
-
-def prestress_check(structure: Structure, broken: list[int], jammed: dict[int, float],
-                    start: np.ndarray | None = None) -> tuple[str, str]:  # fmt: skip
-    """(relaxation status, reason) of the damaged structure at neutral; reason empty when usable."""
-    lengths = structure.d_neutral.astype(float).copy()
-    for cable, value in jammed.items():
-        lengths[cable] = value
-    result = relax(structure, lengths, start=start, broken=broken)
-    status = result.status[0]
-    reasons = {
-        "slack": "no cable carries tension: the damaged structure has no prestress, so its shape is not determined",
-        "mechanism": f"the damaged structure is a mechanism (smallest stiffness {result.min_stiffness[0]:.2e} N/m): "
-                     "its shape is not determined by the actuators",
-        "diverged": "the relaxation of the damaged structure diverged",
-        "cap": "the damaged structure did not reach equilibrium within the iteration cap",
-    }  # fmt: skip
-    return status, reasons.get(status, "")
 
 
 def _policy(structure: Structure, result: GreedyResult, step_type: str, broken: list[int],

@@ -141,6 +141,7 @@ def result_report(structure: Structure, result: GreedyResult, step_type: str | N
         "margin": result.margin,
         "meets_margin": result.meets_margin,
         "gravity": result.gravity,
+        "reason": result.reason,
         "evaluations": result.evaluations,
         "expansions": result.expansions,
         "energy": result.energy,
@@ -153,6 +154,10 @@ def print_summary(report: dict) -> None:
     from tensegrity_roll.onboard.core import results
 
     status = report["status"]
+    if status == "no_prestress":  # nothing searched: no actuation determines the shape
+        print(f"{report['robot']} {report['step_type'] or ''}: not found ({report['reason']}), nothing searched "
+              f"({report['seconds'] * 1e3:.1f} ms)")  # fmt: skip
+        return
     verdict = "found"
     if status != "found":
         verdict = f"{'not found' if report['heuristic'] > 0 else 'tips, goal not met'} ({results.message(status)})"
@@ -187,8 +192,10 @@ def run(args: argparse.Namespace) -> int:
                               gravity=gravity_option(args))  # fmt: skip
     result = greedy_search(structure, choice, settings, broken=broken, jammed=jammed, mirror=mirror)
     report = result_report(structure, result, choice.step_type)
-    if not result.feasible and (broken or jammed):  # why nothing tips: say what the relaxation says (0.4 s)
-        from tensegrity_roll.onboard.search.recompute import prestress_check
+    if result.status == "no_prestress":
+        report["neutral_prestress"] = result.reason
+    elif not result.feasible and (broken or jammed):  # why nothing tips: say what the relaxation says (0.4 s)
+        from tensegrity_roll.onboard.search.prestress import prestress_check
 
         report["neutral_prestress"] = prestress_check(structure, broken, jammed)[1] or None
     if args.json:
