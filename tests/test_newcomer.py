@@ -520,13 +520,41 @@ def test_a_run_without_its_devices_names_the_port_once_and_says_to_start_them(ca
     from tensegrity_roll.onboard.app import named, wiring
 
     config = (named.FOLDERS["config"] / "six-rod-serial.yaml").read_text()
-    config = config.replace("/tmp/tensegrity-six-rod-serial", str(tmp_path / "absent"))
+    config = config.replace("{runtime}/six-rod-serial", str(tmp_path / "absent"))
     (tmp_path / "robot.yaml").write_text(config)
     error = one_line_error(capsys, "run", "--config", str(tmp_path / "robot.yaml"))
     assert f"cannot open serial port '{tmp_path / 'absent'}/imu': No such file or directory; " in error
     assert "Errno" not in error and f"start `tensegrity emulate --config {tmp_path / 'robot.yaml'}` first" in error
     assert "--config six-rod-serial`" in wiring.start_hint(str(named.FOLDERS["config"] / "six-rod-serial.yaml"))
 
+
+def test_a_port_that_is_there_but_refuses_gets_no_start_hint(capsys, tmp_path):
+    """Only a port that does not exist means nothing is running there; one that exists and
+    refuses (here a folder: not a serial device) is named with the OS's reason, no emulate hint."""
+    from tensegrity_roll.onboard.app import named
+
+    (tmp_path / "there" / "imu").mkdir(parents=True)
+    config = (named.FOLDERS["config"] / "six-rod-serial.yaml").read_text()
+    (tmp_path / "robot.yaml").write_text(config.replace("{runtime}/six-rod-serial", str(tmp_path / "there")))
+    error = one_line_error(capsys, "run", "--config", str(tmp_path / "robot.yaml"))
+    assert error == f"tensegrity: error: cannot open serial port '{tmp_path / 'there'}/imu': Is a directory\n"
+
+
+@pytest.mark.parametrize(("number", "absent"), [(errno.ENODEV, True), (errno.EACCES, False)])
+def test_a_can_interface_that_is_not_there_is_absent_one_that_refuses_is_not(monkeypatch, number, absent):
+    import can
+    from tensegrity_roll.hal.backends.can_backend import CanActuators
+    from tensegrity_roll.hal.interfaces import HalError, PortAbsentError
+
+    def refuse(**options):
+        raise OSError(number, os.strerror(number))
+
+    monkeypatch.setattr(can, "Bus", refuse)
+    actuators = CanActuators(np.full(24, 0.2), np.full(24, 0.3), channel="can9", interface="socketcan",
+                             clock=lambda: 0.0)  # fmt: skip
+    with pytest.raises(HalError, match=f"cannot open CAN bus socketcan can9: .*{os.strerror(number)}") as raised:
+        actuators.configure()
+    assert isinstance(raised.value, PortAbsentError) is absent
 
 # device failures are device faults (exit 3), not bad input ---------------------------------------
 @pytest.fixture
@@ -620,7 +648,49 @@ def test_a_bench_that_starts_at_its_goal_is_done(capsys, tmp_path):
     scene = tmp_path / "scene.yaml"
     scene.write_text("robot: six-rod\nsteps: 2\ngoal: [0, 0]\n")
     code, out, _ = cli(capsys, "bench", "--scene", str(scene), "--out", str(tmp_path), "--no-plot")
-    assert "done (goal reached): 0/0 steps" in out and code == 0
+    assert "goal reached before the first of 2 steps: 0 landings" in out and code == 0
+
+
+@pytest.mark.parametrize("flags", [["--max-iterations", "30", "--no-polish"], ["--tol", "1e-15"]])
+def test_relax_at_its_cap_says_why(capsys, flags):
+    """The result's reason for `cap` (the iteration cap, or a stall) is printed, not only the status."""
+    code, out, _ = cli(capsys, "relax", "six-rod", "--set", "0-4=0.2", *flags, "--json")
+    report = json.loads(out)
+    assert code == 1 and report["status"] == "cap" and report["reason"]
+    code, out, _ = cli(capsys, "relax", "six-rod", "--set", "0-4=0.2", *flags)
+    why = out.splitlines()[1]
+    if report["reason"] == "iteration cap":
+        assert why == "  why: the iteration cap (--max-iterations 30) was reached before every node force was " \
+                      "within --tol 1e-06 N"
+    else:
+        assert why == f"  why: {report['reason']}" and report["reason"].startswith("stalled")
+
+
+@pytest.mark.parametrize(("outcome", "counts", "stop", "line"), [
+    ("stopped", (2, 3, 10), signal.SIGINT, "stopped by Ctrl-C after 2 of 10 steps (1 more begun, not completed)"),
+    ("stopped", (2, 2, 3), signal.SIGTERM, "stopped by SIGTERM after 2 of 3 steps"),
+    ("steps done", (3, 3, 3), None, "done after 3 of 3 steps"),
+    ("time limit", (4, 4, 10), None, "time limit reached after 4 of 10 steps"),
+    ("fault: LINK_LOST", (1, 1, 10), None, "device fault (LINK_LOST) after 1 of 10 steps"),
+    ("activation failed", (0, 0, 10), None, "the boards did not activate before the first of 10 steps"),
+    ("something new", (0, 0, 1), None, "something new before the first of 1 steps"),
+])  # fmt: skip
+def test_the_last_line_of_run_and_bench_says_what_happened_in_words(outcome, counts, stop, line):
+    from tensegrity_roll.onboard.app.ending import ending
+
+    assert ending(outcome, *counts, stop_signal=stop) == line
+
+
+def test_run_ends_with_its_outcome_in_words(capsys, tmp_path, monkeypatch):
+    from tensegrity_roll.hal import interfaces
+
+    monkeypatch.setattr(interfaces, "ACTIVATION_WAIT", 0.05)
+    config = tmp_path / "robot.yaml"
+    config.write_text(f"robot: six-rod\nstart: [0, 4, 8]\nsteps: 4\nimu: {{port: 'loop://'}}\nlog: {tmp_path}\n"
+                      f"hal: {{kind: can, interface: virtual, channel: nobody-{os.getpid()}}}\n")  # fmt: skip
+    code, out, err = cli(capsys, "run", "--config", str(config))
+    assert code == 3 and json.loads(out)["outcome"] == "activation failed"
+    assert err.splitlines()[-1] == "run: the boards did not activate before the first of 4 steps, exit status 3"
 
 
 @pytest.mark.parametrize(("flag", "value", "message"), [
@@ -667,10 +737,16 @@ def test_greedy_and_mgmc_say_not_found(capsys):
                                         "met), h = +")  # fmt: skip
 
 
-def test_greedy_says_when_the_damaged_structure_has_no_prestress(capsys):
+def test_greedy_says_at_once_when_the_damaged_structure_has_no_prestress(capsys):
+    """A mechanism: not found and why, after the root alone (it used to spend its whole budget)."""
     broken = [a for cable in ("0-4", "0-8", "4-8", "0-10", "0-5") for a in ("--broken", cable)]
-    code, out, _ = cli(capsys, "greedy", "six-rod", "--step", "CO", *broken, "--max-evaluations", "3")
-    assert code == 1 and "\n  at neutral lengths the damaged structure is a mechanism" in out
+    code, out, _ = cli(capsys, "greedy", "six-rod", "--step", "CO", *broken, "--max-evaluations", "200", "--json")
+    report = json.loads(out)
+    assert code == 1 and report["status"] == "no_prestress" and report["evaluations"] == 1
+    assert report["reason"].startswith("the damaged structure is a mechanism") and report["neutral_prestress"]
+    code, out, _ = cli(capsys, "greedy", "six-rod", "--step", "CO", *broken, "--max-evaluations", "200")
+    assert code == 1 and out.startswith(f"six-rod CO: not found ({report['reason']}), nothing searched (")
+    assert out.count("\n") == 1
 
 
 @pytest.mark.parametrize("command", ["greedy", "mgmc", "recompute"])

@@ -75,7 +75,7 @@ def parse_step(
     structure: Structure, args: argparse.Namespace
 ) -> tuple[StepChoice, int | None, tuple[int, int] | None]:
     """(StepChoice, base face or None, edge or None) from --step/--base/--axis."""
-    from tensegrity_roll.onboard.app.cli_args import parse_pair
+    from tensegrity_roll.onboard.app.cli_args import parse_base, parse_pair
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.physics import stability
 
@@ -92,36 +92,13 @@ def parse_step(
     return stability.step_choice(structure, args.step, base, edge), base, edge
 
 
-def parse_base(structure: Structure, text: str) -> int:
-    """The face index of --base I,J,K[,L]; TensegrityError when it is not a list of nodes or not a face."""
-    from tensegrity_roll.onboard.core.errors import TensegrityError
-    from tensegrity_roll.onboard.physics import stability
-
-    try:
-        nodes = [int(v) for v in text.split(",")]
-    except ValueError:
-        raise TensegrityError(f"--base {text!r} is not a list of node indices I,J,K[,L]") from None
-    return stability.face_index(structure, nodes)
-
-
 def parse_failures(structure: Structure, args: argparse.Namespace) -> tuple[list[int], dict[int, float]]:
-    from tensegrity_roll.onboard.app.cli_args import cable_of, parse_assignment
+    from tensegrity_roll.onboard.app.cli_args import cable_of, check_failures, parse_assignment
 
     broken = [cable_of(structure, text) for text in args.broken]
     jammed = dict(parse_assignment(structure, text) for text in args.jammed)
     check_failures(structure, broken, jammed)
     return broken, jammed
-
-
-def check_failures(structure: Structure, broken: list[int], jammed: dict[int, float]) -> None:
-    """TensegrityError when one cable is both broken and jammed."""
-    from tensegrity_roll.onboard.app.cli_args import cable_names
-    from tensegrity_roll.onboard.core.errors import TensegrityError
-
-    both = sorted(set(broken) & set(jammed))
-    if both:
-        raise TensegrityError(f"cable {', '.join(cable_names(structure, both))} is both --broken and --jammed: "
-                              "a broken cable carries nothing to jam")  # fmt: skip
 
 
 def search_mirror(structure: Structure, base: int | None, edge: tuple[int, int] | None) -> tuple[int, ...]:
@@ -164,6 +141,7 @@ def result_report(structure: Structure, result: GreedyResult, step_type: str | N
         "margin": result.margin,
         "meets_margin": result.meets_margin,
         "gravity": result.gravity,
+        "reason": result.reason,
         "evaluations": result.evaluations,
         "expansions": result.expansions,
         "energy": result.energy,
@@ -176,6 +154,10 @@ def print_summary(report: dict) -> None:
     from tensegrity_roll.onboard.core import results
 
     status = report["status"]
+    if status == "no_prestress":  # nothing searched: no actuation determines the shape
+        print(f"{report['robot']} {report['step_type'] or ''}: not found ({report['reason']}), nothing searched "
+              f"({report['seconds'] * 1e3:.1f} ms)")  # fmt: skip
+        return
     verdict = "found"
     if status != "found":
         verdict = f"{'not found' if report['heuristic'] > 0 else 'tips, goal not met'} ({results.message(status)})"
@@ -210,8 +192,10 @@ def run(args: argparse.Namespace) -> int:
                               gravity=gravity_option(args))  # fmt: skip
     result = greedy_search(structure, choice, settings, broken=broken, jammed=jammed, mirror=mirror)
     report = result_report(structure, result, choice.step_type)
-    if not result.feasible and (broken or jammed):  # why nothing tips: say what the relaxation says (0.4 s)
-        from tensegrity_roll.onboard.search.recompute import prestress_check
+    if result.status == "no_prestress":
+        report["neutral_prestress"] = result.reason
+    elif not result.feasible and (broken or jammed):  # why nothing tips: say what the relaxation says (0.4 s)
+        from tensegrity_roll.onboard.search.prestress import prestress_check
 
         report["neutral_prestress"] = prestress_check(structure, broken, jammed)[1] or None
     if args.json:

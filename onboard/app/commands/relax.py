@@ -38,12 +38,12 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.app.cli_args import (
         cable_names,
         cable_of,
+        check_failures,
         lengths_from_data,
         parse_assignment,
         print_json,
         read_data_file,
     )
-    from tensegrity_roll.onboard.app.commands.greedy import check_failures
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.model.robot_files import load_robot
     from tensegrity_roll.onboard.physics.relax import RelaxSettings, relax
@@ -78,6 +78,7 @@ def run(args: argparse.Namespace) -> int:
         "robot": structure.name,
         "converged": bool(shape.converged[0]),
         "status": shape.status[0],
+        "reason": shape.reason[0] if shape.reason else "",  # why a shape is `cap` (onboard/physics/equilibrium.py)
         **{name: getattr(shape, name)[0] for name in fields},
         "broken": cable_names(structure, broken),
         "slack": cable_names(structure, np.nonzero(shape.tensions[0] <= 0)[0]),
@@ -94,6 +95,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"{structure.name}: {report['status']} after {report['iterations']} iterations "
               f"({report['ke_resets']} kinetic-energy resets)")
+        if report["status"] == "cap":
+            print(f"  why: {cap_reason(report['reason'], args)}")
         print(f"  residual {report['residual']:.3g} N, rod-length error {report['rod_length_error']:.3g} m")
         low, high = shape.tensions[0].min(), shape.tensions[0].max()
         print(f"  energy {report['energy']:.6g} J, tensions {low:.4g}..{high:.4g} N")
@@ -103,9 +106,18 @@ def run(args: argparse.Namespace) -> int:
     return 0 if report["converged"] else 1
 
 
+def cap_reason(reason: str, args: argparse.Namespace) -> str:
+    """Why a relaxation stopped at `cap`, in the terms of the flags: the result's `reason` ("stalled:
+    …" or "iteration cap")."""
+    if reason in ("", "iteration cap"):
+        return (f"the iteration cap (--max-iterations {args.max_iterations}) was reached before every node "
+                f"force was within --tol {args.tol:g} N")  # fmt: skip
+    return reason
+
+
 def _on_ground(structure, result, args: argparse.Namespace, broken: list[int]):
     """`ground.settle` of the relaxed shape on --base (default: the first base of the first step type)."""
-    from tensegrity_roll.onboard.app.commands.greedy import parse_base
+    from tensegrity_roll.onboard.app.cli_args import parse_base
     from tensegrity_roll.onboard.physics import ground
 
     if args.base:
