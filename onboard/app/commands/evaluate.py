@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(result)
         return 0 if result["converged"] else 1
-    print(f"{structure.name}: {result['status']}, energy {report.energy:.4f} J "
+    print(f"{structure.name}: {result['status']}, elastic energy in the cables {report.energy:.4f} J "
           f"({result['energy_change']:+.4f} J from the neutral)")
     print(f"  base {stability.format_nodes(report.base)} ({report.base_kind}), resting on "
           f"{stability.format_nodes(report.resting_facet)}")

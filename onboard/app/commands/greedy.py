@@ -167,7 +167,8 @@ def print_summary(report: dict) -> None:
     if report.get("neutral_prestress"):
         print(f"  at neutral lengths {report['neutral_prestress']}")
     print(f"  base {report['base']} over {report['axis']} -> lands on {report['landing']} ({report['landing_kind']})")
-    print(f"  actuated {report['actuated']}, energy {report['energy']:.4f} J")
+    print(f"  actuated {report['actuated']}, elastic energy in the cables {report['energy']:+.4f} J over the "
+          "neutral shape")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
             for row in rows:
                 failures = f" broken {row['broken']}" if row["broken"] else ""
                 print(f"  [{row['index']}] {row['step_type']} {row['method']:9s} base {row['base']} axis {row['axis']} "
-                      f"h {row['heuristic']:+.4f} m, energy {row['energy']:.3f} J, "
+                      f"h {row['heuristic']:+.4f} m, elastic energy {row['energy']:+.3f} J over the neutral, "
                       f"{len(row['actuated'])} actuated{failures}")
             if png:
                 print(f"wrote {png}")

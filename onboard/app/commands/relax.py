@@ -99,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"  why: {cap_reason(report['reason'], args)}")
         print(f"  residual {report['residual']:.3g} N, rod-length error {report['rod_length_error']:.3g} m")
         low, high = shape.tensions[0].min(), shape.tensions[0].max()
-        print(f"  energy {report['energy']:.6g} J, tensions {low:.4g}..{high:.4g} N")
+        print(f"  elastic energy in the cables {report['energy']:.6g} J, tensions {low:.4g}..{high:.4g} N")
         if grounded is not None:
             print(f"  on the ground (resting facet {report['base']}): centre of mass {report['com_height']:.6f} m "
                   f"high, nodes {report['contact']} in contact")  # fmt: skip
