@@ -1,12 +1,12 @@
 """What every `python -m tensegrity_roll.tools.NAME` main shares with the `tensegrity` command line:
 bad input ends with one line naming the problem and exit status 2, never a traceback.
 
-`one_line_errors(PROG)` wraps a main: a `TensegrityError` prints `PROG: error: MESSAGE` (a
-`DeviceFaultError` `PROG: device fault: MESSAGE`, status 3), a Ctrl-C `tensegrity: interrupted`
-(130), as `onboard.app.cli.main` does for `tensegrity`. Its parser is a `OneLineParser`, whose
-errors are one line too; `at_least` and `positive` are argparse types that refuse, in that one
-line, a count or an amount no computation could use (`--workers 0` would otherwise end in a
-traceback from the process pool).
+`one_line_errors(PROG)` wraps a main in `onboard.app.exit_codes.guarded`, as `onboard.app.cli.main`
+does for `tensegrity`: a `TensegrityError` prints `PROG: error: MESSAGE` (status 2), a
+`DeviceFaultError` `PROG: device fault: MESSAGE` (3), a Ctrl-C `tensegrity: interrupted` (130).
+Its parser is a `OneLineParser`, whose errors are one line too; `at_least` and `positive` are
+argparse types that refuse, in that one line, a count or an amount no computation could use
+(`--workers 0` would otherwise end in a traceback from the process pool).
 """
 
 from __future__ import annotations
@@ -14,12 +14,10 @@ from __future__ import annotations
 import argparse
 import functools
 import math
-import sys
 from collections.abc import Callable
 from typing import TypeVar
 
 from tensegrity_roll.onboard.app import exit_codes
-from tensegrity_roll.onboard.core.errors import DeviceFaultError, TensegrityError
 
 Main = TypeVar("Main", bound=Callable[..., int])
 
@@ -31,16 +29,7 @@ def one_line_errors(prog: str) -> Callable[[Main], Main]:
     def wrap(main: Main) -> Main:
         @functools.wraps(main)
         def guarded(*args: object, **kwargs: object) -> int:
-            try:
-                return main(*args, **kwargs)
-            except DeviceFaultError as error:
-                print(f"{prog}: device fault: {error}", file=sys.stderr)
-                return exit_codes.DEVICE_FAULT
-            except TensegrityError as error:
-                print(f"{prog}: error: {error}", file=sys.stderr)
-                return exit_codes.USAGE
-            except KeyboardInterrupt:
-                return exit_codes.interrupted()
+            return exit_codes.guarded(prog, lambda: main(*args, **kwargs))
 
         guarded.one_line_errors = prog  # type: ignore[attr-defined]  # marks a guarded main (tests check all are)
         return guarded  # type: ignore[return-value]

@@ -23,7 +23,6 @@ from types import ModuleType
 
 from tensegrity_roll.onboard.app import exit_codes
 from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
-from tensegrity_roll.onboard.core.errors import DeviceFaultError, TensegrityError
 
 _COMMANDS = "tensegrity_roll.onboard.app.commands"
 COMMANDS: dict[str, tuple[str, str]] = {  # name -> (module, one-line help)
@@ -117,23 +116,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     the subcommand is imported or runs exits 130 (the console script, `console.main`, guards the
     import of this module too)."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    try:
+
+    def dispatch() -> int:
         args = build_parser(argv).parse_args(argv)
         from tensegrity_roll.onboard.physics.heap import keep_heap
 
         keep_heap()  # the solver's batch arrays from the heap, not on fresh pages at every call (heap.py)
-        return int(args.handler(args))
-    except DeviceFaultError as error:
-        print(f"tensegrity: device fault: {error}", file=sys.stderr)
-        return exit_codes.DEVICE_FAULT
-    except TensegrityError as error:
-        print(f"tensegrity: error: {error}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        return exit_codes.interrupted()
-    except BrokenPipeError:
-        return 0
+        return args.handler(args)
 
+    return exit_codes.guarded("tensegrity", dispatch)
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -1,9 +1,13 @@
 """Exit statuses of `tensegrity run` and `tensegrity bench`: one table, printed by `run --help`
-and in the README."""
+and in the README; and `guarded`, the one place where an error a user caused becomes one line and
+an exit status, for `tensegrity` and for every `python -m tensegrity_roll.tools.NAME`."""
 
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
+
+from tensegrity_roll.onboard.core.errors import DeviceFaultError, TensegrityError
 
 OK = 0  # the run ended as asked: its steps done, or the goal reached
 INCOMPLETE = 1  # ended early without a device fault: no step possible, the time limit, (bench) no step made
@@ -45,3 +49,22 @@ def interrupted() -> int:
     no run summary is written)."""
     print("tensegrity: interrupted", file=sys.stderr)
     return SIGINT
+
+
+def guarded(prog: str, call: Callable[[], int]) -> int:
+    """Run `call`; its exit status, or that of the one line printed on standard error for what a
+    user caused: a `DeviceFaultError` is `PROG: device fault: MESSAGE` (DEVICE_FAULT), another
+    `TensegrityError` `PROG: error: MESSAGE` (USAGE), a Ctrl-C `tensegrity: interrupted` (SIGINT),
+    and a reader that closed the pipe (`tensegrity greedy --json | head -1`) ends it quietly (OK)."""
+    try:
+        return int(call())
+    except DeviceFaultError as error:
+        print(f"{prog}: device fault: {error}", file=sys.stderr)
+        return DEVICE_FAULT
+    except TensegrityError as error:
+        print(f"{prog}: error: {error}", file=sys.stderr)
+        return USAGE
+    except KeyboardInterrupt:
+        return interrupted()
+    except BrokenPipeError:
+        return OK
