@@ -33,7 +33,7 @@ def test_factors_solve_like_numpy_on_any_rows(size):
 
 @pytest.mark.parametrize("size", [1, 65, 300])
 def test_factors_of_one_shape_solve_like_numpy(size):
-    """A batch of one keeps 2-d views of its factor (`Factors._store_one`): the same solves."""
+    """A batch of one keeps views of its factor and solves with 2-d products: the same solves."""
     rng = np.random.default_rng(size)
     matrix, rhs, several = spd(rng, 1, size), rng.normal(size=(1, size)), rng.normal(size=(1, size, 3))
     factors = Factors(1, size)
@@ -42,6 +42,22 @@ def test_factors_of_one_shape_solve_like_numpy(size):
                        atol=1e-12)  # fmt: skip
     assert np.allclose(factors.solve(np.arange(1), several), np.linalg.solve(matrix, several), rtol=1e-10, atol=1e-12)
     assert not factors.store(np.arange(1), matrix - 1e6 * np.eye(size)).any()
+
+
+@pytest.mark.parametrize("size", [1, 65, 300])
+def test_one_shape_solves_bit_for_bit_as_the_stacked_solve(size):
+    """The one-shape path (2-d products on views of the factor: a batch of one, or one row of a
+    batch) gives exactly the stacked solve's numbers, so a shape's answer does not depend on its batch."""
+    rng = np.random.default_rng(size)
+    matrix, rhs, several = spd(rng, 3, size), rng.normal(size=(3, size)), rng.normal(size=(3, size, 4))
+    one, three = Factors(1, size), Factors(3, size)
+    one.store(np.arange(1), matrix[:1])
+    three.store(np.arange(3), matrix)
+    stacked, stacked_several = three.solve(np.arange(3), rhs), three.solve(np.arange(3), several)
+    assert np.array_equal(one.solve(np.arange(1), rhs[:1]), stacked[:1])
+    assert np.array_equal(one.solve(np.arange(1), several[:1]), stacked_several[:1])
+    assert np.array_equal(three.solve(np.array([2]), rhs[2:]), stacked[2:])
+    assert np.array_equal(three.solve(np.array([2, 0]), several[[2, 0]]), stacked_several[[2, 0]])
 
 
 def test_a_matrix_that_is_not_positive_definite_is_flagged():

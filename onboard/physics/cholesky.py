@@ -63,18 +63,6 @@ def cholesky(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return lower, ok
 
 
-def _matvec(matrix: np.ndarray, vector: np.ndarray, transpose: bool = False) -> np.ndarray:
-    """(B, p, q) · (B, q[, r]) → (B, p[, r]), or with the transpose, (B, q, p)ᵀ · (B, p[, r]) → (B, q[, r]);
-    one shape as a plain 2-d product (BLAS gemv or gemm, no stacking)."""
-    if transpose:
-        matrix = matrix.transpose(0, 2, 1)
-    if matrix.shape[0] == 1:
-        return (matrix[0] @ vector[0])[None]
-    if vector.ndim == 3:
-        return np.matmul(matrix, vector)
-    return np.matmul(matrix, vector[..., None])[..., 0]
-
-
 class Factors:
     """Cholesky factors of up to `batch` SPD matrices of size m, stored by row and replaced rows at
     a time (`store`); `solve` works on any subset of rows.
@@ -82,92 +70,79 @@ class Factors:
     Kept per diagonal block k of `width` rows: its row panel left of the diagonal, L[k, :k]
     (contiguous, the only part of L the solves read), and the inverse of its diagonal block. The
     forward solve reads the panels row by row; the backward solve reads the same panels transposed,
-    subtracting each solved block from the rows above it (no column panels, no copy of L kept)."""
+    subtracting each solved block from the rows above it (no column panels, no copy of L kept). A
+    batch of one keeps views of its factor instead (strided rows, as BLAS reads them), and one
+    shape is solved with 2-d products (`_substitute`)."""
 
     def __init__(self, batch: int, size: int) -> None:
         self.width = min(BLOCK, 1 << max(0, size - 1).bit_length())  # a power of two, at most BLOCK
         self.blocks = [slice(a, min(a + self.width, size)) for a in range(0, size, self.width)]
-        self.panels = [np.zeros((batch, b.stop - b.start, b.start)) for b in self.blocks]
-        self.inverses = np.zeros((batch, len(self.blocks), self.width, self.width))
+        filled = batch if batch > 1 else 0  # a batch of one is only ever stored whole (views, `store`)
+        self.panels = [np.zeros((filled, b.stop - b.start, b.start)) for b in self.blocks]
+        self.inverses = np.zeros((filled, len(self.blocks), self.width, self.width))
         self.batch = batch
 
     def store(self, rows: np.ndarray, matrix: np.ndarray) -> np.ndarray:
         """Factorise matrix (K, m, m) into `rows` (K,); returns a (K,) bool of the positive
         definite ones (the others' rows hold nothing usable)."""
         lower, ok = cholesky(matrix)
-        if self.batch == 1:  # one shape: 2-d views of its factor, no copies
-            if rows.size:
-                self._store_one(lower[0])
+        if not rows.size:
             return ok
-        whole = _whole(rows, self.batch)
         diagonal = np.zeros((rows.size, len(self.blocks), self.width, self.width))
         for k, block in enumerate(self.blocks):
             diagonal[:, k, : block.stop - block.start, : block.stop - block.start] = lower[:, block, block]
-            if block.start:
-                if whole:
-                    self.panels[k] = np.ascontiguousarray(lower[:, block, : block.start])
-                else:
-                    self.panels[k][rows] = lower[:, block, : block.start]
         last = self.blocks[-1].stop - self.blocks[-1].start
         diagonal[:, -1, np.arange(last, self.width), np.arange(last, self.width)] = 1.0  # padding: identity
         inverses = lower_inverse(diagonal.reshape(-1, self.width, self.width)).reshape(diagonal.shape)
-        if whole:
+        if self.batch == 1:  # one shape: views of its factor, no copies
+            self.panels = [lower[:, block, : block.start] for block in self.blocks]
+            self.inverses = inverses
+        elif _whole(rows, self.batch):
+            self.panels = [np.ascontiguousarray(lower[:, block, : block.start]) for block in self.blocks]
             self.inverses = inverses
         else:
+            for k, block in enumerate(self.blocks):
+                self.panels[k][rows] = lower[:, block, : block.start]
             self.inverses[rows] = inverses
         return ok
 
     def solve(self, rows: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         """(K, m[, r]): M⁻¹ rhs for the stored matrices `rows` (K,) and right-hand sides rhs (K, m), or
         r of them per matrix (K, m, r)."""
-        if self.batch == 1:
-            return self._solve_one(rhs[0])[None]
+        if rows.size == 1:  # one shape: 2-d views of its factor, 2-d products
+            row = int(rows[0])
+            inverses = [self.inverses[row, k, : b.stop - b.start, : b.stop - b.start]
+                        for k, b in enumerate(self.blocks)]  # fmt: skip
+            return _substitute(self.blocks, [p[row] for p in self.panels], inverses, rhs[0])[None]
         whole = _whole(rows, self.batch)
         panels = self.panels if whole else [p[rows] for p in self.panels]
-        inverses = self.inverses if whole else self.inverses[rows]
-        y = np.empty_like(rhs)
-        for k, block in enumerate(self.blocks):  # L y = rhs, block row by block row
-            part = rhs[:, block]
-            if block.start:
-                part = part - _matvec(panels[k], y[:, : block.start])
-            width = block.stop - block.start
-            y[:, block] = _matvec(inverses[:, k, :width, :width], part)
-        for k in range(len(self.blocks) - 1, -1, -1):  # Lᵀ out = y: solve a block, take it out of the rows above
-            block = self.blocks[k]
-            width = block.stop - block.start
-            y[:, block] = _matvec(inverses[:, k, :width, :width], y[:, block], transpose=True)
-            if block.start:
-                y[:, : block.start] -= _matvec(panels[k], y[:, block], transpose=True)
-        return y
+        stored = self.inverses if whole else self.inverses[rows]
+        inverses = [stored[:, k, : b.stop - b.start, : b.stop - b.start] for k, b in enumerate(self.blocks)]
+        if rhs.ndim == 2:  # one right-hand side per matrix: a column each
+            return _substitute(self.blocks, panels, inverses, rhs[..., None])[..., 0]
+        return _substitute(self.blocks, panels, inverses, rhs)
 
-    def _store_one(self, lower: np.ndarray) -> None:
-        """`store` for a batch of one, lower (m, m) its factor: the panels are views of it (strided
-        rows, as BLAS reads them), the inverted diagonal blocks 2-d."""
-        diagonal = np.zeros((len(self.blocks), self.width, self.width))
-        for k, block in enumerate(self.blocks):
-            diagonal[k, : block.stop - block.start, : block.stop - block.start] = lower[block, block]
-        last = self.blocks[-1].stop - self.blocks[-1].start
-        diagonal[-1, np.arange(last, self.width), np.arange(last, self.width)] = 1.0  # padding: identity
-        inverses = lower_inverse(diagonal)
-        self.one = ([lower[block, : block.start] for block in self.blocks],
-                    [inverses[k, : block.stop - block.start, : block.stop - block.start]
-                     for k, block in enumerate(self.blocks)])  # fmt: skip
 
-    def _solve_one(self, rhs: np.ndarray) -> np.ndarray:
-        """`solve` for a batch of one, rhs (m[, r]): the same substitutions on 2-d arrays."""
-        panels, inverses = self.one
-        y = np.empty_like(rhs)
-        for k, block in enumerate(self.blocks):
-            part = rhs[block]
-            if block.start:
-                part = part - panels[k] @ y[: block.start]
-            y[block] = inverses[k] @ part
-        for k in range(len(self.blocks) - 1, -1, -1):
-            block = self.blocks[k]
-            y[block] = inverses[k].T @ y[block]
-            if block.start:
-                y[: block.start] -= panels[k].T @ y[block]
-        return y
+def _substitute(blocks: list[slice], panels: list[np.ndarray], inverses: list[np.ndarray],
+                rhs: np.ndarray) -> np.ndarray:  # fmt: skip
+    """M⁻¹ rhs = L⁻ᵀ L⁻¹ rhs by the blocks of rows `blocks`, from block k's panel L[k, :k] and the
+    inverse of its diagonal block: for one factor (panels (w_k, a_k), inverses (w_k, w_k), rhs (m[, r]))
+    or a stack of K (panels (K, w_k, a_k), inverses (K, w_k, w_k), rhs (K, m, r))."""
+    lead = (slice(None),) if panels[0].ndim == 3 else ()  # a stack: its rows are axis 1
+    y = np.empty_like(rhs)
+    for k, block in enumerate(blocks):  # L y = rhs, block row by block row
+        rows = (*lead, block)
+        part = rhs[rows]
+        if block.start:
+            part = part - panels[k] @ y[(*lead, slice(block.start))]
+        y[rows] = inverses[k] @ part
+    for k in range(len(blocks) - 1, -1, -1):  # Lᵀ out = y: solve a block, take it out of the rows above
+        block = blocks[k]
+        rows = (*lead, block)
+        y[rows] = inverses[k].swapaxes(-1, -2) @ y[rows]
+        if block.start:
+            y[(*lead, slice(block.start))] -= panels[k].swapaxes(-1, -2) @ y[rows]
+    return y
 
 
 def _whole(rows: np.ndarray, batch: int) -> bool:
