@@ -17,6 +17,7 @@ from functools import lru_cache
 import numpy as np
 
 BLOCK = 64  # rows per diagonal block (a power of two): fewer blocks cost fewer numpy calls per solve
+Index = slice | tuple[slice, slice]  # rows of one right-hand side (m[, r]) or of a stack of them (K, m, r)
 
 
 @lru_cache(maxsize=16)
@@ -77,9 +78,13 @@ class Factors:
     def __init__(self, batch: int, size: int) -> None:
         self.width = min(BLOCK, 1 << max(0, size - 1).bit_length())  # a power of two, at most BLOCK
         self.blocks = [slice(a, min(a + self.width, size)) for a in range(0, size, self.width)]
+        # `_substitute`'s indices: each block's rows and the rows above it, of one shape and of a stack
+        self.keys = [(b, slice(b.start) if b.start else None) for b in self.blocks]
+        self.stack_keys = [((slice(None), b), (slice(None), slice(b.start)) if b.start else None) for b in self.blocks]
         filled = batch if batch > 1 else 0  # a batch of one is only ever stored whole (views, `store`)
         self.panels = [np.zeros((filled, b.stop - b.start, b.start)) for b in self.blocks]
         self.inverses = np.zeros((filled, len(self.blocks), self.width, self.width))
+        self.one: tuple[list[np.ndarray], list[np.ndarray]] = ([], [])  # a batch of one: `_views(0)` once stored
         self.batch = batch
 
     def store(self, rows: np.ndarray, matrix: np.ndarray) -> np.ndarray:
@@ -94,9 +99,10 @@ class Factors:
         last = self.blocks[-1].stop - self.blocks[-1].start
         diagonal[:, -1, np.arange(last, self.width), np.arange(last, self.width)] = 1.0  # padding: identity
         inverses = lower_inverse(diagonal.reshape(-1, self.width, self.width)).reshape(diagonal.shape)
-        if self.batch == 1:  # one shape: views of its factor, no copies
+        if self.batch == 1:  # one shape: views of its factor, no copies, and their 2-d views for `solve`
             self.panels = [lower[:, block, : block.start] for block in self.blocks]
             self.inverses = inverses
+            self.one = self._views(0)
         elif _whole(rows, self.batch):
             self.panels = [np.ascontiguousarray(lower[:, block, : block.start]) for block in self.blocks]
             self.inverses = inverses
@@ -109,39 +115,40 @@ class Factors:
     def solve(self, rows: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         """(K, m[, r]): M⁻¹ rhs for the stored matrices `rows` (K,) and right-hand sides rhs (K, m), or
         r of them per matrix (K, m, r)."""
-        if rows.size == 1:  # one shape: 2-d views of its factor, 2-d products
-            row = int(rows[0])
-            inverses = [self.inverses[row, k, : b.stop - b.start, : b.stop - b.start]
-                        for k, b in enumerate(self.blocks)]  # fmt: skip
-            return _substitute(self.blocks, [p[row] for p in self.panels], inverses, rhs[0])[None]
+        if rows.size == 1:  # one shape: 2-d products on 2-d views of its factor
+            panels, inverses = self.one if self.batch == 1 else self._views(int(rows[0]))
+            return _substitute(self.keys, panels, inverses, rhs[0])[None]
         whole = _whole(rows, self.batch)
         panels = self.panels if whole else [p[rows] for p in self.panels]
         stored = self.inverses if whole else self.inverses[rows]
         inverses = [stored[:, k, : b.stop - b.start, : b.stop - b.start] for k, b in enumerate(self.blocks)]
         if rhs.ndim == 2:  # one right-hand side per matrix: a column each
-            return _substitute(self.blocks, panels, inverses, rhs[..., None])[..., 0]
-        return _substitute(self.blocks, panels, inverses, rhs)
+            return _substitute(self.stack_keys, panels, inverses, rhs[..., None])[..., 0]
+        return _substitute(self.stack_keys, panels, inverses, rhs)
+
+    def _views(self, row: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """2-d views of the stored `row`'s panels (w_k, a_k) and inverted diagonal blocks (w_k, w_k)."""
+        sizes = [block.stop - block.start for block in self.blocks]
+        return [panel[row] for panel in self.panels], [self.inverses[row, k, :w, :w] for k, w in enumerate(sizes)]
 
 
-def _substitute(blocks: list[slice], panels: list[np.ndarray], inverses: list[np.ndarray],
+def _substitute(keys: list[tuple[Index, Index | None]], panels: list[np.ndarray], inverses: list[np.ndarray],
                 rhs: np.ndarray) -> np.ndarray:  # fmt: skip
-    """M⁻¹ rhs = L⁻ᵀ L⁻¹ rhs by the blocks of rows `blocks`, from block k's panel L[k, :k] and the
-    inverse of its diagonal block: for one factor (panels (w_k, a_k), inverses (w_k, w_k), rhs (m[, r]))
-    or a stack of K (panels (K, w_k, a_k), inverses (K, w_k, w_k), rhs (K, m, r))."""
-    lead = (slice(None),) if panels[0].ndim == 3 else ()  # a stack: its rows are axis 1
+    """M⁻¹ rhs = L⁻ᵀ L⁻¹ rhs by blocks of rows, from block k's panel L[k, :k] and the inverse of its
+    diagonal block: for one factor (panels (w_k, a_k), inverses (w_k, w_k), rhs (m[, r])) or a stack
+    of K (panels (K, w_k, a_k), inverses (K, w_k, w_k), rhs (K, m, r)). `keys[k]` index rhs at block
+    k's rows and at the rows above them (None for the first block): `Factors.keys` or `stack_keys`."""
     y = np.empty_like(rhs)
-    for k, block in enumerate(blocks):  # L y = rhs, block row by block row
-        rows = (*lead, block)
+    for k, (rows, above) in enumerate(keys):  # L y = rhs, block row by block row
         part = rhs[rows]
-        if block.start:
-            part = part - panels[k] @ y[(*lead, slice(block.start))]
+        if above is not None:
+            part = part - panels[k] @ y[above]
         y[rows] = inverses[k] @ part
-    for k in range(len(blocks) - 1, -1, -1):  # Lᵀ out = y: solve a block, take it out of the rows above
-        block = blocks[k]
-        rows = (*lead, block)
+    for k in range(len(keys) - 1, -1, -1):  # Lᵀ out = y: solve a block, take it out of the rows above
+        rows, above = keys[k]
         y[rows] = inverses[k].swapaxes(-1, -2) @ y[rows]
-        if block.start:
-            y[(*lead, slice(block.start))] -= panels[k].swapaxes(-1, -2) @ y[rows]
+        if above is not None:
+            y[above] -= panels[k].swapaxes(-1, -2) @ y[rows]
     return y
 
 
