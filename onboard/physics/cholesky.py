@@ -17,7 +17,7 @@ from functools import lru_cache
 import numpy as np
 
 BLOCK = 64  # rows per diagonal block (a power of two): fewer blocks cost fewer numpy calls per solve
-Index = slice | tuple[slice, slice]  # rows of one right-hand side (m[, r]) or of a stack of them (K, m, r)
+_Index = slice | tuple[slice, slice]  # rows of one right-hand side (m[, r]) or of a stack of them (K, m, r)
 
 
 @lru_cache(maxsize=16)
@@ -132,7 +132,7 @@ class Factors:
         return [panel[row] for panel in self.panels], [self.inverses[row, k, :w, :w] for k, w in enumerate(sizes)]
 
 
-def _substitute(keys: list[tuple[Index, Index | None]], panels: list[np.ndarray], inverses: list[np.ndarray],
+def _substitute(keys: list[tuple[_Index, _Index | None]], panels: list[np.ndarray], inverses: list[np.ndarray],
                 rhs: np.ndarray) -> np.ndarray:  # fmt: skip
     """M⁻¹ rhs = L⁻ᵀ L⁻¹ rhs by blocks of rows, from block k's panel L[k, :k] and the inverse of its
     diagonal block: for one factor (panels (w_k, a_k), inverses (w_k, w_k), rhs (m[, r])) or a stack
