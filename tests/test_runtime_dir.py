@@ -71,3 +71,31 @@ def test_other_ports_are_left_as_they_are():
     assert runtime_dir.resolve_ports({"port": "/dev/ttyACM0"}) == {"port": "/dev/ttyACM0"}
     assert runtime_dir.resolve_ports({"kind": "can", "channel": "can0"}) == {"kind": "can", "channel": "can0"}
     assert runtime_dir.resolve_ports(None) is None
+
+
+@pytest.mark.parametrize("session", ["relative", "missing"])
+def test_a_session_folder_this_user_cannot_use_is_passed_over(no_session, monkeypatch, session):
+    """A relative XDG_RUNTIME_DIR the spec says to ignore; one that is gone is no folder to use."""
+    (no_session / "rt").mkdir(mode=0o700)
+    if session == "relative":
+        monkeypatch.chdir(no_session)
+    monkeypatch.setenv("XDG_RUNTIME_DIR", "rt" if session == "relative" else str(no_session / "gone"))
+    assert runtime_dir.runtime_folder() == no_session / f"tensegrity-{os.getuid()}"
+
+
+def test_another_users_session_folder_is_not_taken(no_session, monkeypatch):
+    """After `su` without `-`, XDG_RUNTIME_DIR still names the other user's folder."""
+    (no_session / "session").mkdir(mode=0o700)
+    assert runtime_dir._own_session_folder(str(no_session / "session"))
+    uid = os.getuid() + 1
+    monkeypatch.setattr(os, "getuid", lambda: uid)
+    assert not runtime_dir._own_session_folder(str(no_session / "session"))
+
+
+def test_the_variable_must_be_absolute_and_may_start_with_a_tilde(no_session, monkeypatch):
+    monkeypatch.setenv(runtime_dir.ENV, "pair")
+    with pytest.raises(TensegrityError, match="must be an absolute path, got 'pair'"):
+        runtime_dir.runtime_folder()
+    monkeypatch.setenv("HOME", str(no_session))
+    monkeypatch.setenv(runtime_dir.ENV, "~/pair")
+    assert runtime_dir.runtime_folder() == no_session / "pair"

@@ -3,8 +3,10 @@
 A port (`hal.port`, `imu.port`) written `{runtime}/NAME` is resolved when the config is loaded
 (`run`, `emulate`, `hw`), to NAME in the first of:
 
-1. `$TENSEGRITY_RUNTIME_DIR` (set it differently for two emulate + run pairs of one user);
-2. `$XDG_RUNTIME_DIR/tensegrity` (the login session's own folder, e.g. /run/user/UID);
+1. `$TENSEGRITY_RUNTIME_DIR`, an absolute path (`~` expanded); set it differently for two
+   emulate + run pairs of one user;
+2. `$XDG_RUNTIME_DIR/tensegrity` (the login session's own folder, e.g. /run/user/UID), when that
+   is an absolute path to a folder this user owns and can write (else it is passed over);
 3. `tensegrity-UID` in the temporary folder (`tempfile.gettempdir()`, usually /tmp).
 
 The folder is made (mode 0700) when missing and must then be a real folder (not a symlink) of
@@ -31,8 +33,10 @@ ENV = "TENSEGRITY_RUNTIME_DIR"
 def runtime_folder(environ: Mapping[str, str] = os.environ) -> Path:
     """This user's folder for emulator ports (see the module docstring), made and checked."""
     if environ.get(ENV):
-        folder = Path(environ[ENV])
-    elif environ.get("XDG_RUNTIME_DIR") and Path(environ["XDG_RUNTIME_DIR"]).is_dir():
+        folder = Path(environ[ENV]).expanduser()
+        if not folder.is_absolute():  # emulate and run started in two folders would find two different ones
+            raise TensegrityError(f"{ENV} must be an absolute path, got {environ[ENV]!r}")
+    elif _own_session_folder(environ.get("XDG_RUNTIME_DIR", "")):
         folder = Path(environ["XDG_RUNTIME_DIR"]) / "tensegrity"
     else:
         folder = Path(tempfile.gettempdir()) / f"tensegrity-{os.getuid()}"
@@ -40,7 +44,8 @@ def runtime_folder(environ: Mapping[str, str] = os.environ) -> Path:
         folder.mkdir(mode=0o700, parents=True, exist_ok=True)
         info = os.lstat(folder)
     except OSError as error:
-        raise TensegrityError(f"cannot make the runtime folder {str(folder)!r}: {error.strerror}") from None
+        raise TensegrityError(f"cannot make the runtime folder {str(folder)!r}: {error.strerror} "
+                              f"(set {ENV} to a folder of your own)") from None
     problem = None
     if not stat.S_ISDIR(info.st_mode):
         problem = "it is not a folder (a symlink or a file)"
@@ -52,6 +57,18 @@ def runtime_folder(environ: Mapping[str, str] = os.environ) -> Path:
         raise TensegrityError(f"runtime folder {str(folder)!r} is not safe for device ports: {problem} "
                               f"(set {ENV} to a folder of your own)")  # fmt: skip
     return folder
+
+
+def _own_session_folder(value: str) -> bool:
+    """Whether `value` (XDG_RUNTIME_DIR) is usable as the XDG spec asks: an absolute path to a folder
+    of this user's that this user can write (after `su` without `-` it is still the other user's)."""
+    if not (value and os.path.isabs(value)):
+        return False
+    try:
+        info = os.stat(value)
+    except OSError:
+        return False
+    return stat.S_ISDIR(info.st_mode) and info.st_uid == os.getuid() and os.access(value, os.W_OK)
 
 
 def resolve_ports(section: Any) -> Any:
