@@ -651,19 +651,21 @@ def test_a_bench_that_starts_at_its_goal_is_done(capsys, tmp_path):
     assert "goal reached before the first of 2 steps: 0 landings" in out and code == 0
 
 
-@pytest.mark.parametrize("flags", [["--max-iterations", "30", "--no-polish"], ["--tol", "1e-15"]])
-def test_relax_at_its_cap_says_why(capsys, flags):
+@pytest.mark.parametrize(("flags", "cause"), [(["--max-iterations", "30", "--no-polish"], "iteration cap"),
+                                             (["--tol", "1e-15"], "stalled")])
+def test_relax_at_its_cap_says_why(capsys, flags, cause):
     """The result's reason for `cap` (the iteration cap, or a stall) is printed, not only the status."""
     code, out, _ = cli(capsys, "relax", "six-rod", "--set", "0-4=0.2", *flags, "--json")
     report = json.loads(out)
     assert code == 1 and report["status"] == "cap" and report["reason"]
     code, out, _ = cli(capsys, "relax", "six-rod", "--set", "0-4=0.2", *flags)
     why = out.splitlines()[1]
-    if report["reason"] == "iteration cap":
+    assert report["reason"].startswith(cause)
+    if cause == "iteration cap":
         assert why == "  why: the iteration cap (--max-iterations 30) was reached before every node force was " \
                       "within --tol 1e-06 N"
     else:
-        assert why == f"  why: {report['reason']}" and report["reason"].startswith("stalled")
+        assert why == f"  why: {report['reason']}"
 
 
 @pytest.mark.parametrize(("outcome", "counts", "stop", "line"), [

@@ -33,7 +33,7 @@ from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
-from tensegrity_roll.onboard.search.recompute import prestress_check
+from tensegrity_roll.onboard.search.prestress import prestress_check
 from tensegrity_roll.policies.library import PolicyLibrary
 from tensegrity_roll.policies.policy import Policy
 from tensegrity_roll.policies.symmetry import face_image, symmetry_group

@@ -163,12 +163,16 @@ def _search_rows(structure, step: str, workers: int, gravity: bool = False) -> l
     return rows
 
 
+LENGTH_ACCURACY = 1e-5  # m: an onboard relaxation's cable lengths within the actuators' resolution
+H_ACCURACY = 1e-4  # m: and its heuristic h within this
+
+
 def recommend(rows: list[dict]) -> dict:
-    """Onboard: the fastest relaxation within 10 µm of cable length (the actuators' resolution) and
-    0.1 mm of h; workstation: the most accurate within twice the onboard cost. Among the paper's
+    """Onboard: the fastest relaxation within `LENGTH_ACCURACY` of cable length (the actuators'
+    resolution) and `H_ACCURACY` of h; workstation: the most accurate within twice the onboard cost. Among the paper's
     model's rows (the gravity rows compare with another reference)."""
     relax = [r for r in rows if r["kind"] == "relax" and r["converged"] == 1.0 and "model" not in r]
-    good = [r for r in relax if r["length_error"] <= 1e-5 and (r["h_error"] or 0) <= 1e-4]
+    good = [r for r in relax if r["length_error"] <= LENGTH_ACCURACY and (r["h_error"] or 0) <= H_ACCURACY]
     onboard = min(good, key=lambda r: r["seconds"]) if good else None
     workstation = None
     if onboard:
@@ -209,8 +213,8 @@ def _none_recommended(key: str, rows: list[dict]) -> str:
     if key.endswith("_search"):
         searched = any(r["kind"] == "search" for r in rows)
         return "no search found a policy that verifies" if searched else "not searched (--no-search)"
-    return ("no relaxation setting of the paper's model converged on every shape within 10 µm of cable length "
-            "and 0.1 mm of h")
+    return (f"no relaxation setting of the paper's model converged on every shape within {LENGTH_ACCURACY * 1e6:g} µm "
+            f"of cable length and {H_ACCURACY * 1e3:g} mm of h")
 
 
 MARKERS = "osD^v<>pPXh*"  # with the ten default colours: a distinct symbol for each of up to 60 rows
