@@ -785,3 +785,22 @@ def test_build_libraries_refuses_absurd_ranges_before_searching(capsys, monkeypa
     with pytest.raises(SystemExit) as done:
         build_libraries.main(["six-rod", "--dynamic", "1", *args])
     assert done.value.code == 2 and "error: --" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("log", "message"), [("{file}", "it is a file, not a folder"),
+                                               ("{file}/logs", "is a file, not a folder"),
+                                               ("{ro}", "Read-only file system")])
+def test_a_run_log_that_cannot_be_written_is_refused_before_the_devices(capsys, tmp_path, read_only, monkeypatch,
+                                                                         log, message):  # fmt: skip
+    from tensegrity_roll.onboard.app import named, robot_run
+
+    def started(*args, **kwargs):
+        raise AssertionError("the run started before its log was checked")
+
+    monkeypatch.setattr(robot_run.RobotRun, "execute", started)
+    (tmp_path / "taken").write_text("x")
+    folder = log.format(file=tmp_path / "taken", ro=read_only)
+    config = (named.FOLDERS["config"] / "six-rod-serial.yaml").read_text()
+    (tmp_path / "robot.yaml").write_text(re.sub(r"(?m)^log:.*$", f"log: {folder}", config))
+    error = one_line_error(capsys, "run", "--config", str(tmp_path / "robot.yaml"))
+    assert f"run config: log: cannot write '{folder}'" in error and message in error

@@ -48,11 +48,13 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.app.robot_run import RobotRun
     from tensegrity_roll.onboard.app.run_config import load_run_config
     from tensegrity_roll.onboard.app.stop_signals import StopSignals
+    from tensegrity_roll.onboard.core.atomic import writable_folder
     from tensegrity_roll.onboard.core.errors import TensegrityError
 
     if not (math.isfinite(args.max_seconds) and args.max_seconds > 0):
         raise TensegrityError(f"--max-seconds must be a positive number, got {args.max_seconds}")
     config = load_run_config(args.config)
+    writable_folder(config.log, "run config: log")  # before the devices are opened: the log is the run's record
 
     def progress(line: str) -> None:
         if not args.quiet:
