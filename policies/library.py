@@ -13,7 +13,10 @@ File format (schema 1)::
       - {step_type: CO, base: [0, 8, 9], axis: [0, 9], landing: [...], lengths: [...], ...}
 
 Files are written atomically; a malformed file or one made for another robot definition is
-rejected with a message naming the problem.
+rejected with a message naming the problem, and so is an entry (shipped or not) whose `lengths`
+or `actuated` lengths lie outside a cable's limits, or whose `actuated` disagrees with `lengths`:
+an edited file never commands an actuator outside its limits. `heuristic` is a record; a cached
+policy's h is measured again when `recompute` uses it.
 """
 
 from __future__ import annotations

@@ -142,6 +142,27 @@ def _number(value: Any, where: str) -> float:
     return finite_number(value, where, PolicyError)
 
 
+def _limits(structure: Structure, cable: int) -> str:
+    return f"[{structure.d_min[cable]}, {structure.d_max[cable]}] m"
+
+
+def _check_actuated(structure: Structure, spec: Any, lengths: np.ndarray, where: str) -> None:
+    """An entry's `actuated` mapping ('I-J': m, what the actuators are commanded), when given: every
+    length within its cable's limits and equal to the one in `lengths` (m, one per cable), else
+    PolicyError — an edited file never commands an actuator outside its limits."""
+    if spec is None:
+        return
+    if not isinstance(spec, Mapping):
+        raise PolicyError(f"{where}: expected a mapping 'I-J': metres")
+    for name, value in spec.items():
+        cable = _cable_by_name(structure, name, where)
+        metres = _number(value, f"{where}.{name}")
+        if not structure.d_min[cable] - 1e-9 <= metres <= structure.d_max[cable] + 1e-9:
+            raise PolicyError(f"{where}.{name}: {metres} m is outside {_limits(structure, cable)}")
+        if abs(metres - lengths[cable]) > 1e-9:
+            raise PolicyError(f"{where}.{name}: {metres} m disagrees with lengths[{cable}] = {lengths[cable]} m")
+
+
 def policy_from_dict(structure: Structure, robot_hash: str, data: Any, where: str) -> Policy:
     """Validate one library entry against the robot; PolicyError names the field."""
     if not isinstance(data, Mapping):
@@ -165,8 +186,8 @@ def policy_from_dict(structure: Structure, robot_hash: str, data: Any, where: st
     outside = np.nonzero((values < structure.d_min - 1e-9) | (values > structure.d_max + 1e-9))[0]
     if outside.size:
         c = int(outside[0])
-        limits = f"[{structure.d_min[c]}, {structure.d_max[c]}] m"
-        raise PolicyError(f"{where}.lengths[{c}]: {values[c]} m is outside {limits}")
+        raise PolicyError(f"{where}.lengths[{c}]: {values[c]} m is outside {_limits(structure, c)}")
+    _check_actuated(structure, data.get("actuated"), values, f"{where}.actuated")
     broken = frozenset(_cable_by_name(structure, n, f"{where}.broken") for n in data.get("broken", []) or [])
     jammed_spec = data.get("jammed", {}) or {}
     if not isinstance(jammed_spec, Mapping):

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
+import yaml
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.search.recompute import (
     CACHED,
@@ -13,6 +15,7 @@ from tensegrity_roll.onboard.search.recompute import (
     recompute_directions,
 )
 from tensegrity_roll.policies.library import PolicyLibrary, failure_key, load_library
+from tensegrity_roll.policies.policy import PolicyError
 from tensegrity_roll.policies.verify import verify_policy
 
 # s of wall clock: more than a loaded machine needs (the searches here find in well under a second
@@ -124,3 +127,36 @@ def test_recompute_and_the_planner_name_a_step_after_a_break_alike(six_rod):
         outcome = recompute(six_rod, None, step_type=asked, base=base, edge=(0, 8), broken=[broken], budget=1e9,
                             max_evaluations=40)  # fmt: skip
         assert outcome.policy is not None and outcome.policy.step_type == labels[frozenset((0, 8))]
+
+
+def _edited_cache(tmp_path, six_rod, edit) -> tuple:
+    """A library file holding one recomputed policy (0-8 broken, base 0,4,8 over 0-4), `edit`ed
+    as a text editor would; (its path, the base face, the policy found)."""
+    library = PolicyLibrary(six_rod)
+    face = stability.face_index(six_rod, [0, 4, 8])
+    found = recompute(six_rod, library, base=face, edge=(0, 4), broken=[six_rod.cable_index(0, 8)], budget=BUDGET)
+    assert found.status == FOUND
+    path = tmp_path / "cache.yaml"
+    library.save(path)
+    data = yaml.safe_load(path.read_text())
+    edit(data["policies"][0])
+    path.write_text(yaml.safe_dump(data))
+    return path, face, found.policy
+
+
+def test_a_cached_policy_answers_with_the_h_measured_again_not_the_files(tmp_path, six_rod):
+    path, face, policy = _edited_cache(tmp_path, six_rod, lambda entry: entry.update(heuristic=0.5))
+    cached = recompute(six_rod, load_library(path, six_rod), base=face, edge=(0, 4), broken=[six_rod.cable_index(0, 8)])
+    assert cached.status == CACHED and cached.policy.heuristic < 0
+    assert abs(cached.policy.heuristic - policy.heuristic) < 1e-5
+
+
+def test_an_actuated_length_outside_the_limits_never_loads(tmp_path, six_rod):
+    path, _, policy = _edited_cache(tmp_path, six_rod, lambda entry: entry["actuated"].update({"3-9": 5.0}))
+    with pytest.raises(PolicyError, match=r"policies\[0\]\.actuated\.3-9: 5\.0 m is outside \[0\.2, 0\.3\] m"):
+        load_library(path, six_rod)
+    name, metres = next(iter(policy.to_dict(six_rod)["actuated"].items()))
+    other = 0.21 if metres > 0.25 else 0.29  # within the limits, not the length in `lengths`
+    path, _, _ = _edited_cache(tmp_path, six_rod, lambda entry: entry["actuated"].update({name: other}))
+    with pytest.raises(PolicyError, match=rf"actuated\.{name}: {other} m disagrees with lengths"):
+        load_library(path, six_rod)

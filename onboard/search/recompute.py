@@ -7,7 +7,8 @@ A broken cable is removed; a jammed actuator keeps its length; neither is ever a
    Given the robot's current shape (`start_shape`), the equilibrium is continued from it: a
    damaged structure can have more than one.
 2. The library is asked first (a cached policy for this failure set, through symmetry); a cached
-   policy is re-verified before it is used.
+   policy is re-verified (relaxed once) before it is used, and its h is the one measured then, not
+   the file's. (Its lengths were checked within the cables' limits when the library loaded.)
 3. Otherwise the greedy search runs within the time budget (and an optional evaluation budget)
    for the step the robot needs now: a base polygon and rotation edge, or the best step of a type.
 4. The result is verified (relaxed, h ≤ 0, landing kind). A verified policy is cached in the
@@ -85,6 +86,13 @@ def _policy(structure: Structure, result: GreedyResult, step_type: str, broken: 
     )  # fmt: skip
 
 
+def _reverified(structure: Structure, cached: Policy, gravity: Gravity | None) -> Policy | None:
+    """A library's policy relaxed again: with the h measured now (m; the file's figure is not
+    trusted, an edited one is replaced), or None when it no longer verifies."""
+    check = verify_policy(structure, cached, gravity=gravity)
+    return replace(cached, heuristic=check.heuristic) if check.ok else None
+
+
 def step_type_of(structure: Structure, row: int, broken: Sequence[int] = ()) -> str:
     """The step type of a step-table row ("" if none), for the damaged structure: a closed base
     polygon with a broken edge cable is bounded by cables on two sides only, i.e. open. The one
@@ -136,14 +144,13 @@ def recompute(
     choice = stability.step_choice(structure, step_type, base, edge)
     step_name = step_type_of(structure, int(choice.rows[0]), broken) if base is not None else choice.step_type
     key = failure_key(broken, jammed)
-    if library is not None and base is not None:
-        cached = library.find(step_name, base, edge, key)  # type: ignore[arg-type]
-        if cached is not None and verify_policy(structure, cached, gravity=gravity).ok:
-            return Recomputed(CACHED, cached, 1, time.perf_counter() - began)
-    elif library is not None:
-        for cached in library.for_failures(key):
-            if cached.step_type == step_name and verify_policy(structure, cached, gravity=gravity).ok:
-                return Recomputed(CACHED, cached, 1, time.perf_counter() - began)
+    if library is not None:
+        candidates = [library.find(step_name, base, edge, key)] if base is not None else [  # type: ignore[arg-type]
+            p for p in library.for_failures(key) if p.step_type == step_name]
+        for cached in filter(None, candidates):
+            verified = _reverified(structure, cached, gravity)
+            if verified is not None:
+                return Recomputed(CACHED, verified, 1, time.perf_counter() - began)
     settings = GreedySettings(max_evaluations=max_evaluations, time_budget=budget, margin=margin, robust=robust,
                               gravity=gravity)  # fmt: skip
     result = greedy_search(structure, choice, settings, broken=broken, jammed=jammed, start_shape=start_shape)
