@@ -632,6 +632,8 @@ def test_run_without_start_tells_a_silent_imu_from_one_that_fits_no_face(tmp_pat
     ("scene", "faults: [{kind: imu_dropout, at_step: 1, duration: -5}]", "scene: faults[0].duration: -5 s is outside"),
     ("config", "goal: [-1.0e300, 0]", "run config: goal[0]: -1e+300 m is outside [-1000, 1000] m"),
     ("config", "controller: {goal_radius: 1.0e300}", "run config: controller.goal_radius must be positive and at most"),
+    ("config", "rate_hz: 10", "run config: rate_hz 10 gives a 0.1 s tick period, too long for the boards' 0.1 s "
+     "watchdog: rate_hz must be at least 30"),
 ])  # fmt: skip
 def test_absurd_scene_and_run_config_numbers_are_one_line_errors(capsys, tmp_path, kind, line, message):
     file = tmp_path / f"{kind}.yaml"

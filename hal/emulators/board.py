@@ -27,7 +27,7 @@ class BoardLogic:
 
     robot: Plant
     cables: list[int]
-    watchdog_timeout: float = 0.1
+    watchdog_timeout: float = cp.WATCHDOG_TIMEOUT  # s
     version: int = cp.PROTOCOL_VERSION
     state: int = cp.STATE_IDLE
     errors: int = 0

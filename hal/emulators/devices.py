@@ -38,7 +38,7 @@ class CanBoardsEmulator:
     """Every actuator board of the robot on one CAN bus, one `BoardLogic` per node."""
 
     def __init__(self, robot: Plant, channel: str, interface: str = "virtual",
-                 watchdog_timeout: float = 0.1, seed: int = 0, version: int = cp.PROTOCOL_VERSION,
+                 watchdog_timeout: float = cp.WATCHDOG_TIMEOUT, seed: int = 0, version: int = cp.PROTOCOL_VERSION,
                  bus_options: dict | None = None) -> None:  # fmt: skip
         self.robot = robot
         self.bus = can.Bus(interface=interface, channel=channel, **(bus_options or {}))
@@ -189,7 +189,7 @@ class _PtyDevice:
 class SerialBoardEmulator(_PtyDevice):
     """One controller board driving every spool, on the master side of a pty."""
 
-    def __init__(self, robot: Plant, master: int, watchdog_timeout: float = 0.1, seed: int = 0,
+    def __init__(self, robot: Plant, master: int, watchdog_timeout: float = cp.WATCHDOG_TIMEOUT, seed: int = 0,
                  version: int = sp.PROTOCOL_VERSION) -> None:  # fmt: skip
         super().__init__(master, seed)
         self.robot = robot

@@ -33,6 +33,7 @@ LENGTH_LSB = 1e-5  # m per count (10 µm)
 CURRENT_LSB = 1e-3  # A per count
 NO_TARGET = 0xFFFF
 ESTOP_MAGIC = 0xE5
+WATCHDOG_TIMEOUT = 0.1  # s: a TRACKING board with no SETPOINT for this long holds, WATCHDOG latched
 PROTOCOL_VERSION = 2  # 0: a board from before the version field (its spare byte reads 0)
 
 ESTOP, SETPOINT, FEEDBACK_LENGTH, FEEDBACK_CURRENT, HEARTBEAT, CLEAR, LIMITS = range(7)

@@ -16,7 +16,7 @@
       options: {port: 43113}           # can: more keyword arguments for can.Bus
       max_speed: 0.05                  # m/s, the host's rate limit per cable
     imu: {port: /dev/ttyUSB0, baudrate: 921600}   # the IMU's own serial port (on either bus)
-    rate_hz: 50
+    rate_hz: 50                        # Hz, 30 to 500: three ticks in the boards' 0.1 s watchdog
     log: runs/                         # folder for the JSON-lines log
     calibration: calibration.yaml      # optional: per-cable length offsets and tension zeros, beside the
                                        #   config (tensegrity hw calibrate); the HAL applies them
@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any
 
 from tensegrity_roll.hal.backends.registry import ACTUATORS, IMUS, parse
+from tensegrity_roll.hal.wire.can_protocol import WATCHDOG_TIMEOUT
 from tensegrity_roll.onboard.app.cli_args import read_data_file, robot_and_start
 from tensegrity_roll.onboard.app.named import find
 from tensegrity_roll.onboard.app.runtime_dir import resolve_ports
@@ -54,6 +55,7 @@ from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.core.validate import finite_number, point
 from tensegrity_roll.onboard.model.structure import Structure
 
+FEEDS_PER_WATCHDOG = 3  # SETPOINTs a tick period must fit in the boards' watchdog timeout (rate_hz ≥ 30)
 MAX_SETTING = 1e6  # the largest number a controller, command or monitor setting takes (SI): beyond, a typo
 KEYS = {"robot", "library", "atlas", "goal", "steps", "start", "hal", "imu", "rate_hz", "log", "detector",
         "stepper", "controller", "command", "monitor", "description", "calibration"}  # fmt: skip
@@ -189,6 +191,7 @@ def load_run_config(text: str) -> RunConfig:
     rate = finite_number(data.get("rate_hz", 50), "run config: rate_hz", TensegrityError)
     if not 1 <= rate <= 500:
         raise TensegrityError(f"run config: rate_hz must be in [1, 500], got {rate}")
+    _feeds_the_watchdog(rate)
     atlas = data.get("atlas") or []
     if not isinstance(atlas, list):
         raise TensegrityError("run config: atlas must be a list of library files")
@@ -198,6 +201,15 @@ def load_run_config(text: str) -> RunConfig:
                      atlas=tuple(str(a) for a in atlas), start=start, rate_hz=rate,
                      log=Path(str(data.get("log", "runs"))), controller=controller, source=str(path),
                      calibration=_beside(path, data.get("calibration")))  # fmt: skip
+
+
+def _feeds_the_watchdog(rate: float) -> None:
+    """TensegrityError unless a tick period (1/`rate` s) leaves `FEEDS_PER_WATCHDOG` SETPOINTs in
+    the boards' watchdog timeout, so that a tick late by a period does not trip it."""
+    lowest = FEEDS_PER_WATCHDOG / WATCHDOG_TIMEOUT
+    if rate < lowest:
+        raise TensegrityError(f"run config: rate_hz {rate:g} gives a {1 / rate:g} s tick period, too long for "
+                              f"the boards' {WATCHDOG_TIMEOUT:g} s watchdog: rate_hz must be at least {lowest:g}")
 
 
 def _beside(config: Path | str, name: Any) -> Path | None:

@@ -502,7 +502,7 @@ class Controller:
         elif state is State.FAULT and self.done is None and (
             now - self.machine.entered >= config.fault_give_up or self._fault_entries > config.max_fault_entries
         ):
-            self.done = f"fault not cleared: {sorted(self.actuators.faults.active) or 'recovery timed out'}"
+            self.done = f"fault not cleared: {', '.join(sorted(self.actuators.faults.active)) or 'recovery timed out'}"
             self.log.write(now, "fault", name="GAVE_UP", detail=self.done)
 
     # records ---------------------------------------------------------------------------------
