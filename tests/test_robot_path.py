@@ -8,9 +8,11 @@ Latencies are measured (tools/robot_path.py prints them) but not asserted: the m
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from tensegrity_roll.hal.emulators.realtime import EXIT_STATUS
@@ -147,3 +149,45 @@ def test_landing_latency_pairs_each_world_rest_with_the_runs_landing_line():
            (108.1, "run: step 2: landed on closed [1, 7, 10] at (+0.444, +0.119) m"),
            (109.0, "run: step 3: landed on open [2, 9, 4] at (+1.1, +0.2) m")]  # fmt: skip
     assert robot_path.landing_latencies(run, emulator) == [0.13, -0.09]
+
+
+def test_a_second_emulator_on_the_same_ports_is_refused_and_the_first_keeps_them(tmp_path):
+    """The ports' links are locked by the emulator serving them: a second one on the same config
+    says who holds them (status 2, one line) and leaves the first one's links as they were."""
+    from tensegrity_roll.hal.emulators.realtime import _Pty
+
+    config = robot_path.scenario_config("six-rod", "serial", tmp_path, 1)
+    first = _Pty(str(tmp_path / "imu"))  # this process serves the IMU port
+    try:
+        process = subprocess.run([*CLI, "emulate", "--config", str(config)], capture_output=True, text=True,
+                                 timeout=120)  # fmt: skip
+        assert process.returncode == exit_codes.USAGE, process.stderr
+        assert f"ports in use by pid {os.getpid()}: {tmp_path / 'imu'}" in process.stderr
+        assert len(process.stderr.strip().splitlines()) == 1 and "Traceback" not in process.stderr
+        assert os.readlink(tmp_path / "imu") == first.path and not Path(tmp_path / "board").exists()
+    finally:
+        first.close()
+    assert not (tmp_path / "imu").exists() and not (tmp_path / ".imu.pid").exists()
+
+
+def test_a_port_lock_whose_process_is_gone_is_taken_over(tmp_path):
+    from tensegrity_roll.hal.emulators.realtime import PortLock
+
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, pathlib\n"
+                               "from tensegrity_roll.hal.emulators.realtime import PortLock\n"
+                               f"PortLock(pathlib.Path({str(tmp_path / 'imu')!r})).claim()\n"
+                               "print('locked', flush=True)\nsys.stdin.read()\n"],
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        assert holder.stdout.readline() == "locked\n"
+        lock = PortLock(tmp_path / "imu")
+        with pytest.raises(TensegrityError, match=f"ports in use by pid {holder.pid}"):
+            lock.claim()
+    finally:
+        holder.kill()
+        holder.wait(timeout=60)
+    assert lock.holder() == holder.pid  # its file is still there, its lock went with it
+    lock.claim()
+    assert lock.holder() == os.getpid()
+    lock.release()
+    assert not lock.path.exists()

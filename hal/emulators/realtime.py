@@ -18,6 +18,7 @@ process ends at once, without closing anything).
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import os
 import time
 import tty
@@ -55,17 +56,73 @@ class Injection:
     seconds: float = 0.5  # s, for imu_dropout and silence
 
 
+class PortLock:
+    """`.NAME.pid` beside a port link, locked (flock) by the emulator that serves the link, its pid
+    inside. `claim()` refuses with HalError "ports in use by pid N" while another process holds it;
+    the kernel drops the lock when its process ends however it ends (killed, `exit` injected), so
+    a file left behind is stale and taken over. `release()` removes it and lets it go."""
+
+    def __init__(self, link: Path) -> None:
+        self.link, self.path = link, link.with_name(f".{link.name}.pid")
+        self._fd: int | None = None
+
+    def holder(self) -> int | None:
+        """The pid written in the lock file (None when there is none or it is unreadable)."""
+        try:
+            return int(self.path.read_text(encoding="ascii").strip())
+        except (OSError, ValueError):
+            return None
+
+    def claim(self) -> None:
+        while True:
+            try:
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as error:
+                raise HalError(f"cannot lock {self.link}: {self.path}: {error.strerror}") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                pid = self.holder()
+                raise HalError(f"ports in use by pid {pid if pid is not None else '(unknown)'}: {self.link} is "
+                               "served by another emulator (stop it, or name other ports in the config)") from None
+            try:
+                same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
+            except FileNotFoundError:  # its holder removed it between our open and our lock
+                same = False
+            if same:
+                break
+            os.close(fd)
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode("ascii"))
+        self._fd = fd
+
+    def release(self) -> None:
+        if self._fd is not None:
+            with contextlib.suppress(OSError):
+                self.path.unlink()
+            os.close(self._fd)
+            self._fd = None
+
+
 class _Pty:
-    """A pty whose slave is reachable at `link` (a symlink replaced atomically, removed on close)."""
+    """A pty whose slave is reachable at `link` (a symlink replaced atomically, removed on close),
+    the link held by a `PortLock` so that a second emulator cannot take it."""
 
     def __init__(self, link: str) -> None:
-        self.master, self.slave = os.openpty()
-        tty.setraw(self.slave)
-        self.path = os.ttyname(self.slave)
         self.link = Path(link)
         self.link.parent.mkdir(parents=True, exist_ok=True)
         if self.link.exists() and not self.link.is_symlink():
             raise HalError(f"{self.link} exists and is not a symlink: choose another port path")
+        self.lock = PortLock(self.link)
+        self.lock.claim()
+        try:
+            self.master, self.slave = os.openpty()
+        except BaseException:
+            self.lock.release()
+            raise
+        tty.setraw(self.slave)
+        self.path = os.ttyname(self.slave)
         temporary = self.link.with_name(f".{self.link.name}.{os.getpid()}")
         with contextlib.suppress(FileNotFoundError):
             temporary.unlink()
@@ -73,10 +130,11 @@ class _Pty:
         os.replace(temporary, self.link)
 
     def unlink(self) -> None:
-        """Remove the link if it still leads to this pty (another emulator may have taken the path since)."""
+        """Remove the link if it still leads to this pty, then the lock if it is still ours."""
         with contextlib.suppress(OSError):
             if self.link.is_symlink() and os.readlink(self.link) == self.path:
                 self.link.unlink()
+        self.lock.release()
 
     def close(self) -> None:
         self.unlink()

@@ -12,7 +12,8 @@ When the ports are ready it writes `--info FILE` (JSON, atomically) and prints o
 after k − 1 landings) and from `--inject KIND[:ARG]@LANDINGS` (repeatable): cable_break:I-J,
 jam:I-J, imu_dropout:SECONDS, silence:SECONDS (the boards stop talking), stop_reading (the boards
 stop reading the host), exit (the process ends at once, status 70). Each injection prints a line.
-SIGINT or SIGTERM ends it cleanly (ports closed, symlinks removed, status 0).
+SIGINT or SIGTERM ends it cleanly (ports closed, symlinks removed, status 0). A second emulator
+on the same ports is refused ("ports in use by pid N", status 2): each link has a lock beside it.
 """
 
 from __future__ import annotations
