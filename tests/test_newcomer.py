@@ -252,7 +252,7 @@ def test_bench_text_names_its_faults_and_a_skipped_png(capsys, tmp_path, monkeyp
     monkeypatch.setattr(plots, "_pyplot", no_matplotlib)
     code, out, _ = cli(capsys, "bench", "--scene", "onboard/app/scenes/six-rod-jam.yaml", "--steps", "2",
                        "--out", str(tmp_path))  # fmt: skip
-    assert "fault: jam 0-10" in out and "faults seen: jam 0-10" in out
+    assert "fault detected: jam 0-10" in out and "faults seen: jam 0-10" in out
     assert "path PNG skipped: plots need matplotlib" in out and code == 0
 
 
@@ -806,3 +806,17 @@ def test_a_run_log_that_cannot_be_written_is_refused_before_the_devices(capsys, 
     (tmp_path / "robot.yaml").write_text(re.sub(r"(?m)^log:.*$", f"log: {folder}", config))
     error = one_line_error(capsys, "run", "--config", str(tmp_path / "robot.yaml"))
     assert f"run config: log: cannot write '{folder}'" in error and message in error
+
+
+def test_bench_says_when_a_scene_fault_is_injected_before_its_step_and_when_it_is_detected(tmp_path):
+    from tensegrity_roll.onboard.app.scene import load_scene
+
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(yaml.safe_dump({"robot": "six-rod", "steps": 3, "start": [0, 4, 8],
+                                     "faults": [{"kind": "cable_break", "cable": "0-4", "at_step": 2}]}))  # fmt: skip
+    lines: list[str] = []
+    bench_module.run_bench(load_scene(str(scene)), "sim", None, tmp_path, lines.append)
+    injected = lines.index("step  2: injected before this step: cable_break 0-4")
+    assert [line for line in lines[:injected] if "landed" in line] and all(
+        line.startswith("step  1: ") for line in lines[:injected])  # after step 1, before step 2
+    assert any(re.fullmatch(r"step +\d: fault detected: cable_break 0-4", line) for line in lines[injected:]), lines

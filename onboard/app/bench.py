@@ -118,15 +118,17 @@ def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
             for fault in [f for f in pending if ready and controller.steps_attempted + 1 >= f.at_step]:
                 pending.remove(fault)
                 _inject(robot, fault)
-                log.write(robot.time, "injected", kind=fault.kind, at_step=fault.at_step,
-                          cable=None if fault.cable is None else f"{structure.cables[fault.cable][0]}-"
-                          f"{structure.cables[fault.cable][1]}")  # fmt: skip
+                cable = None if fault.cable is None else "{}-{}".format(*structure.cables[fault.cable])
+                log.write(robot.time, "injected", kind=fault.kind, at_step=fault.at_step, cable=cable)
+                if progress:
+                    progress(f"step {controller.steps_attempted + 1:2d}: injected before this step: "
+                             f"{fault.kind}{'' if cable is None else ' ' + cable}")  # fmt: skip
             rig.advance(CONTROL_PERIOD)
             controller.tick(robot.time)
             for entry in controller.failures[len(events):]:
                 events.append({"kind": entry["kind"], "label": describe_failure(entry), "at": controller.path[-1]})
                 if progress:
-                    progress(f"step {controller.steps_attempted:2d}: fault: {events[-1]['label']}")
+                    progress(f"step {controller.steps_attempted:2d}: fault detected: {events[-1]['label']}")
             while progress and reported < len(controller.landings):
                 landing = controller.landings[reported]
                 reported += 1

@@ -12,6 +12,12 @@
       - {kind: jam, cable: "1-6", at_step: 5}
       - {kind: imu_dropout, at_step: 2, duration: 0.5}
 
+A fault's `at_step` k: injected with the robot at rest before step k (after k − 1 steps
+attempted); `bench` prints the line `step  k: injected before this step: …`, and `step  n: fault
+detected: …` when the robot notices it (a broken cable can go unnoticed for a step, until a
+deformation needs it). `emulate`, which sees landings, not steps, injects it after k − 1 landings
+(the same moment when every step lands once).
+
 Only what a scene names is modelled: no incline unless `ground` asks, no fault model unless
 `faults` lists one. Numbers are finite and bounded (the goal within ±1000 m,
 `validate.COORDINATE_LIMIT`; noise and dropouts below the `MAX_*` figures); TensegrityError

@@ -9,7 +9,8 @@ drives it as it would the robot.
 
 When the ports are ready it writes `--info FILE` (JSON, atomically) and prints one line
 `emulate: ready {...}` with the same JSON. Faults come from the scene (`faults:`, `at_step` k:
-after k − 1 landings) and from `--inject KIND[:ARG]@LANDINGS` (repeatable): cable_break:I-J,
+after k − 1 landings, at rest — the moment bench injects it, before step k, when every step lands
+once; the devices see landings, not steps) and from `--inject KIND[:ARG]@LANDINGS` (repeatable): cable_break:I-J,
 jam:I-J, imu_dropout:SECONDS, silence:SECONDS (the boards stop talking), stop_reading (the boards
 stop reading the host), exit (the process ends at once, status 70). Each injection prints a line.
 SIGINT or SIGTERM ends it cleanly (ports closed, symlinks removed, status 0). A second emulator
