@@ -138,7 +138,9 @@ def load_library(path: str | Path, structure: Structure) -> PolicyLibrary:
     robot_hash = structure.definition_hash()
     if data.get("robot_hash") != robot_hash:
         raise PolicyError(f"policy library {str(file)!r} was made for another definition of {structure.name} "
-                          f"(hash {data.get('robot_hash')}, robot file has {robot_hash})")  # fmt: skip
+                          f"(hash {data.get('robot_hash')}, robot file has {robot_hash}): give the edited robot a "
+                          "`name:` of its own (it then starts with no library and recomputes its policies onboard), "
+                          "or use a library made for this definition")  # fmt: skip
     entries = data.get("policies")
     if not isinstance(entries, list):
         raise PolicyError(f"policy library {str(file)!r}: 'policies' must be a list")

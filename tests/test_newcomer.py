@@ -820,3 +820,20 @@ def test_bench_says_when_a_scene_fault_is_injected_before_its_step_and_when_it_i
     assert [line for line in lines[:injected] if "landed" in line] and all(
         line.startswith("step  1: ") for line in lines[:injected])  # after step 1, before step 2
     assert any(re.fullmatch(r"step +\d: fault detected: cable_break 0-4", line) for line in lines[injected:]), lines
+
+
+@pytest.mark.parametrize("problem", ["edited robot", "missing atlas"])
+def test_bench_checks_its_libraries_before_its_header_and_says_what_to_do(capsys, tmp_path, problem):
+    args = ["bench", "--steps", "1", "--out", str(tmp_path), "--no-plot"]
+    if problem == "edited robot":
+        data = yaml.safe_load(robot_text("six-rod"))  # the same name, one mass changed
+        data["nodes"][0]["mass"] = 0.3
+        (tmp_path / "rb8.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+        args += ["--robot", str(tmp_path / "rb8.yaml")]
+    else:
+        args += ["--atlas", str(tmp_path / "absent.yaml")]
+    code, out, err = cli(capsys, *args)
+    assert code == 2 and out == "" and err.count("\n") == 1 and "Traceback" not in err, (out, err)
+    if problem == "edited robot":
+        assert "was made for another definition of six-rod" in err and "a `name:` of its own" in err
+        assert "or use a library made for this definition" in err

@@ -21,7 +21,7 @@ from tensegrity_roll.onboard.app.scene import Fault, Scene
 from tensegrity_roll.onboard.autonomy.controller import Controller, ControllerConfig
 from tensegrity_roll.onboard.autonomy.runlog import RunLog
 from tensegrity_roll.onboard.autonomy.stepper import State
-from tensegrity_roll.policies.library import load_libraries
+from tensegrity_roll.policies.library import PolicyLibrary, load_libraries
 
 CONTROL_PERIOD = 0.02  # s (50 Hz)
 TIME_PER_STEP = 40.0  # s of simulated time allowed per step
@@ -84,16 +84,19 @@ def landing_latency(landings: list[dict], history: list[dict]) -> dict:
 
 def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
               progress: Callable[[str], None] | None = None, atlas: list[Path] = (),
-              stop: Callable[[], bool] = lambda: False, world: str | None = None) -> BenchResult:  # fmt: skip
+              stop: Callable[[], bool] = lambda: False, world: str | None = None,
+              libraries: PolicyLibrary | None = None) -> BenchResult:  # fmt: skip
     """Run a scene in its world (or `world`, overriding it); the JSON-lines log goes to
     `out`/run-<time>.jsonl. `stop()` true (a signal) ends the run at the next tick with outcome
-    "stopped", the summary written as for any ending."""
+    "stopped", the summary written as for any ending. `libraries`: the policies, when already
+    loaded (`load_libraries(structure, atlas)`, what is loaded otherwise)."""
     began = time.perf_counter()
     structure = scene.structure
     config = SimConfig(accel_noise=scene.accel_noise, gyro_noise=scene.gyro_noise, incline=scene.incline,
                        incline_direction=scene.incline_direction)  # fmt: skip
     world = world or scene.world
-    libraries = load_libraries(structure, atlas)  # before the rig: a bad library leaves nothing open
+    if libraries is None:
+        libraries = load_libraries(structure, atlas)  # before the rig: a bad library leaves nothing open
     robot = make_world(world, structure, scene.start, config)
     out.mkdir(parents=True, exist_ok=True)
     steps = steps or scene.steps

@@ -50,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.app.scene import load_scene
     from tensegrity_roll.onboard.app.stop_signals import StopSignals
     from tensegrity_roll.onboard.core.errors import TensegrityError
+    from tensegrity_roll.policies.library import load_libraries
 
     if args.steps is not None and args.steps < 1:
         raise TensegrityError(f"--steps must be at least 1, got {args.steps}")
@@ -57,12 +58,13 @@ def run(args: argparse.Namespace) -> int:
     scene = load_scene(find("scene", args.scene) if args.scene else None, args.robot)
     progress = None if args.json else print
     world = args.world or scene.world
+    libraries = load_libraries(scene.structure, args.atlas)  # a library that does not fit: one line, no header
     if not args.json:
         print(f"bench: {scene.structure.name} via {args.hal} in the {world} world, goal {scene.goal} m, "
               f"{args.steps or scene.steps} steps")
     with StopSignals() as stop:
         result = run_bench(scene, args.hal, args.steps, out, progress, [Path(p) for p in args.atlas],
-                           lambda: stop.requested is not None, world)  # fmt: skip
+                           lambda: stop.requested is not None, world, libraries)  # fmt: skip
     report = {**result.summary, "log": str(result.log), "wall_seconds": result.seconds,
               "refused_commands": result.refused}  # fmt: skip
     if not args.no_plot:
