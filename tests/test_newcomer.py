@@ -837,3 +837,33 @@ def test_bench_checks_its_libraries_before_its_header_and_says_what_to_do(capsys
     if problem == "edited robot":
         assert "was made for another definition of six-rod" in err and "a `name:` of its own" in err
         assert "or use a library made for this definition" in err
+
+
+def test_a_missing_board_port_beside_a_present_imu_port_says_to_start_the_devices(capsys, tmp_path):
+    from tensegrity_roll.onboard.app import named
+
+    master, slave = os.openpty()  # the IMU's port is there (a pty), the board's is not
+    try:
+        (tmp_path / "ports").mkdir()
+        (tmp_path / "ports" / "imu").symlink_to(os.ttyname(slave))
+        config = (named.FOLDERS["config"] / "six-rod-serial.yaml").read_text()
+        (tmp_path / "robot.yaml").write_text(config.replace("{runtime}/six-rod-serial", str(tmp_path / "ports")))
+        error = one_line_error(capsys, "run", "--config", str(tmp_path / "robot.yaml"))
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert f"cannot open serial port '{tmp_path / 'ports'}/board': No such file or directory; " in error
+    assert f"start `tensegrity emulate --config {tmp_path / 'robot.yaml'}` first" in error
+
+
+@pytest.mark.parametrize("verb", [["scan"], ["hold"], ["jog", "0-4", "-0.001"]])
+def test_hw_on_a_missing_port_says_to_start_the_devices_as_run_does(capsys, tmp_path, verb):
+    from tensegrity_roll.onboard.app import named
+
+    error = one_line_error(capsys, "hw", *verb, "--hal", "serial", "--port", str(tmp_path / "absent"))
+    assert f"cannot open serial port '{tmp_path / 'absent'}': No such file or directory; " in error
+    assert "start `tensegrity emulate --config CONFIG` first" in error
+    config = (named.FOLDERS["config"] / "six-rod-serial.yaml").read_text()
+    (tmp_path / "robot.yaml").write_text(config.replace("{runtime}/six-rod-serial", str(tmp_path / "gone")))
+    error = one_line_error(capsys, "hw", *verb, "--config", str(tmp_path / "robot.yaml"))
+    assert f"start `tensegrity emulate --config {tmp_path / 'robot.yaml'}` first" in error

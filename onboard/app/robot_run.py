@@ -71,7 +71,6 @@ class RobotRun:
         controller: Controller | None = None
         outcome, code = "activation failed", exit_codes.DEVICE_FAULT
         try:
-            actuators.configure()
             base = config.start if config.start is not None else self._find_base(imu, stop)
             if base is None and stop.requested is not None:
                 return self._summary(log, None, actuators, "stopped", stop.exit_code), stop.exit_code

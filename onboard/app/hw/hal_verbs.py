@@ -14,6 +14,7 @@ from tensegrity_roll.hal.calibration import Calibration, load_calibration, parse
 from tensegrity_roll.hal.interfaces import RECOVERABLE, Actuators, HalError
 from tensegrity_roll.hal.safety import Fault
 from tensegrity_roll.onboard.app.hw.setup import HwSetup, open_actuators
+from tensegrity_roll.onboard.app.wiring import start_hinted
 from tensegrity_roll.onboard.core.atomic import writable_file
 from tensegrity_roll.onboard.core.errors import DeviceFaultError, TensegrityError
 
@@ -28,7 +29,8 @@ def _active(setup: HwSetup, calibration: Calibration | None = None) -> Actuators
     if calibration is not None:
         actuators.calibration = calibration
     try:
-        actuators.configure()  # a port that cannot be opened: HalError, bad input
+        with start_hinted(setup.source):  # a port that cannot be opened: HalError, bad input
+            actuators.configure()
         try:
             actuators.activate()
         except HalError as error:

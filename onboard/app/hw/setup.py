@@ -16,11 +16,12 @@ from pathlib import Path
 from tensegrity_roll.hal.backends.registry import ACTUATORS, actuators_from_config, parse
 from tensegrity_roll.hal.calibration import load_calibration
 from tensegrity_roll.hal.conformance.wire import BoardWire, CanBoardWire, SerialBoardWire
-from tensegrity_roll.hal.interfaces import Actuators, HalError
+from tensegrity_roll.hal.interfaces import Actuators, open_error
 from tensegrity_roll.hal.wire import can_protocol as cp
 from tensegrity_roll.onboard.app.cli_args import cable_of, parse_metres, read_data_file
 from tensegrity_roll.onboard.app.named import find
 from tensegrity_roll.onboard.app.runtime_dir import resolve_ports
+from tensegrity_roll.onboard.app.wiring import start_hinted
 from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
@@ -34,6 +35,7 @@ class HwSetup:
     hal: dict  # the registry's mapping: kind and options
     calibration: str | None  # path of the calibration file the config names
     config_dir: Path
+    source: str = ""  # the run config file, for the hint to start its emulator ("" without --config)
 
     @property
     def kind(self) -> str:
@@ -46,13 +48,13 @@ class HwSetup:
 
 def setup_from_args(args: argparse.Namespace) -> HwSetup:
     config = {}
-    config_dir = Path.cwd()
+    config_dir, source = Path.cwd(), ""
     if args.config:
         path = find("config", args.config)  # a file or a shipped config's name
         config = read_data_file(path)
         if not isinstance(config, dict):
             raise TensegrityError("run config: top level must be a mapping")
-        config_dir = path.resolve().parent
+        config_dir, source = path.resolve().parent, str(path)
     structure = load_robot(str(args.robot or config.get("robot", "six-rod")))
     hal = dict(config.get("hal") or {})
     if args.hal:
@@ -63,7 +65,8 @@ def setup_from_args(args: argparse.Namespace) -> HwSetup:
     if hal.get("kind") not in ("can", "serial"):
         raise TensegrityError("name the bus: --hal can|serial, or a run config with hal.kind")
     calibration = config.get("calibration")
-    return HwSetup(structure, resolve_ports(hal), str(config_dir / calibration) if calibration else None, config_dir)
+    return HwSetup(structure, resolve_ports(hal), str(config_dir / calibration) if calibration else None, config_dir,
+                   source)  # fmt: skip
 
 
 def bus_options(setup: HwSetup) -> dict:
@@ -72,21 +75,23 @@ def bus_options(setup: HwSetup) -> dict:
 
 
 def open_wires(setup: HwSetup) -> list[BoardWire]:
-    """One wire per board of the robot (CAN: sharing one bus; serial: the spool board)."""
+    """One wire per board of the robot (CAN: sharing one bus; serial: the spool board). A port or
+    bus that is not there (PortAbsentError) says to start the devices, as `run` does."""
     options = bus_options(setup)
-    if setup.kind == "can":
-        import can
+    with start_hinted(setup.source):
+        if setup.kind == "can":
+            import can
 
-        interface, channel = options["interface"], options["channel"]
-        try:
-            bus = can.Bus(interface=interface, channel=channel, bitrate=options["bitrate"], **options["options"])
-        except (can.CanError, OSError, ValueError, ImportError, RuntimeError) as error:
-            raise HalError(f"cannot open CAN bus {interface} {channel}: {error}") from None
-        return CanBoardWire.for_nodes(bus, setup.nodes(), time.monotonic)
-    from tensegrity_roll.hal.backends.serial_backend import open_port
+            interface, channel = options["interface"], options["channel"]
+            try:
+                bus = can.Bus(interface=interface, channel=channel, bitrate=options["bitrate"], **options["options"])
+            except (can.CanError, OSError, ValueError, ImportError, RuntimeError) as error:
+                raise open_error(f"cannot open CAN bus {interface} {channel}: {error}", error) from None
+            return CanBoardWire.for_nodes(bus, setup.nodes(), time.monotonic)
+        from tensegrity_roll.hal.backends.serial_backend import open_port
 
-    return [SerialBoardWire(open_port(options["port"], options["baudrate"]), setup.structure.n_cables,
-                            time.monotonic)]  # fmt: skip
+        return [SerialBoardWire(open_port(options["port"], options["baudrate"]), setup.structure.n_cables,
+                                time.monotonic)]  # fmt: skip
 
 
 def close_wires(wires: list[BoardWire]) -> None:
