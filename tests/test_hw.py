@@ -4,6 +4,7 @@ real time on a thread (python-can's virtual bus), conformance against the in-pro
 from __future__ import annotations
 
 import json
+import re
 import threading
 import time
 import uuid
@@ -145,3 +146,27 @@ def test_conformance_command_on_the_emulators(capsys, bus):
     out = capsys.readouterr().out
     assert out.count("  pass  ") == 7 and "all checks passed" in out
 
+
+
+def test_the_text_output_explains_its_columns_and_names_cables_with_units(capsys, boards, six_rod, tmp_path):
+    bus = ["--hal", "can", "--interface", "virtual", "--channel", boards.channel]
+    assert main(["hw", "scan", "--seconds", "0.2", *bus]) == 0
+    out = capsys.readouterr().out
+    assert "limited: slots whose LIMITS arrived; refused: slot targets refused" in out and "fb age s: seconds" in out
+    assert main(["hw", "jog", "0-4", "0.5", *bus]) == 0  # far past d_max: clamped
+    out = capsys.readouterr().out
+    assert out.startswith("jog cable 0-4: start ") and "clamped_to_limits" not in out and "{" not in out
+    assert "requested " in out and "is outside the cable's limits [0.2, 0.3] m" in out and "faults: none" in out
+    truth = float(boards.robot.lengths[six_rod.cable_index(0, 4)]) + 0.003
+    assert main(["hw", "calibrate", "--length", f"0-4={truth}", "--seconds", "0.2", "--out", str(tmp_path / "c.yaml"),
+                 *bus]) == 0  # fmt: skip
+    out = capsys.readouterr().out
+    assert re.search(r"  cable 0-4: length offset \+0\.000000 m -> \+0\.00\d{4} m", out), out
+    assert "changes" not in out and "[" not in out
+
+
+@pytest.mark.parametrize("flags", [["calibrate", "--seconds", "1e9", "--zero-tension"], ["scan", "--seconds", "1e9"],
+                                   ["jog", "0-4", "0.001", "--timeout", "1e9"]])  # fmt: skip
+def test_listening_and_timeouts_are_bounded(capsys, flags):
+    assert main(["hw", *flags, "--hal", "can", "--interface", "virtual", "--channel", "x"]) == 2
+    assert "must be positive and at most 600 s, got 1e+09" in capsys.readouterr().err

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import argparse
 
+MAX_SECONDS = 600.0  # s: the longest --seconds (listening, averaging) or --timeout (a jog) any verb takes
+
 
 def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", help="run config: a YAML file or a shipped name (robot, hal, calibration)")
@@ -61,11 +63,13 @@ def run(args: argparse.Namespace) -> int:
 
     from tensegrity_roll.onboard.app.cli_args import print_json
     from tensegrity_roll.onboard.app.hw import bus_verbs, conformance, hal_verbs
-    from tensegrity_roll.onboard.app.hw.setup import cable_arg, lines, reference_arg, setup_from_args
+    from tensegrity_roll.onboard.app.hw.setup import cable_arg, reference_arg, setup_from_args
     from tensegrity_roll.onboard.core.errors import DeviceFaultError, TensegrityError
 
-    if not all(0 < getattr(args, name, 1.0) < math.inf for name in ("seconds", "timeout")):
-        raise TensegrityError("--seconds and --timeout must be positive and finite")
+    for name in ("seconds", "timeout"):
+        value = getattr(args, name, 1.0)
+        if not (0 < value <= MAX_SECONDS and math.isfinite(value)):
+            raise TensegrityError(f"--{name} must be positive and at most {MAX_SECONDS:g} s, got {value:g}")
     if args.verb == "conformance" and not (math.isfinite(args.step) and 0 < abs(args.step) <= 0.05):
         raise TensegrityError(f"--step must be a length in metres, nonzero and within ±0.05, got {args.step}")
     if args.verb == "conformance":
@@ -84,9 +88,9 @@ def run(args: argparse.Namespace) -> int:
     if args.verb == "jog":
         report = hal_verbs.jog(setup, cable_arg(setup.structure, args.cable), args.metres, args.absolute,
                                args.timeout)  # fmt: skip
-        print_json(report) if args.json else print(lines(report))
+        print_json(report) if args.json else print(hal_verbs.jog_text(report, setup.structure))
         return 0 if report["reached"] else 1
     references = dict(reference_arg(setup.structure, text) for text in args.length)
     report = hal_verbs.calibrate(setup, args.out, references, args.zero_tension, args.seconds)
-    print_json(report) if args.json else print(lines(report))
+    print_json(report) if args.json else print(hal_verbs.calibrate_text(report, setup.structure))
     return 0

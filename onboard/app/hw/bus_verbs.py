@@ -85,6 +85,8 @@ def clear_faults(setup: HwSetup, seconds: float) -> dict:
 COLUMNS = (("board", "board"), ("present", "present"), ("state", "state"), ("version", "version"),
            ("errors", "errors"), ("limited_slots", "limited"), ("refused", "refused"),
            ("temperature_c", "°C"), ("heartbeat_hz", "beat Hz"), ("feedback_age_s", "fb age s"))  # fmt: skip
+LEGEND = ("limited: slots whose LIMITS arrived; refused: slot targets refused outside the limits since boot (mod 256)\n"
+          "beat Hz: heartbeats per second; fb age s: seconds since the last feedback frame")  # fmt: skip
 
 
 def table(report: dict) -> str:
@@ -97,6 +99,7 @@ def table(report: dict) -> str:
         rows.append([_cell(board.get(key)) for key, _ in columns])
     widths = [max(len(row[i]) for row in rows) for i in range(len(columns))]
     lines = ["  ".join(cell.ljust(width) for cell, width in zip(row, widths, strict=True)).rstrip() for row in rows]
+    lines.append(LEGEND)
     silent = [str(b["board"]) for b in report["boards"] if not b["present"]]
     if silent:
         lines.append(f"silent: board {', '.join(silent)}")

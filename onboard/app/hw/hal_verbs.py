@@ -17,10 +17,16 @@ from tensegrity_roll.onboard.app.hw.setup import HwSetup, open_actuators
 from tensegrity_roll.onboard.app.wiring import start_hinted
 from tensegrity_roll.onboard.core.atomic import writable_file
 from tensegrity_roll.onboard.core.errors import DeviceFaultError, TensegrityError
+from tensegrity_roll.onboard.model.structure import Structure
 
 PERIOD = 0.02  # s
 REACHED = 2e-4  # m
 PASSING = frozenset({*RECOVERABLE, Fault.WATCHDOG})  # faults `Actuators.recover` clears once their cause ends
+
+
+def cable_name(structure: Structure, cable: int) -> str:
+    """A cable as 'I-J'."""
+    return "{}-{}".format(*structure.cables[cable])
 
 
 def _active(setup: HwSetup, calibration: Calibration | None = None) -> Actuators:
@@ -77,8 +83,8 @@ def jog(setup: HwSetup, cable: int, metres: float, absolute: bool, timeout: floa
         faults = sorted(actuators.faults.active)
     finally:
         actuators.shutdown()
-    a, b = structure.cables[cable]
-    return {"cable": cable, "name": f"{a}-{b}", "start_m": round(start, 5), "requested_m": round(requested, 5),
+    return {"cable": cable, "name": cable_name(structure, cable), "start_m": round(start, 5),
+            "requested_m": round(requested, 5),
             "goal_m": round(goal, 5), "clamped_to_limits": abs(goal - requested) > 1e-12,
             "final_m": round(length, 5), "reached": reached, "seconds": round(time.monotonic() - began, 3),
             "faults": faults}  # fmt: skip
@@ -113,11 +119,40 @@ def calibrate(setup: HwSetup, out: str | None, references: dict[int, float], zer
     changes = []
     for cable, reference in sorted(references.items()):
         new.length_offset[cable] = old.length_offset[cable] + reference - measured[cable]
-        changes.append({"cable": cable, "length_offset_m": [round(float(old.length_offset[cable]), 6),
-                                                            round(float(new.length_offset[cable]), 6)]})  # fmt: skip
+        changes.append({"cable": cable, "name": cable_name(structure, cable),
+                        "length_offset_m": [round(float(old.length_offset[cable]), 6),
+                                            round(float(new.length_offset[cable]), 6)]})  # fmt: skip
     if zero_tension:
         new.current_zero = old.current_zero + current
         changes.append({"cable": "all", "current_zero_a": [round(float(v), 4) for v in new.current_zero]})
     parse_calibration(new.to_dict(structure.name), structure.name, structure.n_cables, f"calibration {path}")
     save_calibration(path, new, structure.name)
     return {"file": str(path), "samples": len(lengths), "changes": changes}
+
+
+def jog_text(report: dict, structure: Structure) -> str:
+    """`jog`'s report for a person: the cable by name, labelled lengths in m, what happened."""
+    cable = report["cable"]
+    lines = [f"jog cable {report['name']}: start {report['start_m']:.5f} m, goal {report['goal_m']:.5f} m, "
+             f"final {report['final_m']:.5f} m"]  # fmt: skip
+    if report["clamped_to_limits"]:
+        lines.append(f"  requested {report['requested_m']:.5f} m is outside the cable's limits "
+                     f"[{structure.d_min[cable]:g}, {structure.d_max[cable]:g}] m: the goal is clamped to them")
+    arrived = "arrived" if report["reached"] else "did NOT arrive"
+    faults = ", ".join(report["faults"]) or "none"
+    lines.append(f"  {arrived} after {report['seconds']:.2f} s, then held; faults: {faults}")
+    return "\n".join(lines)
+
+
+def calibrate_text(report: dict, structure: Structure) -> str:
+    """`calibrate`'s report for a person: the file, then each change labelled, in m and A."""
+    lines = [f"calibration written to {report['file']} ({report['samples']} feedback samples averaged)"]
+    for change in report["changes"]:
+        if "length_offset_m" in change:
+            before, after = change["length_offset_m"]
+            lines.append(f"  cable {change['name']}: length offset {before:+.6f} m -> {after:+.6f} m")
+        else:
+            zeros = [f"{cable_name(structure, c)} {v:+.4f}" for c, v in enumerate(change["current_zero_a"])]
+            lines.append("  tension-sensor current zeros, A:")
+            lines += ["    " + ", ".join(zeros[k : k + 6]) for k in range(0, len(zeros), 6)]
+    return "\n".join(lines)

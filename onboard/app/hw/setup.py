@@ -153,7 +153,3 @@ def reference_arg(structure: Structure, text: str) -> tuple[int, float]:
     name, value = text.split("=", 1)
     return cable_arg(structure, name), parse_metres(value, f"length of cable {name}")
 
-
-def lines(report: dict) -> str:
-    """A flat report as `key: value` lines."""
-    return "\n".join(f"{key}: {value}" for key, value in report.items())
