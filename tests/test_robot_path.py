@@ -191,3 +191,21 @@ def test_a_port_lock_whose_process_is_gone_is_taken_over(tmp_path):
     assert lock.holder() == os.getpid()
     lock.release()
     assert not lock.path.exists()
+
+
+def test_ctrl_c_ends_an_emulator_cleanly_with_status_0_as_the_readme_says(tmp_path):
+    config = robot_path.scenario_config("six-rod", "serial", tmp_path, 1)
+    child = subprocess.Popen([*CLI, "emulate", "--config", str(config)], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        assert child.stdout.readline().startswith("emulate: ready ")  # its ports exist
+        child.send_signal(signal.SIGINT)
+        out, err = child.communicate(timeout=60)
+    finally:
+        child.kill()
+        child.wait(timeout=60)
+    assert child.returncode == 0 and out.startswith("emulate: stopped after ") and "Traceback" not in err
+    assert not (tmp_path / "imu").exists() and not (tmp_path / "board").exists()
+    readme = " ".join((Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8").split())
+    assert "`emulate` (whose way to end is SIGINT or SIGTERM) closes its ports, removes their paths and exits 0" \
+        in readme
