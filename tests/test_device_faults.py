@@ -3,6 +3,7 @@ policy, in one process on the simulated clock (the separate-process runs: test_r
 
 from __future__ import annotations
 
+import contextlib
 import os
 import uuid
 
@@ -167,16 +168,13 @@ def test_the_controller_holds_through_a_stall_without_false_jams_and_goes_on(tmp
 def test_a_fault_that_does_not_clear_ends_the_run_naming_its_faults_in_words(tmp_path, six_rod):
     robot = SimulatedRobot(six_rod)
     rig = make_rig("can-virtual", robot)
-    log = RunLog(tmp_path / "log.jsonl")
-    controller = Controller(six_rod, load_shipped_library(six_rod), rig.actuators, rig.imu, log, robot.base,
-                            ControllerConfig(max_steps=3, fault_give_up=0.5))  # fmt: skip
-    try:
-        rig.devices[0].silent = True  # the boards never answer again
-        while controller.done is None and robot.time < 30:
-            rig.advance(0.02)
-            controller.tick(robot.time)
-    finally:
-        rig.close()
-        log.close()
+    rig.devices[0].silent = True  # the boards never answer again
+    with contextlib.closing(RunLog(tmp_path / "log.jsonl")) as log:
+        controller = Controller(six_rod, load_shipped_library(six_rod), rig.actuators, rig.imu, log, robot.base,
+                                ControllerConfig(max_steps=3, fault_give_up=0.5))  # fmt: skip
+        with contextlib.closing(rig):
+            while controller.done is None and robot.time < 30:
+                rig.advance(0.02)
+                controller.tick(robot.time)
     names = sorted(rig.actuators.faults.active)
     assert names and controller.done == f"fault not cleared: {', '.join(names)}"  # NAME, NAME: no list repr
