@@ -769,7 +769,7 @@ def test_options_that_would_be_ignored_are_refused(capsys, args, message):
 
 
 @pytest.mark.parametrize(("args", "message"), [
-    (["hw", "scan", "--hal", "serial", "--port", "loop://", "--seconds", "nan"], "--seconds and --timeout must be"),
+    (["hw", "scan", "--hal", "serial", "--port", "loop://", "--seconds", "nan"], "--seconds must be positive and"),
     (["hw", "jog", "0-4", "0.01", "--hal", "serial", "--port", "loop://", "--timeout", "inf"], "must be positive and"),
     (["hw", "conformance", "--emulated", "--hal", "serial", "--step", "nan"], "--step must be a length in metres"),
     (["robustness", "six-rod", "--release-angle", "nan"], "--release-angle must be in [0, 90] degrees, got nan"),
