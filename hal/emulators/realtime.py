@@ -13,6 +13,9 @@ rest: the world faults (cable_break, jam, imu_dropout) and the device faults `si
 boards stop talking for `seconds`), `stop_reading` (the boards stop reading the host; their
 watchdog runs on) and `exit` (the port paths disappear, as an unplugged device's do, and the
 process ends at once, without closing anything).
+
+Each port link is held by a `PortLock` (`.NAME.pid` beside it): a second device process on the
+same ports is refused (HalError "ports in use by pid N") instead of taking the first one's links.
 """
 
 from __future__ import annotations
