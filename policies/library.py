@@ -13,7 +13,10 @@ File format (schema 1)::
       - {step_type: CO, base: [0, 8, 9], axis: [0, 9], landing: [...], lengths: [...], ...}
 
 Files are written atomically; a malformed file or one made for another robot definition is
-rejected with a message naming the problem.
+rejected with a message naming the problem, and so is an entry (shipped or not) whose `lengths`
+or `actuated` lengths lie outside a cable's limits, or whose `actuated` disagrees with `lengths`:
+an edited file never commands an actuator outside its limits. `heuristic` is a record; a cached
+policy's h is measured again when `recompute` uses it.
 """
 
 from __future__ import annotations
@@ -135,7 +138,9 @@ def load_library(path: str | Path, structure: Structure) -> PolicyLibrary:
     robot_hash = structure.definition_hash()
     if data.get("robot_hash") != robot_hash:
         raise PolicyError(f"policy library {str(file)!r} was made for another definition of {structure.name} "
-                          f"(hash {data.get('robot_hash')}, robot file has {robot_hash})")  # fmt: skip
+                          f"(hash {data.get('robot_hash')}, robot file has {robot_hash}): give the edited robot a "
+                          "`name:` of its own (it then starts with no library and recomputes its policies onboard), "
+                          "or use a library made for this definition")  # fmt: skip
     entries = data.get("policies")
     if not isinstance(entries, list):
         raise PolicyError(f"policy library {str(file)!r}: 'policies' must be a list")

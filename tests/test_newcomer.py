@@ -252,7 +252,7 @@ def test_bench_text_names_its_faults_and_a_skipped_png(capsys, tmp_path, monkeyp
     monkeypatch.setattr(plots, "_pyplot", no_matplotlib)
     code, out, _ = cli(capsys, "bench", "--scene", "onboard/app/scenes/six-rod-jam.yaml", "--steps", "2",
                        "--out", str(tmp_path))  # fmt: skip
-    assert "fault: jam 0-10" in out and "faults seen: jam 0-10" in out
+    assert "fault detected: jam 0-10" in out and "faults seen: jam 0-10" in out
     assert "path PNG skipped: plots need matplotlib" in out and code == 0
 
 
@@ -632,6 +632,8 @@ def test_run_without_start_tells_a_silent_imu_from_one_that_fits_no_face(tmp_pat
     ("scene", "faults: [{kind: imu_dropout, at_step: 1, duration: -5}]", "scene: faults[0].duration: -5 s is outside"),
     ("config", "goal: [-1.0e300, 0]", "run config: goal[0]: -1e+300 m is outside [-1000, 1000] m"),
     ("config", "controller: {goal_radius: 1.0e300}", "run config: controller.goal_radius must be positive and at most"),
+    ("config", "rate_hz: 10", "run config: rate_hz 10 gives a 0.1 s tick period, too long for the boards' 0.1 s "
+     "watchdog: rate_hz must be at least 30"),
 ])  # fmt: skip
 def test_absurd_scene_and_run_config_numbers_are_one_line_errors(capsys, tmp_path, kind, line, message):
     file = tmp_path / f"{kind}.yaml"
@@ -769,7 +771,7 @@ def test_options_that_would_be_ignored_are_refused(capsys, args, message):
 
 
 @pytest.mark.parametrize(("args", "message"), [
-    (["hw", "scan", "--hal", "serial", "--port", "loop://", "--seconds", "nan"], "--seconds and --timeout must be"),
+    (["hw", "scan", "--hal", "serial", "--port", "loop://", "--seconds", "nan"], "--seconds must be positive and"),
     (["hw", "jog", "0-4", "0.01", "--hal", "serial", "--port", "loop://", "--timeout", "inf"], "must be positive and"),
     (["hw", "conformance", "--emulated", "--hal", "serial", "--step", "nan"], "--step must be a length in metres"),
     (["robustness", "six-rod", "--release-angle", "nan"], "--release-angle must be in [0, 90] degrees, got nan"),
@@ -787,3 +789,83 @@ def test_build_libraries_refuses_absurd_ranges_before_searching(capsys, monkeypa
     with pytest.raises(SystemExit) as done:
         build_libraries.main(["six-rod", "--dynamic", "1", *args])
     assert done.value.code == 2 and "error: --" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("log", "message"), [("{file}", "it is a file, not a folder"),
+                                               ("{file}/logs", "is a file, not a folder"),
+                                               ("{ro}", "Read-only file system")])
+def test_a_run_log_that_cannot_be_written_is_refused_before_the_devices(capsys, tmp_path, read_only, monkeypatch,
+                                                                         log, message):  # fmt: skip
+    from tensegrity_roll.onboard.app import named, robot_run
+
+    def started(*args, **kwargs):
+        raise AssertionError("the run started before its log was checked")
+
+    monkeypatch.setattr(robot_run.RobotRun, "execute", started)
+    (tmp_path / "taken").write_text("x")
+    folder = log.format(file=tmp_path / "taken", ro=read_only)
+    config = (named.FOLDERS["config"] / "six-rod-serial.yaml").read_text()
+    (tmp_path / "robot.yaml").write_text(re.sub(r"(?m)^log:.*$", f"log: {folder}", config))
+    error = one_line_error(capsys, "run", "--config", str(tmp_path / "robot.yaml"))
+    assert f"run config: log: cannot write '{folder}'" in error and message in error
+
+
+def test_bench_says_when_a_scene_fault_is_injected_before_its_step_and_when_it_is_detected(tmp_path):
+    from tensegrity_roll.onboard.app.scene import load_scene
+
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(yaml.safe_dump({"robot": "six-rod", "steps": 3, "start": [0, 4, 8],
+                                     "faults": [{"kind": "cable_break", "cable": "0-4", "at_step": 2}]}))  # fmt: skip
+    lines: list[str] = []
+    bench_module.run_bench(load_scene(str(scene)), "sim", None, tmp_path, lines.append)
+    injected = lines.index("step  2: injected before this step: cable_break 0-4")
+    assert [line for line in lines[:injected] if "landed" in line] and all(
+        line.startswith("step  1: ") for line in lines[:injected])  # after step 1, before step 2
+    assert any(re.fullmatch(r"step +\d: fault detected: cable_break 0-4", line) for line in lines[injected:]), lines
+
+
+@pytest.mark.parametrize("problem", ["edited robot", "missing atlas"])
+def test_bench_checks_its_libraries_before_its_header_and_says_what_to_do(capsys, tmp_path, problem):
+    args = ["bench", "--steps", "1", "--out", str(tmp_path), "--no-plot"]
+    if problem == "edited robot":
+        data = yaml.safe_load(robot_text("six-rod"))  # the same name, one mass changed
+        data["nodes"][0]["mass"] = 0.3
+        (tmp_path / "rb8.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+        args += ["--robot", str(tmp_path / "rb8.yaml")]
+    else:
+        args += ["--atlas", str(tmp_path / "absent.yaml")]
+    code, out, err = cli(capsys, *args)
+    assert code == 2 and out == "" and err.count("\n") == 1 and "Traceback" not in err, (out, err)
+    if problem == "edited robot":
+        assert "was made for another definition of six-rod" in err and "a `name:` of its own" in err
+        assert "or use a library made for this definition" in err
+
+
+def test_a_missing_board_port_beside_a_present_imu_port_says_to_start_the_devices(capsys, tmp_path):
+    from tensegrity_roll.onboard.app import named
+
+    master, slave = os.openpty()  # the IMU's port is there (a pty), the board's is not
+    try:
+        (tmp_path / "ports").mkdir()
+        (tmp_path / "ports" / "imu").symlink_to(os.ttyname(slave))
+        config = (named.FOLDERS["config"] / "six-rod-serial.yaml").read_text()
+        (tmp_path / "robot.yaml").write_text(config.replace("{runtime}/six-rod-serial", str(tmp_path / "ports")))
+        error = one_line_error(capsys, "run", "--config", str(tmp_path / "robot.yaml"))
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert f"cannot open serial port '{tmp_path / 'ports'}/board': No such file or directory; " in error
+    assert f"start `tensegrity emulate --config {tmp_path / 'robot.yaml'}` first" in error
+
+
+@pytest.mark.parametrize("verb", [["scan"], ["hold"], ["jog", "0-4", "-0.001"]])
+def test_hw_on_a_missing_port_says_to_start_the_devices_as_run_does(capsys, tmp_path, verb):
+    from tensegrity_roll.onboard.app import named
+
+    error = one_line_error(capsys, "hw", *verb, "--hal", "serial", "--port", str(tmp_path / "absent"))
+    assert f"cannot open serial port '{tmp_path / 'absent'}': No such file or directory; " in error
+    assert "start `tensegrity emulate --config CONFIG` first" in error
+    config = (named.FOLDERS["config"] / "six-rod-serial.yaml").read_text()
+    (tmp_path / "robot.yaml").write_text(config.replace("{runtime}/six-rod-serial", str(tmp_path / "gone")))
+    error = one_line_error(capsys, "hw", *verb, "--config", str(tmp_path / "robot.yaml"))
+    assert f"start `tensegrity emulate --config {tmp_path / 'robot.yaml'}` first" in error

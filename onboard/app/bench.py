@@ -21,7 +21,7 @@ from tensegrity_roll.onboard.app.scene import Fault, Scene
 from tensegrity_roll.onboard.autonomy.controller import Controller, ControllerConfig
 from tensegrity_roll.onboard.autonomy.runlog import RunLog
 from tensegrity_roll.onboard.autonomy.stepper import State
-from tensegrity_roll.policies.library import load_libraries
+from tensegrity_roll.policies.library import PolicyLibrary, load_libraries
 
 CONTROL_PERIOD = 0.02  # s (50 Hz)
 TIME_PER_STEP = 40.0  # s of simulated time allowed per step
@@ -84,16 +84,19 @@ def landing_latency(landings: list[dict], history: list[dict]) -> dict:
 
 def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
               progress: Callable[[str], None] | None = None, atlas: list[Path] = (),
-              stop: Callable[[], bool] = lambda: False, world: str | None = None) -> BenchResult:  # fmt: skip
+              stop: Callable[[], bool] = lambda: False, world: str | None = None,
+              libraries: PolicyLibrary | None = None) -> BenchResult:  # fmt: skip
     """Run a scene in its world (or `world`, overriding it); the JSON-lines log goes to
     `out`/run-<time>.jsonl. `stop()` true (a signal) ends the run at the next tick with outcome
-    "stopped", the summary written as for any ending."""
+    "stopped", the summary written as for any ending. `libraries`: the policies, when already
+    loaded (`load_libraries(structure, atlas)`, what is loaded otherwise)."""
     began = time.perf_counter()
     structure = scene.structure
     config = SimConfig(accel_noise=scene.accel_noise, gyro_noise=scene.gyro_noise, incline=scene.incline,
                        incline_direction=scene.incline_direction)  # fmt: skip
     world = world or scene.world
-    libraries = load_libraries(structure, atlas)  # before the rig: a bad library leaves nothing open
+    if libraries is None:
+        libraries = load_libraries(structure, atlas)  # before the rig: a bad library leaves nothing open
     robot = make_world(world, structure, scene.start, config)
     out.mkdir(parents=True, exist_ok=True)
     steps = steps or scene.steps
@@ -118,15 +121,17 @@ def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
             for fault in [f for f in pending if ready and controller.steps_attempted + 1 >= f.at_step]:
                 pending.remove(fault)
                 _inject(robot, fault)
-                log.write(robot.time, "injected", kind=fault.kind, at_step=fault.at_step,
-                          cable=None if fault.cable is None else f"{structure.cables[fault.cable][0]}-"
-                          f"{structure.cables[fault.cable][1]}")  # fmt: skip
+                cable = None if fault.cable is None else "{}-{}".format(*structure.cables[fault.cable])
+                log.write(robot.time, "injected", kind=fault.kind, at_step=fault.at_step, cable=cable)
+                if progress:
+                    progress(f"step {controller.steps_attempted + 1:2d}: injected before this step: "
+                             f"{fault.kind}{'' if cable is None else ' ' + cable}")  # fmt: skip
             rig.advance(CONTROL_PERIOD)
             controller.tick(robot.time)
             for entry in controller.failures[len(events):]:
                 events.append({"kind": entry["kind"], "label": describe_failure(entry), "at": controller.path[-1]})
                 if progress:
-                    progress(f"step {controller.steps_attempted:2d}: fault: {events[-1]['label']}")
+                    progress(f"step {controller.steps_attempted:2d}: fault detected: {events[-1]['label']}")
             while progress and reported < len(controller.landings):
                 landing = controller.landings[reported]
                 reported += 1
