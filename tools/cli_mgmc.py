@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from tensegrity_roll.onboard.app.arg_types import SEED, SEED_MAX
+
 EXIT_STATUS = ("exit status: 0 a policy that tips (h ≤ −margin) was found, 1 none found within the generations "
                "(the line says 'not found'), 2 bad input (one line names the problem)")
 
@@ -19,7 +21,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--samples", type=int, default=500, metavar="S",
                         help="actuation samples relaxed per generation (default 500, the paper's)")
     parser.add_argument("--delta", type=float, default=0.01, metavar="METRES", help="neighbourhood half-width δd")
-    parser.add_argument("--seed", type=int, default=0, help="random seed: the same seed gives the same result")
+    parser.add_argument("--seed", type=SEED, default=0,
+                        help=f"random seed in [0, {SEED_MAX}]: the same seed gives the same result")
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     parser.add_argument("--plot", metavar="DIR", help="write history and best-shape PNGs here (needs matplotlib)")
     parser.add_argument("--init", choices=["uniform", "greedy"], default="uniform",

@@ -1,0 +1,23 @@
+"""Bad command-line input found by a fuzzer: each one line naming the problem, exit status 2."""
+
+from __future__ import annotations
+
+import pytest
+from tensegrity_roll.onboard.app.cli import main
+
+
+def parser_error(capsys, *args: str) -> str:
+    """The one line a bad argument prints (the parser's, or a command's), exit status 2."""
+    try:
+        code = main(list(args))
+    except SystemExit as leave:
+        code = leave.code
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "Traceback" not in err, err
+    return err
+
+
+def test_a_negative_seed_is_refused_by_the_parser(capsys):
+    err = parser_error(capsys, "mgmc", "six-rod", "--step", "CO", "--generations", "1", "--samples", "2",
+                       "--seed", "-1")  # fmt: skip
+    assert "--seed" in err and "-1" in err
