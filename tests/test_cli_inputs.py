@@ -21,3 +21,19 @@ def test_a_negative_seed_is_refused_by_the_parser(capsys):
     err = parser_error(capsys, "mgmc", "six-rod", "--step", "CO", "--generations", "1", "--samples", "2",
                        "--seed", "-1")  # fmt: skip
     assert "--seed" in err and "-1" in err
+
+
+@pytest.mark.parametrize(("flag", "value"), [("--generations", "999999999"), ("--samples", "999999999"),
+                                             ("--workers", "1000000"), ("--samples", "0")])  # fmt: skip
+def test_mgmc_sizes_beyond_memory_are_refused_by_the_parser(capsys, flag, value):
+    err = parser_error(capsys, "mgmc", "six-rod", "--step", "CO", flag, value)
+    assert flag in err and value in err
+
+
+def test_robotgen_refuses_a_sphere_too_large_to_build(capsys):
+    from tensegrity_roll.tools import robotgen
+
+    with pytest.raises(SystemExit) as leave:
+        robotgen.main(["sphere", "--rods", "1000000", "--out", "gen.yaml"])
+    err = capsys.readouterr().err
+    assert leave.value.code == 2 and "--rods" in err and "at most" in err and err.count("\n") == 1

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-from tensegrity_roll.onboard.app.arg_types import SEED, SEED_MAX
+from tensegrity_roll.onboard.app.arg_types import SEED, SEED_MAX, int_in, max_workers
+
+MAX_GENERATIONS = 1_000  # 33 × the paper's 30
+MAX_SAMPLES = 10_000  # 20 × the paper's 500: one generation's batch is relaxed at once (memory grows with it)
 
 EXIT_STATUS = ("exit status: 0 a policy that tips (h ≤ −margin) was found, 1 none found within the generations "
                "(the line says 'not found'), 2 bad input (one line names the problem)")
@@ -16,14 +19,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.epilog = EXIT_STATUS
     add_step_arguments(parser)
     add_robust_arguments(parser)
-    parser.add_argument("--generations", type=int, default=30, metavar="G",
-                        help="generations; each samples around the best so far (default 30, the paper's)")
-    parser.add_argument("--samples", type=int, default=500, metavar="S",
-                        help="actuation samples relaxed per generation (default 500, the paper's)")
+    parser.add_argument("--generations", type=int_in(1, MAX_GENERATIONS), default=30, metavar="G",
+                        help="generations; each samples around the best so far (default 30, the paper's; "
+                             f"at most {MAX_GENERATIONS})")
+    parser.add_argument("--samples", type=int_in(1, MAX_SAMPLES), default=500, metavar="S",
+                        help="actuation samples relaxed per generation, in one batch (default 500, the paper's; "
+                             f"at most {MAX_SAMPLES})")
     parser.add_argument("--delta", type=float, default=0.01, metavar="METRES", help="neighbourhood half-width δd")
     parser.add_argument("--seed", type=SEED, default=0,
                         help=f"random seed in [0, {SEED_MAX}]: the same seed gives the same result")
-    parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    parser.add_argument("--workers", type=int_in(1, max_workers()), default=1,
+                        help=f"processes (default 1; at most 4 × the CPUs, here {max_workers()})")
     parser.add_argument("--plot", metavar="DIR", help="write history and best-shape PNGs here (needs matplotlib)")
     parser.add_argument("--init", choices=["uniform", "greedy"], default="uniform",
                         help="first generation: uniform over the limits (paper) or around the greedy policy")
@@ -50,8 +56,6 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
     from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
 
-    if args.generations < 1 or args.samples < 1 or args.workers < 1:
-        raise TensegrityError("--generations, --samples and --workers must be at least 1")
     if not args.delta > 0:
         raise TensegrityError(f"--delta must be a positive length in metres, got {args.delta}")
     number_in(args.energy_weight, "--energy-weight", 0, 1e3, " m/J")

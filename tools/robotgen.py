@@ -326,13 +326,15 @@ def write_yaml(document: dict, path: Path) -> None:
 
 
 PROG = "python -m tensegrity_roll.tools.robotgen"
+MAX_RODS = 500  # sphere: 300 rods take 8 s here, 1000 rods 52 s and 290 MB (the hull search grows fast)
 
 
 @one_line_errors(PROG)
 def main(argv: Sequence[str] | None = None) -> int:
     parser = OneLineParser(prog=PROG, description=__doc__.split("\n")[0])
     parser.add_argument("family", choices=["six-rod", "twelve-rod", "sphere", "shipped"])
-    parser.add_argument("--rods", type=int, default=30, help="sphere: number of rods (at least 3)")
+    parser.add_argument("--rods", type=int, default=30,
+                        help=f"sphere: number of rods (at least 3, at most {MAX_RODS}: 1000 rods take a minute)")
     parser.add_argument("--rod-length", type=float)
     parser.add_argument("--stiffness", type=float)
     parser.add_argument("--springs", type=int)
@@ -369,8 +371,8 @@ def _generate(parser: argparse.ArgumentParser, args: argparse.Namespace, options
     if args.out is not None and args.out.is_dir():
         raise TensegrityError(f"--out {str(args.out)!r} is a directory, not a file")
     if args.family == "sphere":
-        if args.rods < 3:
-            parser.error(f"--rods must be at least 3, got {args.rods}")
+        if not 3 <= args.rods <= MAX_RODS:
+            parser.error(f"--rods must be at least 3 and at most {MAX_RODS}, got {args.rods}")
         unknown = sorted(set(options) - {"stiffness", "rest_length", "total_mass", "name"})
         if unknown:
             parser.error(f"sphere takes --stiffness, --rest-length, --mass, --name (not {', '.join(unknown)})")
