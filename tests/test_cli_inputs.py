@@ -37,3 +37,8 @@ def test_robotgen_refuses_a_sphere_too_large_to_build(capsys):
         robotgen.main(["sphere", "--rods", "1000000", "--out", "gen.yaml"])
     err = capsys.readouterr().err
     assert leave.value.code == 2 and "--rods" in err and "at most" in err and err.count("\n") == 1
+
+
+def test_greedy_refuses_more_levels_than_make_sense(capsys):
+    err = parser_error(capsys, "greedy", "six-rod", "--step", "CO", "--levels", "1000000", "--budget", "1")
+    assert "--levels" in err and "at most 101" in err

@@ -6,6 +6,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
+from tensegrity_roll.onboard.core.errors import TensegrityError
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.onboard.physics.robust import ModelError
@@ -166,3 +167,34 @@ def test_greedy_on_a_mechanism_answers_at_once_with_the_reason(six_rod, monkeypa
 def test_greedy_on_a_damaged_but_rigid_structure_still_searches(six_rod):
     result = greedy_search(six_rod, stability.step_choice(six_rod, "OO"), broken=[six_rod.cable_index(0, 4)])
     assert result.status == "found" and result.ok and result.reason == ""  # not refused: it tips
+
+
+class TickingClock:
+    """A clock (s) that advances one second each time it is read: the budget test without wall time."""
+
+    def __init__(self, start: float = 1000.0) -> None:
+        self.now = start - 1.0
+
+    def __call__(self) -> float:
+        self.now += 1.0
+        return self.now
+
+
+def test_greedy_measures_its_budget_and_seconds_as_time_spent_since_it_began(six_rod):
+    clock = TickingClock()
+    result = greedy_search(six_rod, stability.step_choice(six_rod, "OO"), GreedySettings(time_budget=2.5),
+                           clock=clock)  # fmt: skip
+    # read at 1000 (began), 1001 and 1002 (within budget: expand), 1003 (spent 3 s: stop), 1004 (seconds)
+    assert result.status == "time" and result.expansions == 2 and result.seconds == 4.0
+
+
+def test_greedy_checks_its_time_budget_inside_a_large_expansion(six_rod):
+    settings = GreedySettings(levels=greedy.MAX_LEVELS, time_budget=1.5)
+    result = greedy_search(six_rod, stability.step_choice(six_rod, "OO"), settings, clock=TickingClock())
+    assert result.status == "time" and result.expansions == 1
+    assert result.evaluations == 1 + greedy.EXPANSION_CHUNK  # the root, then the first batch of children only
+
+
+def test_greedy_refuses_more_levels_than_make_sense(six_rod):
+    with pytest.raises(TensegrityError, match="at most 101"):
+        greedy.length_levels(six_rod, greedy.MAX_LEVELS + 1)

@@ -26,7 +26,9 @@ policy's shape held there, its centre of mass at least `hold` inside the face un
 (`onboard.physics.landing_hold`).
 
 Budgets: `max_evaluations` (relaxations) and `time_budget` (s). The search is anytime: when a
-budget runs out it returns the best node found, with status "evaluations" or "time". Broken and
+budget runs out it returns the best node found, with status "evaluations" or "time". An expansion
+relaxes its children `EXPANSION_CHUNK` at a time and checks the time budget between batches, so
+a large expansion (many `levels`) stops on time too, keeping the children it relaxed. Broken and
 jammed cables are never actuated.
 
 No prestress: the root (the start actuation) is relaxed with the rigidity check on. When it is no
@@ -40,6 +42,7 @@ from __future__ import annotations
 
 import heapq
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -133,10 +136,15 @@ class GreedyResult:
         return self.objective <= -self.margin
 
 
+# Levels are evenly spaced lengths in [d_min, d_max]; 101 is a 1 mm step on the six-rod's 0.1 m range,
+# finer than its actuators repeat, and an expansion relaxes (levels − 1) children per free actuator.
+MAX_LEVELS = 101
+
+
 def length_levels(structure: Structure, levels: int) -> list[np.ndarray]:
     """Per cable, the lengths (m) an actuator may move to from its neutral."""
-    if levels < 2:
-        raise TensegrityError(f"levels must be at least 2, got {levels}")
+    if not 2 <= levels <= MAX_LEVELS:
+        raise TensegrityError(f"levels must be at least 2 and at most {MAX_LEVELS}, got {levels}")
     options = []
     for c in range(structure.n_cables):
         grid = np.linspace(structure.d_min[c], structure.d_max[c], levels)
@@ -195,12 +203,21 @@ def greedy_search(
     mirror: tuple[int, ...] | None = None,
     start_lengths: np.ndarray | None = None,
     start_shape: np.ndarray | None = None,
+    clock: Callable[[], float] = time.perf_counter,
 ) -> GreedyResult:
     """Best-first search for lengths that put the GCoM over a rotation edge (h ≤ 0).
 
-    `start_shape` (N, 3) m: the robot's current shape, to continue the neutral equilibrium from."""
+    `start_shape` (N, 3) m: the robot's current shape, to continue the neutral equilibrium from.
+    `clock` (s): what the time budget and the reported seconds are measured on."""
     settings = settings or GreedySettings()
-    began = time.perf_counter()
+    began = clock()
+
+    def spent() -> float:
+        return clock() - began
+
+    def out_of_time() -> bool:
+        return settings.time_budget is not None and spent() >= settings.time_budget
+
     broken = sorted(set(broken or []))
     jammed = dict(jammed or {})
     base_lengths = structure.d_neutral.astype(float).copy() if start_lengths is None else start_lengths.copy()
@@ -234,7 +251,7 @@ def greedy_search(
         status = "found"
         frontier = []
     while frontier:
-        if settings.time_budget is not None and time.perf_counter() - began >= settings.time_budget:
+        if out_of_time():
             status = "time"
             break
         remaining = settings.max_evaluations - evaluations
@@ -260,28 +277,60 @@ def greedy_search(
             g, level = next(move for move in state if move[0] not in moved_groups)  # the one new move
             for cable in groups[g]:
                 lengths[row, cable] = options[cable][level]
-        result, h, rows = _evaluate(structure, lengths, positions, choice, broken, settings.relax, settings.gravity)
+        batch = _Children(structure, lengths, positions, choice, broken, settings, out_of_time)
+        children, lengths, h, rows = children[: len(batch.h)], lengths[: len(batch.h)], batch.h, batch.rows
         evaluations += len(children)
         expansions += 1
         for k, state in enumerate(children):
             if np.isfinite(h[k]):
                 counter += 1
-                heapq.heappush(frontier, (float(h[k]), counter, state, result.positions[k]))
+                heapq.heappush(frontier, (float(h[k]), counter, state, batch.positions[k]))
         for k in np.argsort(h, kind="stable"):
-            if h[k] > 0 or _rigid_goal(structure, lengths[k], result.positions[k], broken):
+            if h[k] > 0 or _rigid_goal(structure, lengths[k], batch.positions[k], broken):
                 break
             h[k] = np.inf  # h ≤ 0 but a mechanism: its shape is not determined, not a goal
         k = int(np.argmin(h))
         if h[k] < best[0]:
-            best = (float(h[k]), lengths[k], result.take([k]), int(rows[k]))
+            best = (float(h[k]), lengths[k], batch.one(k), int(rows[k]))
         hit = next((int(j) for j in np.argsort(h, kind="stable")[:GOAL_CHECKS]
-                    if goal.met(float(h[j]), int(rows[j]), result, int(j))), None)  # fmt: skip
+                    if goal.met(float(h[j]), int(rows[j]), batch.one(int(j)), 0)), None)  # fmt: skip
         if hit is not None:
-            best = (float(h[hit]), lengths[hit], result.take([hit]), int(rows[hit]))
+            best = (float(h[hit]), lengths[hit], batch.one(hit), int(rows[hit]))
             status = "found"
             break
-    return _result(structure, choice, best, neutral, evaluations, expansions, time.perf_counter() - began,
-                   status, base_lengths, broken, goal, reason)  # fmt: skip
+        if batch.cut_short:
+            status = "time"
+            break
+    return _result(structure, choice, best, neutral, evaluations, expansions, spent(), status, base_lengths,
+                   broken, goal, reason)
+
+
+EXPANSION_CHUNK = 256  # children relaxed in one batch; the time budget is checked between batches
+
+
+class _Children:
+    """One expansion's children relaxed and scored `EXPANSION_CHUNK` at a time, until every one is or
+    `out_of_time()` says the time budget is spent (then only the first ones: `cut_short`)."""
+
+    def __init__(self, structure: Structure, lengths: np.ndarray, start: np.ndarray, choice: stability.StepChoice,
+                 broken: list[int], settings: GreedySettings, out_of_time: Callable[[], bool]) -> None:  # fmt: skip
+        self.parts: list[Equilibrium] = []
+        h, rows = [], []
+        for first in range(0, lengths.shape[0], EXPANSION_CHUNK):
+            if self.parts and out_of_time():
+                break
+            result, part_h, part_rows = _evaluate(structure, lengths[first : first + EXPANSION_CHUNK], start, choice,
+                                                  broken, settings.relax, settings.gravity)  # fmt: skip
+            self.parts.append(result)
+            h.append(part_h)
+            rows.append(part_rows)
+        self.h, self.rows = np.concatenate(h), np.concatenate(rows)  # (B,) m, (B,) step-table rows
+        self.positions = np.concatenate([part.positions for part in self.parts])  # (B, N, 3) m
+        self.cut_short = len(self.h) < lengths.shape[0]
+
+    def one(self, k: int) -> Equilibrium:
+        """Child `k`'s shape as a batch of one."""
+        return self.parts[k // EXPANSION_CHUNK].take([k % EXPANSION_CHUNK])
 
 
 def _moved_lengths(base_lengths: np.ndarray, moves: tuple, groups: list[tuple[int, ...]],

@@ -65,7 +65,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.epilog = EXIT_STATUS
     add_step_arguments(parser)
     add_robust_arguments(parser)
-    parser.add_argument("--levels", type=int, default=2, help="length levels per actuator (default 2: binary)")
+    parser.add_argument("--levels", type=int, default=2,
+                        help="length levels per actuator, evenly spaced in [d_min, d_max] (default 2: binary; "
+                             "at most 101, a 1 mm step on the six-rod)")
     parser.add_argument("--budget", type=float, metavar="SECONDS", help="time budget (anytime: best so far)")
     parser.add_argument("--max-evaluations", type=int, default=20_000, help="relaxation budget")
     parser.add_argument("--symmetric", action="store_true", help="mirror pairs move together")
@@ -175,12 +177,13 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.app.cli_args import print_json
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.model.robot_files import load_robot
-    from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
+    from tensegrity_roll.onboard.search.greedy import MAX_LEVELS, GreedySettings, greedy_search
 
     if args.budget is not None and not args.budget > 0:
         raise TensegrityError(f"--budget must be a positive number of seconds, got {args.budget}")
-    if args.levels < 2:
-        raise TensegrityError(f"--levels must be at least 2 (each actuator's two ends), got {args.levels}")
+    if not 2 <= args.levels <= MAX_LEVELS:
+        raise TensegrityError(f"--levels must be at least 2 (each actuator's two ends) and at most {MAX_LEVELS} "
+                              f"(a 1 mm step on the six-rod), got {args.levels}")  # fmt: skip
     if args.max_evaluations < 1:
         raise TensegrityError(f"--max-evaluations must be at least 1, got {args.max_evaluations}")
     structure = load_robot(args.robot)
