@@ -42,3 +42,58 @@ def test_robotgen_refuses_a_sphere_too_large_to_build(capsys):
 def test_greedy_refuses_more_levels_than_make_sense(capsys):
     err = parser_error(capsys, "greedy", "six-rod", "--step", "CO", "--levels", "1000000", "--budget", "1")
     assert "--levels" in err and "at most 101" in err
+
+
+# duplicate or contradictory inputs: refused, not "the last one wins" -----------------------------
+@pytest.mark.parametrize(("args", "message"), [
+    (["--set", "0-4=0.2", "--set", "0-4=0.25"], "--set gives cable 0-4 twice"),
+    (["--set", "0-4=0.2", "--set", "4-0=0.25"], "--set gives cable 0-4 twice"),
+    (["--jammed", "0-4=0.2", "--jammed", "0-4=0.3"], "--jammed gives cable 0-4 twice"),
+    (["--broken", "0-4", "--broken", "4-0"], "--broken names cable 0-4 twice"),
+    (["--broken", "0-4", "--set", "0-4=0.2"], "both --broken and --set"),
+    (["--jammed", "0-4=0.2", "--set", "0-4=0.3"], "both --jammed and --set"),
+])  # fmt: skip
+def test_relax_refuses_a_cable_given_twice_or_both_ways(capsys, args, message):
+    assert message in parser_error(capsys, "relax", "six-rod", *args)
+
+
+def test_greedy_refuses_a_cable_jammed_twice(capsys):
+    err = parser_error(capsys, "greedy", "six-rod", "--step", "CO", "--jammed", "0-4=0.2", "--jammed", "0-4=0.3")
+    assert "--jammed gives cable 0-4 twice" in err
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ('{"0-4": 0.2, "4-0": 0.3}', "'0-4' and '4-0' are the same cable"),
+    ('{"0-4": 0.2, "0-4": 0.3}', "key '0-4' is given twice (line 1 and line 1)"),
+    ('{"0-4": true}', "True is not a number"),
+    ("0-4: 0.2\n0-5: 0.2\n0-4: 0.3\n", "key '0-4' is given twice (line 1 and line 3)"),
+])  # fmt: skip
+def test_a_lengths_file_with_a_cable_twice_or_a_boolean_is_refused(capsys, tmp_path, text, message):
+    path = tmp_path / "lengths.json"
+    path.write_text(text)
+    assert message in parser_error(capsys, "relax", "six-rod", "--lengths", str(path))
+
+
+def test_a_robot_file_with_a_key_twice_is_refused_naming_the_key_and_lines(capsys, tmp_path):
+    from tensegrity_roll.onboard.model.robot_files import robot_text
+
+    text = robot_text("six-rod")
+    assert "\nname:" in text
+    path = tmp_path / "twice.yaml"
+    path.write_text(text + "name: other\n")
+    err = parser_error(capsys, "relax", str(path))
+    assert "key 'name' is given twice" in err and f"line {text.count(chr(10)) + 1})" in err
+
+
+def test_yaml_merge_keys_may_still_override():
+    from tensegrity_roll.onboard.core.yaml_text import load_yaml
+
+    assert load_yaml("x: &a {p: 1}\ny:\n  <<: *a\n  p: 2\n") == {"x": {"p": 1}, "y": {"p": 2}}
+
+
+def test_a_boolean_is_no_number_in_a_robot_file():
+    from tensegrity_roll.onboard.core.errors import TensegrityError
+    from tensegrity_roll.onboard.core.validate import finite_number
+
+    with pytest.raises(TensegrityError, match="expected a number, got True"):
+        finite_number(True, "cables.stiffness")

@@ -44,13 +44,44 @@ def cable_names(structure: Structure, cables: Iterable[int]) -> list[str]:
     return [cable_name(structure, int(c)) for c in cables]
 
 
-def check_failures(structure: Structure, broken: list[int], jammed: dict[int, float]) -> None:
-    """TensegrityError when one cable is both broken and jammed (`broken`: cable indices;
-    `jammed`: cable index → length, m)."""
-    both = sorted(set(broken) & set(jammed))
-    if both:
-        raise TensegrityError(f"cable {', '.join(cable_names(structure, both))} is both --broken and --jammed: "
-                              "a broken cable carries nothing to jam")  # fmt: skip
+def check_failures(structure: Structure, broken: list[int], jammed: dict[int, float],
+                   lengths: Mapping[int, float] | None = None) -> None:  # fmt: skip
+    """TensegrityError when one cable is both broken and jammed, or (`lengths`: --set, cable index →
+    m) both set and broken or jammed (`broken`: cable indices; `jammed`: cable index → length, m)."""
+    lengths = lengths or {}
+    clashes = ((broken, jammed, "--broken and --jammed: a broken cable carries nothing to jam"),
+               (broken, lengths, "--broken and --set: a broken cable has no length to set"),
+               (jammed, lengths, "--jammed and --set: a jammed actuator stays at its stuck length"))  # fmt: skip
+    for first, second, why in clashes:
+        both = sorted(set(first) & set(second))
+        if both:
+            raise TensegrityError(f"cable {', '.join(cable_names(structure, both))} is both {why}")
+
+
+def broken_cables(structure: Structure, texts: Iterable[str]) -> list[int]:
+    """Cable indices of repeated --broken I-J; TensegrityError when a cable is given twice."""
+    found: dict[int, str] = {}
+    for text in texts:
+        cable = cable_of(structure, text)
+        if cable in found:
+            raise TensegrityError(f"--broken names cable {cable_name(structure, cable)} twice "
+                                  f"({found[cable]!r} and {text!r})")  # fmt: skip
+        found[cable] = text
+    return list(found)
+
+
+def assignments(structure: Structure, texts: Iterable[str], option: str,
+                allow_out_of_limits: bool = False) -> dict[int, float]:  # fmt: skip
+    """{cable index: length m} of repeated `option` I-J=METRES (`parse_assignment`); TensegrityError
+    when a cable is given twice (the last would silently win)."""
+    found: dict[int, tuple[float, str]] = {}
+    for text in texts:
+        cable, value = parse_assignment(structure, text, allow_out_of_limits)
+        if cable in found:
+            raise TensegrityError(f"{option} gives cable {cable_name(structure, cable)} twice "
+                                  f"({found[cable][1]!r} and {text!r}): give it once")  # fmt: skip
+        found[cable] = value, text
+    return {cable: value for cable, (value, _) in found.items()}
 
 
 def parse_base(structure: Structure, text: str) -> int:
@@ -83,7 +114,9 @@ def parse_assignment(structure: Structure, text: str, allow_out_of_limits: bool 
 
 
 def parse_metres(text: Any, what: str) -> float:
-    """A finite, non-negative number of metres."""
+    """A finite, non-negative number of metres (not a boolean: YAML's `true` is no length)."""
+    if isinstance(text, bool):
+        raise TensegrityError(f"{what}: {text!r} is not a number")
     try:
         value = float(text)
     except (TypeError, ValueError):
@@ -102,13 +135,14 @@ def output_folder(path: str | Path, option: str) -> Path:
 def read_data_file(path: str | Path) -> Any:
     """Parse a YAML or JSON file (JSON is YAML); TensegrityError when missing or malformed."""
     import yaml
+    from tensegrity_roll.onboard.core.yaml_text import load_yaml, yaml_problem
 
     file = Path(path)
     text = read_text(file)
     try:
-        return yaml.safe_load(text)
+        return load_yaml(text)
     except yaml.YAMLError as error:
-        first = str(error).splitlines()[0] if str(error) else "parse error"
+        first = yaml_problem(error)
         raise TensegrityError(f"file {str(file)!r} is not valid YAML or JSON: {first}") from None
 
 
@@ -117,8 +151,12 @@ def lengths_from_data(structure: Structure, data: Any, where: str, allow_out_of_
     inside its cable's limits unless `allow_out_of_limits`."""
     lengths = structure.d_neutral.astype(float).copy()
     if isinstance(data, Mapping):
+        names: dict[int, str] = {}
         for name, value in data.items():
             cable, label = cable_of(structure, str(name)), f"{where}: cable {name}"
+            if cable in names:
+                raise TensegrityError(f"{where}: {names[cable]!r} and {str(name)!r} are the same cable: give it once")
+            names[cable] = str(name)
             lengths[cable] = within_limits(structure, cable, parse_metres(value, label), label, allow_out_of_limits)
     elif isinstance(data, list):
         if len(data) != structure.n_cables:

@@ -11,7 +11,10 @@ from tensegrity_roll.onboard.core.errors import TensegrityError
 
 
 def finite_number(value: Any, where: str, error: type[TensegrityError] = TensegrityError) -> float:
-    """`value` as a finite float, or `error` naming `where`."""
+    """`value` as a finite float, or `error` naming `where` (a boolean is no number, though Python
+    reads True as 1)."""
+    if isinstance(value, bool):
+        raise error(f"{where}: expected a number, got {value!r}")
     try:
         number = float(value)
     except (TypeError, ValueError):

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import yaml
 from tensegrity_roll.onboard.core.text_files import read_text
+from tensegrity_roll.onboard.core.yaml_text import load_yaml, yaml_problem
 from tensegrity_roll.onboard.model.structure import Structure, StructureError, structure_from_dict
 
 ROBOTS_DIR = Path(__file__).resolve().parent / "robots"
@@ -47,8 +48,9 @@ def load_robot(name_or_path: str | Path) -> Structure:
     key = (str(path.resolve()), path.stat().st_mtime)
     if key not in _CACHE:
         try:
-            data = yaml.safe_load(read_text(path, "robot file", StructureError))
+            data = load_yaml(read_text(path, "robot file", StructureError))
         except yaml.YAMLError as error:
-            raise StructureError(f"robot file {str(path)!r} is not valid YAML: {error}") from None
+            first = yaml_problem(error)
+            raise StructureError(f"robot file {str(path)!r} is not valid YAML: {first}") from None
         _CACHE[key] = structure_from_dict(data)
     return _CACHE[key]

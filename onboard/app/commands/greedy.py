@@ -95,10 +95,10 @@ def parse_step(
 
 
 def parse_failures(structure: Structure, args: argparse.Namespace) -> tuple[list[int], dict[int, float]]:
-    from tensegrity_roll.onboard.app.cli_args import cable_of, check_failures, parse_assignment
+    from tensegrity_roll.onboard.app.cli_args import assignments, broken_cables, check_failures
 
-    broken = [cable_of(structure, text) for text in args.broken]
-    jammed = dict(parse_assignment(structure, text) for text in args.jammed)
+    broken = broken_cables(structure, args.broken)
+    jammed = assignments(structure, args.jammed, "--jammed")
     check_failures(structure, broken, jammed)
     return broken, jammed
 

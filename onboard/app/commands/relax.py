@@ -36,11 +36,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
     from tensegrity_roll.onboard.app.cli_args import (
+        assignments,
+        broken_cables,
         cable_names,
-        cable_of,
         check_failures,
         lengths_from_data,
-        parse_assignment,
         print_json,
         read_data_file,
     )
@@ -52,12 +52,12 @@ def run(args: argparse.Namespace) -> int:
     lengths = structure.d_neutral.astype(float).copy()
     if args.lengths:
         lengths = lengths_from_data(structure, read_data_file(args.lengths), args.lengths, args.allow_out_of_limits)
-    for text in args.set:
-        cable, value = parse_assignment(structure, text, args.allow_out_of_limits)
+    given = assignments(structure, args.set, "--set", args.allow_out_of_limits)
+    for cable, value in given.items():
         lengths[cable] = value
-    jammed = dict(parse_assignment(structure, text, args.allow_out_of_limits) for text in args.jammed)
-    broken = [cable_of(structure, text) for text in args.broken]
-    check_failures(structure, broken, jammed)
+    jammed = assignments(structure, args.jammed, "--jammed", args.allow_out_of_limits)
+    broken = broken_cables(structure, args.broken)
+    check_failures(structure, broken, jammed, given)
     if (args.base or args.friction != "slide") and not args.gravity:
         raise TensegrityError("--base and --friction need --gravity (without it no ground is modelled)")
     if not args.tol > 0:
