@@ -97,3 +97,13 @@ def test_a_boolean_is_no_number_in_a_robot_file():
 
     with pytest.raises(TensegrityError, match="expected a number, got True"):
         finite_number(True, "cables.stiffness")
+
+
+@pytest.mark.parametrize(("args", "offered"), [
+    (["greedy", "six-rod", "--jammed", "0-8=0.1", "--step", "CO"], False),
+    (["recompute", "six-rod", "--jammed", "0-8=0.1", "--step", "CO"], False),
+    (["relax", "six-rod", "--jammed", "0-8=0.1"], True),
+])  # fmt: skip
+def test_an_out_of_limits_length_offers_allow_out_of_limits_only_where_the_flag_exists(capsys, args, offered):
+    err = parser_error(capsys, *args)
+    assert "outside cable 0-8's limits" in err and ("--allow-out-of-limits" in err) == offered

@@ -71,7 +71,7 @@ def broken_cables(structure: Structure, texts: Iterable[str]) -> list[int]:
 
 
 def assignments(structure: Structure, texts: Iterable[str], option: str,
-                allow_out_of_limits: bool = False) -> dict[int, float]:  # fmt: skip
+                allow_out_of_limits: bool | None = None) -> dict[int, float]:  # fmt: skip
     """{cable index: length m} of repeated `option` I-J=METRES (`parse_assignment`); TensegrityError
     when a cable is given twice (the last would silently win)."""
     found: dict[int, tuple[float, str]] = {}
@@ -93,18 +93,21 @@ def parse_base(structure: Structure, text: str) -> int:
     return face_index(structure, nodes)
 
 
-def within_limits(structure: Structure, cable: int, value: float, where: str, allow: bool = False) -> float:
+def within_limits(structure: Structure, cable: int, value: float, where: str, allow: bool | None = None) -> float:
     """`value` (m), or TensegrityError when it lies outside the cable's [d_min, d_max] and `allow`
-    (`--allow-out-of-limits`, for studies) is not given."""
+    (`--allow-out-of-limits`, for studies) is not given; None: the command has no such flag (the
+    message does not offer it)."""
     low, high = float(structure.d_min[cable]), float(structure.d_max[cable])
     if not allow and not low - 1e-12 <= value <= high + 1e-12:
+        hint = "" if allow is None else " (--allow-out-of-limits accepts it for a study)"
         raise TensegrityError(f"{where}: {value} m is outside cable {cable_name(structure, cable)}'s limits "
-                              f"[{low}, {high}] m (--allow-out-of-limits accepts it for a study)")  # fmt: skip
+                              f"[{low}, {high}] m{hint}")  # fmt: skip
     return value
 
 
-def parse_assignment(structure: Structure, text: str, allow_out_of_limits: bool = False) -> tuple[int, float]:
-    """'I-J=METRES' as (cable index, length m), inside the cable's limits unless allowed."""
+def parse_assignment(structure: Structure, text: str, allow_out_of_limits: bool | None = None) -> tuple[int, float]:
+    """'I-J=METRES' as (cable index, length m), inside the cable's limits unless allowed (None: the
+    command has no --allow-out-of-limits)."""
     if "=" not in text:
         raise TensegrityError(f"{text!r} is not of the form I-J=METRES")
     name, value = text.split("=", 1)
@@ -146,7 +149,8 @@ def read_data_file(path: str | Path) -> Any:
         raise TensegrityError(f"file {str(file)!r} is not valid YAML or JSON: {first}") from None
 
 
-def lengths_from_data(structure: Structure, data: Any, where: str, allow_out_of_limits: bool = False) -> np.ndarray:
+def lengths_from_data(structure: Structure, data: Any, where: str,
+                      allow_out_of_limits: bool | None = None) -> np.ndarray:  # fmt: skip
     """(C,) m from a list in cable order or a mapping {'I-J': metres} over the neutral; each
     inside its cable's limits unless `allow_out_of_limits`."""
     lengths = structure.d_neutral.astype(float).copy()
