@@ -107,3 +107,35 @@ def test_a_boolean_is_no_number_in_a_robot_file():
 def test_an_out_of_limits_length_offers_allow_out_of_limits_only_where_the_flag_exists(capsys, args, offered):
     err = parser_error(capsys, *args)
     assert "outside cable 0-8's limits" in err and ("--allow-out-of-limits" in err) == offered
+
+
+# robot files: physical values in sane ranges, one line naming the field, no numpy warning -------
+def _robot_file(tmp_path, old: str, new: str, count: int = 1):
+    from tensegrity_roll.onboard.model.robot_files import robot_text
+
+    text = robot_text("six-rod")
+    assert old in text
+    path = tmp_path / "edited.yaml"
+    path.write_text(text.replace(old, new, count))
+    return str(path)
+
+
+@pytest.mark.parametrize(("old", "new", "message"), [
+    ("schema: 1", "schema: 2", "schema 2 is not one this package reads"),
+    ("name: six-rod", 'name: ""', "name must not be empty"),
+    ("stiffness: 1193.0", "stiffness: 1e300", "cable_defaults.stiffness: 1e+300 N/m is outside"),
+    ("stiffness: 1193.0", "stiffness: 1.0e300", "cable_defaults.stiffness: 1e+300 N/m is outside"),
+    ("position: [0.325, 0.0, 0.1625]", "position: [1.0e308, 0.0, 0.1625]", "nodes[0].position[0]: 1e+308 m"),
+    ("mass: 0.225", "mass: -1.0", "nodes[0].mass: -1 kg is outside [0, 1000] kg"),
+    ("d_max: 0.3", "d_max: 1.0e9", "cable_defaults.d_max"),
+])  # fmt: skip
+def test_robot_file_values_outside_sane_ranges_are_refused(capsys, tmp_path, recwarn, old, new, message):
+    err = parser_error(capsys, "relax", _robot_file(tmp_path, old, new))
+    assert message in err and not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+
+
+def test_robotgen_checks_the_ranges_too(capsys, tmp_path):
+    from tensegrity_roll.tools import robotgen
+
+    assert robotgen.main(["six-rod", "--stiffness", "1e300", "--out", str(tmp_path / "r.yaml")]) == 2
+    assert "stiffness: 1e+300 N/m is outside" in capsys.readouterr().err and not (tmp_path / "r.yaml").exists()

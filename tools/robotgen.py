@@ -358,7 +358,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _generate(parser: argparse.ArgumentParser, args: argparse.Namespace, options: dict) -> int:
     """Build, check (as `load_robot` would) and write or print the robot file `args` ask for."""
-    from tensegrity_roll.onboard.model.structure import structure_from_dict
+    from tensegrity_roll.onboard.model.robot_files import robot_from_dict
 
     for key, value in options.items():
         if not isinstance(value, float):
@@ -379,7 +379,7 @@ def _generate(parser: argparse.ArgumentParser, args: argparse.Namespace, options
         document = sphere(args.rods, **options)
     else:
         document = (six_rod if args.family == "six-rod" else twelve_rod)(**options)
-    structure_from_dict(document)  # the robot file's own checks (d_min < d_max, ...): StructureError
+    robot_from_dict(document)  # the robot file's own checks (d_min < d_max, ranges, ...): StructureError
     if args.out:
         write_yaml(document, args.out)
     else:
