@@ -139,3 +139,78 @@ def test_robotgen_checks_the_ranges_too(capsys, tmp_path):
 
     assert robotgen.main(["six-rod", "--stiffness", "1e300", "--out", str(tmp_path / "r.yaml")]) == 2
     assert "stiffness: 1e+300 N/m is outside" in capsys.readouterr().err and not (tmp_path / "r.yaml").exists()
+
+
+# small things a newcomer met ---------------------------------------------------------------------
+def run_cli(capsys, *args: str) -> tuple[int, str]:
+    code = main(list(args))
+    return code, capsys.readouterr().out
+
+
+def test_an_empty_robot_name_is_called_empty(capsys):
+    assert "the robot name is empty" in parser_error(capsys, "relax", "")
+
+
+def test_max_iterations_is_named_by_its_flag(capsys):
+    assert "--max-iterations must be at least 1" in parser_error(capsys, "relax", "six-rod", "--max-iterations", "0")
+
+
+@pytest.mark.parametrize(("png", "message"), [("{tmp}", "is a folder"), (".png", "no file name before '.png'"),
+                                              ("", "is empty")])  # fmt: skip
+def test_policy_show_png_refuses_a_folder_or_no_name(capsys, tmp_path, png, message):
+    err = parser_error(capsys, "policy", "show", "six-rod", "--step", "CO", "--png", png.format(tmp=tmp_path))
+    assert message in err and not list(tmp_path.parent.glob(f"{tmp_path.name}.png"))
+
+
+def test_policy_show_checks_the_index_without_png(capsys):
+    assert "--index 99: not a listed policy" in parser_error(capsys, "policy", "show", "twelve-rod", "--index", "99")
+
+
+def test_policy_show_labels_the_hash_and_lists_the_dynamic_success(capsys):
+    code, out = run_cli(capsys, "policy", "show", "six-rod", "--step", "CO")
+    head, first = out.splitlines()[:2]
+    assert code == 0 and "(robot definition hash " in head and "lands in " in first and "dynamic sweep" in first
+
+
+def test_counts_of_one_are_singular(capsys):
+    code, out = run_cli(capsys, "greedy", "six-rod", "--step", "CO", "--max-evaluations", "1")
+    assert code == 1 and "after 1 evaluation in" in out
+    code, out = run_cli(capsys, "mgmc", "six-rod", "--step", "CO", "--generations", "1", "--samples", "1")
+    assert "1 evaluation in" in out
+
+
+MECHANISM = [arg for name in ("0-4", "0-8", "4-8", "0-10", "0-5") for arg in ("--broken", name)]
+
+
+@pytest.mark.parametrize("command", ["greedy", "recompute"])
+def test_the_mechanism_line_reads_as_one_sentence(capsys, command):
+    _, out = run_cli(capsys, command, "six-rod", "--step", "CO", *MECHANISM)
+    assert "prestress the" not in out and "is a mechanism (smallest stiffness" in out
+    assert "so the actuators do not determine its shape" in out
+
+
+def test_mgmc_on_a_mechanism_answers_before_sampling(capsys):
+    import json
+
+    code, out = run_cli(capsys, "mgmc", "six-rod", "--step", "CO", "--samples", "10000", *MECHANISM, "--json")
+    report = json.loads(out)
+    assert code == 1 and report["status"] == "no_prestress" and report["evaluations"] == 0
+    assert "is a mechanism" in report["reason"]
+
+
+def test_mgmc_json_has_a_status_and_its_plot_names_the_step_type(capsys, tmp_path):
+    import json
+
+    code, out = run_cli(capsys, "mgmc", "six-rod", "--step", "CO", "--generations", "1", "--samples", "2", "--json",
+                        "--plot", str(tmp_path))  # fmt: skip
+    report = json.loads(out)
+    assert report["status"] == ("found" if code == 0 else "evaluations") and "history" in report
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["six-rod-CO-MGMC-history.png", "six-rod-CO-best-shape.png"]
+
+
+def test_robotgen_says_what_it_wrote(capsys, tmp_path):
+    from tensegrity_roll.tools import robotgen
+
+    assert robotgen.main(["sphere", "--rods", "4", "--out", str(tmp_path / "s.yaml")]) == 0
+    out = capsys.readouterr().out
+    assert out == f"wrote {tmp_path / 's.yaml'}: robot 'sphere-4', 8 nodes, 4 rods, 18 cables\n"

@@ -42,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
-    from tensegrity_roll.onboard.app.cli_args import cable_names, output_folder, print_json
+    from tensegrity_roll.onboard.app.cli_args import cable_names, output_folder, plural, print_json
     from tensegrity_roll.onboard.app.commands.greedy import (
         gravity_option,
         parse_failures,
@@ -54,6 +54,7 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.core.validate import number_in
     from tensegrity_roll.onboard.model.robot_files import load_robot
     from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
+    from tensegrity_roll.onboard.search.prestress import prestress_check
     from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
 
     if not args.delta > 0:
@@ -69,6 +70,9 @@ def run(args: argparse.Namespace) -> int:
     settings = MgmcSettings(generations=args.generations, samples=args.samples, delta=args.delta,
                             seed=args.seed, energy_weight=args.energy_weight, h_target=args.h_target,
                             margin=margin, robust=error, gravity=gravity_option(args))  # fmt: skip
+    reason = prestress_check(structure, broken, jammed)[1]
+    if reason:  # no actuation determines the shape: nothing to sample (as greedy answers)
+        return _no_prestress(args, structure.name, choice.step_type, reason, settings.as_dict())
     initial = None
     if args.init == "greedy":
         initial = greedy_search(structure, choice, GreedySettings(gravity=settings.gravity), broken=broken,
@@ -80,9 +84,11 @@ def run(args: argparse.Namespace) -> int:
     else:
         result = mgmc(structure, choice, settings, broken=broken, jammed=jammed, initial=initial)
     moved = [c for c in range(structure.n_cables) if abs(result.lengths[c] - structure.d_neutral[c]) > 1e-9]
+    found = result.heuristic <= 0 and result.meets_margin  # EXIT_STATUS
     report = {
         "robot": structure.name,
         "step_type": choice.step_type,
+        "status": "found" if found else "evaluations",  # results.CODES: every generation was sampled
         "lengths": result.lengths,
         "actuated": cable_names(structure, moved),
         "heuristic": result.heuristic,
@@ -99,11 +105,12 @@ def run(args: argparse.Namespace) -> int:
     if plot_folder is not None:
         from tensegrity_roll.tools.plots import plot_mgmc_history, plot_shape
 
+        step = choice.step_type or "base-" + "-".join(map(str, structure.faces[result.base].nodes))
         report["plots"] = [
-            str(plot_mgmc_history(result.history, plot_folder, f"{structure.name} {choice.step_type} MGMC")),
-            str(plot_shape(structure, result.positions, result.base, plot_folder, f"{structure.name}-best-shape")),
-        ]
-    found = result.heuristic <= 0 and result.meets_margin  # EXIT_STATUS
+            str(plot_mgmc_history(result.history, plot_folder, f"{structure.name} {step} MGMC")),
+            str(plot_shape(structure, result.positions, result.base, plot_folder,
+                           f"{structure.name}-{step}-best-shape")),
+        ]  # fmt: skip
     if args.json:
         print_json(report)
     else:
@@ -113,8 +120,20 @@ def run(args: argparse.Namespace) -> int:
             why = "no sample tips" if result.heuristic > 0 else f"misses the margin {result.margin} m"
             verdict = f"not found ({why})"
         print(f"{structure.name} {choice.step_type}: {verdict}, h = {result.heuristic:+.4f} m{robust}, "
-              f"elastic energy in the cables {result.energy:+.3f} J over the neutral shape, {result.evaluations} "
-              f"evaluations in {result.seconds:.2f} s")
+              f"elastic energy in the cables {result.energy:+.3f} J over the neutral shape, "
+              f"{plural(result.evaluations, 'evaluation')} in {result.seconds:.2f} s")
         for png in report.get("plots", []):
             print(f"  wrote {png}")
     return 0 if found else 1
+
+
+def _no_prestress(args: argparse.Namespace, robot: str, step_type: str | None, reason: str, settings: dict) -> int:
+    """Report a structure with no prestressed, rigid neutral (nothing sampled); exit status 1."""
+    from tensegrity_roll.onboard.app.cli_args import print_json
+
+    if args.json:
+        print_json({"robot": robot, "step_type": step_type, "status": "no_prestress", "reason": reason,
+                    "heuristic": None, "evaluations": 0, "settings": settings})  # fmt: skip
+    else:
+        print(f"{robot} {step_type or ''}: not found ({reason}), nothing sampled")
+    return 1

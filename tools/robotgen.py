@@ -379,9 +379,11 @@ def _generate(parser: argparse.ArgumentParser, args: argparse.Namespace, options
         document = sphere(args.rods, **options)
     else:
         document = (six_rod if args.family == "six-rod" else twelve_rod)(**options)
-    robot_from_dict(document)  # the robot file's own checks (d_min < d_max, ranges, ...): StructureError
+    structure = robot_from_dict(document)  # the robot file's own checks (d_min < d_max, ranges, ...)
     if args.out:
         write_yaml(document, args.out)
+        print(f"wrote {args.out}: robot {structure.name!r}, {structure.n_nodes} nodes, {structure.n_rods} rods, "
+              f"{structure.n_cables} cables")  # fmt: skip
     else:
         from tensegrity_roll.onboard.core.yaml_text import dump_yaml
 

@@ -175,6 +175,11 @@ def lengths_from_data(structure: Structure, data: Any, where: str,
     return lengths
 
 
+def plural(count: int, noun: str, nouns: str | None = None) -> str:
+    """'1 evaluation', '2 evaluations'; `nouns` when the plural is not noun + 's' ('policies')."""
+    return f"{count} {noun if count == 1 else nouns or noun + 's'}"
+
+
 def pairs(array: Iterable) -> list[list[int]]:
     """[[i, j], ...] as plain ints."""
     return [[int(a), int(b)] for a, b in array]

@@ -29,6 +29,8 @@ def shipped_robots() -> list[str]:
 
 def robot_path(name_or_path: str | Path) -> Path:
     """The file behind a shipped robot name or a path; StructureError when neither exists."""
+    if not str(name_or_path).strip():
+        raise StructureError(f"the robot name is empty: give one of {', '.join(shipped_robots())} or a YAML file")
     candidate = Path(name_or_path)
     if candidate.is_file():
         return candidate

@@ -122,7 +122,8 @@ class GreedyResult:
 
     @property
     def message(self) -> str:
-        detail = self.reason or f"best h {self.heuristic:+.4f} m after {self.evaluations} evaluations"
+        evaluations = f"{self.evaluations} evaluation{'s' * (self.evaluations != 1)}"
+        detail = self.reason or f"best h {self.heuristic:+.4f} m after {evaluations}"
         return results.message(self.status, detail)
 
     @property

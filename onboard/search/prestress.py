@@ -1,8 +1,8 @@
 """Whether a structure has a shape to search on: a prestressed, rigid equilibrium.
 
 On a mechanism (or with every cable slack) no actuation determines the shape, so no search can
-find a policy: the greedy search (on its root) and the onboard recompute (at the neutral) ask
-first and answer at once, with the reason, instead of spending their budget. Imports numpy and
+find a policy: the greedy search (on its root), the onboard recompute and MGMC (at the neutral)
+ask first and answer at once, with the reason, instead of spending their budget. Imports numpy and
 the standard library.
 """
 
@@ -20,8 +20,8 @@ def prestress_reason(result: Equilibrium, damaged: bool = True) -> str:
     what = "the damaged structure" if damaged else "the structure"
     reasons = {
         "slack": f"no cable carries tension: {what} has no prestress, so its shape is not determined",
-        "mechanism": f"{what} is a mechanism (smallest stiffness {result.min_stiffness[0]:.2e} N/m): "
-                     "its shape is not determined by the actuators",
+        "mechanism": f"{what} is a mechanism (smallest stiffness {result.min_stiffness[0]:.2e} N/m), "
+                     "so the actuators do not determine its shape",
         "diverged": f"the relaxation of {what} diverged",
         "cap": f"{what} did not reach equilibrium within the iteration cap",
     }  # fmt: skip
@@ -36,4 +36,4 @@ def prestress_check(structure: Structure, broken: list[int], jammed: dict[int, f
     for cable, value in jammed.items():
         lengths[cable] = value
     result = relax(structure, lengths, start=start, broken=broken)
-    return result.status[0], prestress_reason(result)
+    return result.status[0], prestress_reason(result, damaged=bool(broken or jammed))

@@ -153,6 +153,7 @@ def result_report(structure: Structure, result: GreedyResult, step_type: str | N
 
 
 def print_summary(report: dict) -> None:
+    from tensegrity_roll.onboard.app.cli_args import plural
     from tensegrity_roll.onboard.core import results
 
     status = report["status"]
@@ -165,7 +166,7 @@ def print_summary(report: dict) -> None:
         verdict = f"{'not found' if report['heuristic'] > 0 else 'tips, goal not met'} ({results.message(status)})"
     robust = "" if report.get("robust_heuristic") is None else f", robust h = {report['robust_heuristic']:+.4f} m"
     print(f"{report['robot']} {report['step_type'] or ''}: {verdict}, h = {report['heuristic']:+.4f} m"
-          f"{robust} after {report['evaluations']} evaluations in {report['seconds'] * 1e3:.1f} ms")
+          f"{robust} after {plural(report['evaluations'], 'evaluation')} in {report['seconds'] * 1e3:.1f} ms")
     if report.get("neutral_prestress"):
         print(f"  at neutral lengths {report['neutral_prestress']}")
     print(f"  base {report['base']} over {report['axis']} -> lands on {report['landing']} ({report['landing_kind']})")

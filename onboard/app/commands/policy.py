@@ -6,6 +6,7 @@ LIBRARY is a library file, or a robot name for its shipped library.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from tensegrity_roll.onboard.app.commands import Verb
@@ -27,12 +28,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--png", metavar="FILE",
                         help="show: draw one policy's shape in 3D on its base (needs matplotlib)")
     parser.add_argument("--index", type=int, metavar="K",
-                        help="show --png: the policy [K] of the listing (default: the first listed)")
+                        help="show --png: the policy [K] of the listing (default: the first listed; checked "
+                             "even without --png)")
 
 
 def open_library(library: str, robot: str | None) -> PolicyLibrary:
-    from pathlib import Path
-
     from tensegrity_roll.onboard.app.cli_args import read_data_file
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.model.robot_files import load_robot
@@ -48,19 +48,41 @@ def open_library(library: str, robot: str | None) -> PolicyLibrary:
     return load_library(path, load_robot(robot or str(data["robot"])))
 
 
-def draw_policy(library: PolicyLibrary, rows: list[dict], index: int | None, file: str) -> str:
-    """Draw policy [index] (or the first of `rows`) relaxed, on its base, to `file` (PNG)."""
+def chosen_policy(rows: list[dict], index: int | None) -> int | None:
+    """The library index of policy [index] (default: the first of `rows`, None when none is
+    listed); TensegrityError when `index` is not a listed policy."""
+    from tensegrity_roll.onboard.core.errors import TensegrityError
+
+    listed = [row["index"] for row in rows]
+    if index is not None and index not in listed:
+        shown = ", ".join(map(str, listed)) or "none"
+        raise TensegrityError(f"--index {index}: not a listed policy (listed: {shown})")
+    return index if index is not None else (listed[0] if listed else None)
+
+
+def png_file(text: str) -> Path:
+    """The PNG file --png names ('.png' added when missing), checked writable before the work;
+    TensegrityError when it is a folder or has no name before '.png'."""
+    from tensegrity_roll.onboard.core.atomic import writable_file
+    from tensegrity_roll.onboard.core.errors import TensegrityError
+    from tensegrity_roll.tools.plots import png_path
+
+    if not text.strip() or Path(text).is_dir():
+        raise TensegrityError(f"--png {text!r} is {'a folder' if text.strip() else 'empty'}: give a file name")
+    if Path(text).name.lower() == ".png":
+        raise TensegrityError(f"--png {text!r} has no file name before '.png'")
+    return writable_file(png_path(text), "--png")
+
+
+def draw_policy(library: PolicyLibrary, chosen: int | None, file: Path) -> str:
+    """Draw policy [chosen] of the library relaxed, on its base, to `file` (PNG)."""
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.physics import stability
     from tensegrity_roll.onboard.physics.relax import relax
     from tensegrity_roll.tools.plots import plot_step
 
-    listed = [row["index"] for row in rows]
-    if not listed:
+    if chosen is None:
         raise TensegrityError("--png: no policy to draw (none listed)")
-    chosen = listed[0] if index is None else index
-    if chosen not in listed:
-        raise TensegrityError(f"--index {index}: not a listed policy (listed: {', '.join(map(str, listed))})")
     structure, policy = library.structure, library.policies[chosen]
     broken = sorted(policy.broken)
     neutral = relax(structure, structure.d_neutral, broken=broken)
@@ -74,12 +96,15 @@ def draw_policy(library: PolicyLibrary, rows: list[dict], index: int | None, fil
 
 
 def run(args: argparse.Namespace) -> int:
-    from tensegrity_roll.onboard.app.cli_args import cable_names, print_json
+    from tensegrity_roll.onboard.app.cli_args import cable_names, plural, print_json
+    from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.physics import stability
     from tensegrity_roll.onboard.physics.ground import Gravity
     from tensegrity_roll.onboard.physics.robust import SWEEP, ModelError
     from tensegrity_roll.policies.verify import robust_policy_h, verify_policy
 
+    if args.action != "show" and (args.index is not None or args.png is not None):
+        raise TensegrityError(f"--index and --png are for `policy show`, not `policy {args.action}`")
     library = open_library(args.library, args.robot)
     structure = library.structure
     errors = SWEEP if args.sweep else ModelError()
@@ -87,17 +112,21 @@ def run(args: argparse.Namespace) -> int:
     if args.action == "show":
         rows = [{"index": k, **p.to_dict(structure)} for k, p in enumerate(library.policies)
                 if p.step_type in steps]  # fmt: skip
-        png = draw_policy(library, rows, args.index, args.png) if args.png else None
+        chosen = chosen_policy(rows, args.index)
+        png = draw_policy(library, chosen, png_file(args.png)) if args.png is not None else None
         if args.json:
             print_json({"robot": structure.name, "robot_hash": library.robot_hash, "policies": rows,
                         **({"png": png} if png else {})})  # fmt: skip
         else:
-            print(f"{structure.name} ({library.robot_hash}): {len(rows)} policies")
+            count = plural(len(rows), "policy", "policies")
+            print(f"{structure.name} (robot definition hash {library.robot_hash}): {count}")
             for row in rows:
                 failures = f" broken {row['broken']}" if row["broken"] else ""
+                landed = ("" if row.get("dynamic_success") is None
+                          else f", lands in {row['dynamic_success']:.0%} of the dynamic sweep")  # fmt: skip
                 print(f"  [{row['index']}] {row['step_type']} {row['method']:9s} base {row['base']} axis {row['axis']} "
                       f"h {row['heuristic']:+.4f} m, elastic energy {row['energy']:+.3f} J over the neutral, "
-                      f"{len(row['actuated'])} actuated{failures}")
+                      f"{len(row['actuated'])} actuated{failures}{landed}")
             if png:
                 print(f"wrote {png}")
         return 0
@@ -141,7 +170,8 @@ def run(args: argparse.Namespace) -> int:
                   f"{len(entry.get('actuated', []))} actuated {state}")
         if args.action == "check":
             robust = sum(e.get("robust_heuristic", 1.0) <= 0 for e in expanded)
-            print(f"{len(expanded) - failed}/{len(expanded)} steps verified, {robust} of them robust (robust h ≤ 0)")
+            print(f"{len(expanded) - failed}/{plural(len(expanded), 'step')} verified, {robust} of them robust "
+                  "(robust h ≤ 0)")
     return 1 if failed else 0
 
 

@@ -21,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from tensegrity_roll.onboard.app.cli_args import cable_name, cable_names, print_json
+    from tensegrity_roll.onboard.app.cli_args import cable_name, cable_names, plural, print_json
     from tensegrity_roll.onboard.app.commands.greedy import (
         gravity_option,
         parse_failures,
@@ -82,12 +82,12 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(report)
     else:
-        print(f"{structure.name}: {report['status']} {report['reason']}".rstrip())
+        print(f"{structure.name}: {report['status']}" + (f": {report['reason']}" if report["reason"] else ""))
         if policy:
             robust = "" if policy.robust_heuristic is None else f" (robust {policy.robust_heuristic:+.4f} m)"
             print(f"  {report['step_type']} base {report['base']} axis {report['axis']}: "
                   f"h {policy.heuristic:+.4f} m{robust}, "
-                  f"{len(report['actuated'])} actuated, {outcome.evaluations} evaluations, "
+                  f"{len(report['actuated'])} actuated, {plural(outcome.evaluations, 'evaluation')}, "
                   f"{outcome.seconds * 1e3:.0f} ms")
         for other in outcome.alternatives:
             print(f"  alternative: {other['step_type']} over {other['axis']} h {other['heuristic']:+.4f} m")

@@ -41,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
         cable_names,
         check_failures,
         lengths_from_data,
+        plural,
         print_json,
         read_data_file,
     )
@@ -62,6 +63,8 @@ def run(args: argparse.Namespace) -> int:
         raise TensegrityError("--base and --friction need --gravity (without it no ground is modelled)")
     if not args.tol > 0:
         raise TensegrityError(f"--tol must be a positive number of newtons, got {args.tol}")
+    if args.max_iterations < 1:
+        raise TensegrityError(f"--max-iterations must be at least 1, got {args.max_iterations}")
     settings = RelaxSettings(
         tol=args.tol,
         polish=not args.no_polish,
@@ -93,8 +96,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(report)
     else:
-        print(f"{structure.name}: {report['status']} after {report['iterations']} iterations "
-              f"({report['ke_resets']} kinetic-energy resets)")
+        print(f"{structure.name}: {report['status']} after {plural(int(report['iterations']), 'iteration')} "
+              f"({plural(int(report['ke_resets']), 'kinetic-energy reset')})")
         if report["status"] == "cap":
             print(f"  why: {cap_reason(report['reason'], args)}")
         print(f"  residual {report['residual']:.3g} N, rod-length error {report['rod_length_error']:.3g} m")
