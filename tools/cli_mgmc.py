@@ -4,6 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+from tensegrity_roll.onboard.app.arg_types import SEED, SEED_MAX, int_in, max_workers
+
+MAX_GENERATIONS = 1_000  # 33 × the paper's 30
+MAX_SAMPLES = 10_000  # 20 × the paper's 500: one generation's batch is relaxed at once (memory grows with it)
+
 EXIT_STATUS = ("exit status: 0 a policy that tips (h ≤ −margin) was found, 1 none found within the generations "
                "(the line says 'not found'), 2 bad input (one line names the problem)")
 
@@ -14,13 +19,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.epilog = EXIT_STATUS
     add_step_arguments(parser)
     add_robust_arguments(parser)
-    parser.add_argument("--generations", type=int, default=30, metavar="G",
-                        help="generations; each samples around the best so far (default 30, the paper's)")
-    parser.add_argument("--samples", type=int, default=500, metavar="S",
-                        help="actuation samples relaxed per generation (default 500, the paper's)")
+    parser.add_argument("--generations", type=int_in(1, MAX_GENERATIONS), default=30, metavar="G",
+                        help="generations; each samples around the best so far (default 30, the paper's; "
+                             f"at most {MAX_GENERATIONS})")
+    parser.add_argument("--samples", type=int_in(1, MAX_SAMPLES), default=500, metavar="S",
+                        help="actuation samples relaxed per generation, in one batch (default 500, the paper's; "
+                             f"at most {MAX_SAMPLES})")
     parser.add_argument("--delta", type=float, default=0.01, metavar="METRES", help="neighbourhood half-width δd")
-    parser.add_argument("--seed", type=int, default=0, help="random seed: the same seed gives the same result")
-    parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    parser.add_argument("--seed", type=SEED, default=0,
+                        help=f"random seed in [0, {SEED_MAX}]: the same seed gives the same result")
+    parser.add_argument("--workers", type=int_in(1, max_workers()), default=1,
+                        help=f"processes (default 1; at most 4 × the CPUs, here {max_workers()})")
     parser.add_argument("--plot", metavar="DIR", help="write history and best-shape PNGs here (needs matplotlib)")
     parser.add_argument("--init", choices=["uniform", "greedy"], default="uniform",
                         help="first generation: uniform over the limits (paper) or around the greedy policy")
@@ -33,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
-    from tensegrity_roll.onboard.app.cli_args import cable_names, output_folder, print_json
+    from tensegrity_roll.onboard.app.cli_args import cable_names, output_folder, plural, print_json
     from tensegrity_roll.onboard.app.commands.greedy import (
         gravity_option,
         parse_failures,
@@ -45,10 +54,9 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.core.validate import number_in
     from tensegrity_roll.onboard.model.robot_files import load_robot
     from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
+    from tensegrity_roll.onboard.search.prestress import prestress_check
     from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
 
-    if args.generations < 1 or args.samples < 1 or args.workers < 1:
-        raise TensegrityError("--generations, --samples and --workers must be at least 1")
     if not args.delta > 0:
         raise TensegrityError(f"--delta must be a positive length in metres, got {args.delta}")
     number_in(args.energy_weight, "--energy-weight", 0, 1e3, " m/J")
@@ -62,6 +70,9 @@ def run(args: argparse.Namespace) -> int:
     settings = MgmcSettings(generations=args.generations, samples=args.samples, delta=args.delta,
                             seed=args.seed, energy_weight=args.energy_weight, h_target=args.h_target,
                             margin=margin, robust=error, gravity=gravity_option(args))  # fmt: skip
+    reason = prestress_check(structure, broken, jammed)[1]
+    if reason:  # no actuation determines the shape: nothing to sample (as greedy answers)
+        return _no_prestress(args, structure.name, choice.step_type, reason, settings.as_dict())
     initial = None
     if args.init == "greedy":
         initial = greedy_search(structure, choice, GreedySettings(gravity=settings.gravity), broken=broken,
@@ -73,9 +84,11 @@ def run(args: argparse.Namespace) -> int:
     else:
         result = mgmc(structure, choice, settings, broken=broken, jammed=jammed, initial=initial)
     moved = [c for c in range(structure.n_cables) if abs(result.lengths[c] - structure.d_neutral[c]) > 1e-9]
+    found = result.heuristic <= 0 and result.meets_margin  # EXIT_STATUS
     report = {
         "robot": structure.name,
         "step_type": choice.step_type,
+        "status": "found" if found else "evaluations",  # results.CODES: every generation was sampled
         "lengths": result.lengths,
         "actuated": cable_names(structure, moved),
         "heuristic": result.heuristic,
@@ -92,11 +105,12 @@ def run(args: argparse.Namespace) -> int:
     if plot_folder is not None:
         from tensegrity_roll.tools.plots import plot_mgmc_history, plot_shape
 
+        step = choice.step_type or "base-" + "-".join(map(str, structure.faces[result.base].nodes))
         report["plots"] = [
-            str(plot_mgmc_history(result.history, plot_folder, f"{structure.name} {choice.step_type} MGMC")),
-            str(plot_shape(structure, result.positions, result.base, plot_folder, f"{structure.name}-best-shape")),
-        ]
-    found = result.heuristic <= 0 and result.meets_margin  # EXIT_STATUS
+            str(plot_mgmc_history(result.history, plot_folder, f"{structure.name} {step} MGMC")),
+            str(plot_shape(structure, result.positions, result.base, plot_folder,
+                           f"{structure.name}-{step}-best-shape")),
+        ]  # fmt: skip
     if args.json:
         print_json(report)
     else:
@@ -106,8 +120,20 @@ def run(args: argparse.Namespace) -> int:
             why = "no sample tips" if result.heuristic > 0 else f"misses the margin {result.margin} m"
             verdict = f"not found ({why})"
         print(f"{structure.name} {choice.step_type}: {verdict}, h = {result.heuristic:+.4f} m{robust}, "
-              f"elastic energy in the cables {result.energy:+.3f} J over the neutral shape, {result.evaluations} "
-              f"evaluations in {result.seconds:.2f} s")
+              f"elastic energy in the cables {result.energy:+.3f} J over the neutral shape, "
+              f"{plural(result.evaluations, 'evaluation')} in {result.seconds:.2f} s")
         for png in report.get("plots", []):
             print(f"  wrote {png}")
     return 0 if found else 1
+
+
+def _no_prestress(args: argparse.Namespace, robot: str, step_type: str | None, reason: str, settings: dict) -> int:
+    """Report a structure with no prestressed, rigid neutral (nothing sampled); exit status 1."""
+    from tensegrity_roll.onboard.app.cli_args import print_json
+
+    if args.json:
+        print_json({"robot": robot, "step_type": step_type, "status": "no_prestress", "reason": reason,
+                    "heuristic": None, "evaluations": 0, "settings": settings})  # fmt: skip
+    else:
+        print(f"{robot} {step_type or ''}: not found ({reason}), nothing sampled")
+    return 1

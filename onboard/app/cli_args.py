@@ -44,13 +44,44 @@ def cable_names(structure: Structure, cables: Iterable[int]) -> list[str]:
     return [cable_name(structure, int(c)) for c in cables]
 
 
-def check_failures(structure: Structure, broken: list[int], jammed: dict[int, float]) -> None:
-    """TensegrityError when one cable is both broken and jammed (`broken`: cable indices;
-    `jammed`: cable index → length, m)."""
-    both = sorted(set(broken) & set(jammed))
-    if both:
-        raise TensegrityError(f"cable {', '.join(cable_names(structure, both))} is both --broken and --jammed: "
-                              "a broken cable carries nothing to jam")  # fmt: skip
+def check_failures(structure: Structure, broken: list[int], jammed: dict[int, float],
+                   lengths: Mapping[int, float] | None = None) -> None:  # fmt: skip
+    """TensegrityError when one cable is both broken and jammed, or (`lengths`: --set, cable index →
+    m) both set and broken or jammed (`broken`: cable indices; `jammed`: cable index → length, m)."""
+    lengths = lengths or {}
+    clashes = ((broken, jammed, "--broken and --jammed: a broken cable carries nothing to jam"),
+               (broken, lengths, "--broken and --set: a broken cable has no length to set"),
+               (jammed, lengths, "--jammed and --set: a jammed actuator stays at its stuck length"))  # fmt: skip
+    for first, second, why in clashes:
+        both = sorted(set(first) & set(second))
+        if both:
+            raise TensegrityError(f"cable {', '.join(cable_names(structure, both))} is both {why}")
+
+
+def broken_cables(structure: Structure, texts: Iterable[str]) -> list[int]:
+    """Cable indices of repeated --broken I-J; TensegrityError when a cable is given twice."""
+    found: dict[int, str] = {}
+    for text in texts:
+        cable = cable_of(structure, text)
+        if cable in found:
+            raise TensegrityError(f"--broken names cable {cable_name(structure, cable)} twice "
+                                  f"({found[cable]!r} and {text!r})")  # fmt: skip
+        found[cable] = text
+    return list(found)
+
+
+def assignments(structure: Structure, texts: Iterable[str], option: str,
+                allow_out_of_limits: bool | None = None) -> dict[int, float]:  # fmt: skip
+    """{cable index: length m} of repeated `option` I-J=METRES (`parse_assignment`); TensegrityError
+    when a cable is given twice (the last would silently win)."""
+    found: dict[int, tuple[float, str]] = {}
+    for text in texts:
+        cable, value = parse_assignment(structure, text, allow_out_of_limits)
+        if cable in found:
+            raise TensegrityError(f"{option} gives cable {cable_name(structure, cable)} twice "
+                                  f"({found[cable][1]!r} and {text!r}): give it once")  # fmt: skip
+        found[cable] = value, text
+    return {cable: value for cable, (value, _) in found.items()}
 
 
 def parse_base(structure: Structure, text: str) -> int:
@@ -62,18 +93,21 @@ def parse_base(structure: Structure, text: str) -> int:
     return face_index(structure, nodes)
 
 
-def within_limits(structure: Structure, cable: int, value: float, where: str, allow: bool = False) -> float:
+def within_limits(structure: Structure, cable: int, value: float, where: str, allow: bool | None = None) -> float:
     """`value` (m), or TensegrityError when it lies outside the cable's [d_min, d_max] and `allow`
-    (`--allow-out-of-limits`, for studies) is not given."""
+    (`--allow-out-of-limits`, for studies) is not given; None: the command has no such flag (the
+    message does not offer it)."""
     low, high = float(structure.d_min[cable]), float(structure.d_max[cable])
     if not allow and not low - 1e-12 <= value <= high + 1e-12:
+        hint = "" if allow is None else " (--allow-out-of-limits accepts it for a study)"
         raise TensegrityError(f"{where}: {value} m is outside cable {cable_name(structure, cable)}'s limits "
-                              f"[{low}, {high}] m (--allow-out-of-limits accepts it for a study)")  # fmt: skip
+                              f"[{low}, {high}] m{hint}")  # fmt: skip
     return value
 
 
-def parse_assignment(structure: Structure, text: str, allow_out_of_limits: bool = False) -> tuple[int, float]:
-    """'I-J=METRES' as (cable index, length m), inside the cable's limits unless allowed."""
+def parse_assignment(structure: Structure, text: str, allow_out_of_limits: bool | None = None) -> tuple[int, float]:
+    """'I-J=METRES' as (cable index, length m), inside the cable's limits unless allowed (None: the
+    command has no --allow-out-of-limits)."""
     if "=" not in text:
         raise TensegrityError(f"{text!r} is not of the form I-J=METRES")
     name, value = text.split("=", 1)
@@ -83,7 +117,9 @@ def parse_assignment(structure: Structure, text: str, allow_out_of_limits: bool 
 
 
 def parse_metres(text: Any, what: str) -> float:
-    """A finite, non-negative number of metres."""
+    """A finite, non-negative number of metres (not a boolean: YAML's `true` is no length)."""
+    if isinstance(text, bool):
+        raise TensegrityError(f"{what}: {text!r} is not a number")
     try:
         value = float(text)
     except (TypeError, ValueError):
@@ -102,23 +138,29 @@ def output_folder(path: str | Path, option: str) -> Path:
 def read_data_file(path: str | Path) -> Any:
     """Parse a YAML or JSON file (JSON is YAML); TensegrityError when missing or malformed."""
     import yaml
+    from tensegrity_roll.onboard.core.yaml_text import load_yaml, yaml_problem
 
     file = Path(path)
     text = read_text(file)
     try:
-        return yaml.safe_load(text)
+        return load_yaml(text)
     except yaml.YAMLError as error:
-        first = str(error).splitlines()[0] if str(error) else "parse error"
+        first = yaml_problem(error)
         raise TensegrityError(f"file {str(file)!r} is not valid YAML or JSON: {first}") from None
 
 
-def lengths_from_data(structure: Structure, data: Any, where: str, allow_out_of_limits: bool = False) -> np.ndarray:
+def lengths_from_data(structure: Structure, data: Any, where: str,
+                      allow_out_of_limits: bool | None = None) -> np.ndarray:  # fmt: skip
     """(C,) m from a list in cable order or a mapping {'I-J': metres} over the neutral; each
     inside its cable's limits unless `allow_out_of_limits`."""
     lengths = structure.d_neutral.astype(float).copy()
     if isinstance(data, Mapping):
+        names: dict[int, str] = {}
         for name, value in data.items():
             cable, label = cable_of(structure, str(name)), f"{where}: cable {name}"
+            if cable in names:
+                raise TensegrityError(f"{where}: {names[cable]!r} and {str(name)!r} are the same cable: give it once")
+            names[cable] = str(name)
             lengths[cable] = within_limits(structure, cable, parse_metres(value, label), label, allow_out_of_limits)
     elif isinstance(data, list):
         if len(data) != structure.n_cables:
@@ -131,6 +173,11 @@ def lengths_from_data(structure: Structure, data: Any, where: str, allow_out_of_
     else:
         raise TensegrityError(f"{where}: expected a list of lengths or a mapping 'I-J': metres")
     return lengths
+
+
+def plural(count: int, noun: str, nouns: str | None = None) -> str:
+    """'1 evaluation', '2 evaluations'; `nouns` when the plural is not noun + 's' ('policies')."""
+    return f"{count} {noun if count == 1 else nouns or noun + 's'}"
 
 
 def pairs(array: Iterable) -> list[list[int]]:

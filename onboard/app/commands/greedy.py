@@ -65,7 +65,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.epilog = EXIT_STATUS
     add_step_arguments(parser)
     add_robust_arguments(parser)
-    parser.add_argument("--levels", type=int, default=2, help="length levels per actuator (default 2: binary)")
+    parser.add_argument("--levels", type=int, default=2,
+                        help="length levels per actuator, evenly spaced in [d_min, d_max] (default 2: binary; "
+                             "at most 101, a 1 mm step on the six-rod)")
     parser.add_argument("--budget", type=float, metavar="SECONDS", help="time budget (anytime: best so far)")
     parser.add_argument("--max-evaluations", type=int, default=20_000, help="relaxation budget")
     parser.add_argument("--symmetric", action="store_true", help="mirror pairs move together")
@@ -93,10 +95,10 @@ def parse_step(
 
 
 def parse_failures(structure: Structure, args: argparse.Namespace) -> tuple[list[int], dict[int, float]]:
-    from tensegrity_roll.onboard.app.cli_args import cable_of, check_failures, parse_assignment
+    from tensegrity_roll.onboard.app.cli_args import assignments, broken_cables, check_failures
 
-    broken = [cable_of(structure, text) for text in args.broken]
-    jammed = dict(parse_assignment(structure, text) for text in args.jammed)
+    broken = broken_cables(structure, args.broken)
+    jammed = assignments(structure, args.jammed, "--jammed")
     check_failures(structure, broken, jammed)
     return broken, jammed
 
@@ -151,6 +153,7 @@ def result_report(structure: Structure, result: GreedyResult, step_type: str | N
 
 
 def print_summary(report: dict) -> None:
+    from tensegrity_roll.onboard.app.cli_args import plural
     from tensegrity_roll.onboard.core import results
 
     status = report["status"]
@@ -163,7 +166,7 @@ def print_summary(report: dict) -> None:
         verdict = f"{'not found' if report['heuristic'] > 0 else 'tips, goal not met'} ({results.message(status)})"
     robust = "" if report.get("robust_heuristic") is None else f", robust h = {report['robust_heuristic']:+.4f} m"
     print(f"{report['robot']} {report['step_type'] or ''}: {verdict}, h = {report['heuristic']:+.4f} m"
-          f"{robust} after {report['evaluations']} evaluations in {report['seconds'] * 1e3:.1f} ms")
+          f"{robust} after {plural(report['evaluations'], 'evaluation')} in {report['seconds'] * 1e3:.1f} ms")
     if report.get("neutral_prestress"):
         print(f"  at neutral lengths {report['neutral_prestress']}")
     print(f"  base {report['base']} over {report['axis']} -> lands on {report['landing']} ({report['landing_kind']})")
@@ -175,12 +178,13 @@ def run(args: argparse.Namespace) -> int:
     from tensegrity_roll.onboard.app.cli_args import print_json
     from tensegrity_roll.onboard.core.errors import TensegrityError
     from tensegrity_roll.onboard.model.robot_files import load_robot
-    from tensegrity_roll.onboard.search.greedy import GreedySettings, greedy_search
+    from tensegrity_roll.onboard.search.greedy import MAX_LEVELS, GreedySettings, greedy_search
 
     if args.budget is not None and not args.budget > 0:
         raise TensegrityError(f"--budget must be a positive number of seconds, got {args.budget}")
-    if args.levels < 2:
-        raise TensegrityError(f"--levels must be at least 2 (each actuator's two ends), got {args.levels}")
+    if not 2 <= args.levels <= MAX_LEVELS:
+        raise TensegrityError(f"--levels must be at least 2 (each actuator's two ends) and at most {MAX_LEVELS} "
+                              f"(a 1 mm step on the six-rod), got {args.levels}")  # fmt: skip
     if args.max_evaluations < 1:
         raise TensegrityError(f"--max-evaluations must be at least 1, got {args.max_evaluations}")
     structure = load_robot(args.robot)

@@ -36,11 +36,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
     from tensegrity_roll.onboard.app.cli_args import (
+        assignments,
+        broken_cables,
         cable_names,
-        cable_of,
         check_failures,
         lengths_from_data,
-        parse_assignment,
+        plural,
         print_json,
         read_data_file,
     )
@@ -52,16 +53,18 @@ def run(args: argparse.Namespace) -> int:
     lengths = structure.d_neutral.astype(float).copy()
     if args.lengths:
         lengths = lengths_from_data(structure, read_data_file(args.lengths), args.lengths, args.allow_out_of_limits)
-    for text in args.set:
-        cable, value = parse_assignment(structure, text, args.allow_out_of_limits)
+    given = assignments(structure, args.set, "--set", args.allow_out_of_limits)
+    for cable, value in given.items():
         lengths[cable] = value
-    jammed = dict(parse_assignment(structure, text, args.allow_out_of_limits) for text in args.jammed)
-    broken = [cable_of(structure, text) for text in args.broken]
-    check_failures(structure, broken, jammed)
+    jammed = assignments(structure, args.jammed, "--jammed", args.allow_out_of_limits)
+    broken = broken_cables(structure, args.broken)
+    check_failures(structure, broken, jammed, given)
     if (args.base or args.friction != "slide") and not args.gravity:
         raise TensegrityError("--base and --friction need --gravity (without it no ground is modelled)")
     if not args.tol > 0:
         raise TensegrityError(f"--tol must be a positive number of newtons, got {args.tol}")
+    if args.max_iterations < 1:
+        raise TensegrityError(f"--max-iterations must be at least 1, got {args.max_iterations}")
     settings = RelaxSettings(
         tol=args.tol,
         polish=not args.no_polish,
@@ -93,8 +96,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(report)
     else:
-        print(f"{structure.name}: {report['status']} after {report['iterations']} iterations "
-              f"({report['ke_resets']} kinetic-energy resets)")
+        print(f"{structure.name}: {report['status']} after {plural(int(report['iterations']), 'iteration')} "
+              f"({plural(int(report['ke_resets']), 'kinetic-energy reset')})")
         if report["status"] == "cap":
             print(f"  why: {cap_reason(report['reason'], args)}")
         print(f"  residual {report['residual']:.3g} N, rod-length error {report['rod_length_error']:.3g} m")
