@@ -24,6 +24,7 @@ import numpy as np
 import yaml
 from tensegrity_roll.onboard.core.atomic import write_text_atomic
 from tensegrity_roll.onboard.core.errors import TensegrityError
+from tensegrity_roll.onboard.core.yaml_text import load_yaml, yaml_problem
 
 MAX_OFFSET = 0.05  # m
 MAX_ZERO = 2.0  # A
@@ -70,9 +71,11 @@ class Calibration:
 def load_calibration(path: str | Path, robot: str, n_cables: int) -> Calibration:
     """Read a calibration file for `robot` (n_cables cables); CalibrationError names what is wrong."""
     try:
-        data = yaml.safe_load(Path(path).read_text(encoding="utf-8")) or {}
-    except (OSError, yaml.YAMLError) as error:
-        raise CalibrationError(f"calibration {path}: {error}") from None
+        data = load_yaml(Path(path).read_text(encoding="utf-8")) or {}
+    except OSError as error:
+        raise CalibrationError(f"calibration {path}: {error.strerror}") from None
+    except yaml.YAMLError as error:
+        raise CalibrationError(f"calibration {path}: {yaml_problem(error)}") from None
     return parse_calibration(data, robot, n_cables, str(path))
 
 

@@ -28,7 +28,7 @@ from pathlib import Path
 import yaml
 from tensegrity_roll.onboard.core.atomic import write_text_atomic
 from tensegrity_roll.onboard.core.text_files import read_text
-from tensegrity_roll.onboard.core.yaml_text import dump_yaml
+from tensegrity_roll.onboard.core.yaml_text import dump_yaml, load_yaml, yaml_problem
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.policies.policy import Policy, PolicyError, policy_from_dict
 from tensegrity_roll.policies.symmetry import face_image, symmetry_group
@@ -125,9 +125,9 @@ def load_library(path: str | Path, structure: Structure) -> PolicyLibrary:
     file = Path(path)
     text = read_text(file, "policy library", PolicyError)
     try:
-        data = yaml.safe_load(text)
+        data = load_yaml(text)
     except yaml.YAMLError as error:
-        raise PolicyError(f"policy library {str(file)!r} is not valid YAML: {str(error).splitlines()[0]}") from None
+        raise PolicyError(f"policy library {str(file)!r} is not valid YAML: {yaml_problem(error)}") from None
     if not isinstance(data, dict):
         raise PolicyError(f"policy library {str(file)!r}: top level must be a mapping")
     if data.get("schema_version") != SCHEMA_VERSION:

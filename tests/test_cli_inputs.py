@@ -85,6 +85,27 @@ def test_a_robot_file_with_a_key_twice_is_refused_naming_the_key_and_lines(capsy
     assert "key 'name' is given twice" in err and f"line {text.count(chr(10)) + 1})" in err
 
 
+def test_emulate_refuses_a_negative_seed_too(capsys):
+    err = parser_error(capsys, "emulate", "--seed", "-1")
+    assert "--seed" in err and "-1" in err
+
+
+def test_a_library_or_calibration_file_with_a_key_twice_is_refused(tmp_path):
+    from tensegrity_roll.hal.calibration import CalibrationError, load_calibration
+    from tensegrity_roll.onboard.model.robot_files import load_robot
+    from tensegrity_roll.policies.library import LIBRARY_DIR, load_library
+    from tensegrity_roll.policies.policy import PolicyError
+
+    library = tmp_path / "six-rod.yaml"
+    library.write_text((LIBRARY_DIR / "six-rod.yaml").read_text() + "schema_version: 1\n")
+    with pytest.raises(PolicyError, match="key 'schema_version' is given twice"):
+        load_library(library, load_robot("six-rod"))
+    calibration = tmp_path / "calibration.yaml"
+    calibration.write_text("robot: six-rod\ncables: {}\nrobot: six-rod\n")
+    with pytest.raises(CalibrationError, match="key 'robot' is given twice"):
+        load_calibration(calibration, "six-rod", 24)
+
+
 def test_yaml_merge_keys_may_still_override():
     from tensegrity_roll.onboard.core.yaml_text import load_yaml
 

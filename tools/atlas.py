@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from tensegrity_roll.onboard.app.arg_types import at_least
 from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
@@ -39,7 +40,7 @@ from tensegrity_roll.policies.policy import Policy
 from tensegrity_roll.policies.symmetry import face_image, symmetry_group
 from tensegrity_roll.tools import parallel
 from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
-from tensegrity_roll.tools.tool_main import at_least, one_line_errors
+from tensegrity_roll.tools.tool_main import one_line_errors
 
 Case = tuple[tuple[int, ...], str, int, tuple[int, int]]  # (broken cables, step type, base face, edge)
 

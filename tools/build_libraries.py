@@ -38,10 +38,12 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from tensegrity_roll.onboard.app.arg_types import at_least
 from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 from tensegrity_roll.onboard.autonomy.controller import ControllerConfig
 from tensegrity_roll.onboard.core.atomic import writable_file
 from tensegrity_roll.onboard.core.errors import TensegrityError
+from tensegrity_roll.onboard.core.yaml_text import load_yaml
 from tensegrity_roll.onboard.model.robot_files import load_robot
 from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import landing_hold, stability
@@ -52,7 +54,7 @@ from tensegrity_roll.policies.library import DYNAMIC_SUCCESS, LIBRARY_DIR, Polic
 from tensegrity_roll.policies.policy import RELEASES, Policy
 from tensegrity_roll.policies.verify import robust_policy_h, verify_policy
 from tensegrity_roll.tools.mgmc import MgmcSettings, mgmc
-from tensegrity_roll.tools.tool_main import at_least, one_line_errors
+from tensegrity_roll.tools.tool_main import one_line_errors
 
 PAPER_MGMC = {"six-rod": MgmcSettings(generations=30, samples=500, delta=0.01),
               "twelve-rod": MgmcSettings(generations=25, samples=100, delta=0.01)}  # fmt: skip
@@ -259,13 +261,11 @@ def with_releases(policies: Sequence[Policy], releases: Sequence[str]) -> list[P
 def comparison_table(paths: Sequence[Path]) -> str:
     """Markdown: per robot and step type, method, evaluations, seconds, h and the elastic energy in the
     cables over the neutral shape's (from the libraries' recorded metadata)."""
-    import yaml
-
     lines = ["| robot | step | method | start | evaluations | seconds | h (m) | robust h (m) "
              "| elastic energy over the neutral (J) | dynamic success |",
              "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for path in paths:
-        data = yaml.safe_load(Path(path).read_text())
+        data = load_yaml(Path(path).read_text(encoding="utf-8"))
         for p in data["policies"]:
             start = p["settings"].get("init", "")
             target = p["settings"].get("h_target")

@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from tensegrity_roll.onboard.app.arg_types import at_least, positive
 from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 from tensegrity_roll.onboard.core.atomic import writable_file, write_text_atomic
 from tensegrity_roll.onboard.model.robot_files import load_robot
@@ -27,7 +28,7 @@ from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import stability
 from tensegrity_roll.onboard.search.recompute import recompute
 from tensegrity_roll.policies.symmetry import face_image, symmetry_group
-from tensegrity_roll.tools.tool_main import at_least, one_line_errors, positive
+from tensegrity_roll.tools.tool_main import one_line_errors
 
 
 def survey_failure(structure: Structure, broken: list[int], budget: float) -> list[dict]:

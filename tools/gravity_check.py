@@ -17,6 +17,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from tensegrity_roll.onboard.app.arg_types import positive
 from tensegrity_roll.onboard.app.cli_args import print_json
 from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 from tensegrity_roll.onboard.model.robot_files import load_robot
@@ -25,7 +26,7 @@ from tensegrity_roll.onboard.physics import ground, stability
 from tensegrity_roll.onboard.physics.pose import align_shape
 from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.policies.library import load_shipped_library
-from tensegrity_roll.tools.tool_main import one_line_errors, positive
+from tensegrity_roll.tools.tool_main import one_line_errors
 
 ROBOTS = ("six-rod", "twelve-rod")
 FRICTIONS = (0.0, 0.8, 2.0)

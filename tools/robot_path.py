@@ -32,6 +32,7 @@ import yaml
 from tensegrity_roll.onboard.app.named import find
 from tensegrity_roll.onboard.app.one_line_parser import OneLineParser
 from tensegrity_roll.onboard.autonomy.runlog import read_log
+from tensegrity_roll.onboard.core.yaml_text import load_yaml
 from tensegrity_roll.tools.tool_main import one_line_errors
 
 CLI = [sys.executable, "-m", "tensegrity_roll.onboard"]
@@ -56,7 +57,7 @@ def scenario_config(robot: str, bus: str, folder: Path, steps: int, **controller
     """A copy of the shipped `<robot>-<bus>` config with its ports in `folder` (serial) or a
     channel of its own (CAN), `steps` steps, faster actuators, the log in `folder`; `controller`
     sets numbers of ControllerConfig (e.g. fault_give_up) over `LOAD_TOLERANT`."""
-    data = yaml.safe_load(find("config", f"{robot}-{bus}").read_text(encoding="utf-8"))
+    data = load_yaml(find("config", f"{robot}-{bus}").read_text(encoding="utf-8"))
     data["steps"] = steps
     data["log"] = str(folder / "logs")
     data["imu"]["port"] = str(folder / "imu")

@@ -4,16 +4,14 @@ bad input ends with one line naming the problem and exit status 2, never a trace
 `one_line_errors(PROG)` wraps a main in `onboard.app.exit_codes.guarded`, as `onboard.app.cli.main`
 does for `tensegrity`: a `TensegrityError` prints `PROG: error: MESSAGE` (status 2), a
 `DeviceFaultError` `PROG: device fault: MESSAGE` (3), a Ctrl-C `tensegrity: interrupted` (130).
-Its parser is a `OneLineParser`, whose errors are one line too; `at_least` and `positive` are
+Its parser is a `OneLineParser`, whose errors are one line too; `onboard.app.arg_types` has the
 argparse types that refuse, in that one line, a count or an amount no computation could use
 (`--workers 0` would otherwise end in a traceback from the process pool).
 """
 
 from __future__ import annotations
 
-import argparse
 import functools
-import math
 from collections.abc import Callable
 from typing import TypeVar
 
@@ -35,29 +33,3 @@ def one_line_errors(prog: str) -> Callable[[Main], Main]:
         return guarded  # type: ignore[return-value]
 
     return wrap
-
-
-def at_least(minimum: int) -> Callable[[str], int]:
-    """An argparse type: an int ≥ `minimum`, else the parser's one-line error."""
-
-    def count(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"must be at least {minimum}, got {value}")
-        return value
-
-    return count
-
-
-def positive(text: str) -> float:
-    """An argparse type: a finite number > 0 (seconds, metres, ...), else the parser's one-line error."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid number: {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number greater than 0, got {text}")
-    return value

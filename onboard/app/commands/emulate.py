@@ -22,6 +22,8 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
+from tensegrity_roll.onboard.app.arg_types import SEED
+
 if TYPE_CHECKING:
     from tensegrity_roll.hal.emulators.realtime import Injection
     from tensegrity_roll.hal.world.plant import Plant
@@ -39,7 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="inject a fault after this many landings (see above); repeatable")
     parser.add_argument("--info", help="write the ports / channel to this JSON file when ready")
     parser.add_argument("--actuator-speed", type=float, default=0.05, help="actuator speed of the world, m/s")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the world's sensor noise")
+    parser.add_argument("--seed", type=SEED, default=0, help="seed of the world's sensor noise")
     parser.add_argument("--max-seconds", type=float, default=86_400.0, help="end after this long (s)")
 
 
