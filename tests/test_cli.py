@@ -113,8 +113,8 @@ def test_recompute_json_and_cache(tmp_path):
 
 
 def test_recompute_reports_no_prestress():
-    process = tensegrity("recompute", "six-rod", "--broken", "0-4", "--broken", "0-5", "--step", "CO", "--json",
-                         check=False)  # fmt: skip
+    broken = [a for cable in ("0-4", "0-8", "4-8", "0-10", "0-5") for a in ("--broken", cable)]
+    process = tensegrity("recompute", "six-rod", *broken, "--step", "CO", "--json", check=False)
     data = json.loads(process.stdout)
     assert process.returncode == 1 and data["status"] == "no prestress" and "mechanism" in data["reason"]
 

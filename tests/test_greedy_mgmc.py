@@ -158,15 +158,29 @@ def test_greedy_on_a_mechanism_answers_at_once_with_the_reason(six_rod, monkeypa
     broken = [six_rod.cable_index(*map(int, name.split("-"))) for name in MECHANISM]
     settings = GreedySettings(max_evaluations=2_000, gravity=Gravity() if gravity else None)
     result = greedy_search(six_rod, stability.step_choice(six_rod, "CO"), settings, broken=broken)
-    assert result.status == "no_prestress" and not result.ok and result.evaluations == 1 and result.expansions == 0
+    neighbours = 2 * (six_rod.n_cables - len(broken))  # each free cable moved alone to either limit: none rigid
+    assert result.status == "no_prestress" and not result.ok and result.expansions == 0
+    assert result.evaluations == 1 + neighbours
     assert len(seen) == 1 and result.moved == []  # the root only: nothing searched
     assert result.reason.startswith("the damaged structure is a mechanism (smallest stiffness ")
+    assert result.reason.endswith("no actuator moved alone to either of its limits makes it rigid")
     assert result.message.startswith("no prestress: ") and result.message.endswith(result.reason)
 
 
 def test_greedy_on_a_damaged_but_rigid_structure_still_searches(six_rod):
     result = greedy_search(six_rod, stability.step_choice(six_rod, "OO"), broken=[six_rod.cable_index(0, 4)])
     assert result.status == "found" and result.ok and result.reason == ""  # not refused: it tips
+
+
+def test_greedy_searches_on_from_a_mechanism_an_actuator_makes_rigid(six_rod):
+    """0-4 and 0-5 broken: a mechanism at the neutral; a shortened cable makes it rigid again, and the
+    search finds a rigid, tipping shape (refusing at the root would have lost it; the recompute test
+    verifies the policy)."""
+    broken = [six_rod.cable_index(0, 4), six_rod.cable_index(0, 5)]
+    assert relax(six_rod, six_rod.d_neutral, broken=broken).status[0] == "mechanism"
+    result = greedy_search(six_rod, stability.step_choice(six_rod, "CO"), broken=broken)
+    assert result.status == "found" and result.ok and result.expansions > 0 and result.moved
+    assert relax(six_rod, result.lengths, broken=broken).status[0] == "converged" and result.heuristic < 0
 
 
 class TickingClock:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import yaml
 from tensegrity_roll.onboard.physics import stability
+from tensegrity_roll.onboard.physics.relax import relax
 from tensegrity_roll.onboard.search.recompute import (
     CACHED,
     FOUND,
@@ -80,9 +81,18 @@ def test_cache_serves_a_symmetric_failure(six_rod):
 
 
 def test_a_failure_that_removes_all_prestress_is_reported(six_rod):
-    outcome = recompute(six_rod, None, step_type="CO", broken=[0, 1])
+    broken = [six_rod.cable_index(i, j) for i, j in ((0, 4), (0, 8), (4, 8), (0, 10), (0, 5))]
+    outcome = recompute(six_rod, None, step_type="CO", broken=broken)
     assert outcome.status == NO_PRESTRESS and outcome.policy is None
-    assert "mechanism" in outcome.reason
+    assert "mechanism" in outcome.reason and "no actuator moved alone" in outcome.reason
+
+
+def test_a_mechanism_at_the_neutral_that_an_actuator_makes_rigid_is_recomputed(six_rod):
+    """0-4 and 0-5 broken: a mechanism at the neutral lengths, rigid once a cable is shortened."""
+    broken = [six_rod.cable_index(0, 4), six_rod.cable_index(0, 5)]
+    assert relax(six_rod, six_rod.d_neutral, broken=broken).status[0] == "mechanism"
+    outcome = recompute(six_rod, None, step_type="CO", broken=broken)
+    assert outcome.status == FOUND and verify_policy(six_rod, outcome.policy).ok
 
 
 def test_the_budget_is_respected_in_evaluations(six_rod):

@@ -34,7 +34,7 @@ CODES: dict[str, Code] = {code.name: code for code in (
     # onboard recompute (onboard.search.recompute); no_prestress also the search's (its root)
     Code("cached", True, "a verified policy for this failure set was in the library"),
     Code("not_feasible", False, "not feasible within budget"),
-    Code("no_prestress", False, "no prestress: the damaged structure has no prestressed, rigid equilibrium"),
+    Code("no_prestress", False, "no prestress: no prestressed, rigid equilibrium to search from"),
     # policy verification (policies.verify)
     Code("verified", True, "the policy tips the robot over its edge onto the planned polygon kind"),
     Code("relaxation_failed", False, "the policy's shape did not relax to an equilibrium"),

@@ -32,10 +32,12 @@ a large expansion (many `levels`) stops on time too, keeping the children it rel
 jammed cables are never actuated.
 
 No prestress: the root (the start actuation) is relaxed with the rigidity check on. When it is no
-prestressed, rigid equilibrium (a mechanism or every cable slack, e.g. enough broken cables that
-the shape is not determined; or no equilibrium reached), no actuation is searched: the result is
-the root at once, with status "no_prestress" and the reason (`onboard.search.prestress`, the
-recompute's own rule). Imports numpy and the standard library only.
+prestressed, rigid equilibrium and none of its one-step neighbours is one either (a mechanism or
+every cable slack, e.g. enough broken cables that no actuation determines the shape; or no
+equilibrium reached), no actuation is searched: the result is the root at once, with status
+"no_prestress" and the reason (`onboard.search.prestress`, the recompute's own rule; the
+neighbours' relaxations count as evaluations). A loose root with a rigid neighbour is searched
+from, but is never a goal itself. Imports numpy and the standard library only.
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ from tensegrity_roll.onboard.model.structure import Structure
 from tensegrity_roll.onboard.physics import ground, landing_hold, stability
 from tensegrity_roll.onboard.physics.relax import Equilibrium, RelaxSettings, relax
 from tensegrity_roll.onboard.physics.robust import ModelError, robust_heuristic
-from tensegrity_roll.onboard.search.prestress import prestress_reason
+from tensegrity_roll.onboard.search.prestress import LOOSE, usable_reason
 
 # Onboard search accuracy, from `tensegrity tradeoff six-rod`: 1e-4 N keeps cable lengths within
 # ~1e-7 m and h within ~1e-7 m of a 1e-11 N reference, and is the fastest such setting.
@@ -235,10 +237,11 @@ def greedy_search(
         first = neutral
     else:
         first = relax(structure, base_lengths, start=neutral.positions[0], broken=broken, settings=rigid)
-    reason = prestress_reason(first, damaged=bool(broken or jammed))  # "" for a prestressed, rigid root
-    root, h_root, row_root = _scored(structure, first, choice, None if reason else settings.gravity, broken,
-                                     settings.relax.tol)  # fmt: skip
-    evaluations = 1
+    loose = first.status[0] in LOOSE  # a mechanism or slack root: searched only if a neighbour is rigid
+    reason = usable_reason(structure, first, base_lengths, broken, jammed, bool(broken or jammed), settings.relax)
+    root, h_root, row_root = _scored(structure, first, choice, None if reason or loose else settings.gravity,
+                                     broken, settings.relax.tol)  # fmt: skip
+    evaluations = 1 + (2 * (structure.n_cables - len(set(broken) | set(jammed))) if loose else 0)
     counter = 0
     goal = _Goal(structure, choice, settings, broken, jammed)
     best = (float(h_root[0]), base_lengths, root, int(row_root[0]))
@@ -248,7 +251,7 @@ def greedy_search(
     if reason:
         status = "no_prestress"
         frontier = []
-    elif goal.met(best[0], best[3], root, 0):
+    elif not loose and goal.met(best[0], best[3], root, 0):  # a loose root's shape is not determined: no goal
         status = "found"
         frontier = []
     while frontier:

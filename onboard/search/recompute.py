@@ -3,7 +3,9 @@
 A broken cable is removed; a jammed actuator keeps its length; neither is ever actuated. Steps:
 
 1. The damaged structure must still have a prestressed, rigid equilibrium at the neutral
-   actuation; if not (`slack`, `mechanism`), every step is reported impossible, with the reason.
+   actuation, or one a single actuator makes (`onboard.search.prestress`: a mechanism at the
+   neutral may be made rigid by a shortened cable); if not, every step is reported impossible,
+   with the reason.
    Given the robot's current shape (`start_shape`), the equilibrium is continued from it: a
    damaged structure can have more than one.
 2. The library is asked first (a cached policy for this failure set, through symmetry); a cached
