@@ -244,7 +244,8 @@ def greedy_search(
     evaluations = 1 + (2 * (structure.n_cables - len(set(broken) | set(jammed))) if loose else 0)
     counter = 0
     goal = _Goal(structure, choice, settings, broken, jammed)
-    best = (float(h_root[0]), base_lengths, root, int(row_root[0]))
+    # a loose root searched from is no answer itself: any child that tips is better than it
+    best = (np.inf if loose and not reason else float(h_root[0]), base_lengths, root, int(row_root[0]))
     frontier = [(float(h_root[0]), counter, (), root.positions[0])]
     seen = {()}
     expansions, status = 0, "exhausted"
