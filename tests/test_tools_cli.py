@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tensegrity_roll.tools import atlas, benchmark, build_libraries, failure_survey
+from tensegrity_roll.tools import atlas, benchmark, build_libraries, failure_survey, robot_path
 
 TOOLS = Path(build_libraries.__file__).parent
 
@@ -62,9 +62,12 @@ def test_the_benchmarks_own_main_turns_its_error_into_one_line(capsys, monkeypat
     (failure_survey, ["--six-pairs", "-3"], "argument --six-pairs: must be at least 0, got -3"),
     (failure_survey, ["--budget", "-1"], "argument --budget: must be a finite number greater than 0, got -1"),
     (failure_survey, ["--budget", "nan"], "argument --budget: must be a finite number greater than 0, got nan"),
+    (robot_path, ["--only", "nosuch"], "--only: no scenario named nosuch (there are nominal, killed, "
+                                       "stalled, terminated, cable_break, injected, dynamic)"),
 ])  # fmt: skip
 def test_counts_no_computation_can_use_are_parser_errors(capsys, module, args, message):
-    """Once a traceback from the process pool or numpy (or, for a budget ≤ 0, a survey of nothing)."""
+    """Once a traceback from the process pool or numpy (or, for a budget ≤ 0 or an unknown scenario, a
+    run of nothing that exited 0)."""
     with pytest.raises(SystemExit) as leave:
         module.main(args)
     err = capsys.readouterr().err

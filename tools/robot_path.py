@@ -386,6 +386,10 @@ def main(argv: list[str] | None = None) -> int:
     scenarios += [(cable_break, "six-rod", bus, "0-4") for bus in ("serial", "can")]
     scenarios += [(injected, "six-rod", "serial", text) for text in ("stop_reading@1", "silence:1.0@1", "exit@1")]
     scenarios += [(dynamic, "six-rod", "serial")]
+    unknown = sorted(set(args.only or ()) - {s[0].__name__ for s in scenarios})
+    if unknown:
+        parser.error(f"--only: no scenario named {', '.join(unknown)} (there are nominal, killed, stalled, "
+                     "terminated, cable_break, injected, dynamic)")
     scenarios = [s for s in scenarios if not args.only or s[0].__name__ in args.only]
     results = []
     for k, (scenario, *rest) in enumerate(scenarios):
