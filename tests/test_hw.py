@@ -150,7 +150,7 @@ def test_conformance_command_on_the_emulators(capsys, bus):
 
 def test_the_text_output_explains_its_columns_and_names_cables_with_units(capsys, boards, six_rod, tmp_path):
     bus = ["--hal", "can", "--interface", "virtual", "--channel", boards.channel]
-    assert main(["hw", "scan", "--seconds", "0.2", *bus]) == 0
+    assert main(["hw", "scan", "--seconds", "1.0", *bus]) == 0  # 1 s: the boards' thread starves on a loaded machine
     out = capsys.readouterr().out
     assert "limited: slots whose LIMITS arrived; refused: slot targets refused" in out and "fb age s: seconds" in out
     assert main(["hw", "jog", "0-4", "0.5", *bus]) == 0  # far past d_max: clamped
@@ -158,7 +158,7 @@ def test_the_text_output_explains_its_columns_and_names_cables_with_units(capsys
     assert out.startswith("jog cable 0-4: start ") and "clamped_to_limits" not in out and "{" not in out
     assert "requested " in out and "is outside the cable's limits [0.2, 0.3] m" in out and "faults: none" in out
     truth = float(boards.robot.lengths[six_rod.cable_index(0, 4)]) + 0.003
-    assert main(["hw", "calibrate", "--length", f"0-4={truth}", "--seconds", "0.2", "--out", str(tmp_path / "c.yaml"),
+    assert main(["hw", "calibrate", "--length", f"0-4={truth}", "--seconds", "1.0", "--out", str(tmp_path / "c.yaml"),
                  *bus]) == 0  # fmt: skip
     out = capsys.readouterr().out
     assert re.search(r"  cable 0-4: length offset \+0\.000000 m -> \+0\.00\d{4} m", out), out

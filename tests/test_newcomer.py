@@ -839,6 +839,8 @@ def test_bench_checks_its_libraries_before_its_header_and_says_what_to_do(capsys
     if problem == "edited robot":
         assert "was made for another definition of six-rod" in err and "a `name:` of its own" in err
         assert "or use a library made for this definition" in err
+    else:
+        assert f"policy library {str(tmp_path / 'absent.yaml')!r} does not exist" in err
 
 
 def test_a_missing_board_port_beside_a_present_imu_port_says_to_start_the_devices(capsys, tmp_path):

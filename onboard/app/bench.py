@@ -17,6 +17,7 @@ from tensegrity_roll.hal.rig import make_rig
 from tensegrity_roll.hal.world.factory import make_world
 from tensegrity_roll.hal.world.plant import Plant
 from tensegrity_roll.hal.world.quasi_static import SimConfig
+from tensegrity_roll.onboard.app.cli_args import cable_name
 from tensegrity_roll.onboard.app.scene import Fault, Scene
 from tensegrity_roll.onboard.autonomy.controller import Controller, ControllerConfig
 from tensegrity_roll.onboard.autonomy.runlog import RunLog
@@ -121,7 +122,7 @@ def run_bench(scene: Scene, hal: str, steps: int | None, out: Path,
             for fault in [f for f in pending if ready and controller.steps_attempted + 1 >= f.at_step]:
                 pending.remove(fault)
                 _inject(robot, fault)
-                cable = None if fault.cable is None else "{}-{}".format(*structure.cables[fault.cable])
+                cable = None if fault.cable is None else cable_name(structure, fault.cable)
                 log.write(robot.time, "injected", kind=fault.kind, at_step=fault.at_step, cable=cable)
                 if progress:
                     progress(f"step {controller.steps_attempted + 1:2d}: injected before this step: "

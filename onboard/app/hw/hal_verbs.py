@@ -13,6 +13,7 @@ import numpy as np
 from tensegrity_roll.hal.calibration import Calibration, load_calibration, parse_calibration, save_calibration
 from tensegrity_roll.hal.interfaces import RECOVERABLE, Actuators, HalError
 from tensegrity_roll.hal.safety import Fault
+from tensegrity_roll.onboard.app.cli_args import cable_name
 from tensegrity_roll.onboard.app.hw.setup import HwSetup, open_actuators
 from tensegrity_roll.onboard.app.wiring import start_hinted
 from tensegrity_roll.onboard.core.atomic import writable_file
@@ -22,11 +23,6 @@ from tensegrity_roll.onboard.model.structure import Structure
 PERIOD = 0.02  # s
 REACHED = 2e-4  # m
 PASSING = frozenset({*RECOVERABLE, Fault.WATCHDOG})  # faults `Actuators.recover` clears once their cause ends
-
-
-def cable_name(structure: Structure, cable: int) -> str:
-    """A cable as 'I-J'."""
-    return "{}-{}".format(*structure.cables[cable])
 
 
 def _active(setup: HwSetup, calibration: Calibration | None = None) -> Actuators:
